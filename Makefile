@@ -1,0 +1,43 @@
+# Antrum: the two commands a lab needs are `make run` and `make test`.
+PY ?= python3.11
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: run test bench lint emulator clean
+
+$(BIN)/python:
+	@command -v $(PY) >/dev/null 2>&1 || { echo "need $(PY) on PATH"; exit 1; }
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+
+$(STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/pip install -q -e '.[dev]'
+	@touch $(STAMP)
+
+install: $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/antrum simulate --object gelatin-round --mode custom --admittance compare --duration-s 60 --rate-hz 18
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy controller hardware
+
+test: $(STAMP) lint
+	$(BIN)/pytest -q
+
+bench: $(STAMP)
+	$(BIN)/python bench/run_all.py
+
+clean:
+	rm -rf $(VENV) build *.egg-info
+
+# The firmware's portable core built on the host into a pty emulator (no Arduino toolchain).
+EMULATOR := hardware/firmware/build/antrum-emulator
+emulator: $(EMULATOR)
+$(EMULATOR): $(wildcard hardware/firmware/core/*.cpp hardware/firmware/core/*.h hardware/firmware/emulator/*.cpp)
+	mkdir -p $(dir $@)
+	g++ -std=c++17 -O2 -Wall -Wextra -Werror -Ihardware/firmware/core \
+		hardware/firmware/core/*.cpp hardware/firmware/emulator/*.cpp -o $@ -lutil -lm

@@ -1,0 +1,72 @@
+"""The one interface every rig implements, simulated or real.
+
+A control cycle is: `read()` the sensors, compute, `command()` the pressures, then
+`advance(dt_s)` to let one control period of rig time pass. A simulated rig integrates its
+physics over `dt_s` without sleeping (pacing to wall-clock time is the runtime's job); a real
+rig waits until the period's deadline while it services the line.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+N_BELLOWS = 5
+
+
+@dataclass(frozen=True, slots=True)
+class Reading:
+    """One sample of every bellow's sensors, in SI units.
+
+    t_s: rig time of the sample (s); disp_m: radial tip displacement, positive inward (m);
+    force_n: contact force, >= 0 (N); pressure_pa: chamber gauge pressure where the rig measures
+    it (Pa), else None.
+    """
+
+    t_s: float
+    disp_m: FloatArray
+    force_n: FloatArray
+    pressure_pa: FloatArray | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class RigInfo:
+    """What a rig says about itself once connected."""
+
+    kind: str  # "simulated" or "serial"
+    n_bellows: int
+    firmware_version: str = ""
+    port: str = ""
+
+
+@runtime_checkable
+class Rig(Protocol):
+    """A ring of bellows with displacement and force sensors and one pressure channel each."""
+
+    @property
+    def info(self) -> RigInfo: ...
+
+    def read(self) -> Reading:
+        """Latest sensor reading of every bellow."""
+        ...
+
+    def command(self, pressure_pa: FloatArray) -> None:
+        """Set the pressure set-point of every bellow (Pa, gauge; negative is vacuum)."""
+        ...
+
+    def advance(self, dt_s: float) -> None:
+        """Let dt_s seconds of rig time pass (simulate them, or wait for them)."""
+        ...
+
+    def vent(self) -> None:
+        """Bring every bellow to atmospheric pressure now."""
+        ...
+
+    def close(self) -> None:
+        """Vent and release the rig. Safe to call more than once."""
+        ...
