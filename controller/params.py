@@ -1,0 +1,94 @@
+"""Design parameters of one bellow (model.md §2) and the FT-SDRE weights (§5), in SI units."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from controller import validation as check
+
+HORIZONS = ("cycle", "run", "receding")
+
+
+@dataclass(frozen=True)
+class BellowParams:
+    """m ẍ + c ẋ + (k0 + k2 x²) x = A_b p − F ;  ṗ = (u − p)/τ_p.  Every field in SI."""
+
+    mass_kg: float = 0.005
+    stiffness_n_per_m: float = 60.0
+    hardening_n_per_m3: float = 5.0e4
+    damping_n_s_per_m: float = 0.77
+    area_m2: float = 3.318e-5
+    pressure_lag_s: float = 0.20
+    pressure_min_pa: float = -80e3
+    pressure_max_pa: float = 150e3
+    travel_min_m: float = -2e-3
+    travel_max_m: float = 20.8e-3
+
+    def __post_init__(self) -> None:
+        check.positive("mass_kg", self.mass_kg)
+        check.positive("stiffness_n_per_m", self.stiffness_n_per_m)
+        check.non_negative("hardening_n_per_m3", self.hardening_n_per_m3)
+        check.non_negative("damping_n_s_per_m", self.damping_n_s_per_m)
+        check.positive("area_m2", self.area_m2)
+        check.positive("pressure_lag_s", self.pressure_lag_s)
+        if not self.pressure_min_pa < self.pressure_max_pa:
+            raise ValueError(
+                f"pressure_min_pa ({self.pressure_min_pa}) must be below "
+                f"pressure_max_pa ({self.pressure_max_pa})"
+            )
+        if not self.travel_min_m < self.travel_max_m:
+            raise ValueError(
+                f"travel_min_m ({self.travel_min_m}) must be below travel_max_m ({self.travel_max_m})"
+            )
+
+    def stiffness_at(self, disp_m: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Secant stiffness k(x) = k0 + k2 x² (N/m) of the SDC factorisation."""
+        return self.stiffness_n_per_m + self.hardening_n_per_m3 * disp_m**2
+
+
+def _default_q() -> NDArray[np.float64]:
+    return np.diag([1e5, 10.0])
+
+
+@dataclass(frozen=True)
+class SdreWeights:
+    """Cost J = ½ eᵀ(t_f) F_T e(t_f) + ½∫(eᵀ Q e + R u²) dt on e = [x_r − x, ẋ_r − v].
+
+    Q: (2, 2), units m⁻² and s²/m²; R: (1, 1) in Pa⁻²; F_T: (2, 2) terminal weight (default 5 Q).
+    """
+
+    Q: NDArray[np.float64] = field(default_factory=_default_q)
+    R: NDArray[np.float64] = field(default_factory=lambda: np.array([[1e-9]]))
+    F_T: NDArray[np.float64] | None = None
+    horizon: str = "cycle"
+    receding_horizon_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        Q = check.matrix("Q", self.Q, (2, 2))
+        R = check.matrix("R", self.R, (1, 1))
+        F_T = 5.0 * Q if self.F_T is None else check.matrix("F_T", self.F_T, (2, 2))
+        check.symmetric("Q", Q, definite=False)
+        check.symmetric("R", R, definite=True)
+        check.symmetric("F_T", F_T, definite=False)
+        if self.horizon not in HORIZONS:
+            raise ValueError(f"horizon must be one of {HORIZONS}, got {self.horizon!r}")
+        check.positive("receding_horizon_s", self.receding_horizon_s)
+        object.__setattr__(self, "Q", Q)
+        object.__setattr__(self, "R", R)
+        object.__setattr__(self, "F_T", F_T)
+
+    @property
+    def terminal(self) -> NDArray[np.float64]:
+        """F_T, resolved (never None after construction)."""
+        assert self.F_T is not None
+        return self.F_T
+
+    def scaled(self, position_factor: float) -> SdreWeights:
+        """The same weights with Q[0, 0] (and F_T by default) multiplied by `position_factor`."""
+        Q = self.Q.copy()
+        Q[0, 0] *= position_factor
+        return SdreWeights(Q=Q, R=self.R, horizon=self.horizon,
+                           receding_horizon_s=self.receding_horizon_s)
