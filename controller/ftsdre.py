@@ -29,6 +29,8 @@ scipy's Schur solver in the tests, so no Newton refinement is spent.)
 
 from __future__ import annotations
 
+from typing import TypeVar, cast
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -36,8 +38,18 @@ FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
 
 
-def _t(M: NDArray[np.generic]) -> NDArray[np.generic]:
-    return np.swapaxes(M, -1, -2)
+_NO_SOLUTION = (
+    "the Riccati equation has no stabilising solution: (A, B) is not stabilisable or (A, C) "
+    "has an unobservable mode on or near the imaginary axis"
+)
+
+
+_Array = TypeVar("_Array", FloatArray, ComplexArray)
+
+
+def _t(M: _Array) -> _Array:
+    """Transpose of the last two axes (a stack of matrices)."""
+    return cast(_Array, np.swapaxes(M, -1, -2))
 
 
 class StableBasis:
@@ -58,20 +70,21 @@ class StableBasis:
         # Hamiltonian eigenvalues come in pairs (λ, −λ): exactly n are stable when P_ss exists.
         stable = lam.real < 0.0
         if np.count_nonzero(stable) != stable.size // 2:
-            raise np.linalg.LinAlgError(
-                "the Riccati equation has no stabilising solution: (A, B) is not stabilisable or "
-                "(A, C) has an unobservable mode on or near the imaginary axis"
-            )
+            raise np.linalg.LinAlgError(_NO_SOLUTION)
         batch = A.shape[:-2]
         lam = lam[stable].reshape(*batch, n)
         vec = _t(_t(vec)[stable].reshape(*batch, n, 2 * n))
         U = vec[..., :n, :]
-        U_inv = np.linalg.inv(U)
+        try:
+            U_inv = np.linalg.inv(U)
+        except np.linalg.LinAlgError:  # the stable subspace is not a graph: no P_ss
+            raise np.linalg.LinAlgError(_NO_SOLUTION) from None
         P = (vec[..., n:, :] @ U_inv).real
         self.P_ss: FloatArray = 0.5 * (P + _t(P))
-        self.lam: ComplexArray = lam
-        self.U: ComplexArray = U
-        self.U_inv: ComplexArray = U_inv
+        # eig returns real arrays when every eigenvalue is real; the algebra below is the same.
+        self.lam: ComplexArray = cast(ComplexArray, lam)
+        self.U: ComplexArray = cast(ComplexArray, U)
+        self.U_inv: ComplexArray = cast(ComplexArray, U_inv)
         self.s: ComplexArray = lam[..., :, None] + lam[..., None, :]
 
     def transition(self, tau_s: FloatArray) -> FloatArray:
@@ -84,6 +97,11 @@ class StableBasis:
         E_tilde = G @ R_inv @ _t(G)
         kernel = np.expm1(self.s * tau_s[..., None, None]) / self.s
         return (self.U @ (E_tilde * kernel) @ _t(self.U)).real
+
+    def lyapunov_solution(self, E: FloatArray) -> FloatArray:
+        """D with A_cl D + D A_clᵀ = E, elementwise in the eigenbasis: D̃_ij = Ẽ_ij/(λ_i + λ_j)."""
+        E_tilde = self.U_inv @ E @ _t(self.U_inv)
+        return (self.U @ (E_tilde / self.s) @ _t(self.U)).real
 
     def solve_closed_loop(self, b: FloatArray) -> FloatArray:
         """A_cl⁻¹ b for b of shape (..., n, k)."""
@@ -124,18 +142,31 @@ class FiniteHorizonProblem:
         """
         basis = StableBasis(A, self.E, self.V)
         n = self.n
+        Phi, Y, M = self._riccati_factors(basis, tau_s)
+        w_col = w[..., None]
+        z_col = z[..., None]
+        g_ss = basis.solve_closed_loop_t(basis.P_ss @ w_col - self.CtQ @ z_col)
+        y_p = basis.solve_closed_loop(-(self.E @ g_ss) - w_col)
+        rhs = (self.CtF @ z_col - g_ss) + Y @ (Phi @ y_p - y_p)
+        sol = np.linalg.solve(M, np.concatenate([Y @ Phi, rhs], axis=-1))
+        correction = _t(Phi) @ sol
+        P = basis.P_ss + correction[..., :n]
+        # Symmetric in exact arithmetic; averaging with the transpose removes the rounding.
+        return 0.5 * (P + _t(P)), (g_ss + correction[..., n:])[..., 0], basis
+
+    def _riccati_factors(
+        self, basis: StableBasis, tau_s: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         Phi = basis.transition(tau_s)
         Y = self.S_f - basis.P_ss
-        M = np.eye(n) + Y @ basis.gramian(self.B, self.R_inv, tau_s)
-        w_col = w[..., None]
-        g_ss = basis.solve_closed_loop_t(basis.P_ss @ w_col - self.CtQ @ z[..., None])
-        y_p = -basis.solve_closed_loop(self.E @ g_ss + w_col)
-        rhs = (self.CtF @ z[..., None] - g_ss) + Y @ (Phi @ y_p - y_p)
-        sol = np.linalg.solve(M, np.concatenate([Y @ Phi, rhs], axis=-1))
-        Phi_t = _t(Phi)
-        P = basis.P_ss + Phi_t @ sol[..., :n]
-        g = g_ss + Phi_t @ sol[..., n:]
-        return 0.5 * (P + _t(P)), g[..., 0], basis
+        M = np.eye(self.n) + Y @ basis.gramian(self.B, self.R_inv, tau_s)
+        return Phi, Y, M
+
+    def riccati(self, basis: StableBasis, tau_s: FloatArray) -> FloatArray:
+        """P(τ) alone from a basis, for τ broadcast against the basis's batch shape."""
+        Phi, Y, M = self._riccati_factors(basis, tau_s)
+        P = basis.P_ss + _t(Phi) @ np.linalg.solve(M, Y @ Phi)
+        return 0.5 * (P + _t(P))
 
 
 def finite_horizon_solution(
@@ -165,8 +196,6 @@ def finite_horizon_solution(
     batch = np.broadcast_shapes(A.shape[:-2], B.shape[:-2], z.shape[:-1], w.shape[:-1], tau.shape)
     n = A.shape[-1]
     problem = FiniteHorizonProblem(B, C, Q, R, F_T)
-    E = np.broadcast_to(problem.E, (*batch, n, n))
-    problem.E = E
     P, g, _ = problem.solve(
         np.broadcast_to(A, (*batch, n, n)),
         np.broadcast_to(z, (*batch, z.shape[-1])),

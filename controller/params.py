@@ -41,7 +41,8 @@ class BellowParams:
             )
         if not self.travel_min_m < self.travel_max_m:
             raise ValueError(
-                f"travel_min_m ({self.travel_min_m}) must be below travel_max_m ({self.travel_max_m})"
+                f"travel_min_m ({self.travel_min_m}) must be below "
+                f"travel_max_m ({self.travel_max_m})"
             )
 
     def stiffness_at(self, disp_m: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -90,5 +91,6 @@ class SdreWeights:
         """The same weights with Q[0, 0] (and F_T by default) multiplied by `position_factor`."""
         Q = self.Q.copy()
         Q[0, 0] *= position_factor
-        return SdreWeights(Q=Q, R=self.R, horizon=self.horizon,
-                           receding_horizon_s=self.receding_horizon_s)
+        return SdreWeights(
+            Q=Q, R=self.R, horizon=self.horizon, receding_horizon_s=self.receding_horizon_s
+        )

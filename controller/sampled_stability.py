@@ -9,7 +9,7 @@ one period. With the state z_k = [x, v, p, x_{k−1}, v̂_{k−1}, p̂]_k the li
 
 with Φ_d, Γ_d the exact ZOH of the plant Jacobian, a = e^{−T/τ_p}, α = e^{−T/τ_v}. It is stable
 iff the spectral radius of that 6×6 map is below one. The gain K = R⁻¹ Bᵀ P(τ) varies with the
-time-to-go, so the check covers the travel range and the horizon's range of τ.
+time-to-go, so the check covers the travel range and the sequence of τ the horizon visits.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from controller.ftsdre import FiniteHorizonProblem
+from controller.ftsdre import FiniteHorizonProblem, StableBasis
 from controller.params import BellowParams
-from controller.sdc import C_OUT, input_matrix, jacobian_matrix, state_matrix
+from controller.sdc import input_matrix, jacobian_matrix, state_matrix
 
 FloatArray = NDArray[np.float64]
 
@@ -77,35 +77,66 @@ def sampled_loop_matrices(
     return M
 
 
+def _horizon_taus(horizon: str, dt_s: float, horizon_s: float, max_window_s: float) -> FloatArray:
+    """The times to go the loop visits, in order: one cycle, the run's last window, or τ fixed."""
+    if horizon == "receding":
+        return np.array([horizon_s])
+    window = horizon_s if horizon == "cycle" else min(horizon_s, max_window_s)
+    n = max(1, round(window / dt_s))
+    return np.asarray(window - dt_s * np.arange(n), dtype=np.float64)
+
+
+def _product_radius(M: FloatArray) -> FloatArray:
+    """Per-step spectral radius ρ(M_{N−1} ⋯ M_0)^{1/N} of each chain M: (chains, N, 6, 6)."""
+    n_steps = M.shape[1]
+    prod = np.broadcast_to(np.eye(M.shape[-1]), (M.shape[0], *M.shape[-2:])).copy()
+    log_scale = np.zeros(M.shape[0])
+    for k in range(n_steps):
+        prod = M[:, k] @ prod
+        norm = np.abs(prod).max(axis=(-2, -1))
+        prod /= norm[:, None, None]  # renormalise: a 500 Hz cycle is 5000 factors
+        log_scale += np.log(norm)
+    rho = np.abs(np.linalg.eigvals(prod)).max(axis=-1)
+    with np.errstate(divide="ignore"):
+        return np.asarray(np.exp((np.log(rho) + log_scale) / n_steps), dtype=np.float64)
+
+
 def check_sampled_loop(
     params: BellowParams,
     problem: FiniteHorizonProblem,
     rate_hz: float,
+    horizon: str,
     horizon_s: float,
     *,
     velocity_filter_s: float,
     measured_pressure: bool,
     n_disp: int = 9,
+    max_window_s: float = 10.0,
 ) -> StabilityReport:
-    """Worst spectral radius of the sampled loop over the travel range and τ in (0, horizon]."""
+    """Worst per-step spectral radius of the sampled loop over the travel range.
+
+    The gain follows the time to go, so the loop is periodic (`cycle`), finite (`run`) or
+    constant (`receding`). The criterion is the spectral radius of the product of the one-step
+    maps over the τ sequence the horizon visits (Floquet for the cycle; the run's last
+    `max_window_s`), together with the frozen loop at the steady-state gain P_ss, which is what a
+    long run or cycle spends most of its time on. Freezing the brief high gains near t_f alone
+    would refuse designs that are in fact stable.
+    """
     dt_s = 1.0 / rate_hz
     disp = np.linspace(params.travel_min_m, params.travel_max_m, n_disp)
-    taus = np.array([dt_s, 2 * dt_s, 5 * dt_s, 0.5, 2.0, 1e3])
-    taus = np.unique(np.clip(taus, dt_s, max(horizon_s, dt_s)))
-    d, tau = np.meshgrid(disp, taus, indexing="ij")
-    A = state_matrix(params, d.ravel())
-    zeros2 = np.zeros((d.size, 2))
-    P, _, _ = problem.solve(A, zeros2, np.zeros((d.size, 3)), tau.ravel())
-    K = (problem.R_inv_Bt @ P)[..., 0, :]
-    M = sampled_loop_matrices(params, K, d.ravel(), dt_s, velocity_filter_s, measured_pressure)
-    rho = np.abs(np.linalg.eigvals(M)).max(axis=-1)
+    basis = StableBasis(state_matrix(params, disp), problem.E, problem.V)
+    taus = _horizon_taus(horizon, dt_s, horizon_s, max_window_s)
+    gains_seq = (problem.R_inv_Bt @ problem.riccati(basis, taus[:, None]))[..., 0, :]  # (N, d, 3)
+    gains_ss = (problem.R_inv_Bt @ basis.P_ss)[..., 0, :]  # (d, 3)
+    gains = np.concatenate([gains_ss[None], gains_seq], axis=0)  # (1 + N, d, 3)
+    M = sampled_loop_matrices(params, gains, disp, dt_s, velocity_filter_s, measured_pressure)
+    rho_ss = np.abs(np.linalg.eigvals(M[0])).max(axis=-1)
+    rho_seq = _product_radius(np.swapaxes(M[1:], 0, 1))
+    rho = np.maximum(rho_ss, rho_seq)
     worst = int(np.argmax(rho))
     return StabilityReport(
         spectral_radius=float(rho[worst]),
-        worst_disp_m=float(d.ravel()[worst]),
-        worst_tau_s=float(tau.ravel()[worst]),
+        worst_disp_m=float(disp[worst]),
+        worst_tau_s=float("inf") if rho_ss[worst] >= rho_seq[worst] else float(taus[0]),
         rate_hz=rate_hz,
     )
-
-
-__all__ = ["C_OUT", "StabilityReport", "check_sampled_loop", "sampled_loop_matrices"]

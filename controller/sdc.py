@@ -58,9 +58,6 @@ def derivative(
     """Ẋ = A(X) X + B u + B_d F for states X of shape (n, 3); returns shape (n, 3)."""
     x, v, p = X[..., 0], X[..., 1], X[..., 2]
     acc = (
-        params.area_m2 * p
-        - params.damping_n_s_per_m * v
-        - params.stiffness_at(x) * x
-        - force_n
+        params.area_m2 * p - params.damping_n_s_per_m * v - params.stiffness_at(x) * x - force_n
     ) / params.mass_kg
     return np.stack([v, acc, (u_pa - p) / params.pressure_lag_s], axis=-1)

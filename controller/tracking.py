@@ -12,6 +12,7 @@ and hold u until the next step.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,6 +25,7 @@ from controller.sdc import C_OUT, disturbance_matrix, input_matrix, state_matrix
 from controller.validation import non_negative, positive
 
 FloatArray = NDArray[np.float64]
+Solver = Callable[[FloatArray, FloatArray, FloatArray, FloatArray], tuple[FloatArray, FloatArray]]
 
 
 class UnstableDesignError(ValueError):
@@ -67,12 +69,21 @@ class ControllerConfig:
 class FtSdreController:
     """Finite-time SDRE tracking of z = [x_r, ẋ_r] for every bellow; refuses unstable designs."""
 
-    def __init__(self, config: ControllerConfig, *, check_stability: bool = True) -> None:
+    def __init__(
+        self,
+        config: ControllerConfig,
+        *,
+        check_stability: bool = True,
+        solver: Solver | None = None,
+    ) -> None:
+        """solver(A, z, w, τ) -> (P, g) replaces the batched closed form (benchmark baselines)."""
         self.config = config
         w = config.weights
         self._bellow = config.bellow
-        self._problem = FiniteHorizonProblem(input_matrix(config.bellow), C_OUT, w.Q, w.R,
-                                             w.terminal)
+        self._problem = FiniteHorizonProblem(
+            input_matrix(config.bellow), C_OUT, w.Q, w.R, w.terminal
+        )
+        self._solver: Solver = solver or self._batched
         self._B_d = disturbance_matrix(config.bellow)[:, 0]
         self._p_decay = math.exp(-config.dt_s / config.bellow.pressure_lag_s)
         tau_v = config.velocity_filter_s
@@ -85,24 +96,44 @@ class FtSdreController:
     def _check(self) -> StabilityReport:
         cfg = self.config
         report = check_sampled_loop(
-            cfg.bellow, self._problem, cfg.rate_hz, cfg.horizon_s,
+            cfg.bellow,
+            self._problem,
+            cfg.rate_hz,
+            cfg.weights.horizon,
+            cfg.horizon_s,
             velocity_filter_s=cfg.velocity_filter_s,
             measured_pressure=cfg.use_measured_pressure,
         )
         if not report.stable:
             raise UnstableDesignError(
                 f"the sampled loop is unstable at {cfg.rate_hz:g} Hz: spectral radius "
-                f"{report.spectral_radius:.3g} > 1 at x = {report.worst_disp_m * 1e3:.1f} mm, "
-                f"τ = {report.worst_tau_s:.3g} s with Q = diag({cfg.weights.Q[0, 0]:.3g}, "
+                f"{report.spectral_radius:.3g} > 1 per step at "
+                f"x = {report.worst_disp_m * 1e3:.1f} mm "
+                f"with Q = diag({cfg.weights.Q[0, 0]:.3g}, "
                 f"{cfg.weights.Q[1, 1]:.3g}), R = {cfg.weights.R[0, 0]:.3g}; the gains are too "
                 "high for this sampling period: lower the position weight Q[0,0], raise R, "
                 "or raise the control rate"
             )
         return report
 
+    def _batched(
+        self, A: FloatArray, z: FloatArray, w: FloatArray, tau: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        P, g, _ = self._problem.solve(A, z, w, tau)
+        return P, g
+
     def reset(self) -> None:
         """Forget the estimator state (start of a run)."""
         n = self.config.n_bellows
+        b = self._bellow
+        # Work arrays of the step, filled in place (the solver never keeps references to them).
+        self._A = state_matrix(b, np.zeros(n))
+        self._minus_k0_over_m = -b.stiffness_n_per_m / b.mass_kg
+        self._k2_over_m = b.hardening_n_per_m3 / b.mass_kg
+        self._X = np.zeros((n, 3, 1))
+        self._z = np.zeros((n, 2))
+        self._w = np.zeros((n, 3))
+        self._tau = np.zeros(n)
         self._x_prev: FloatArray | None = None
         self._v_hat = np.zeros(n)
         self._p_hat = np.zeros(n)
@@ -151,14 +182,15 @@ class FtSdreController:
     ) -> FloatArray:
         """One control step for every bellow; returns the saturated pressure command u (Pa)."""
         v_hat, p_hat = self.estimate(disp_m, pressure_pa)
-        X = np.stack([disp_m, v_hat, p_hat], axis=-1)
-        A = state_matrix(self._bellow, disp_m)
-        z = np.stack([ref_m, ref_vel_m_s], axis=-1)
-        w = force_n[:, None] * self._B_d
-        tau = np.full(disp_m.shape, self.time_to_go(t_s))
-        P, g, _ = self._problem.solve(A, z, w, tau)
-        gain_rows = self._problem.R_inv_Bt  # (1, 3)
-        u = -(gain_rows @ (P @ X[..., None] - g[..., None]))[..., 0, 0]
+        X, A, z, w = self._X, self._A, self._z, self._w
+        X[:, 0, 0], X[:, 1, 0], X[:, 2, 0] = disp_m, v_hat, p_hat
+        # A(X) differs between bellows only in the spring entry −k(x)/m.
+        A[:, 1, 0] = self._minus_k0_over_m - self._k2_over_m * disp_m * disp_m
+        z[:, 0], z[:, 1] = ref_m, ref_vel_m_s
+        w[:, 1] = self._B_d[1] * force_n
+        self._tau.fill(self.time_to_go(t_s))
+        P, g = self._solver(A, z, w, self._tau)
+        u = (self._problem.R_inv_Bt @ (g[..., None] - P @ X))[:, 0, 0]
         b = self._bellow
         self.u_pa = np.clip(u, b.pressure_min_pa, b.pressure_max_pa)
         # The model pressure estimate advances with the command now held for one period.

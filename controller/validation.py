@@ -39,4 +39,6 @@ def symmetric(name: str, value: NDArray[np.float64], *, definite: bool) -> None:
     if definite and eig_min <= 0:
         raise ValueError(f"{name} must be positive definite (smallest eigenvalue {eig_min:.3g})")
     if not definite and eig_min < -1e-12 * scale:
-        raise ValueError(f"{name} must be positive semi-definite (smallest eigenvalue {eig_min:.3g})")
+        raise ValueError(
+            f"{name} must be positive semi-definite (smallest eigenvalue {eig_min:.3g})"
+        )

@@ -9,7 +9,8 @@ caller's business (the simulated rig does not sleep; a serial rig waits in `adva
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -61,7 +62,37 @@ class LoopSettings:
 
     @property
     def n_steps(self) -> int:
-        return int(round(self.duration_s * self.rate_hz))
+        return round(self.duration_s * self.rate_hz)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready resolved settings (SI units, as stored with every run)."""
+        g, w = self.gains, self.weights
+        return {
+            "rate_hz": self.rate_hz,
+            "duration_s": self.duration_s,
+            "trajectory": self.trajectory.to_dict(),
+            "admittance_enabled": self.admittance_enabled,
+            "admittance": {
+                "mass_kg": g.mass_kg,
+                "damping_n_s_per_m": g.damping_n_s_per_m,
+                "stiffness_n_per_m": g.stiffness_n_per_m,
+                "force_setpoint_n": g.force_setpoint_n,
+                "dead_zone": g.dead_zone,
+                "omega_rad_s": g.omega_rad_s,
+                "zeta": g.zeta,
+            },
+            "gain_ramp_s": self.gain_ramp_s,
+            "weights": {
+                "Q": w.Q.tolist(),
+                "R": w.R.tolist(),
+                "F_T": w.terminal.tolist(),
+                "horizon": w.horizon,
+                "receding_horizon_s": w.receding_horizon_s,
+            },
+            "bellow": asdict(self.bellow),
+            "velocity_filter_s": self.velocity_filter_s,
+            "force_limit_n": self.force_limit_n,
+        }
 
     def controller_config(self, measured_pressure: bool) -> ControllerConfig:
         return ControllerConfig(
@@ -141,14 +172,21 @@ class ClosedLoop:
             x_r, v_r = self.admittance.step(reading.force_n, x_d, v_d)
         else:
             x_r, v_r = x_d, v_d
-        u = self.controller.step(t, reading.disp_m, reading.force_n, x_r, v_r,
-                                 reading.pressure_pa)
+        u = self.controller.step(t, reading.disp_m, reading.force_n, x_r, v_r, reading.pressure_pa)
         self.rig.command(u)
         self.rig.advance(self.settings.dt_s)
         self.steps_done += 1
         pressure = reading.pressure_pa if reading.pressure_pa is not None else self.controller.p_hat
-        return Sample(t, x_d, x_r, reading.disp_m, self.controller.v_hat.copy(), reading.force_n,
-                      u.copy(), np.array(pressure, dtype=float))
+        return Sample(
+            t,
+            x_d,
+            x_r,
+            reading.disp_m,
+            self.controller.v_hat.copy(),
+            reading.force_n,
+            u.copy(),
+            np.array(pressure, dtype=float),
+        )
 
     def _check_force(self, force_n: FloatArray) -> None:
         limit = self.settings.force_limit_n

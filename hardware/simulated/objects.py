@@ -33,7 +33,8 @@ PAD_AREA_M2 = math.pi * (6.5e-3 / 2) ** 2
 class ContactObject(Protocol):
     """Anything that returns contact forces for the five bellows."""
 
-    name: str
+    @property
+    def name(self) -> str: ...
 
     def force(self, disp_m: FloatArray, vel_m_s: FloatArray) -> FloatArray: ...
 
@@ -89,7 +90,7 @@ class Balloon:
 
     radius_m: float = 34.3e-3 / 2
     inflation_pa: float = 1.6e3
-    compliance_v0_per_p0: float = 10.0
+    compliance_v0_per_p0: float = 6.0
     hysteresis: float = 0.15
     name: str = "balloon"
 

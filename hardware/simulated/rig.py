@@ -4,12 +4,14 @@ Deterministic: a seed, an explicit substep (≤ 1 ms) and no sleeping. Per subst
 integrates, with the command u held over the control period,
 
     p ← p* + (p − p*) e^{−h/τ_p,i}                      (p* = u, or a solenoid line)
-    [x, v] ← Φ_i [x, v] + Γ_i a,   a = (A_b,i p − k2,i x³ − F(x, ẋ) − F_fric)/m_i
+    [x, v, p] ← exact ZOH over h of  m ẍ = A_b p − k0 x − c ẋ + f,  ṗ = (p* − p)/τ_p
+                with p* (the command, or a solenoid line) and f = −k2 x³ − F(x, ẋ) − F_fric held
 
-where Φ_i, Γ_i are the exact ZOH of the linear part ẍ = −(k0,i x + c_i ẋ)/m_i + a. The stiff
-linear spring, damper and lag are thus exact; only the hardening, contact and friction forces are
-held over the 1 ms substep. Each bellow's parameters are the design values perturbed by a few per
-cent, so a controller is never tested only on the exact model it was designed with.
+so the stiff linear spring, damper and pressure lag are exact; only the hardening, contact and
+friction forces are held over the 1 ms substep. Each bellow's parameters are the design values
+perturbed by a few per cent, so a controller is never tested only on the exact model it was
+designed with. The actuator effects (valves, friction, latency; EFFECTS.md) are off by default and
+run in a separate substep loop, so the default path pays nothing for them.
 """
 
 from __future__ import annotations
@@ -20,16 +22,25 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg
+from numpy.typing import NDArray
 
 from controller.params import BellowParams
 from hardware.rig import N_BELLOWS, FloatArray, Reading, RigInfo
 from hardware.simulated.actuator import SolenoidBank, ValveOptions
-from hardware.simulated.objects import ContactObject, make_object
+from hardware.simulated.friction import Friction
+from hardware.simulated.objects import ContactObject, NoObject, make_object
 
 
 @dataclass(frozen=True)
 class SimulationOptions:
-    """Non-idealities of the simulated rig. Set `ideal()` for the exact design model."""
+    """Non-idealities of the simulated rig. Set `ideal()` for the exact design model.
+
+    The actuator effects (hardware/simulated/EFFECTS.md) are all off by default: `valve` (on/off
+    solenoid valves instead of proportional regulators), `coulomb_n`/`stiction_n` (tip friction,
+    hardware/simulated/friction.py), `command_latency_s` (a new command reaches the valves that
+    long after the reading it was computed from, within the period) and `delay_steps` (readings
+    k control periods old).
+    """
 
     substep_s: float = 1e-3
     perturbation: float = 0.03
@@ -44,6 +55,7 @@ class SimulationOptions:
     valve: ValveOptions = field(default_factory=ValveOptions)
     coulomb_n: float = 0.0
     stiction_n: float = 0.0
+    command_latency_s: float = 0.0
     travel_min_m: float = -3e-3
     travel_max_m: float = 31.5e-3
 
@@ -54,14 +66,36 @@ class SimulationOptions:
             raise ValueError(f"perturbation must be in [0, 0.5), got {self.perturbation}")
         if self.delay_steps < 0:
             raise ValueError(f"delay_steps must be >= 0, got {self.delay_steps}")
-        if self.stiction_n < self.coulomb_n or self.coulomb_n < 0:
-            raise ValueError("need 0 <= coulomb_n <= stiction_n")
+        if self.command_latency_s < 0:
+            raise ValueError(f"command_latency_s must be >= 0, got {self.command_latency_s}")
+        if not 0 <= self.coulomb_n <= self.stiction_n:
+            raise ValueError(
+                f"need 0 <= coulomb_n <= stiction_n, got coulomb_n {self.coulomb_n}, "
+                f"stiction_n {self.stiction_n}"
+            )
+
+    @property
+    def friction(self) -> Friction:
+        return Friction(coulomb_n=self.coulomb_n, stiction_n=self.stiction_n)
+
+    @property
+    def effects_on(self) -> bool:
+        """True when any actuator effect needs the slower effects integrator."""
+        return self.valve.switched or self.stiction_n > 0 or self.command_latency_s > 0
 
     def ideal(self) -> SimulationOptions:
         """The same options with no perturbation, noise, quantisation or delay."""
-        return replace(self, perturbation=0.0, disp_noise_m=0.0, force_noise_n=0.0,
-                       pressure_noise_pa=0.0, disp_lsb_m=0.0, force_lsb_n=0.0,
-                       pressure_lsb_pa=0.0, delay_steps=0)
+        return replace(
+            self,
+            perturbation=0.0,
+            disp_noise_m=0.0,
+            force_noise_n=0.0,
+            pressure_noise_pa=0.0,
+            disp_lsb_m=0.0,
+            force_lsb_n=0.0,
+            pressure_lsb_pa=0.0,
+            delay_steps=0,
+        )
 
 
 def _perturbed(values: float, rng: np.random.Generator, spread: float) -> FloatArray:
@@ -95,13 +129,12 @@ class SimulatedRig:
         self.damping_n_s_per_m = _perturbed(d.damping_n_s_per_m, self._rng, spread)
         self.area_m2 = _perturbed(d.area_m2, self._rng, spread)
         self.pressure_lag_s = _perturbed(d.pressure_lag_s, self._rng, spread)
-        self._valves = SolenoidBank(self.options.valve, N_BELLOWS, d.pressure_min_pa,
-                                    d.pressure_max_pa)
-        self._zoh_cache: dict[float, tuple[FloatArray, ...]] = {}
+        self._valves = SolenoidBank(
+            self.options.valve, N_BELLOWS, d.pressure_min_pa, d.pressure_max_pa
+        )
+        self._zoh_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
         self.t_s = 0.0
-        self.disp_m = np.zeros(N_BELLOWS)
-        self.vel_m_s = np.zeros(N_BELLOWS)
-        self.pressure_pa = np.zeros(N_BELLOWS)
+        self._Z = np.zeros((N_BELLOWS, 5))  # [x, v, p, x³, F] per bellow
         self.force_n = np.zeros(N_BELLOWS)
         self._u_pa = np.zeros(N_BELLOWS)
         self._readings: deque[Reading] = deque(maxlen=self.options.delay_steps + 1)
@@ -110,20 +143,23 @@ class SimulatedRig:
 
     @property
     def info(self) -> RigInfo:
-        return RigInfo(kind="simulated", n_bellows=N_BELLOWS, firmware_version="sim",
-                       port=self.object.name)
+        return RigInfo(
+            kind="simulated", n_bellows=N_BELLOWS, firmware_version="sim", port=self.object.name
+        )
 
     def read(self) -> Reading:
         return self._readings[0]
 
     def command(self, pressure_pa: FloatArray) -> None:
         d = self.design
-        self._u_pa = np.clip(np.asarray(pressure_pa, dtype=float), d.pressure_min_pa,
-                             d.pressure_max_pa)
+        self._u_pa = np.clip(
+            np.asarray(pressure_pa, dtype=float), d.pressure_min_pa, d.pressure_max_pa
+        )
 
     def vent(self) -> None:
+        """Open every chamber to atmosphere: command and chamber pressure drop to zero now."""
         self._u_pa = np.zeros(N_BELLOWS)
-        self.pressure_pa = np.zeros(N_BELLOWS)
+        self._Z[:, 2] = 0.0
 
     def close(self) -> None:
         if not self._closed:
@@ -131,80 +167,164 @@ class SimulatedRig:
             self._closed = True
 
     def advance(self, dt_s: float) -> None:
-        """Integrate the plant over dt_s in substeps of at most `options.substep_s`."""
+        """Integrate the plant over dt_s in substeps of at most `options.substep_s`.
+
+        The state lives in Z = [x, v, p, x³, F] per bellow so that one batched (3 × 5) matmul
+        advances every bellow per substep; x³ and F are refreshed before each substep.
+        """
         n_sub = max(1, math.ceil(dt_s / self.options.substep_s - 1e-9))
         h = dt_s / n_sub
-        phi00, phi01, phi10, phi11, g0, g1, p_decay = self._zoh(h)
-        x, v, p, u = self.disp_m, self.vel_m_s, self.pressure_pa, self._u_pa
-        k2, area, mass = self.hardening_n_per_m3, self.area_m2, self.mass_kg
-        solenoid = self.options.valve.model == "solenoid"
-        friction = self.options.stiction_n > 0
-        obj = self.object
-        lo, hi = self.options.travel_min_m, self.options.travel_max_m
-        force = self.force_n
+        if self.options.effects_on:
+            self.force_n = self._advance_effects(n_sub, h)
+            self._end_stops(self._Z)
+            self.t_s += dt_s
+            self._readings.append(self._sense())
+            return
+        M, G_u = self._zoh(h)
+        Z = self._Z
+        drive = G_u * self._u_pa[:, None]
+        touching = not isinstance(self.object, NoObject)
+        contact = self.force_n
         for _ in range(n_sub):
-            target = self._valves.target(u, p, h) if solenoid else u
-            p = target + (p - target) * p_decay
-            force = obj.force(x, v)
-            net = area * p - k2 * x**3 - force
-            if friction:
-                net, stuck = self._friction(net, x, v)
-            acc = net / mass
-            x_new = phi00 * x + phi01 * v + g0 * acc
-            v = phi10 * x + phi11 * v + g1 * acc
-            x = np.where(stuck, x, x_new) if friction else x_new
-            if friction:
-                v = np.where(stuck, 0.0, v)
-            if x.min() < lo or x.max() > hi:
-                stopped = (x < lo) | (x > hi)
-                x = np.clip(x, lo, hi)
-                v = np.where(stopped, 0.0, v)
-        self.disp_m, self.vel_m_s, self.pressure_pa, self.force_n = x, v, p, force
+            x = Z[:, 0]
+            np.multiply(x, x * x, out=Z[:, 3])
+            if touching:
+                contact = self.object.force(x, Z[:, 1])
+                Z[:, 4] = contact
+            Z[:, :3] = (M @ Z[:, :, None])[:, :, 0] + drive
+        self._end_stops(Z)
+        self.force_n = contact
         self.t_s += dt_s
         self._readings.append(self._sense())
 
-    def _friction(
-        self, net_n: FloatArray, disp_m: FloatArray, vel_m_s: FloatArray
-    ) -> tuple[FloatArray, FloatArray]:
-        """Coulomb friction with stiction on the tip; returns (net force, stuck mask).
+    def _advance_effects(self, n_sub: int, h_s: float) -> FloatArray:
+        """The substep loop with the actuator effects of EFFECTS.md; returns the contact force.
 
-        A tip at rest stays put while the total force on it (including the linear spring and
-        damper that the exact ZOH carries) is within the stiction force F_s; moving or breaking
-        away, it feels the kinetic friction F_c against its motion.
+        The new command reaches the valves `command_latency_s` into the period (rounded to a
+        substep, at most the last one; the old command acts until then). The chamber relaxes to
+        the valve target p* (the command, or a line, or itself when a solenoid holds) with the
+        regulator lag τ_p, or with the open-valve flow lag τ_f for the on/off valve models.
         """
         o = self.options
-        total = net_n - self.stiffness_n_per_m * disp_m - self.damping_n_s_per_m * vel_m_s
-        sliding = np.abs(vel_m_s) > 1e-4
-        stuck = ~sliding & (np.abs(total) <= o.stiction_n)
-        direction = np.where(sliding, np.sign(vel_m_s), np.sign(total))
-        return net_n - o.coulomb_n * direction, stuck
+        bank = self._valves
+        M, G = self._flow_zoh(h_s) if o.valve.switched else self._zoh(h_s)
+        friction = o.friction
+        arrive = min(n_sub - 1, round(o.command_latency_s / h_s))
+        touching = not isinstance(self.object, NoObject)
+        Z = self._Z
+        contact = np.zeros(N_BELLOWS) if not touching else self.force_n
+        for k in range(n_sub):
+            if k == arrive:
+                bank.new_command(self._u_pa, Z[:, 2], n_sub * h_s)
+            x = Z[:, 0]
+            np.multiply(x, x * x, out=Z[:, 3])
+            if touching:
+                contact = self.object.force(x, Z[:, 1])
+            Z[:, 4] = contact
+            target = bank.target(Z[:, 2], h_s) if o.valve.switched else bank.applied_pa
+            if friction.enabled:
+                stuck = self._add_friction(Z, friction)
+                x_before, v_before = Z[:, 0].copy(), Z[:, 1].copy()
+            Z[:, :3] = (M @ Z[:, :, None])[:, :, 0] + G * target[:, None]
+            if friction.enabled:
+                Friction.settle(Z[:, 0], Z[:, 1], x_before, v_before, stuck)
+        return contact
 
-    def _zoh(self, h_s: float) -> tuple[FloatArray, ...]:
-        """Exact ZOH of ẍ = −(k0 x + c ẋ)/m + a over h_s, per bellow, plus the pressure decay."""
+    def _flow_zoh(self, h_s: float) -> tuple[FloatArray, FloatArray]:
+        """`_zoh` with the open-valve flow lag τ_f,i in place of τ_p,i (the same per-bellow
+        perturbation: τ_f,i = τ_f · τ_p,i / τ_p), cached in the valve bank."""
+        cached = self._valves.zoh_cache.get(h_s)
+        if cached is not None:
+            return cached
+        regulator_lag_s = self.pressure_lag_s
+        self.pressure_lag_s = regulator_lag_s * (
+            self.options.valve.flow_lag_s / self.design.pressure_lag_s
+        )
+        saved, self._zoh_cache = self._zoh_cache, {}
+        try:
+            maps = self._zoh(h_s)
+        finally:
+            self.pressure_lag_s, self._zoh_cache = regulator_lag_s, saved
+        self._valves.zoh_cache[h_s] = maps
+        return maps
+
+    @property
+    def disp_m(self) -> FloatArray:
+        return self._Z[:, 0].copy()
+
+    @property
+    def vel_m_s(self) -> FloatArray:
+        return self._Z[:, 1].copy()
+
+    @property
+    def pressure_pa(self) -> FloatArray:
+        return self._Z[:, 2].copy()
+
+    def _end_stops(self, Z: FloatArray) -> None:
+        """Hard stops of the tip travel, checked once per control period: a tip past a stop is
+        put back on it at rest (an inelastic stop; normal runs never reach them)."""
+        lo, hi = self.options.travel_min_m, self.options.travel_max_m
+        x = Z[:, 0]
+        if x.min() < lo or x.max() > hi:
+            stopped = (x < lo) | (x > hi)
+            Z[:, 0] = np.clip(x, lo, hi)
+            Z[:, 1] = np.where(stopped, 0.0, Z[:, 1])
+
+    def _add_friction(self, Z: FloatArray, friction: Friction) -> NDArray[np.bool_]:
+        """Tip friction (friction.py) added to the force column of Z; returns the stuck mask.
+
+        F_net is every other force on the tip: A_b p − k0 x − c ẋ − k2 x³ − F.
+        """
+        x, v, p = Z[:, 0], Z[:, 1], Z[:, 2]
+        net = (
+            self.area_m2 * p
+            - self.stiffness_n_per_m * x
+            - self.damping_n_s_per_m * v
+            - self.hardening_n_per_m3 * Z[:, 3]
+            - Z[:, 4]
+        )
+        force, stuck = friction.force(v, net)
+        Z[:, 4] += force
+        return stuck
+
+    def _zoh(self, h_s: float) -> tuple[FloatArray, FloatArray]:
+        """Per bellow, the substep map [x, v, p]⁺ = M [x, v, p, x³, F] + G_u p*.
+
+        Exact ZOH over h_s of the linear part ẍ = (A_b p − k0 x − c ẋ + f)/m, ṗ = (p* − p)/τ_p
+        with the nonlinear force f = −k2 x³ − F held: M is (5, 3, 5), G_u is (5, 3).
+        """
         cached = self._zoh_cache.get(h_s)
         if cached is not None:
             return cached
-        phi = np.zeros((N_BELLOWS, 2, 2))
-        gamma = np.zeros((N_BELLOWS, 2))
+        M = np.zeros((N_BELLOWS, 3, 5))
+        G_u = np.zeros((N_BELLOWS, 3))
         for i in range(N_BELLOWS):
-            aug = np.zeros((3, 3))
+            m, tau = self.mass_kg[i], self.pressure_lag_s[i]
+            aug = np.zeros((5, 5))  # states x, v, p; held inputs p*, f
             aug[0, 1] = 1.0
-            aug[1, 0] = -self.stiffness_n_per_m[i] / self.mass_kg[i]
-            aug[1, 1] = -self.damping_n_s_per_m[i] / self.mass_kg[i]
-            aug[1, 2] = 1.0
+            aug[1, :3] = [
+                -self.stiffness_n_per_m[i] / m,
+                -self.damping_n_s_per_m[i] / m,
+                self.area_m2[i] / m,
+            ]
+            aug[1, 4] = 1.0 / m
+            aug[2, 2] = -1.0 / tau
+            aug[2, 3] = 1.0 / tau
             zoh = scipy.linalg.expm(aug * h_s)
-            phi[i], gamma[i] = zoh[:2, :2], zoh[:2, 2]
-        p_decay = np.exp(-h_s / self.pressure_lag_s)
-        out = (phi[:, 0, 0], phi[:, 0, 1], phi[:, 1, 0], phi[:, 1, 1], gamma[:, 0], gamma[:, 1],
-               p_decay)
-        self._zoh_cache[h_s] = out
-        return out
+            M[i, :, :3] = zoh[:3, :3]
+            M[i, :, 3] = -self.hardening_n_per_m3[i] * zoh[:3, 4]
+            M[i, :, 4] = -zoh[:3, 4]
+            G_u[i] = zoh[:3, 3]
+        self._zoh_cache[h_s] = (M, G_u)
+        return M, G_u
 
     def _sense(self) -> Reading:
-        o, rng = self.options, self._rng
-        disp = self.disp_m + o.disp_noise_m * rng.standard_normal(N_BELLOWS)
-        force = self.force_n + o.force_noise_n * rng.standard_normal(N_BELLOWS)
-        press = self.pressure_pa + o.pressure_noise_pa * rng.standard_normal(N_BELLOWS)
+        o = self.options
+        noise = self._rng.standard_normal((3, N_BELLOWS))
+        Z = self._Z
+        disp = Z[:, 0] + o.disp_noise_m * noise[0]
+        force = self.force_n + o.force_noise_n * noise[1]
+        press = Z[:, 2] + o.pressure_noise_pa * noise[2]
         return Reading(
             t_s=self.t_s,
             disp_m=_quantise(disp, o.disp_lsb_m),

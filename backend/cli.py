@@ -1,0 +1,44 @@
+"""The `antrum` command: simulate, emulator, serve."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from backend import simulate_cli
+from hardware.errors import RigError
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="antrum", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    sim = sub.add_parser("simulate", help="closed-loop run(s) on the simulated or serial rig")
+    simulate_cli.add_arguments(sim)
+    sub.add_parser("emulator", help="start the firmware emulator on a pty; prints its path")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args, rest = _parser().parse_known_args(argv)
+    try:
+        if args.command == "simulate":
+            if rest:
+                raise SystemExit(f"antrum simulate: unrecognised arguments: {' '.join(rest)}")
+            return simulate_cli.run(args)
+        if args.command == "emulator":
+            from hardware.serial.emulator import emulator_main
+
+            return emulator_main(rest)
+    except RigError as exc:
+        print(f"antrum: rig error: {exc}", file=sys.stderr)
+        return 3
+    except ValueError as exc:
+        print(f"antrum: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

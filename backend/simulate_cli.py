@@ -1,0 +1,322 @@
+"""`antrum simulate`: a closed-loop run (or the paper's comparison) printed as a table or JSON."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, TextIO
+
+from controller.admittance import AdmittanceGains
+from controller.metrics import METRIC_NAMES
+from controller.paper import PAPER_RESULTS
+from controller.trajectory import custom, preset
+from hardware.closed_loop import SAMPLE_FIELDS, LoopSettings
+from hardware.experiment import RunResult, change_pct, run_experiment
+from hardware.rig import Rig
+from hardware.simulated.actuator import VALVE_MODELS, ValveOptions
+from hardware.simulated.objects import OBJECT_NAMES
+from hardware.simulated.rig import SimulatedRig, SimulationOptions
+
+#: How each metric is shown in the table: label, SI-to-display factor, unit.
+DISPLAY = {
+    "mean_force_n": ("mean force", 1.0, "N"),
+    "rms_force_n": ("RMS force", 1.0, "N"),
+    "peak_force_n": ("peak force", 1.0, "N"),
+    "time_above_s": ("time above threshold", 1.0, "s"),
+    "cycle_freq_hz": ("force cycle frequency", 1.0, "Hz"),
+    "tracking_rms_m": ("tracking RMS vs x_d", 1e3, "mm"),
+    "tracking_max_m": ("tracking max vs x_d", 1e3, "mm"),
+    "tracking_rms_xr_m": ("tracking RMS vs x_r", 1e3, "mm"),
+    "tracking_max_xr_m": ("tracking max vs x_r", 1e3, "mm"),
+}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--object", choices=OBJECT_NAMES, default="gelatin-round")
+    p.add_argument("--mode", choices=("fasting", "postprandial", "custom"), default="custom")
+    p.add_argument("--admittance", choices=("on", "off", "compare"), default="compare")
+    p.add_argument("--duration-s", type=float, default=60.0)
+    p.add_argument("--rate-hz", type=float, default=18.0)
+    p.add_argument(
+        "--amplitude-mm", type=float, default=None, help="custom mode stroke (default 20.8 mm)"
+    )
+    p.add_argument(
+        "--frequency-hz", type=float, default=None, help="custom mode frequency (default 0.1 Hz)"
+    )
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument(
+        "--ideal",
+        action="store_true",
+        help="no parameter perturbation, noise, quantisation or delay",
+    )
+    p.add_argument("--delay-steps", type=int, default=0, help="sensor transport delay (periods)")
+    p.add_argument(
+        "--valve",
+        choices=VALVE_MODELS,
+        default="proportional",
+        help="valve path (hardware/simulated/EFFECTS.md); default proportional",
+    )
+    p.add_argument(
+        "--valve-flow-lag-ms",
+        type=float,
+        default=50.0,
+        help="solenoid/pwm: fill/exhaust time constant of an open valve",
+    )
+    p.add_argument("--valve-band-kpa", type=float, default=3.0, help="solenoid hold band")
+    p.add_argument(
+        "--valve-clock-ms",
+        type=float,
+        default=None,
+        help="solenoid switching clock (default: once per control period)",
+    )
+    p.add_argument(
+        "--supply-kpa",
+        type=float,
+        default=None,
+        help="solenoid/pwm pressure line (default: the rig's upper limit)",
+    )
+    p.add_argument(
+        "--vacuum-kpa",
+        type=float,
+        default=None,
+        help="solenoid/pwm vacuum line (default: the rig's lower limit)",
+    )
+    p.add_argument("--min-pulse-ms", type=float, default=0.0, help="pwm shortest valve pulse")
+    p.add_argument("--stiction-n", type=float, default=0.0, help="tip breakaway friction F_s")
+    p.add_argument("--coulomb-n", type=float, default=0.0, help="tip kinetic friction F_c")
+    p.add_argument(
+        "--latency-ms",
+        type=float,
+        default=0.0,
+        help="command latency within the period (reading to valves)",
+    )
+    p.add_argument(
+        "--threshold-n",
+        type=float,
+        default=None,
+        help="force threshold (default: half the peak mean force of the first run)",
+    )
+    p.add_argument(
+        "--stiffness-n-per-m",
+        type=float,
+        default=None,
+        help="admittance stiffness K_a (default 1000)",
+    )
+    p.add_argument("--rig", choices=("sim", "serial"), default="sim")
+    p.add_argument("--port", default=None, help="serial port or pyserial URL for --rig serial")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--csv", type=Path, default=None, help="write every sample to this CSV")
+
+
+def build_settings(args: argparse.Namespace) -> LoopSettings:
+    if args.mode == "custom":
+        amp = 20.8e-3 if args.amplitude_mm is None else args.amplitude_mm * 1e-3
+        freq = 0.1 if args.frequency_hz is None else args.frequency_hz
+        trajectory = custom(amplitude_m=amp, frequency_hz=freq)
+    else:
+        trajectory = preset(args.mode)
+    gains = AdmittanceGains()
+    if args.stiffness_n_per_m is not None:
+        gains = replace(gains, stiffness_n_per_m=args.stiffness_n_per_m)
+    return LoopSettings(
+        rate_hz=args.rate_hz, duration_s=args.duration_s, trajectory=trajectory, gains=gains
+    )
+
+
+def rig_factory(args: argparse.Namespace) -> Callable[[], Rig]:
+    if args.rig == "serial":
+        if not args.port:
+            raise ValueError("--rig serial needs --port PORT")
+        from hardware.serial.rig import SerialRig
+
+        return lambda: SerialRig(args.port)
+    kpa = lambda v: None if v is None else v * 1e3  # noqa: E731
+    valve = ValveOptions(
+        model=args.valve,
+        band_pa=args.valve_band_kpa * 1e3,
+        switch_period_s=None if args.valve_clock_ms is None else args.valve_clock_ms * 1e-3,
+        flow_lag_s=args.valve_flow_lag_ms * 1e-3,
+        supply_pa=kpa(args.supply_kpa),
+        vacuum_pa=kpa(args.vacuum_kpa),
+        min_pulse_s=args.min_pulse_ms * 1e-3,
+    )
+    options = SimulationOptions(
+        delay_steps=args.delay_steps,
+        valve=valve,
+        stiction_n=args.stiction_n,
+        coulomb_n=args.coulomb_n,
+        command_latency_s=args.latency_ms * 1e-3,
+    )
+    if args.ideal:
+        options = options.ideal()
+    return lambda: SimulatedRig(args.object, seed=args.seed, options=options)
+
+
+def _config(args: argparse.Namespace, result: RunResult) -> dict[str, Any]:
+    cfg = result.settings.to_dict()
+    cfg.update(
+        rig=args.rig,
+        object=args.object,
+        mode=args.mode,
+        seed=args.seed,
+        port=args.port,
+        ideal=args.ideal,
+        delay_steps=args.delay_steps,
+        valve=args.valve,
+        stiction_n=args.stiction_n,
+        coulomb_n=args.coulomb_n,
+        force_threshold_n=result.metrics.force_threshold_n,
+    )
+    return cfg
+
+
+def _clean(x: float | None) -> float | None:
+    return None if x is None or not math.isfinite(x) else x
+
+
+def to_json(args: argparse.Namespace, results: dict[str, RunResult]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for label, r in results.items():
+        entry: dict[str, Any] = {k: _clean(v) for k, v in r.metrics.mean.items()}
+        entry["per_bellow"] = {k: v.tolist() for k, v in r.metrics.per_bellow.items()}
+        entry["force_threshold_n"] = r.metrics.force_threshold_n
+        entry["samples"] = len(r.recording)
+        entry["wall_s"] = r.wall_s
+        entry["achieved_rate_hz"] = r.achieved_rate_hz
+        entry["dropped_frames"] = r.dropped_frames
+        entry["config"] = _config(args, r)
+        out[label] = entry
+    if "off" in results and "on" in results:
+        out["change_pct"] = {k: _clean(v) for k, v in change_pct(results).items()}
+    first = next(iter(results.values()))
+    out["config"] = _config(args, first)
+    return out
+
+
+def _fmt(x: float | None, width: int = 10) -> str:
+    return f"{'n/a':>{width}}" if x is None else f"{x:>{width}.4g}"
+
+
+def print_table(args: argparse.Namespace, results: dict[str, RunResult], out: TextIO) -> None:
+    labels = list(results)
+    first = results[labels[0]]
+    out.write(
+        f"object {args.object}, mode {args.mode}, {args.rate_hz:g} Hz, "
+        f"{args.duration_s:g} s, threshold {first.metrics.force_threshold_n:.4g} N, "
+        "first cycle discarded\n"
+    )
+    change = change_pct(results) if len(labels) == 2 else {}
+    head = f"{'metric':<26}" + "".join(f"{lab:>10}" for lab in labels)
+    out.write(head + (f"{'change %':>10}" if change else "") + "\n")
+    for name in METRIC_NAMES:
+        label, factor, unit = DISPLAY[name]
+        row = f"{label + ' (' + unit + ')':<26}"
+        row += "".join(_fmt(results[lab].metrics.mean[name] * factor) for lab in labels)
+        if change:
+            row += _fmt(change[name])
+        out.write(row + "\n")
+    for lab in labels:
+        r = results[lab]
+        out.write(
+            f"run {lab}: {len(r.recording)} steps in {r.wall_s:.2f} s wall "
+            f"({args.duration_s / r.wall_s:.0f}x real time, {r.achieved_rate_hz:.0f} Hz)\n"
+        )
+    paper = PAPER_RESULTS.get(args.object)
+    if paper is not None and change:
+        _print_paper(paper, results, change, out)
+
+
+def _print_paper(
+    paper: Any, results: dict[str, RunResult], change: dict[str, float | None], out: TextIO
+) -> None:
+    out.write("\npaper (Tables 3 and 4) beside this run\n")
+    out.write(f"{'':<26}{'paper':>12}{'here':>12}\n")
+    rows = [
+        (
+            "mean force off (N)",
+            f"{paper.mean_force_off_n:.4f}",
+            f"{results['off'].metrics.mean['mean_force_n']:.4f}",
+        ),
+        (
+            "mean force on (N)",
+            f"{paper.mean_force_on_n:.4f}",
+            f"{results['on'].metrics.mean['mean_force_n']:.4f}",
+        ),
+        ("mean force change %", f"{paper.mean_force_change_pct:.1f}", _pct(change["mean_force_n"])),
+        ("RMS force change %", f"{paper.rms_force_change_pct:.1f}", _pct(change["rms_force_n"])),
+        (
+            "time above change %",
+            "{:.0f} to {:.0f}".format(*paper.time_above_change_pct),
+            _pct(change["time_above_s"]),
+        ),
+        (
+            "cycle freq change %",
+            "+{:.0f} to +{:.0f}".format(*paper.cycle_freq_change_pct),
+            _pct(change["cycle_freq_hz"]),
+        ),
+    ]
+    for label, a, b in rows:
+        out.write(f"{label:<26}{a:>12}{b:>12}\n")
+
+
+def _pct(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:.1f}"
+
+
+def write_csv(path: Path, results: dict[str, RunResult]) -> None:
+    """One row per control step and run: run, t_s, then each field per bellow (SI units)."""
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        n = 5
+        writer.writerow(["run", "t_s"] + [f"{f}_{i}" for f in SAMPLE_FIELDS for i in range(n)])
+        for label, r in results.items():
+            rec = r.recording
+            for k in range(len(rec)):
+                row = [label, f"{rec.t_s[k]:.6f}"]
+                for f in SAMPLE_FIELDS:
+                    row.extend(f"{v:.9g}" for v in rec.fields[f][k])
+                writer.writerow(row)
+
+
+class TerminalProgress:
+    """A one-line progress bar on stderr, only when stderr is a terminal."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+        self.enabled = stream.isatty()
+
+    def __call__(self, label: str, k: int, n: int) -> None:
+        if not self.enabled:
+            return
+        width = 30
+        done = int(width * k / n)
+        self.stream.write(f"\r  run {label:<4} [{'#' * done}{'.' * (width - done)}] {k}/{n}")
+        if k == n:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def run(args: argparse.Namespace) -> int:
+    settings = build_settings(args)
+    progress = None if args.json else TerminalProgress(sys.stderr)
+    results = run_experiment(
+        rig_factory(args),
+        settings,
+        args.admittance,
+        threshold_n=args.threshold_n,
+        progress=progress,
+    )
+    if args.csv is not None:
+        write_csv(args.csv, results)
+    if args.json:
+        json.dump(to_json(args, results), sys.stdout, indent=2, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        print_table(args, results, sys.stdout)
+    return 0

@@ -1,0 +1,25 @@
+"""`make bench`: every benchmark script, one after the other, figures on stdout."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+SCRIPTS = ["bench_controller.py", "bench_serial.py", "bench_service.py"]
+
+
+def main() -> int:
+    status = 0
+    for name in SCRIPTS:
+        path = HERE / name
+        if not path.exists():
+            continue
+        print(f"\n##### {name}", flush=True)
+        status |= subprocess.call([sys.executable, str(path)])
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

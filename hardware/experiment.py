@@ -1,0 +1,101 @@
+"""Experiments on a rig: one run, or the paper's comparison of admittance off against on.
+
+Both runs of a comparison are scored against ONE force threshold (half the peak of the
+bellow-averaged force of the run without admittance, after its first cycle), because time above
+threshold and force cycle frequency are only comparable at the same threshold.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+from controller.metrics import RunMetrics, compute_metrics, default_force_threshold, percent_change
+from hardware.closed_loop import LoopSettings, Recording, run_closed_loop
+from hardware.rig import Rig
+
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass
+class RunResult:
+    """A finished run: its samples, metrics, and how fast the loop really ran."""
+
+    label: str
+    settings: LoopSettings
+    recording: Recording
+    metrics: RunMetrics
+    wall_s: float
+    achieved_rate_hz: float
+    dropped_frames: int
+
+
+def score(recording: Recording, period_s: float, threshold_n: float | None) -> RunMetrics:
+    """Metrics of a recording, discarding the first reference period."""
+    force = recording["force_n"]
+    keep = recording.t_s >= recording.t_s[0] + period_s
+    thr = (
+        default_force_threshold(force[keep] if keep.any() else force)
+        if threshold_n is None
+        else threshold_n
+    )
+    return compute_metrics(
+        recording.t_s,
+        force,
+        recording["ref_m"],
+        recording["admit_ref_m"],
+        recording["disp_m"],
+        force_threshold_n=thr,
+        discard_s=min(period_s, 0.5 * float(recording.t_s[-1])),
+    )
+
+
+def _dropped(rig: Rig) -> int:
+    stats = getattr(rig, "stats", None)
+    return int(getattr(stats, "frames_dropped", 0)) if stats is not None else 0
+
+
+def run_once(
+    rig: Rig, settings: LoopSettings, label: str, progress: Progress | None = None
+) -> tuple[Recording, float, float, int]:
+    """Run on the rig; returns (recording, wall time (s), achieved rate (Hz), dropped frames)."""
+    dropped_before = _dropped(rig)
+    hook = None if progress is None else (lambda k, n: progress(label, k, n))
+    start = time.perf_counter()
+    recording = run_closed_loop(rig, settings, hook)
+    wall = time.perf_counter() - start
+    return recording, wall, len(recording) / wall, _dropped(rig) - dropped_before
+
+
+def run_experiment(
+    make_rig: Callable[[], Rig],
+    settings: LoopSettings,
+    admittance: str,
+    *,
+    threshold_n: float | None = None,
+    progress: Progress | None = None,
+) -> dict[str, RunResult]:
+    """admittance: "on", "off" or "compare". Each run gets a fresh rig from make_rig()."""
+    labels = {"on": ["on"], "off": ["off"], "compare": ["off", "on"]}[admittance]
+    raw = {}
+    for label in labels:
+        run_settings = replace(settings, admittance_enabled=label == "on")
+        rig = make_rig()
+        try:
+            raw[label] = (run_settings, *run_once(rig, run_settings, label, progress))
+        finally:
+            rig.close()
+    period = settings.trajectory.period_s
+    if threshold_n is None:
+        threshold_n = score(raw[labels[0]][1], period, None).force_threshold_n
+    results = {}
+    for label, (run_settings, rec, wall, rate, dropped) in raw.items():
+        metrics = score(rec, period, threshold_n)
+        results[label] = RunResult(label, run_settings, rec, metrics, wall, rate, dropped)
+    return results
+
+
+def change_pct(results: dict[str, RunResult]) -> dict[str, float | None]:
+    """Percentage change of each bellow-averaged metric from off to on."""
+    return percent_change(results["off"].metrics.mean, results["on"].metrics.mean)

@@ -1,0 +1,136 @@
+"""Closed loop on the simulated rig with the defaults: the paper's method end to end."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from controller.params import BellowParams
+from hardware.closed_loop import LoopSettings, run_closed_loop
+from hardware.errors import SafetyLimitError
+from hardware.experiment import run_experiment
+from hardware.simulated.rig import SimulatedRig, SimulationOptions
+
+
+@pytest.fixture(scope="module")
+def free_space_run():
+    rig = SimulatedRig("none", seed=3)
+    return run_closed_loop(rig, LoopSettings(rate_hz=18.0, duration_s=30.0))
+
+
+def test_free_space_tracking_at_18_hz(free_space_run):
+    rec = free_space_run
+    keep = rec.t_s >= 10.0  # after the first cycle
+    error = rec["disp_m"][keep] - rec["ref_m"][keep]
+    assert np.sqrt(np.mean(error**2)) <= 1.5e-3
+    assert np.abs(error).max() <= 3e-3
+    assert len(rec) == 30 * 18
+
+
+def test_pressures_stay_inside_the_limits(free_space_run):
+    b = BellowParams()
+    u = free_space_run["pressure_cmd_pa"]
+    assert u.max() <= b.pressure_max_pa and u.min() >= b.pressure_min_pa
+    assert np.all(np.isfinite(free_space_run["disp_m"]))
+
+
+def test_centred_round_object_gives_five_identical_channels():
+    rig = SimulatedRig("gelatin-round", options=SimulationOptions().ideal())
+    rec = run_closed_loop(rig, LoopSettings(rate_hz=18.0, duration_s=20.0))
+    for name in ("disp_m", "force_n", "pressure_cmd_pa", "admit_ref_m"):
+        spread = np.ptp(rec[name], axis=1).max()
+        assert spread <= 1e-12 * max(1.0, np.abs(rec[name]).max()), name
+    assert rec["force_n"].max() > 0.1  # it did touch the object
+
+
+def test_admittance_lowers_the_gelatin_force():
+    results = run_experiment(
+        lambda: SimulatedRig("gelatin-round", seed=1),
+        LoopSettings(rate_hz=18.0, duration_s=30.0),
+        "compare",
+    )
+    off, on = results["off"].metrics.mean, results["on"].metrics.mean
+    assert on["mean_force_n"] < 0.9 * off["mean_force_n"]
+    assert results["off"].metrics.force_threshold_n == results["on"].metrics.force_threshold_n
+
+
+def test_force_above_the_limit_aborts_and_vents():
+    rig = SimulatedRig("gelatin-round", seed=1)
+    with pytest.raises(SafetyLimitError, match=r"bellow \d force .* above the safety limit") as err:
+        run_closed_loop(rig, LoopSettings(duration_s=30.0, force_limit_n=0.3))
+    assert err.value.bellow is not None
+    assert np.all(rig.pressure_pa == 0.0)
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "backend.cli", "simulate", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def test_cli_json_compare(tmp_path):
+    csv_path = tmp_path / "samples.csv"
+    out = run_cli(
+        "--object",
+        "gelatin-irregular",
+        "--admittance",
+        "compare",
+        "--duration-s",
+        "20",
+        "--json",
+        "--csv",
+        str(csv_path),
+    )
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert set(data) >= {"off", "on", "change_pct", "config"}
+    for key in (
+        "mean_force_n",
+        "rms_force_n",
+        "peak_force_n",
+        "time_above_s",
+        "cycle_freq_hz",
+        "tracking_rms_m",
+        "config",
+    ):
+        assert key in data["off"] and key in data["on"]
+    change = data["change_pct"]["mean_force_n"]
+    expected = 100 * (data["on"]["mean_force_n"] / data["off"]["mean_force_n"] - 1)
+    assert change == pytest.approx(expected)
+    assert data["config"]["trajectory"]["amplitude_m"] == pytest.approx(20.8e-3)
+    assert data["off"]["config"]["admittance_enabled"] is False
+    lines = csv_path.read_text().splitlines()
+    assert len(lines) == 1 + 2 * 20 * 18
+    assert "progress" not in out.stderr and "[#" not in out.stderr
+
+
+def test_cli_table_and_custom_trajectory():
+    out = run_cli(
+        "--object",
+        "none",
+        "--admittance",
+        "off",
+        "--duration-s",
+        "12",
+        "--mode",
+        "custom",
+        "--amplitude-mm",
+        "10",
+        "--frequency-hz",
+        "0.2",
+    )
+    assert out.returncode == 0, out.stderr
+    assert "mean force" in out.stdout and "tracking RMS" in out.stdout
+
+
+def test_cli_refuses_bad_values_with_a_message():
+    out = run_cli("--duration-s", "-3", "--json")
+    assert out.returncode == 2
+    assert "duration_s" in out.stderr and "Traceback" not in out.stderr
