@@ -1,0 +1,243 @@
+"""Admittance outer loop: a virtual mass-spring-damper that makes the reference yield to force.
+
+Per bellow (model.md §4)::
+
+    M_a ë + D_a ė + K_a e = u ,   u = −(F − F_d)₊ ,   e = x_r − x_d
+    x_r = x_d + e ,   ẋ_r = ẋ_d + ė
+
+With the state s = [e, ė] this is ṡ = A s + b u, A = [[0, 1], [−K_a/M_a, −D_a/M_a]],
+b = [0, 1/M_a]. The force is sampled once per control period and held, so the zero-order-hold
+discretisation is exact (not Euler):
+
+    s_{k+1} = Φ s_k + Γ u_k ,   [[Φ, Γ], [0, 1]] = expm([[A, b], [0, 0]] · dt)
+
+Quasi-statically the reference retreats by (F − F_d)/K_a.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from controller import validation as check
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class AdmittanceGains:
+    """Virtual dynamics M_a (kg), D_a (N·s/m), K_a (N/m) and the force set-point F_d (N).
+
+    dead_zone: True acts only on (F − F_d)₊ (the law yields in contact above the set-point and is
+    silent otherwise); False acts on F − F_d, so a force below F_d pulls the reference forward.
+    Defaults give ω_a = 10 rad/s and ζ_a = 0.7.
+    """
+
+    mass_kg: float = 10.0
+    damping_n_s_per_m: float = 140.0
+    stiffness_n_per_m: float = 1000.0
+    force_setpoint_n: float = 0.0
+    dead_zone: bool = True
+
+    def __post_init__(self) -> None:
+        check.positive("mass_kg", self.mass_kg)
+        check.non_negative("damping_n_s_per_m", self.damping_n_s_per_m)
+        check.positive("stiffness_n_per_m", self.stiffness_n_per_m)
+        if not math.isfinite(self.force_setpoint_n):
+            raise ValueError(f"force_setpoint_n must be finite, got {self.force_setpoint_n!r}")
+        if not isinstance(self.dead_zone, bool):
+            raise TypeError(f"dead_zone must be a bool, got {self.dead_zone!r}")
+
+    @property
+    def omega_rad_s(self) -> float:
+        """Natural frequency ω_a = √(K_a / M_a) (rad/s)."""
+        return math.sqrt(self.stiffness_n_per_m / self.mass_kg)
+
+    @property
+    def zeta(self) -> float:
+        """Damping ratio ζ_a = D_a / (2 √(K_a M_a)) (dimensionless)."""
+        return self.damping_n_s_per_m / (2.0 * math.sqrt(self.stiffness_n_per_m * self.mass_kg))
+
+    def validate_for_rate(self, rate_hz: float) -> None:
+        """Raise ValueError unless ω_a is below the sampling Nyquist rate π · rate_hz (rad/s).
+
+        Above it the sampled force cannot describe the virtual dynamics (aliasing), even though
+        the exact discretisation itself would stay stable.
+        """
+        check.positive("rate_hz", rate_hz)
+        nyquist_rad_s = math.pi * rate_hz
+        if self.omega_rad_s >= nyquist_rad_s:
+            raise ValueError(
+                f"admittance ω_a = √(stiffness_n_per_m/mass_kg) = {self.omega_rad_s:.4g} rad/s "
+                f"must be below the Nyquist rate π·rate_hz = {nyquist_rad_s:.4g} rad/s at "
+                f"{rate_hz:g} Hz: lower stiffness_n_per_m or raise mass_kg"
+            )
+
+
+def zoh_matrices(gains: AdmittanceGains, dt_s: float) -> tuple[FloatArray, FloatArray]:
+    """Exact ZOH of ṡ = A s + b u over dt_s: returns Φ (2, 2) and Γ (2,), s_{k+1} = Φ s_k + Γ u_k.
+
+    Taken from the matrix exponential of the augmented system [[A, b], [0, 0]] · dt_s; u in N,
+    s = [e (m), ė (m/s)].
+    """
+    check.positive("dt_s", dt_s)
+    M, D, K = gains.mass_kg, gains.damping_n_s_per_m, gains.stiffness_n_per_m
+    augmented = np.array(
+        [[0.0, 1.0, 0.0], [-K / M, -D / M, 1.0 / M], [0.0, 0.0, 0.0]],
+    )
+    expm = scipy.linalg.expm(augmented * dt_s)
+    return expm[:2, :2].copy(), expm[:2, 2].copy()
+
+
+def _interpolate(start: AdmittanceGains, end: AdmittanceGains, alpha: float) -> AdmittanceGains:
+    """Gains a fraction alpha ∈ [0, 1] of the way from start to end, linear in each gain.
+
+    The dead-zone flag cannot be blended: the end value applies from the first ramp step.
+    """
+
+    def lerp(a: float, b: float) -> float:
+        return a + alpha * (b - a)
+
+    return AdmittanceGains(
+        mass_kg=lerp(start.mass_kg, end.mass_kg),
+        damping_n_s_per_m=lerp(start.damping_n_s_per_m, end.damping_n_s_per_m),
+        stiffness_n_per_m=lerp(start.stiffness_n_per_m, end.stiffness_n_per_m),
+        force_setpoint_n=lerp(start.force_setpoint_n, end.force_setpoint_n),
+        dead_zone=end.dead_zone,
+    )
+
+
+class AdmittanceFilter:
+    """The admittance law for n bellows at once, stepped once per control period.
+
+    `step(F_k, x_d_k, ẋ_d_k)` returns x_r and ẋ_r at instant k (from the state s_k, which the
+    forces up to k − 1 produced), then advances the state to k + 1 with F_k held over the period.
+    So the force read now shapes the reference from the next period on: this is exactly the ZOH
+    sampled system, and the one-period lag is the honest one of a loop that reads the force,
+    steps the filter and then commands the rig.
+
+    Gain changes are ramped linearly in (M_a, D_a, K_a, F_d) over `ramp_s` rather than stepped;
+    during a ramp each step re-discretises (one 3 × 3 expm), afterwards Φ and Γ are cached again.
+    """
+
+    def __init__(
+        self, gains: AdmittanceGains, dt_s: float, n_bellows: int = 5, ramp_s: float = 1.0
+    ) -> None:
+        check.positive("dt_s", dt_s)
+        if isinstance(n_bellows, bool) or not isinstance(n_bellows, int) or n_bellows < 1:
+            raise ValueError(f"n_bellows must be an int >= 1, got {n_bellows!r}")
+        check.non_negative("ramp_s", ramp_s)
+        gains.validate_for_rate(1.0 / dt_s)
+        self._dt_s = float(dt_s)
+        self._n = n_bellows
+        self._ramp_s = float(ramp_s)
+        self._state: FloatArray = np.zeros((n_bellows, 2))
+        self._start = gains
+        self._target = gains
+        self._ramp_steps = 0  # steps of the current ramp; 0 when no ramp is running
+        self._ramp_done = 0
+        self._load(gains)
+
+    def _load(self, gains: AdmittanceGains) -> None:
+        """Make `gains` the effective gains and cache their discretisation."""
+        Phi, Gamma = zoh_matrices(gains, self._dt_s)
+        self._PhiT: FloatArray = Phi.T.copy()  # row-state form: s_next = s @ Φᵀ + u Γ
+        self._Gamma: FloatArray = Gamma
+        self._effective = gains
+
+    @property
+    def dt_s(self) -> float:
+        return self._dt_s
+
+    @property
+    def n_bellows(self) -> int:
+        return self._n
+
+    @property
+    def gains(self) -> AdmittanceGains:
+        """The gains in effect now (mid-ramp values while a ramp is running)."""
+        return self._effective
+
+    @property
+    def target_gains(self) -> AdmittanceGains:
+        """The gains the filter is ramping to (equal to `gains` once the ramp is over)."""
+        return self._target
+
+    @property
+    def ramping(self) -> bool:
+        return self._ramp_steps > 0
+
+    @property
+    def state(self) -> FloatArray:
+        """A copy of the state, shape (n, 2): column 0 is e (m), column 1 is ė (m/s)."""
+        return self._state.copy()
+
+    def reset(self) -> None:
+        """Zero the state (x_r = x_d again) and finish any running ramp at its target gains."""
+        self._state = np.zeros((self._n, 2))
+        if self._effective is not self._target:
+            self._load(self._target)
+        self._ramp_steps = 0
+
+    def set_gains(self, gains: AdmittanceGains, ramp_s: float | None = None) -> None:
+        """Ramp from the current effective gains to `gains` over ramp_s (default: the filter's).
+
+        The new gains are validated against the control rate first; ramp_s = 0 switches at once.
+        Intermediate gains stay valid: every blended gain lies between its end values, and so
+        does ω_a (K/M along a straight line is monotone).
+        """
+        ramp = self._ramp_s if ramp_s is None else ramp_s
+        check.non_negative("ramp_s", ramp)
+        gains.validate_for_rate(1.0 / self._dt_s)
+        self._start = self._effective
+        self._target = gains
+        # A tiny slack so that e.g. 1.0 s at 100 Hz is 100 steps despite rounding.
+        steps = math.ceil(ramp / self._dt_s - 1e-9) if ramp > 0 else 0
+        if steps == 0:
+            self._load(gains)
+            self._ramp_steps = 0
+        else:
+            self._ramp_steps = steps
+            self._ramp_done = 0
+
+    def _advance_ramp(self) -> None:
+        self._ramp_done += 1
+        if self._ramp_done >= self._ramp_steps:
+            self._load(self._target)  # the exact target, not a rounded blend
+            self._ramp_steps = 0
+        else:
+            alpha = self._ramp_done / self._ramp_steps
+            self._load(_interpolate(self._start, self._target, alpha))
+
+    def step(
+        self, force_n: ArrayLike, x_d_m: ArrayLike, xdot_d_m_s: ArrayLike
+    ) -> tuple[FloatArray, FloatArray]:
+        """Return (x_r (m), ẋ_r (m/s)) for now, each (n,), and advance the state one period.
+
+        force_n: measured force F_k (N); x_d_m, xdot_d_m_s: desired position (m) and velocity
+        (m/s) now. Each is (n,) or a scalar. With no force above the set-point from reset on,
+        e stays exactly zero and x_r is x_d bit for bit.
+        """
+        force = np.asarray(force_n, dtype=float)
+        x_d = np.asarray(x_d_m, dtype=float)
+        xdot_d = np.asarray(xdot_d_m_s, dtype=float)
+        for name, arr in (("force_n", force), ("x_d_m", x_d), ("xdot_d_m_s", xdot_d)):
+            if arr.shape not in ((self._n,), ()):
+                raise ValueError(f"{name}: expected shape ({self._n},), found {arr.shape}")
+        # One NaN would poison the state for good, so refuse it before touching anything.
+        if not np.isfinite(force).all():
+            raise ValueError(f"force_n must be finite, got {force}")
+        x_r = x_d + self._state[:, 0]
+        xdot_r = xdot_d + self._state[:, 1]
+        if self._ramp_steps:
+            self._advance_ramp()
+        excess = force - self._effective.force_setpoint_n
+        if self._effective.dead_zone:
+            excess = np.maximum(excess, 0.0)
+        # u = −excess; excess[..., None] is (n, 1) or, for a scalar force, (1,): both broadcast.
+        self._state = self._state @ self._PhiT - excess[..., None] * self._Gamma
+        return x_r, xdot_r
