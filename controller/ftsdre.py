@@ -48,8 +48,8 @@ _Array = TypeVar("_Array", FloatArray, ComplexArray)
 
 
 def _t(M: _Array) -> _Array:
-    """Transpose of the last two axes (a stack of matrices)."""
-    return cast(_Array, np.swapaxes(M, -1, -2))
+    """Transpose of the last two axes (a stack of matrices); `.mT` is a view, no copy."""
+    return cast(_Array, M.mT)
 
 
 class StableBasis:

@@ -192,7 +192,7 @@ class FtSdreController:
         P, g = self._solver(A, z, w, self._tau)
         u = (self._problem.R_inv_Bt @ (g[..., None] - P @ X))[:, 0, 0]
         b = self._bellow
-        self.u_pa = np.clip(u, b.pressure_min_pa, b.pressure_max_pa)
+        self.u_pa = np.minimum(np.maximum(u, b.pressure_min_pa), b.pressure_max_pa)
         # The model pressure estimate advances with the command now held for one period.
         self._p_hat = self._p_decay * p_hat + (1.0 - self._p_decay) * self.u_pa
         return self.u_pa

@@ -12,6 +12,7 @@ bellow is in its periodic regime (the metrics discard that first period).
 from __future__ import annotations
 
 import math
+from functools import cached_property
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Final
@@ -104,6 +105,16 @@ class Trajectory:
             amplitudes[self.asymmetric_bellow] = self.asymmetric_amplitude_m
         return amplitudes
 
+    @cached_property
+    def _phase_array(self) -> FloatArray:
+        # Cached: `reference` runs every control step. cached_property writes the instance dict
+        # directly, so it works on this frozen dataclass.
+        return np.asarray(self.phase_rad, dtype=float)
+
+    @cached_property
+    def _half_amplitude_m(self) -> FloatArray:
+        return 0.5 * self.amplitudes_m
+
     @property
     def start_s(self) -> tuple[float, ...]:
         """Time at which each bellow leaves rest, φ_i / (2π f) (s)."""
@@ -117,8 +128,8 @@ class Trajectory:
         """
         t = np.asarray(t_s, dtype=float)
         omega_rad_s = 2 * math.pi * self.frequency_hz
-        theta = omega_rad_s * t[..., None] - np.asarray(self.phase_rad)
-        half_amplitude = 0.5 * self.amplitudes_m
+        theta = omega_rad_s * t[..., None] - self._phase_array
+        half_amplitude = self._half_amplitude_m
         running = theta > 0.0
         x_d = np.where(running, half_amplitude * (1.0 - np.cos(theta)), 0.0)
         xdot_d = np.where(running, half_amplitude * omega_rad_s * np.sin(theta), 0.0)
