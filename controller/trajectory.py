@@ -12,9 +12,9 @@ bellow is in its periodic regime (the metrics discard that first period).
 from __future__ import annotations
 
 import math
-from functools import cached_property
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, Final
 
 import numpy as np
