@@ -8,7 +8,7 @@ import json
 import math
 import sys
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -136,6 +136,12 @@ def rig_factory(args: argparse.Namespace) -> Callable[[], Rig]:
         from hardware.serial.rig import SerialRig
 
         return lambda: SerialRig(args.port)
+    options = simulation_options(args)
+    return lambda: SimulatedRig(args.object, seed=args.seed, options=options)
+
+
+def simulation_options(args: argparse.Namespace) -> SimulationOptions:
+    """The simulated rig's options from the command line (effects off unless asked for)."""
     kpa = lambda v: None if v is None else v * 1e3  # noqa: E731
     valve = ValveOptions(
         model=args.valve,
@@ -153,9 +159,7 @@ def rig_factory(args: argparse.Namespace) -> Callable[[], Rig]:
         coulomb_n=args.coulomb_n,
         command_latency_s=args.latency_ms * 1e-3,
     )
-    if args.ideal:
-        options = options.ideal()
-    return lambda: SimulatedRig(args.object, seed=args.seed, options=options)
+    return options.ideal() if args.ideal else options
 
 
 def _config(args: argparse.Namespace, result: RunResult) -> dict[str, Any]:
@@ -166,13 +170,10 @@ def _config(args: argparse.Namespace, result: RunResult) -> dict[str, Any]:
         mode=args.mode,
         seed=args.seed,
         port=args.port,
-        ideal=args.ideal,
-        delay_steps=args.delay_steps,
-        valve=args.valve,
-        stiction_n=args.stiction_n,
-        coulomb_n=args.coulomb_n,
         force_threshold_n=result.metrics.force_threshold_n,
     )
+    if args.rig == "sim":
+        cfg["simulation"] = asdict(simulation_options(args))
     return cfg
 
 

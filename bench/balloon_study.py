@@ -1,17 +1,20 @@
 """The balloon study: each actuator effect of the simulated rig, alone and combined, on all objects.
 
-For every effect setting and object, one paper comparison (admittance off, then on, 60 s at 18 Hz,
-seed 1, both runs scored at one threshold) with the default admittance gains and FT-SDRE weights.
-Prints the table of hardware/simulated/EFFECTS.md, then a diagnostic (not a proposal: the gains are
-fixed) of how soft the admittance spring K_a would have to be to give the paper's balloon figure.
+For every effect setting and object, the paper comparison (admittance off, then on, 60 s at 18 Hz,
+both runs scored at one threshold) with the default admittance gains and FT-SDRE weights. The
+balloon's closed loop is chaotic near its force peak (a 1-ulp change in its pressure moves the
+seed-1 figure by several points), so balloon rows are the mean ± sd over `--seeds` seeds; the
+gelatins use the first seed. Prints the table of hardware/simulated/EFFECTS.md, then a diagnostic
+(not a proposal: the gains are fixed) of how soft the admittance spring K_a would have to be.
 
-    .venv/bin/python bench/balloon_study.py [--seed 1] [--duration-s 60] [--workers 2]
+    .venv/bin/python bench/balloon_study.py [--seed 1] [--seeds 3] [--duration-s 60] [--workers 2]
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import statistics
 from dataclasses import replace
 from multiprocessing import Pool
 
@@ -20,6 +23,7 @@ from controller.paper import PAPER_RESULTS
 from hardware.closed_loop import LoopSettings
 from hardware.experiment import change_pct, run_experiment
 from hardware.simulated.actuator import ValveOptions
+from hardware.simulated.objects import Balloon
 from hardware.simulated.rig import SimulatedRig, SimulationOptions
 
 OBJECTS = ("balloon", "gelatin-round", "gelatin-irregular")
@@ -38,7 +42,7 @@ EFFECTS: dict[str, SimulationOptions] = {
     "stiction 0.1 N / coulomb 0.07 N": replace(_D, stiction_n=0.1, coulomb_n=0.07),
     "latency 10 ms + delay 1": replace(_D, command_latency_s=0.01, delay_steps=1),
     "delay 2": replace(_D, delay_steps=2),
-    "combo: solenoid tf150 + stic 0.02 + lat 10ms + delay 1": replace(
+    "combo: sol tf150 + stic 0.02 + lat 10 ms + delay 1": replace(
         _D,
         valve=ValveOptions("solenoid", flow_lag_s=0.15),
         stiction_n=0.02,
@@ -47,62 +51,87 @@ EFFECTS: dict[str, SimulationOptions] = {
         delay_steps=1,
     ),
 }
+#: Balloon-side candidate (not an actuator effect): a membrane that stiffens once its bulge
+#: reaches bulge_limit_v0 · V0, scored over several seeds because it makes the loop erratic.
+STIFFENING: dict[str, Balloon] = {
+    "balloon C15 knee0.7 Ck1.0": Balloon(
+        compliance_v0_per_p0=15.0, bulge_limit_v0=0.7, stiff_compliance_v0_per_p0=1.0
+    ),
+    "balloon C15 knee0.8 Ck0.5": Balloon(
+        compliance_v0_per_p0=15.0, bulge_limit_v0=0.8, stiff_compliance_v0_per_p0=0.5
+    ),
+}
 KEYS = ("mean_force_n", "rms_force_n", "time_above_s", "cycle_freq_hz")
-Row = tuple[str, str, float, float, dict[str, float | None]]
+#: One comparison: off mean (N), on mean (N), then the change % of each of KEYS.
+Figures = list[float]
+Job = tuple[str, str | Balloon, SimulationOptions, LoopSettings, int]
 
 
-def compare(job: tuple[str, str, SimulationOptions, LoopSettings, int]) -> Row:
-    """One off/on comparison: (label, object, mean off (N), mean on (N), change % by metric)."""
+def compare(job: Job) -> tuple[str, str, Figures]:
+    """One off/on comparison: (label, object name, figures)."""
     label, obj, options, settings, seed = job
     results = run_experiment(
         lambda: SimulatedRig(obj, seed=seed, options=options), settings, "compare"
     )
     off, on = results["off"].metrics.mean, results["on"].metrics.mean
-    return label, obj, off["mean_force_n"], on["mean_force_n"], change_pct(results)
+    change = change_pct(results)
+    name = obj if isinstance(obj, str) else obj.name
+    pct = [math.nan if change[k] is None else float(change[k]) for k in KEYS]  # type: ignore[arg-type]
+    return label, name, [off["mean_force_n"], on["mean_force_n"], *pct]
 
 
-def _pct(x: float | None) -> str:
-    return f"{'n/a':>8}" if x is None else f"{x:>8.1f}"
+def _cell(values: list[float], digits: int, width: int) -> str:
+    mean = statistics.fmean(values)
+    if len(values) == 1:
+        return f"{mean:>{width}.{digits}f}"
+    return f"{mean:.{digits}f}±{statistics.stdev(values):.{digits}f}".rjust(width)
 
 
-def print_rows(rows: list[Row]) -> None:
+def print_rows(rows: list[tuple[str, str, Figures]]) -> None:
+    """One table row per (effect, object), averaging the figures of repeated seeds."""
+    groups: dict[tuple[str, str], list[Figures]] = {}
+    for label, obj, figures in rows:
+        groups.setdefault((label, obj), []).append(figures)
     print(
-        f"| {'effect':<54} | {'object':<17} | off N  | on N   | mean % |  RMS % | above % | "
-        "cycle % |"
+        f"| {'effect':<50} | {'object':<17} | n | {'off N':>13} | {'on N':>13} | "
+        f"{'mean %':>10} | {'RMS %':>10} | {'above %':>10} | {'cycle %':>10} |"
     )
-    print("|" + "|".join("-" * w for w in (56, 19, 8, 8, 8, 8, 9, 9)) + "|")
-    for label, obj, off, on, ch in rows:
-        cells = "|".join(_pct(ch[k]) for k in KEYS)
-        print(f"| {label:<54} | {obj:<17} | {off:.4f} | {on:.4f} |{cells} |")
+    print("|" + "|".join("-" * w for w in (52, 19, 3, 15, 15, 12, 12, 12, 12)) + "|")
+    for (label, obj), runs in groups.items():
+        cols = list(zip(*runs, strict=True))
+        cells = [_cell(list(cols[0]), 4, 13), _cell(list(cols[1]), 4, 13)]
+        cells += [_cell(list(c), 1, 10) for c in cols[2:]]
+        print(f"| {label:<50} | {obj:<17} | {len(runs)} | " + " | ".join(cells) + " |")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--seeds", type=int, default=3, help="balloon seeds per row")
     ap.add_argument("--duration-s", type=float, default=60.0)
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
     settings = LoopSettings(duration_s=args.duration_s)
-    jobs = [
-        (label, obj, opts, settings, args.seed)
-        for label, opts in EFFECTS.items()
-        for obj in OBJECTS
+    seeds = range(args.seed, args.seed + args.seeds)
+    jobs: list[Job] = []
+    for label, opts in EFFECTS.items():
+        jobs += [(label, "balloon", opts, settings, s) for s in seeds]
+        jobs += [(label, obj, opts, settings, args.seed) for obj in OBJECTS[1:]]
+    stiff: list[Job] = [
+        (label, b, _D, settings, s) for label, b in STIFFENING.items() for s in seeds
     ]
-    diag = []
-    for k in (1000.0, 400.0, 200.0, 100.0):
+    diag: list[Job] = []
+    for k in (400.0, 200.0, 100.0):
         gains = AdmittanceGains(stiffness_n_per_m=k, damping_n_s_per_m=1.4 * math.sqrt(10.0 * k))
-        diag.append(
-            (
-                f"K_a {k:g} N/m, zeta 0.7 (diagnostic)",
-                "balloon",
-                _D,
-                replace(settings, gains=gains),
-                args.seed,
-            )
-        )
+        label = f"K_a {k:g} N/m, zeta 0.7 (diagnostic)"
+        diag += [(label, "balloon", _D, replace(settings, gains=gains), s) for s in seeds]
     with Pool(args.workers) as pool:
-        rows = pool.map(compare, jobs + diag)
+        rows = pool.map(compare, jobs + stiff + diag)
     print_rows(rows[: len(jobs)])
+    print("\nBalloon-side candidate (default rig options): strain-stiffening membrane")
+    print_rows(rows[len(jobs) : len(jobs) + len(stiff)])
+    print("\nDiagnostic, default rig options, admittance stiffness varied (fixed in the project):")
+    print_rows(rows[len(jobs) + len(stiff) :])
     print(
         "\npaper: "
         + "; ".join(
@@ -112,8 +141,6 @@ def main() -> None:
         )
         + "; time above -39 to -35 %, cycle freq +110 to +121 %"
     )
-    print("\nDiagnostic, default rig options, admittance stiffness varied (fixed in the project):")
-    print_rows(rows[len(jobs) :])
 
 
 if __name__ == "__main__":

@@ -86,13 +86,32 @@ class Balloon:
     (the bulge is counted from the inflated rest state, so y = 0 at rest). Bellow i feels
     F_i = ΔP · min(π(2Rδ_i − δ_i²), A_pad) · (1 + h tanh(δ̇_i / 1 mm/s)): the hysteresis term makes
     the force larger while the bellow pushes in than while it retreats.
+
+    Latex stiffens at large stretch: optionally the bulge V_m(y) = C_m y only up to the bulge
+    volume V_k = `bulge_limit_v0` · V0, and grows with the smaller compliance C_k beyond it,
+    V_m = V_k + C_k (y − y_k). Each branch is a quadratic in y, so the root stays closed-form.
+    `bulge_limit_v0 = inf` (default) is the plain linear membrane of model.md §3.
     """
 
     radius_m: float = 34.3e-3 / 2
     inflation_pa: float = 1.6e3
     compliance_v0_per_p0: float = 6.0
     hysteresis: float = 0.15
+    bulge_limit_v0: float = math.inf
+    stiff_compliance_v0_per_p0: float = 0.5
     name: str = "balloon"
+
+    def __post_init__(self) -> None:
+        for name in (
+            "radius_m",
+            "compliance_v0_per_p0",
+            "bulge_limit_v0",
+            "stiff_compliance_v0_per_p0",
+        ):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"Balloon.{name} must be > 0, got {getattr(self, name)}")
+        if self.inflation_pa < 0 or not 0 <= self.hysteresis < 1:
+            raise ValueError("Balloon.inflation_pa must be >= 0 and hysteresis in [0, 1)")
 
     @property
     def contact_m(self) -> float:
@@ -110,10 +129,19 @@ class Balloon:
         p0 = P_ATM_PA + self.inflation_pa
         v0 = self.volume_m3
         c_m = self.compliance_v0_per_p0 * v0 / p0
-        b = v0 - pushed + c_m * p0
-        # Root y ≥ 0 of c_m y² + b y − p0·pushed = 0, in the form that is exact when c_m → 0.
-        y = 2 * p0 * pushed / (b + math.sqrt(b * b + 4 * c_m * p0 * pushed))
+        y = self._gas_spring_root(p0, v0 - pushed, c_m, p0 * pushed)
+        y_knee = self.bulge_limit_v0 * p0 / self.compliance_v0_per_p0  # C_m y_k = V_k
+        if y > y_knee:
+            c_k = self.stiff_compliance_v0_per_p0 * v0 / p0
+            shift = (c_m - c_k) * y_knee  # V_m = c_k y + shift beyond the knee
+            y = self._gas_spring_root(p0, v0 - pushed + shift, c_k, p0 * (pushed - shift))
         return self.inflation_pa + y
+
+    @staticmethod
+    def _gas_spring_root(p0: float, gas_m3: float, c: float, q: float) -> float:
+        """Root y ≥ 0 of c y² + (gas + c p0) y − q = 0 (q ≥ 0), in the form exact as c → 0."""
+        b = gas_m3 + c * p0
+        return 2 * q / (b + math.sqrt(b * b + 4 * c * q))
 
     def force(self, disp_m: FloatArray, vel_m_s: FloatArray) -> FloatArray:
         R = self.radius_m

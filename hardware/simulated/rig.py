@@ -132,7 +132,7 @@ class SimulatedRig:
         self._valves = SolenoidBank(
             self.options.valve, N_BELLOWS, d.pressure_min_pa, d.pressure_max_pa
         )
-        self._zoh_cache: dict[float, tuple[FloatArray, FloatArray]] = {}
+        self._zoh_cache: dict[tuple[float, str], tuple[FloatArray, FloatArray]] = {}
         self.t_s = 0.0
         self._Z = np.zeros((N_BELLOWS, 5))  # [x, v, p, x³, F] per bellow
         self.force_n = np.zeros(N_BELLOWS)
@@ -160,6 +160,8 @@ class SimulatedRig:
         """Open every chamber to atmosphere: command and chamber pressure drop to zero now."""
         self._u_pa = np.zeros(N_BELLOWS)
         self._Z[:, 2] = 0.0
+        # A command still in flight (latency) or a valve left open must not act after a vent.
+        self._valves.close_all()
 
     def close(self) -> None:
         if not self._closed:
@@ -232,21 +234,9 @@ class SimulatedRig:
 
     def _flow_zoh(self, h_s: float) -> tuple[FloatArray, FloatArray]:
         """`_zoh` with the open-valve flow lag τ_f,i in place of τ_p,i (the same per-bellow
-        perturbation: τ_f,i = τ_f · τ_p,i / τ_p), cached in the valve bank."""
-        cached = self._valves.zoh_cache.get(h_s)
-        if cached is not None:
-            return cached
-        regulator_lag_s = self.pressure_lag_s
-        self.pressure_lag_s = regulator_lag_s * (
-            self.options.valve.flow_lag_s / self.design.pressure_lag_s
-        )
-        saved, self._zoh_cache = self._zoh_cache, {}
-        try:
-            maps = self._zoh(h_s)
-        finally:
-            self.pressure_lag_s, self._zoh_cache = regulator_lag_s, saved
-        self._valves.zoh_cache[h_s] = maps
-        return maps
+        perturbation: τ_f,i = τ_f · τ_p,i / τ_p)."""
+        scale = self.options.valve.flow_lag_s / self.design.pressure_lag_s
+        return self._zoh(h_s, lag="flow", lag_s=self.pressure_lag_s * scale)
 
     @property
     def disp_m(self) -> FloatArray:
@@ -287,19 +277,24 @@ class SimulatedRig:
         Z[:, 4] += force
         return stuck
 
-    def _zoh(self, h_s: float) -> tuple[FloatArray, FloatArray]:
+    def _zoh(
+        self, h_s: float, lag: str = "regulator", lag_s: FloatArray | None = None
+    ) -> tuple[FloatArray, FloatArray]:
         """Per bellow, the substep map [x, v, p]⁺ = M [x, v, p, x³, F] + G_u p*.
 
-        Exact ZOH over h_s of the linear part ẍ = (A_b p − k0 x − c ẋ + f)/m, ṗ = (p* − p)/τ_p
-        with the nonlinear force f = −k2 x³ − F held: M is (5, 3, 5), G_u is (5, 3).
+        Exact ZOH over h_s of the linear part ẍ = (A_b p − k0 x − c ẋ + f)/m, ṗ = (p* − p)/τ
+        with the nonlinear force f = −k2 x³ − F held: M is (5, 3, 5), G_u is (5, 3). τ is the
+        regulator lag τ_p,i unless `lag_s` gives another (cached under the name `lag`).
         """
-        cached = self._zoh_cache.get(h_s)
+        key = (h_s, lag)
+        cached = self._zoh_cache.get(key)
         if cached is not None:
             return cached
+        lags = self.pressure_lag_s if lag_s is None else lag_s
         M = np.zeros((N_BELLOWS, 3, 5))
         G_u = np.zeros((N_BELLOWS, 3))
         for i in range(N_BELLOWS):
-            m, tau = self.mass_kg[i], self.pressure_lag_s[i]
+            m, tau = self.mass_kg[i], lags[i]
             aug = np.zeros((5, 5))  # states x, v, p; held inputs p*, f
             aug[0, 1] = 1.0
             aug[1, :3] = [
@@ -315,7 +310,7 @@ class SimulatedRig:
             M[i, :, 3] = -self.hardening_n_per_m3[i] * zoh[:3, 4]
             M[i, :, 4] = -zoh[:3, 4]
             G_u[i] = zoh[:3, 3]
-        self._zoh_cache[h_s] = (M, G_u)
+        self._zoh_cache[key] = (M, G_u)
         return M, G_u
 
     def _sense(self) -> Reading:
