@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from backend import serve as serve_cli
 from backend import simulate_cli
 from hardware.errors import RigError
 
@@ -15,6 +16,8 @@ def _parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("simulate", help="closed-loop run(s) on the simulated or serial rig")
     simulate_cli.add_arguments(sim)
     sub.add_parser("emulator", help="start the firmware emulator on a pty; prints its path")
+    serve = sub.add_parser("serve", help="start the lab service (REST API, stream, 3D view)")
+    serve_cli.add_arguments(serve)
     return parser
 
 
@@ -29,6 +32,10 @@ def main(argv: list[str] | None = None) -> int:
             from hardware.serial.emulator import emulator_main
 
             return emulator_main(rest)
+        if args.command == "serve":
+            if rest:
+                raise SystemExit(f"antrum serve: unrecognised arguments: {' '.join(rest)}")
+            return serve_cli.serve_main(args)
     except RigError as exc:
         print(f"antrum: rig error: {exc}", file=sys.stderr)
         return 3

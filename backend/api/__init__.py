@@ -1,0 +1,1 @@
+"""The REST and streaming API of the lab service."""

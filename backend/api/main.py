@@ -1,0 +1,118 @@
+"""The FastAPI app: `create_app(settings)` with a lifespan that migrates, starts the worker, the
+sample writer and (when viser_port != 0) the 3D view, and stops them in reverse order.
+
+Routes live under /api (OpenAPI at /docs); the web UI's static files in `web/` are served at /
+when `web/index.html` exists.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+from typing import Any
+
+from fastapi import APIRouter, FastAPI
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.staticfiles import StaticFiles
+
+from backend.api import errors
+from backend.api.routes import calibrations, compare, estop, runs, samples, status, stream
+from backend.db.engine import make_engine
+from backend.db.migrate import REPO_ROOT, upgrade_head
+from backend.services.run_config import Limits
+from backend.services.run_manager import RunManager
+from backend.services.stream_hub import StreamHub
+from backend.settings import Settings
+from backend.worker.messages import WorkerConfig
+
+log = logging.getLogger(__name__)
+WEB_DIR = REPO_ROOT / "web"
+
+
+def _start_view(settings: Settings) -> tuple[Any, str | None]:
+    """The viser RingView on its own port, or (None, None) when disabled or unavailable."""
+    if settings.viser_port == 0:
+        return None, None
+    try:
+        from backend.view.ring_view import RingView
+
+        view = RingView(settings.host, settings.viser_port)
+        view.start()
+    except Exception:  # the service runs without its 3D view rather than not at all
+        log.exception("3D view could not start on port %s", settings.viser_port)
+        return None, None
+    return view, f"http://{settings.host}:{settings.viser_port}"
+
+
+def _manager(settings: Settings, engine: Any, hub: StreamHub, view: Any) -> RunManager:
+    worker_config = WorkerConfig(
+        rig=settings.rig,
+        serial_port=settings.serial_port,
+        pressure_min_pa=settings.pressure_min_pa,
+        pressure_max_pa=settings.pressure_max_pa,
+        force_limit_n=settings.force_limit_n,
+        rt_priority=settings.worker_rt_priority,
+    )
+    return RunManager(
+        engine=engine,
+        worker_config=worker_config,
+        hub=hub,
+        stream_hz=settings.stream_hz,
+        batch_steps=settings.sample_batch,
+        view=view,
+    )
+
+
+@asynccontextmanager
+async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+    settings: Settings = app.state.settings
+    await asyncio.to_thread(upgrade_head, settings.database_url)
+    engine = make_engine(settings.database_url)
+    hub = StreamHub()
+    hub.bind(asyncio.get_running_loop())
+    view, viser_url = _start_view(settings)
+    manager = _manager(settings, engine, hub, view)
+    interrupted = manager.start()
+    if interrupted:
+        log.warning("runs left live by a previous server marked interrupted: %s", interrupted)
+    app.state.engine, app.state.hub, app.state.manager = engine, hub, manager
+    app.state.viser_url = viser_url
+    app.state.limits = Limits(
+        rate_hz=settings.rate_hz,
+        force_limit_n=settings.force_limit_n,
+        pressure_min_pa=settings.pressure_min_pa,
+        pressure_max_pa=settings.pressure_max_pa,
+        rig=settings.rig,
+        seed=settings.seed,
+    )
+    try:
+        yield
+    finally:
+        await asyncio.to_thread(manager.close)
+        if view is not None:
+            view.close()
+        engine.dispose()
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or Settings()
+    app = FastAPI(title="Antrum lab service", version="0.1.0", lifespan=lifespan)
+    app.state.settings = settings
+    errors.install(app)
+    api = APIRouter(prefix="/api")
+    for module in (status, runs, samples, estop, compare, calibrations, stream):
+        api.include_router(module.router)
+    app.include_router(api)
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["*"],
+            allow_headers=["*"],
+        )
+    if (WEB_DIR / "index.html").is_file():
+        app.mount("/", StaticFiles(directory=Path(WEB_DIR), html=True), name="web")
+    return app

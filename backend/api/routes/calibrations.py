@@ -1,0 +1,113 @@
+"""Calibrations: POST a fit (JSON from a run's samples, or multipart with a CSV), list them."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from fastapi import APIRouter, HTTPException, Request
+from fastapi.concurrency import run_in_threadpool
+from pydantic import ValidationError
+from sqlalchemy import Engine
+from sqlmodel import Session
+
+from backend.api.deps import Authorized, EngineDep, SessionDep
+from backend.api.schemas import CalibrationFromRun
+from backend.db import crud
+from backend.db.models import LIVE_STATUSES, Calibration, CalibrationPublic
+from backend.services import calibration as cal
+from controller.contact_fit import fit_three_phase
+
+router = APIRouter(prefix="/calibrations", tags=["calibrations"])
+
+
+@router.get("", response_model=list[CalibrationPublic])
+def list_calibrations(session: SessionDep) -> list[Calibration]:
+    return crud.list_calibrations(session)
+
+
+@router.get("/{calibration_id}", response_model=CalibrationPublic)
+def read_calibration(calibration_id: int, session: SessionDep) -> Calibration:
+    found = crud.get_calibration(session, calibration_id=calibration_id)
+    if found is None:
+        raise HTTPException(404, detail=f"calibration {calibration_id} not found")
+    return found
+
+
+@router.post("", status_code=201, response_model=CalibrationPublic, dependencies=[Authorized])
+async def create_calibration(request: Request, engine: EngineDep) -> Calibration:
+    """JSON {"name", "run_id", "contact_m"?} or multipart form {name, file (CSV), contact_m?}."""
+    if request.headers.get("content-type", "").startswith("multipart/form-data"):
+        form = await request.form()
+        upload, name = form.get("file"), form.get("name")
+        if upload is None or isinstance(upload, str):
+            raise HTTPException(422, detail="file: a CSV upload is required")
+        if not isinstance(name, str) or not name.strip():
+            raise HTTPException(422, detail="name: required")
+        text = (await upload.read()).decode("utf-8", errors="replace")
+        contact = form.get("contact_m")
+        return await run_in_threadpool(_from_csv, engine, name, text, contact)
+    try:
+        body = CalibrationFromRun.model_validate(await request.json())
+    except ValidationError as exc:
+        raise HTTPException(422, detail=exc.errors(include_url=False)) from exc
+    except ValueError as exc:
+        raise HTTPException(422, detail=f"body: not valid JSON ({exc})") from exc
+    return await run_in_threadpool(_from_run, engine, body)
+
+
+def _store(engine: Engine, name: str, source: str, fields: dict[str, Any]) -> Calibration:
+    with Session(engine) as session:
+        row = Calibration(name=name, source=source, **fields)
+        stored = crud.create_calibration(session, calibration=row)
+        session.expunge(stored)
+        return stored
+
+
+def _from_csv(engine: Engine, name: str, text: str, contact: Any) -> Calibration:
+    try:
+        delta, force = cal.parse_csv(text)
+        contact_m = _contact_list(contact) or cal.default_contact_m()
+        fit = fit_three_phase(delta, force)
+    except ValueError as exc:
+        raise HTTPException(422, detail=str(exc)) from exc
+    fields = cal.stored_fields(fit, contact_m, cal.curve_points(fit, delta, force))
+    return _store(engine, name, "csv", fields)
+
+
+def _from_run(engine: Engine, body: CalibrationFromRun) -> Calibration:
+    with Session(engine) as session:
+        run = crud.get_run(session, run_id=body.run_id)
+        if run is None:
+            raise HTTPException(404, detail=f"run_id: run {body.run_id} not found")
+        if run.status in LIVE_STATUSES:
+            raise HTTPException(409, detail=f"run_id: run {body.run_id} is still {run.status}")
+        _steps, _t, fields = crud.read_samples(session.connection(), run_id=body.run_id)
+    disp, force = fields["disp_m"], fields["force_n"]
+    try:
+        given = _contact_list(body.contact_m)
+        contact = np.array(given) if given else cal.estimate_contact_m(disp, force)
+        fit = cal.fit_run(disp, force, contact)
+    except ValueError as exc:
+        raise HTTPException(422, detail=str(exc)) from exc
+    delta = (disp - contact[None, :])[cal.loading_mask(disp)]
+    curve = cal.curve_points(fit, delta, force[cal.loading_mask(disp)])
+    stored = cal.stored_fields(fit, contact.tolist(), curve)
+    return _store(engine, body.name, f"run:{body.run_id}", stored)
+
+
+def _contact_list(value: Any) -> list[float] | None:
+    """contact_m as 5 floats (m): None/"" -> None; one number -> five; a list or "a,b,..." -> it."""
+    if value is None or value == "":
+        return None
+    if isinstance(value, str):
+        try:
+            value = [float(v) for v in value.split(",")]
+        except ValueError:
+            raise ValueError(f"contact_m: {value!r} is not a number or list of numbers") from None
+    values = [float(value)] * 5 if isinstance(value, int | float) else [float(v) for v in value]
+    if len(values) == 1:
+        values *= 5
+    if len(values) != 5 or not all(np.isfinite(values)) or min(values) < 0:
+        raise ValueError(f"contact_m: need 1 or 5 finite values >= 0 (m), got {value!r}")
+    return values

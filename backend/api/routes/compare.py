@@ -1,0 +1,31 @@
+"""GET /api/compare?a=ID&b=ID: each metric of both runs at one threshold and the change a -> b."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, HTTPException, Query
+
+from backend.api.deps import SessionDep
+from backend.api.schemas import ComparePublic
+from backend.db import crud
+from backend.db.models import LIVE_STATUSES
+from backend.services.metrics import compare
+
+router = APIRouter(tags=["compare"])
+
+
+@router.get("/compare", response_model=ComparePublic)
+def compare_runs(session: SessionDep, a: int = Query(...), b: int = Query(...)) -> dict[str, Any]:
+    runs = {}
+    for key, run_id in (("a", a), ("b", b)):
+        run = crud.get_run(session, run_id=run_id)
+        if run is None:
+            raise HTTPException(404, detail=f"{key}: run {run_id} not found")
+        if run.status in LIVE_STATUSES:
+            raise HTTPException(409, detail=f"{key}: run {run_id} is still {run.status}")
+        runs[key] = (run_id, run.config)
+    try:
+        return compare(session.connection(), a=runs["a"], b=runs["b"])
+    except ValueError as exc:
+        raise HTTPException(422, detail=str(exc)) from exc

@@ -1,0 +1,144 @@
+"""Runs: create and start, list, read, stop, live gains and mode, metrics, events, delete."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, HTTPException, Query, Response, status
+from sqlalchemy.exc import IntegrityError
+from sqlmodel import Session
+
+from backend.api.deps import Authorized, LimitsDep, ManagerDep, SessionDep
+from backend.api.schemas import AdmittanceUpdate, ModeUpdate, RunCreate
+from backend.db import crud
+from backend.db.models import LIVE_STATUSES, RUN_STATUSES, EventPublic, Run, RunPublic, RunsPublic
+from backend.services.run_config import resolve_run, resolve_trajectory
+from controller.admittance import AdmittanceGains
+from controller.trajectory import MODE_ADMITTANCE_DEFAULT
+
+router = APIRouter(prefix="/runs", tags=["runs"])
+
+
+def _get(session: Session, run_id: int) -> Run:
+    run = crud.get_run(session, run_id=run_id)
+    if run is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, detail=f"run {run_id} not found")
+    return run
+
+
+@router.post("", status_code=201, response_model=RunPublic, dependencies=[Authorized])
+def create_run(body: RunCreate, session: SessionDep, manager: ManagerDep, limits: LimitsDep) -> Run:
+    try:
+        resolved = resolve_run(session, body, limits)
+    except ValueError as exc:
+        raise HTTPException(422, detail=str(exc)) from exc
+    meta = {
+        "name": body.name,
+        "operator": body.operator,
+        "notes": body.notes,
+        "object": body.object,
+        "mode": body.mode,
+    }
+    return manager.start_run(meta=meta, resolved=resolved)
+
+
+@router.get("", response_model=RunsPublic)
+def list_runs(
+    session: SessionDep,
+    status_: str | None = Query(None, alias="status", pattern="^(" + "|".join(RUN_STATUSES) + ")$"),
+    object_name: str | None = Query(None, alias="object"),
+    mode: str | None = None,
+    operator: str | None = None,
+    offset: int = Query(0, ge=0),
+    limit: int = Query(100, ge=1, le=1000),
+) -> RunsPublic:
+    runs, count = crud.list_runs(
+        session,
+        status=status_,
+        object_name=object_name,
+        mode=mode,
+        operator=operator,
+        offset=offset,
+        limit=limit,
+    )
+    return RunsPublic(data=[RunPublic.model_validate(r) for r in runs], count=count)
+
+
+@router.get("/{run_id}", response_model=RunPublic)
+def read_run(run_id: int, session: SessionDep) -> Run:
+    return _get(session, run_id)
+
+
+@router.post("/{run_id}/stop", response_model=RunPublic, dependencies=[Authorized])
+def stop_run(run_id: int, session: SessionDep, manager: ManagerDep) -> Run:
+    run = _get(session, run_id)
+    manager.stop_run(run_id)
+    return run
+
+
+@router.put("/{run_id}/admittance", dependencies=[Authorized])
+def set_admittance(
+    run_id: int, body: AdmittanceUpdate, session: SessionDep, manager: ManagerDep
+) -> dict[str, Any]:
+    _get(session, run_id)
+    live = manager.live_run(run_id)
+    gains = body.model_dump(exclude={"enabled", "ramp_s"})
+    try:
+        AdmittanceGains(**gains).validate_for_rate(live.rate_hz)
+    except ValueError as exc:
+        raise HTTPException(422, detail=f"admittance: {exc}") from exc
+    manager.set_gains(run_id, gains=gains, ramp_s=body.ramp_s, enabled=body.enabled)
+    return {"run_id": run_id, "gains": gains, "ramp_s": body.ramp_s, "enabled": body.enabled}
+
+
+@router.put("/{run_id}/mode", dependencies=[Authorized])
+def set_mode(
+    run_id: int, body: ModeUpdate, session: SessionDep, manager: ManagerDep
+) -> dict[str, Any]:
+    _get(session, run_id)
+    manager.live_run(run_id)
+    try:
+        trajectory = resolve_trajectory(body.mode, body.trajectory)
+    except ValueError as exc:
+        raise HTTPException(422, detail=str(exc)) from exc
+    enabled = body.admittance_enabled
+    if enabled is None:
+        enabled = MODE_ADMITTANCE_DEFAULT.get(body.mode, True)
+    manager.set_mode(
+        run_id, mode=body.mode, trajectory=trajectory.to_dict(), admittance_enabled=enabled
+    )
+    return {
+        "run_id": run_id,
+        "mode": body.mode,
+        "trajectory": trajectory.to_dict(),
+        "admittance_enabled": enabled,
+    }
+
+
+@router.get("/{run_id}/metrics")
+def read_metrics(run_id: int, session: SessionDep) -> dict[str, Any]:
+    run = _get(session, run_id)
+    if run.status in LIVE_STATUSES:
+        raise HTTPException(409, detail=f"run {run_id} is {run.status}: metrics come at its end")
+    if run.metrics is None:
+        raise HTTPException(404, detail=f"run {run_id} has no metrics (fewer than two samples)")
+    return run.metrics
+
+
+@router.get("/{run_id}/events", response_model=list[EventPublic])
+def read_events(run_id: int, session: SessionDep) -> list[Any]:
+    _get(session, run_id)
+    return list(crud.list_events(session, run_id=run_id))
+
+
+@router.delete("/{run_id}", status_code=204, dependencies=[Authorized])
+def delete_run(run_id: int, session: SessionDep, manager: ManagerDep) -> Response:
+    run = _get(session, run_id)
+    live = manager.live
+    if run.status in LIVE_STATUSES or (live is not None and live.run_id == run_id):
+        raise HTTPException(409, detail=f"run {run_id} is live: stop it before deleting it")
+    try:
+        crud.delete_run(session, run_id=run_id)
+    except IntegrityError as exc:  # pragma: no cover - cascades make this unreachable
+        raise HTTPException(409, detail=str(exc)) from exc
+    return Response(status_code=204)

@@ -1,0 +1,1 @@
+"""Storage: SQLite (WAL) through SQLModel; tables are created only by Alembic migrations."""

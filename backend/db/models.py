@@ -1,0 +1,137 @@
+"""Tables and their public shapes, in the Base / table / Public family of the FastAPI template.
+
+`run` holds one experiment and its resolved configuration; `sample` one row per bellow per
+control step (SI units); `event` what happened during a run (gain and mode changes, safety trips,
+faults, operator actions); `calibration` a stored three-phase fit.
+"""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any
+
+from sqlalchemy import JSON, Column, ForeignKey, Index, Integer
+from sqlmodel import Field, SQLModel
+
+RUN_STATUSES = ("pending", "running", "completed", "stopped", "aborted", "failed", "interrupted")
+LIVE_STATUSES = ("pending", "running")
+
+
+def utc_now() -> datetime:
+    return datetime.now(UTC)
+
+
+def _json(nullable: bool = True) -> Any:
+    return Field(default=None, sa_column=Column(JSON, nullable=nullable))
+
+
+class RunBase(SQLModel):
+    name: str = Field(default="", max_length=200)
+    operator: str = Field(default="", max_length=200)
+    notes: str = Field(default="", max_length=10_000)
+    object: str = Field(max_length=200)
+    mode: str = Field(max_length=32)
+
+
+class Run(RunBase, table=True):
+    id: int | None = Field(default=None, primary_key=True)
+    status: str = Field(default="pending", max_length=16, index=True)
+    reason: str = Field(default="", max_length=2000)
+    config: dict[str, Any] | None = _json()
+    metrics: dict[str, Any] | None = _json()
+    created_at: datetime = Field(default_factory=utc_now)
+    started_at: datetime | None = None
+    ended_at: datetime | None = None
+    n_samples: int = 0
+    software_version: str = Field(default="", max_length=64)
+
+
+class RunPublic(RunBase):
+    id: int
+    status: str
+    reason: str
+    config: dict[str, Any] | None
+    metrics: dict[str, Any] | None
+    created_at: datetime
+    started_at: datetime | None
+    ended_at: datetime | None
+    n_samples: int
+    software_version: str
+
+
+class RunsPublic(SQLModel):
+    data: list[RunPublic]
+    count: int
+
+
+class Sample(SQLModel, table=True):
+    """One bellow at one control step; `step` counts control periods from the run's start."""
+
+    __table_args__ = (Index("ix_sample_run_id_step", "run_id", "step"),)
+
+    id: int | None = Field(default=None, primary_key=True)
+    run_id: int = Field(
+        sa_column=Column(Integer, ForeignKey("run.id", ondelete="CASCADE"), nullable=False)
+    )
+    step: int
+    bellow: int
+    t_s: float
+    ref_m: float
+    admit_ref_m: float
+    disp_m: float
+    vel_m_s: float
+    force_n: float
+    pressure_cmd_pa: float
+    pressure_pa: float
+
+
+class EventBase(SQLModel):
+    t_s: float | None = None
+    kind: str = Field(max_length=32)
+    message: str = Field(default="", max_length=2000)
+
+
+class Event(EventBase, table=True):
+    id: int | None = Field(default=None, primary_key=True)
+    run_id: int | None = Field(
+        default=None,
+        sa_column=Column(
+            Integer, ForeignKey("run.id", ondelete="CASCADE"), nullable=True, index=True
+        ),
+    )
+    wall_time: datetime = Field(default_factory=utc_now)
+    data: dict[str, Any] | None = _json()
+
+
+class EventPublic(EventBase):
+    id: int
+    run_id: int | None
+    wall_time: datetime
+    data: dict[str, Any] | None
+
+
+class CalibrationBase(SQLModel):
+    name: str = Field(max_length=200)
+    source: str = Field(max_length=200)
+
+
+class Calibration(CalibrationBase, table=True):
+    id: int | None = Field(default=None, primary_key=True)
+    created_at: datetime = Field(default_factory=utc_now)
+    params: dict[str, Any] | None = _json()
+    contact_m: list[float] | None = _json()
+    r2: dict[str, Any] | None = _json()
+    n_points: int = 0
+    fit: dict[str, Any] | None = _json()
+    curve: dict[str, Any] | None = _json()
+
+
+class CalibrationPublic(CalibrationBase):
+    id: int
+    created_at: datetime
+    params: dict[str, Any] | None
+    contact_m: list[float] | None
+    r2: dict[str, Any] | None
+    n_points: int
+    fit: dict[str, Any] | None
+    curve: dict[str, Any] | None

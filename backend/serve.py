@@ -1,0 +1,49 @@
+"""`antrum serve`: the lab service (REST + stream + worker + 3D view) under uvicorn."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from backend.settings import Settings, check_bind
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--host", default=None, help="bind address (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=None, help="HTTP port (default 8000)")
+    p.add_argument("--viser-port", type=int, default=None, help="3D view port; 0 disables it")
+    p.add_argument("--database-url", default=None, help="default sqlite:///data/antrum.db")
+    p.add_argument("--rig", choices=("sim", "serial"), default=None)
+    p.add_argument("--serial-port", default=None, help="serial port of the real rig")
+
+
+def settings_from_args(args: argparse.Namespace) -> Settings:
+    """Settings from the environment / .env, each given flag overriding its field."""
+    overrides: dict[str, Any] = {
+        "host": args.host,
+        "http_port": args.port,
+        "viser_port": args.viser_port,
+        "database_url": args.database_url,
+        "rig": args.rig,
+        "serial_port": args.serial_port,
+    }
+    base = Settings()
+    merged = base.model_dump() | {k: v for k, v in overrides.items() if v is not None}
+    return Settings(**merged)
+
+
+def serve_main(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from backend.api.main import create_app
+
+    try:
+        settings = settings_from_args(args)
+        check_bind(settings.host, settings.api_token)
+    except ValueError as exc:
+        print(f"antrum serve: {exc}", file=sys.stderr)
+        return 2
+    app = create_app(settings)
+    uvicorn.run(app, host=settings.host, port=settings.http_port, log_level="info")
+    return 0

@@ -1,0 +1,108 @@
+"""Run metrics from the stored samples, and the comparison of two runs at one threshold."""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any
+
+from sqlalchemy import Connection
+
+from backend.db import crud
+from controller.metrics import METRIC_NAMES, RunMetrics, percent_change
+from hardware.closed_loop import Recording
+from hardware.experiment import score
+
+log = logging.getLogger(__name__)
+
+
+def load_recording(conn: Connection, *, run_id: int) -> Recording:
+    _steps, t_s, fields = crud.read_samples(conn, run_id=run_id)
+    return Recording(t_s, fields)
+
+
+def period_of(config: dict[str, Any] | None) -> float:
+    """The run's reference period 1/f (s) from its stored configuration."""
+    if not config or "trajectory" not in config:
+        raise ValueError("the run has no stored trajectory")
+    return 1.0 / float(config["trajectory"]["frequency_hz"])
+
+
+def _clean(x: float | None) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def metrics_json(metrics: RunMetrics) -> dict[str, Any]:
+    """The stored form: every METRIC_NAMES value (bellow average) at the top level, as
+    `antrum simulate --json` prints them, then per_bellow, threshold and window."""
+    out: dict[str, Any] = {name: _clean(metrics.mean[name]) for name in METRIC_NAMES}
+    out["per_bellow"] = {
+        name: [_clean(float(v)) for v in metrics.per_bellow[name]] for name in METRIC_NAMES
+    }
+    out["force_threshold_n"] = float(metrics.force_threshold_n)
+    out["hysteresis_n"] = float(metrics.hysteresis_n)
+    out["window_s"] = [float(metrics.window_s[0]), float(metrics.window_s[1])]
+    return out
+
+
+def run_metrics(
+    conn: Connection, *, run_id: int, config: dict[str, Any] | None, threshold_n: float | None
+) -> RunMetrics | None:
+    """Metrics of a stored run (None when it has fewer than two steps)."""
+    recording = load_recording(conn, run_id=run_id)
+    if len(recording) < 2:
+        return None
+    return score(recording, period_of(config), threshold_n)
+
+
+def final_metrics(
+    conn: Connection, *, run_id: int, config: dict[str, Any] | None
+) -> dict[str, Any] | None:
+    """The stored metrics of an ended run (its own default threshold), None if not computable."""
+    try:
+        result = run_metrics(conn, run_id=run_id, config=config, threshold_n=None)
+    except ValueError as exc:
+        log.warning("metrics of run %s: %s", run_id, exc)
+        return None
+    return None if result is None else metrics_json(result)
+
+
+def compare(
+    conn: Connection,
+    *,
+    a: tuple[int, dict[str, Any] | None],
+    b: tuple[int, dict[str, Any] | None],
+) -> dict[str, Any]:
+    """Each metric of runs a and b at ONE force threshold, and the change from a to b (%).
+
+    The threshold is that of the run without admittance (half the peak of its bellow-averaged
+    force after the first cycle); if both or neither ran without admittance, run a's.
+    """
+    (id_a, cfg_a), (id_b, cfg_b) = a, b
+    off_a = not (cfg_a or {}).get("admittance_enabled", True)
+    off_b = not (cfg_b or {}).get("admittance_enabled", True)
+    baseline_id, baseline_cfg = (id_b, cfg_b) if off_b and not off_a else (id_a, cfg_a)
+    base = run_metrics(conn, run_id=baseline_id, config=baseline_cfg, threshold_n=None)
+    if base is None:
+        raise ValueError(f"run {baseline_id} has too few samples to compare")
+    threshold = base.force_threshold_n
+    ma = run_metrics(conn, run_id=id_a, config=cfg_a, threshold_n=threshold)
+    mb = run_metrics(conn, run_id=id_b, config=cfg_b, threshold_n=threshold)
+    if ma is None or mb is None:
+        raise ValueError("both runs need at least two samples to compare")
+    change = percent_change(ma.mean, mb.mean)
+    rows = {
+        name: {
+            "a": _clean(ma.mean[name]),
+            "b": _clean(mb.mean[name]),
+            "change_pct": _clean(change[name]),
+        }
+        for name in METRIC_NAMES
+    }
+    return {
+        "a": id_a,
+        "b": id_b,
+        "baseline": baseline_id,
+        "force_threshold_n": threshold,
+        "metrics": rows,
+    }

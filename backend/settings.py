@@ -1,0 +1,93 @@
+"""Service settings: one `Settings` class, read once at start-up and passed down as plain values.
+
+Every field can be set by an `ANTRUM_<FIELD>` environment variable or a `.env` file in the working
+directory; `antrum serve` flags override both.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+LOOPBACK_NAMES = ("localhost",)
+
+
+class Settings(BaseSettings):
+    """Service configuration (SI units; ports are TCP ports, 0 disables the 3D view).
+
+    worker_rt_priority: SCHED_FIFO priority of the worker during real-time runs (0: normal
+    scheduling); it takes effect only where the OS permits it (CAP_SYS_NICE or an rtprio limit).
+    """
+
+    model_config = SettingsConfigDict(
+        env_prefix="ANTRUM_", env_file=".env", env_file_encoding="utf-8", extra="ignore"
+    )
+
+    rig: Literal["sim", "serial"] = "sim"
+    serial_port: str | None = None
+    database_url: str = "sqlite:///data/antrum.db"
+    host: str = "127.0.0.1"
+    http_port: int = Field(default=8000, ge=1, le=65535)
+    viser_port: int = Field(default=8080, ge=0, le=65535)
+    rate_hz: float = Field(default=18.0, gt=0, le=2000)
+    force_limit_n: float = Field(default=5.0, gt=0)
+    pressure_min_pa: float = Field(default=-80e3, lt=0)
+    pressure_max_pa: float = Field(default=150e3, gt=0)
+    api_token: str | None = None
+    stream_hz: float = Field(default=20.0, ge=10, le=1000)
+    sample_batch: int = Field(default=64, ge=1, le=100_000)
+    seed: int = 1
+    worker_rt_priority: int = Field(default=10, ge=0, le=99)
+    cors_origins: list[str] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _check(self) -> Settings:
+        if self.rig == "serial" and not self.serial_port:
+            raise ValueError(
+                "serial_port: rig 'serial' needs ANTRUM_SERIAL_PORT (or --serial-port)"
+            )
+        if self.api_token is not None and not self.api_token.strip():
+            raise ValueError("api_token: must not be empty; unset it to run without a token")
+        return self
+
+
+def is_loopback(host: str) -> bool:
+    """True for localhost, 127.0.0.0/8 and ::1 (the only hosts allowed without a token)."""
+    if host in LOOPBACK_NAMES:
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def check_bind(host: str, api_token: str | None) -> None:
+    """Raise ValueError when binding to `host` would expose the rig without a token."""
+    if api_token is None and not is_loopback(host):
+        raise ValueError(
+            f"refusing to bind to {host!r} without an API token: anyone on the network could "
+            "drive the rig. Set ANTRUM_API_TOKEN (clients then send 'Authorization: Bearer "
+            "<token>') or bind to 127.0.0.1"
+        )
+
+
+def sqlite_path(database_url: str) -> Path | None:
+    """The file of a `sqlite:///path` URL (None for in-memory or other databases)."""
+    prefix = "sqlite:///"
+    if not database_url.startswith(prefix):
+        return None
+    rest = database_url[len(prefix) :].split("?", 1)[0]
+    if rest in ("", ":memory:"):
+        return None
+    return Path(rest)
+
+
+def ensure_database_folder(database_url: str) -> None:
+    """Create the folder of an SQLite database file if it does not exist yet."""
+    path = sqlite_path(database_url)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,142 @@
+"""Fixtures for the service tests: `antrum serve` in a subprocess on a free port, with its real
+worker, on a temporary SQLite file (migrated by the app's own `alembic upgrade head`)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+ENDED = ("completed", "stopped", "aborted", "failed", "interrupted")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class Service:
+    """One server process. `client` talks to it; `db()` opens its database read-only."""
+
+    def __init__(self, db_path: Path, env: dict[str, str] | None = None) -> None:
+        self.db_path = db_path
+        self.port = free_port()
+        self.extra_env = env or {}
+        self.proc: subprocess.Popen[bytes] | None = None
+        self.log_path = db_path.with_suffix(f".{self.port}.log")
+        self.client = httpx.Client(base_url=f"http://127.0.0.1:{self.port}", timeout=30.0)
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def start(self) -> Service:
+        env = {
+            **os.environ,
+            "ANTRUM_DATABASE_URL": f"sqlite:///{self.db_path}",
+            "ANTRUM_VISER_PORT": "0",
+            **self.extra_env,
+        }
+        cmd = [sys.executable, "-m", "backend.cli", "serve", "--port", str(self.port)]
+        log = self.log_path.open("ab")
+        self.proc = subprocess.Popen(cmd, cwd=self.db_path.parent, env=env, stdout=log, stderr=log)
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"server exited: {self.log_path.read_text()[-2000:]}")
+            try:
+                if self.client.get("/api/status").json()["worker_alive"]:
+                    return self
+            except (httpx.HTTPError, KeyError, ValueError):
+                pass
+            time.sleep(0.1)
+        raise RuntimeError(f"server did not come up: {self.log_path.read_text()[-2000:]}")
+
+    def kill(self) -> None:
+        """SIGKILL the server (no shutdown, no flush)."""
+        assert self.proc is not None
+        self.proc.send_signal(signal.SIGKILL)
+        self.proc.wait(10)
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(15)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+
+    def db(self) -> sqlite3.Connection:
+        return sqlite3.connect(f"file:{self.db_path}?mode=ro", uri=True, timeout=10)
+
+    def count(self, table: str, where: str = "", args: tuple[Any, ...] = ()) -> int:
+        with self.db() as conn:
+            sql = f"SELECT COUNT(*) FROM {table} {where}"
+            return int(conn.execute(sql, args).fetchone()[0])
+
+    def start_run(self, **body: Any) -> dict[str, Any]:
+        response = self.client.post("/api/runs", json=body)
+        assert response.status_code == 201, response.text
+        return dict(response.json())
+
+    def wait_run(self, run_id: int, timeout_s: float = 60.0) -> dict[str, Any]:
+        """Poll until the run has ended; returns it."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            run = self.client.get(f"/api/runs/{run_id}").json()
+            if run["status"] in ENDED:
+                return dict(run)
+            time.sleep(0.05)
+        raise AssertionError(f"run {run_id} still {run['status']} after {timeout_s} s")
+
+    def wait_steps(self, run_id: int, steps: int, timeout_s: float = 30.0) -> None:
+        """Poll the worker status until the live run has done `steps` steps."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            loop = self.client.get("/api/status").json()["loop"]
+            if loop.get("run_id") == run_id and loop.get("steps", 0) >= steps:
+                return
+            time.sleep(0.05)
+        raise AssertionError(f"run {run_id} did not reach {steps} steps")
+
+
+ServiceFactory = Callable[..., Service]
+
+
+@pytest.fixture
+def service_factory(tmp_path: Path) -> Iterator[ServiceFactory]:
+    """`service_factory(env=..., db_name=...)` starts a server; all are stopped afterwards."""
+    started: list[Service] = []
+
+    def make(env: dict[str, str] | None = None, db_name: str = "antrum.db") -> Service:
+        service = Service(tmp_path / db_name, env).start()
+        started.append(service)
+        return service
+
+    yield make
+    for service in started:
+        service.stop()
+        service.client.close()
+
+
+@pytest.fixture(scope="module")
+def service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]:
+    """One server shared by a module's tests (each test makes its own runs)."""
+    path = tmp_path_factory.mktemp("service") / "antrum.db"
+    svc = Service(path).start()
+    yield svc
+    svc.stop()
+    svc.client.close()

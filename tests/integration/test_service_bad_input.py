@@ -1,0 +1,129 @@
+"""Every invalid value gets its status and a message naming the field, and nothing is written;
+a configured token guards every mutating endpoint; no token means loopback only."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from typing import TYPE_CHECKING, Any
+
+import pytest
+
+if TYPE_CHECKING:
+    from service_fixtures import Service, ServiceFactory
+
+pytest_plugins = ["service_fixtures"]
+
+TABLES = ("run", "sample", "event", "calibration")
+GOOD = {"object": "none", "mode": "custom", "duration_s": 1.0, "realtime": False}
+
+BAD_RUNS: list[tuple[dict[str, Any], str]] = [
+    ({"admittance": {"mass_kg": 0}}, "mass_kg"),
+    ({"admittance": {"mass_kg": -2}}, "mass_kg"),
+    ({"admittance": {"damping_n_s_per_m": -1}}, "damping_n_s_per_m"),
+    ({"admittance": {"stiffness_n_per_m": 0}}, "stiffness_n_per_m"),
+    ({"admittance": {"mass_kg": 0.001, "stiffness_n_per_m": 1e6}}, "Nyquist"),
+    ({"mode": "sleepy"}, "mode"),
+    ({"duration_s": 0}, "duration_s"),
+    ({"duration_s": -5}, "duration_s"),
+    ({"duration_s": 3601}, "duration_s"),
+    ({"object": "brick"}, "object"),
+    ({"object": "calibration:999"}, "calibration"),
+    ({"object": ""}, "object"),
+    ({"rate_hz": 0}, "rate_hz"),
+    ({"trajectory": {"frequency_hz": 2.0}}, "frequency_hz"),
+    ({"trajectory": {"amplitude_mm": 10, "amplitude_m": 0.01}}, "amplitude"),
+    ({"trajectory": {"amplitude_scale": [1, 1, 1]}}, "amplitude_scale"),
+    ({"mode": "fasting", "trajectory": {"frequency_hz": 0.2}}, "trajectory"),
+    ({"colour": "red"}, "colour"),
+]
+
+
+def counts(service: Service) -> dict[str, int]:
+    return {t: service.count(t) for t in TABLES}
+
+
+@pytest.mark.parametrize(("change", "named"), BAD_RUNS, ids=[n for _, n in BAD_RUNS])
+def test_invalid_run_is_422_naming_the_field_and_writes_nothing(
+    service: Service, change: dict[str, Any], named: str
+) -> None:
+    before = counts(service)
+    response = service.client.post("/api/runs", json={**GOOD, **change})
+    assert response.status_code == 422, response.text
+    assert named in response.text
+    assert counts(service) == before
+
+
+CSV_CASES = [
+    ("x,force_n\n1,2\n", "line 1"),
+    ("delta_mm,force_n\n1.0,0.1\n1.5,abc\n", "line 3, column force_n"),
+    ("delta_m,force_n\n0.001,0.1\n0.002\n", "line 3: expected 2 columns"),
+    ("delta_mm,force_n\n1.0,nan\n", "line 2, column force_n"),
+    ("delta_mm,force_n\n", "no data rows"),
+    ("delta_mm,force_n\n1,0.1\n2,0.2\n", "samples"),  # too few points to fit three phases
+]
+
+
+@pytest.mark.parametrize(("text", "named"), CSV_CASES)
+def test_malformed_calibration_csv_is_422_with_line_and_column(
+    service: Service, text: str, named: str
+) -> None:
+    before = counts(service)
+    files = {"file": ("cal.csv", text.encode(), "text/csv")}
+    response = service.client.post("/api/calibrations", data={"name": "bad"}, files=files)
+    assert response.status_code == 422, response.text
+    assert named in response.json()["detail"]
+    assert counts(service) == before
+
+
+def test_calibration_json_errors(service: Service) -> None:
+    before = counts(service)
+    assert (
+        service.client.post("/api/calibrations", json={"name": "x", "run_id": 9999}).status_code
+        == 404
+    )
+    response = service.client.post("/api/calibrations", json={"run_id": 1})
+    assert response.status_code == 422 and "name" in response.text
+    assert counts(service) == before
+
+
+def test_token_guards_every_mutating_endpoint(service_factory: ServiceFactory) -> None:
+    service = service_factory(env={"ANTRUM_API_TOKEN": "s3cret"})
+    mutating = [
+        ("post", "/api/runs", GOOD),
+        ("post", "/api/runs/1/stop", None),
+        (
+            "put",
+            "/api/runs/1/admittance",
+            {"mass_kg": 1, "damping_n_s_per_m": 1, "stiffness_n_per_m": 1},
+        ),
+        ("put", "/api/runs/1/mode", {"mode": "fasting"}),
+        ("post", "/api/estop", None),
+        ("delete", "/api/runs/1", None),
+        ("post", "/api/calibrations", {"name": "x", "run_id": 1}),
+    ]
+    for method, path, body in mutating:
+        for headers in ({}, {"Authorization": "Bearer wrong"}):
+            response = service.client.request(method, path, json=body, headers=headers)
+            assert response.status_code == 401, (method, path)
+    assert service.count("run") == 0
+    assert service.client.get("/api/runs").status_code == 200  # reading needs no token
+    ok = service.client.post("/api/runs", json=GOOD, headers={"Authorization": "Bearer s3cret"})
+    assert ok.status_code == 201
+
+
+def test_serve_refuses_a_public_host_without_a_token(tmp_path: Any) -> None:
+    env = {k: v for k, v in os.environ.items() if k != "ANTRUM_API_TOKEN"}
+    env["ANTRUM_DATABASE_URL"] = f"sqlite:///{tmp_path}/x.db"
+    result = subprocess.run(
+        [sys.executable, "-m", "backend.cli", "serve", "--host", "0.0.0.0", "--port", "1"],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        timeout=60,
+    )
+    assert result.returncode == 2
+    assert "refusing to bind to '0.0.0.0' without an API token" in result.stderr
+    assert not (tmp_path / "x.db").exists()

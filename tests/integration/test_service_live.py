@@ -1,0 +1,176 @@
+"""Live control of a real-time run through the API: gains and mode take effect (seen in the
+stored samples) and are recorded as events; stop, emergency stop, 409s, concurrent starts."""
+
+from __future__ import annotations
+
+import threading
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pytest
+
+from controller.trajectory import fasting
+
+if TYPE_CHECKING:
+    from service_fixtures import Service
+
+pytest_plugins = ["service_fixtures"]
+
+RATE_HZ = 50.0
+# A fast wave reaches the round gelatin (x_c = 14.75 mm) after 0.64 s: the admittance acts early.
+LIVE = dict(
+    object="gelatin-round",
+    mode="custom",
+    rate_hz=RATE_HZ,
+    realtime=True,
+    trajectory={"frequency_hz": 0.5},
+)
+
+
+def samples(service: Service, run_id: int) -> dict[str, Any]:
+    return dict(service.client.get(f"/api/runs/{run_id}/samples").json())
+
+
+def events(service: Service, run_id: int, kind: str) -> list[dict[str, Any]]:
+    found = service.client.get(f"/api/runs/{run_id}/events").json()
+    return [e for e in found if e["kind"] == kind]
+
+
+def test_disabling_admittance_live_makes_admit_ref_equal_ref(service: Service) -> None:
+    run = service.start_run(**LIVE, duration_s=6.0)
+    service.wait_steps(run["id"], int(1.6 * RATE_HZ))
+    body = {
+        "mass_kg": 10.0,
+        "damping_n_s_per_m": 140.0,
+        "stiffness_n_per_m": 1000.0,
+        "force_setpoint_n": 0.0,
+        "enabled": False,
+        "ramp_s": 0.0,
+    }
+    response = service.client.put(f"/api/runs/{run['id']}/admittance", json=body)
+    assert response.status_code == 200, response.text
+    ended = service.wait_run(run["id"])
+    assert ended["status"] == "completed"
+    (event,) = events(service, run["id"], "gains")
+    assert event["data"]["enabled"] is False and event["t_s"] > 1.0
+    s = samples(service, run["id"])
+    t = np.array(s["t_s"])
+    gap = np.abs(np.array(s["admit_ref_m"]) - np.array(s["ref_m"])).max(axis=1)
+    assert gap[t < event["t_s"]].max() > 1e-4  # the admittance was yielding before ...
+    assert gap[t >= event["t_s"]].max() == 0.0  # ... and x_r = x_d exactly from the change on
+
+
+def test_stiffer_gains_shrink_the_retreat(service: Service) -> None:
+    run = service.start_run(**LIVE, duration_s=6.0)
+    service.wait_steps(run["id"], int(1.2 * RATE_HZ))
+    body = {
+        "mass_kg": 10.0,
+        "damping_n_s_per_m": 400.0,
+        "stiffness_n_per_m": 20000.0,
+        "ramp_s": 0.2,
+    }
+    assert service.client.put(f"/api/runs/{run['id']}/admittance", json=body).status_code == 200
+    service.wait_run(run["id"])
+    (event,) = events(service, run["id"], "gains")
+    s = samples(service, run["id"])
+    t = np.array(s["t_s"])
+    retreat = (np.array(s["ref_m"]) - np.array(s["admit_ref_m"])).mean(axis=1)
+    force = np.array(s["force_n"]).mean(axis=1)
+    # Quasi-static retreat (F - F_d)/K_a: per newton it must drop ~20x once the ramp is over.
+    before = (t < event["t_s"]) & (force > 0.05)
+    after = (t > event["t_s"] + 0.5) & (force > 0.05)
+    assert before.any() and after.any()
+    assert np.median(retreat[after] / force[after]) < 0.25 * np.median(
+        retreat[before] / force[before]
+    )
+
+
+def test_mode_change_switches_the_reference_live(service: Service) -> None:
+    run = service.start_run(**LIVE, duration_s=5.0)
+    service.wait_steps(run["id"], int(1.0 * RATE_HZ))
+    response = service.client.put(f"/api/runs/{run['id']}/mode", json={"mode": "fasting"})
+    assert response.status_code == 200, response.text
+    assert response.json()["admittance_enabled"] is False  # the fasting default
+    service.wait_run(run["id"])
+    (event,) = events(service, run["id"], "mode")
+    assert event["data"]["mode"] == "fasting"
+    s = samples(service, run["id"])
+    t = np.array(s["t_s"])
+    after = t >= event["t_s"]
+    x_d, _ = fasting().reference(t[after])
+    np.testing.assert_allclose(np.array(s["ref_m"])[after], x_d, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(np.array(s["admit_ref_m"])[after], np.array(s["ref_m"])[after])
+
+
+def test_stop_and_changes_to_a_run_that_is_not_live(service: Service) -> None:
+    run = service.start_run(**LIVE, duration_s=30.0)
+    service.wait_steps(run["id"], 10)
+    assert service.client.post(f"/api/runs/{run['id']}/stop").status_code == 200
+    ended = service.wait_run(run["id"])
+    assert ended["status"] == "stopped" and "operator" in ended["reason"]
+    assert 10 <= ended["n_samples"] < 30 * RATE_HZ
+    assert ended["n_samples"] * 5 == service.count("sample", "WHERE run_id = ?", (run["id"],))
+    gains = {"mass_kg": 10.0, "damping_n_s_per_m": 140.0, "stiffness_n_per_m": 1000.0}
+    for method, path, body in (
+        ("post", f"/api/runs/{run['id']}/stop", None),
+        ("put", f"/api/runs/{run['id']}/admittance", gains),
+        ("put", f"/api/runs/{run['id']}/mode", {"mode": "fasting"}),
+    ):
+        response = service.client.request(method, path, json=body)
+        assert response.status_code == 409, path
+        assert "not live" in response.json()["detail"]
+    assert service.client.get(f"/api/runs/{run['id']}/metrics").status_code == 200
+
+
+def test_emergency_stop_aborts_the_live_run(service: Service) -> None:
+    run = service.start_run(**LIVE, duration_s=30.0)
+    service.wait_steps(run["id"], 10)
+    response = service.client.post("/api/estop")
+    assert response.json() == {"vented": True, "aborted_run_id": run["id"]}
+    ended = service.wait_run(run["id"], timeout_s=5)
+    assert ended["status"] == "aborted" and "emergency stop" in ended["reason"]
+    assert events(service, run["id"], "estop")
+    # idle: an e-stop still answers (and vents), with no run to abort
+    assert service.client.post("/api/estop").json()["aborted_run_id"] is None
+
+
+def test_two_concurrent_starts_give_one_run_and_one_409(service: Service) -> None:
+    before = service.count("run")
+    barrier = threading.Barrier(2)
+    codes: list[int] = []
+
+    def start() -> None:
+        barrier.wait()
+        codes.append(service.client.post("/api/runs", json={**LIVE, "duration_s": 1.0}).status_code)
+
+    threads = [threading.Thread(target=start) for _ in range(2)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert sorted(codes) == [201, 409]
+    assert service.count("run") == before + 1
+    live = service.client.get("/api/status").json()["live_run_id"]
+    if live is not None:
+        service.wait_run(live)
+
+
+@pytest.mark.parametrize("path", ["/api/runs/{id}/admittance"])
+def test_invalid_live_gains_are_refused_and_not_recorded(service: Service, path: str) -> None:
+    run = service.start_run(**LIVE, duration_s=20.0)
+    url = path.format(id=run["id"])
+    bad = [
+        ({"mass_kg": 0.0, "damping_n_s_per_m": 1.0, "stiffness_n_per_m": 1.0}, "mass_kg"),
+        (
+            {"mass_kg": 1.0, "damping_n_s_per_m": -1.0, "stiffness_n_per_m": 1.0},
+            "damping_n_s_per_m",
+        ),
+        ({"mass_kg": 0.001, "damping_n_s_per_m": 1.0, "stiffness_n_per_m": 1e6}, "Nyquist"),
+    ]
+    for body, named in bad:
+        response = service.client.put(url, json=body)
+        assert response.status_code == 422, body
+        assert named in response.text
+    assert service.client.post(f"/api/runs/{run['id']}/stop").status_code == 200
+    assert service.wait_run(run["id"])["status"] == "stopped"  # it was live all along
+    assert events(service, run["id"], "gains") == []

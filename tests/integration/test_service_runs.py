@@ -1,0 +1,176 @@
+"""A scripted run against the real server: start to completed, samples, metrics, CSV, compare,
+listing and deletion. References are computed independently in-process (the same deterministic
+simulated run through hardware.experiment) or read straight from the SQLite file."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pytest
+
+from controller.admittance import AdmittanceGains
+from controller.metrics import METRIC_NAMES
+from controller.params import BellowParams
+from controller.trajectory import custom
+from hardware.closed_loop import SAMPLE_FIELDS, LoopSettings
+from hardware.experiment import change_pct, run_experiment
+from hardware.simulated.rig import SimulatedRig
+
+if TYPE_CHECKING:
+    from service_fixtures import Service
+
+pytest_plugins = ["service_fixtures"]
+
+DURATION_S = 12.0
+RATE_HZ = 18.0
+
+
+def reference(admittance: str, frequency_hz: float = 0.1) -> dict:
+    """The same runs through hardware.experiment, in this process (the sim is deterministic)."""
+    settings = LoopSettings(
+        rate_hz=RATE_HZ,
+        duration_s=DURATION_S,
+        trajectory=custom(frequency_hz=frequency_hz),
+        gains=AdmittanceGains(),
+        bellow=BellowParams(travel_max_m=31.2e-3),
+    )
+    return run_experiment(lambda: SimulatedRig("gelatin-round", seed=1), settings, admittance)
+
+
+@pytest.fixture(scope="module")
+def completed(service: Service) -> dict:
+    run = service.start_run(
+        name="scripted",
+        operator="ci",
+        object="gelatin-round",
+        mode="custom",
+        duration_s=DURATION_S,
+        realtime=False,
+        trajectory={"frequency_hz": 0.1},
+    )
+    return service.wait_run(run["id"])
+
+
+def test_run_completes_with_every_sample_and_its_metrics(service: Service, completed: dict) -> None:
+    assert completed["status"] == "completed", completed["reason"]
+    n = round(DURATION_S * RATE_HZ)
+    assert completed["n_samples"] == n
+    assert service.count("sample", "WHERE run_id = ?", (completed["id"],)) == 5 * n
+    ref = reference("on")["on"]
+    for name in METRIC_NAMES:
+        assert completed["metrics"][name] == pytest.approx(
+            ref.metrics.mean[name], rel=1e-9, abs=1e-12
+        )
+    cfg = completed["config"]
+    assert cfg["object"] == "gelatin-round" and cfg["seed"] == 1 and cfg["admittance_enabled"]
+    assert completed["started_at"] and completed["ended_at"]
+    kinds = [e["kind"] for e in service.client.get(f"/api/runs/{completed['id']}/events").json()]
+    assert kinds[0] == "start"
+    metrics = service.client.get(f"/api/runs/{completed['id']}/metrics").json()
+    assert metrics["mean_force_n"] == completed["metrics"]["mean_force_n"]
+
+
+def test_samples_json_equals_the_reference_recording(service: Service, completed: dict) -> None:
+    body = service.client.get(f"/api/runs/{completed['id']}/samples").json()
+    rec = reference("on")["on"].recording
+    assert body["n"] == len(rec)
+    np.testing.assert_allclose(body["t_s"], rec.t_s, rtol=0, atol=1e-12)
+    for name in SAMPLE_FIELDS:
+        np.testing.assert_allclose(np.array(body[name]), rec[name], rtol=1e-12, atol=1e-15)
+
+
+def test_time_range_and_decimation(service: Service, completed: dict) -> None:
+    body = service.client.get(
+        f"/api/runs/{completed['id']}/samples", params={"t0": 2.0, "t1": 6.0, "every": 3}
+    ).json()
+    t = np.array(body["t_s"])
+    assert t.min() >= 2.0 and t.max() <= 6.0
+    assert all(step % 3 == 0 for step in body["step"])
+    expected = [
+        k for k in range(int(DURATION_S * RATE_HZ)) if k % 3 == 0 and 2.0 <= k / RATE_HZ <= 6.0
+    ]
+    assert body["step"] == expected
+
+
+def test_csv_export_matches_the_stored_rows(service: Service, completed: dict) -> None:
+    text = service.client.get(f"/api/runs/{completed['id']}/samples.csv").text
+    rows = list(csv.reader(io.StringIO(text)))
+    header, data = rows[0], rows[1:]
+    assert header == ["step", "t_s"] + [f"{f}_{i}" for f in SAMPLE_FIELDS for i in range(5)]
+    assert len(data) == completed["n_samples"]
+    with service.db() as conn:
+        stored = conn.execute(
+            "SELECT step, bellow, t_s, "
+            + ", ".join(SAMPLE_FIELDS)
+            + " FROM sample WHERE run_id = ? ORDER BY step, bellow",
+            (completed["id"],),
+        ).fetchall()
+    table = np.array(stored).reshape(-1, 5, 3 + len(SAMPLE_FIELDS))
+    csv_values = np.array(data, dtype=float)
+    np.testing.assert_array_equal(csv_values[:, 0], table[:, 0, 0])
+    np.testing.assert_allclose(csv_values[:, 1], table[:, 0, 2], atol=5e-7)
+    for j, name in enumerate(SAMPLE_FIELDS):
+        column = [header.index(f"{name}_{i}") for i in range(5)]
+        np.testing.assert_allclose(
+            csv_values[:, column], table[:, :, 3 + j], rtol=1e-8, atol=1e-300
+        )
+
+
+def test_compare_uses_one_threshold_like_the_paper_tables(service: Service) -> None:
+    common = dict(object="gelatin-round", mode="custom", duration_s=DURATION_S, realtime=False)
+    off = service.start_run(**common, admittance={"enabled": False})
+    on = service.start_run(**common) if service.wait_run(off["id"]) else None
+    assert on is not None
+    assert service.wait_run(on["id"])["status"] == "completed"
+    body = service.client.get("/api/compare", params={"a": on["id"], "b": off["id"]}).json()
+    assert body["baseline"] == off["id"]  # the threshold comes from the run without admittance
+    ref = reference("compare")
+    assert body["force_threshold_n"] == pytest.approx(ref["off"].metrics.force_threshold_n)
+    # a = on, b = off: the change from a to b is the reverse of the paper's off -> on.
+    for name in METRIC_NAMES:
+        row = body["metrics"][name]
+        assert row["a"] == pytest.approx(ref["on"].metrics.mean[name], rel=1e-9, abs=1e-12)
+        assert row["b"] == pytest.approx(ref["off"].metrics.mean[name], rel=1e-9, abs=1e-12)
+    forward = service.client.get("/api/compare", params={"a": off["id"], "b": on["id"]}).json()
+    for name, expected in change_pct(ref).items():
+        got = forward["metrics"][name]["change_pct"]
+        assert (got is None) == (expected is None or not math.isfinite(expected))
+        if got is not None:
+            assert got == pytest.approx(expected, rel=1e-9, abs=1e-9)
+    assert service.client.get("/api/compare", params={"a": on["id"], "b": 99999}).status_code == 404
+
+
+def test_list_filters_paging_and_delete(service: Service) -> None:
+    a = service.start_run(
+        name="to-delete", operator="alice", object="none", duration_s=2, realtime=False
+    )
+    service.wait_run(a["id"])
+    listed = service.client.get("/api/runs", params={"operator": "alice"}).json()
+    assert [r["id"] for r in listed["data"]] == [a["id"]] and listed["count"] == 1
+    page = service.client.get("/api/runs", params={"limit": 1, "offset": 0}).json()
+    assert len(page["data"]) == 1 and page["count"] >= 2 and page["data"][0]["id"] == a["id"]
+    assert service.client.get("/api/runs", params={"status": "bogus"}).status_code == 422
+    assert service.count("sample", "WHERE run_id = ?", (a["id"],)) > 0
+    assert service.client.delete(f"/api/runs/{a['id']}").status_code == 204
+    assert service.client.get(f"/api/runs/{a['id']}").status_code == 404
+    assert service.count("sample", "WHERE run_id = ?", (a["id"],)) == 0
+    assert service.count("event", "WHERE run_id = ?", (a["id"],)) == 0
+    assert service.client.delete(f"/api/runs/{a['id']}").status_code == 404
+
+
+def test_unknown_ids_are_404(service: Service) -> None:
+    for path in (
+        "/api/runs/424242",
+        "/api/runs/424242/samples",
+        "/api/runs/424242/samples.csv",
+        "/api/runs/424242/metrics",
+        "/api/calibrations/424242",
+    ):
+        response = service.client.get(path)
+        assert response.status_code == 404, path
+        assert "not found" in response.json()["detail"]
+    assert service.client.post("/api/runs/424242/stop").status_code == 404

@@ -1,0 +1,145 @@
+"""Storage: the packed-batch writer round-trips every value, chunked reads equal the whole read,
+live runs become interrupted, deletion cascades."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from sqlalchemy import Engine
+from sqlmodel import Session
+
+from backend.db import crud
+from backend.db.engine import make_engine
+from backend.db.migrate import upgrade_head
+from backend.db.models import Run
+from backend.db.sample_writer import SampleWriter
+from backend.worker.messages import BATCH_COLUMNS, pack_row, unpack_field
+from hardware.closed_loop import SAMPLE_FIELDS, Sample
+
+
+@pytest.fixture(scope="module")
+def engine(tmp_path_factory: pytest.TempPathFactory) -> Engine:
+    url = f"sqlite:///{tmp_path_factory.mktemp('db') / 'test.db'}"
+    upgrade_head(url)
+    return make_engine(url)
+
+
+def new_run(engine: Engine, status: str = "completed") -> int:
+    with Session(engine) as session:
+        run = crud.create_run(session, run=Run(object="none", mode="custom", status=status))
+        assert run.id is not None
+        return run.id
+
+
+finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
+
+
+@settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    batches=st.lists(
+        arrays(np.float64, st.tuples(st.integers(1, 40), st.just(BATCH_COLUMNS)), elements=finite),
+        min_size=1,
+        max_size=4,
+    )
+)
+def test_batches_round_trip_exactly(engine: Engine, batches: list[np.ndarray]) -> None:
+    run_id = new_run(engine)
+    start = 0
+    with engine.begin() as conn:
+        for batch in batches:
+            assert crud.insert_samples(
+                conn, run_id=run_id, start_step=start, batch=batch
+            ) == 5 * len(batch)
+            start += len(batch)
+    whole = np.concatenate(batches)
+    with engine.connect() as conn:
+        steps, t_s, fields = crud.read_samples(conn, run_id=run_id)
+        assert crud.count_samples(conn, run_id=run_id) == 5 * len(whole)
+    np.testing.assert_array_equal(steps, np.arange(len(whole)))
+    np.testing.assert_array_equal(t_s, whole[:, 0])
+    for name in SAMPLE_FIELDS:
+        np.testing.assert_array_equal(fields[name], unpack_field(whole, name))
+    chunks = np.concatenate(list(crud.iter_sample_chunks(engine, run_id=run_id, chunk_steps=7)))
+    np.testing.assert_array_equal(chunks[:, 0], np.arange(len(whole)))
+    np.testing.assert_array_equal(chunks[:, 1:], whole)  # `<field>_<bellow>` field-major
+
+
+def test_pack_row_places_each_field_of_each_bellow() -> None:
+    values = {name: np.arange(5) + 10.0 * i for i, name in enumerate(SAMPLE_FIELDS)}
+    row = np.empty(BATCH_COLUMNS)
+    pack_row(row, Sample(t_s=1.5, **values))
+    assert row[0] == 1.5
+    for name in SAMPLE_FIELDS:
+        np.testing.assert_array_equal(unpack_field(row[None, :], name)[0], values[name])
+
+
+def test_writer_orders_calls_after_batches_and_counts_rows(engine: Engine) -> None:
+    run_id = new_run(engine)
+    writer = SampleWriter(engine)
+    seen: list[int] = []
+    batch = np.ones((10, BATCH_COLUMNS))
+    writer.put(run_id, 0, batch)
+    writer.put(run_id, 10, batch)
+
+    def check() -> None:
+        with engine.connect() as conn:
+            seen.append(crud.count_samples(conn, run_id=run_id))
+
+    writer.call(check)
+    assert writer.flush()
+    writer.close()
+    assert seen == [100] and writer.rows_written == 100 and writer.errors == 0
+
+
+def test_time_range_and_every(engine: Engine) -> None:
+    run_id = new_run(engine)
+    batch = np.zeros((50, BATCH_COLUMNS))
+    batch[:, 0] = np.arange(50) * 0.1
+    with engine.begin() as conn:
+        crud.insert_samples(conn, run_id=run_id, start_step=0, batch=batch)
+    with engine.connect() as conn:
+        steps, t_s, _ = crud.read_samples(conn, run_id=run_id, t0=1.0, t1=2.0, every=4)
+    assert steps.tolist() == [12, 16, 20]
+    np.testing.assert_allclose(t_s, [1.2, 1.6, 2.0])
+
+
+def test_live_runs_become_interrupted_with_their_sample_count(engine: Engine) -> None:
+    running, done = new_run(engine, "running"), new_run(engine, "completed")
+    with engine.begin() as conn:
+        crud.insert_samples(conn, run_id=running, start_step=0, batch=np.zeros((7, BATCH_COLUMNS)))
+    with Session(engine) as session:
+        ids = crud.interrupt_live_runs(session, reason="server stopped")
+        assert running in ids and done not in ids
+        run = crud.get_run(session, run_id=running)
+        assert run is not None and run.status == "interrupted" and run.n_samples == 7
+        assert run.reason == "server stopped" and run.ended_at is not None
+        assert crud.get_run(session, run_id=done).status == "completed"  # type: ignore[union-attr]
+
+
+def test_delete_cascades_to_samples_and_events(engine: Engine) -> None:
+    run_id = new_run(engine)
+    with engine.begin() as conn:
+        crud.insert_samples(conn, run_id=run_id, start_step=0, batch=np.zeros((3, BATCH_COLUMNS)))
+    with Session(engine) as session:
+        crud.add_event(session, run_id=run_id, kind="start", message="x")
+        assert crud.delete_run(session, run_id=run_id)
+        assert not crud.delete_run(session, run_id=run_id)
+        assert crud.list_events(session, run_id=run_id) == []
+    with engine.connect() as conn:
+        assert crud.count_samples(conn, run_id=run_id) == 0
+
+
+def test_list_runs_filters_and_pages(engine: Engine, tmp_path: Path) -> None:
+    ids = [new_run(engine, status) for status in ("completed", "failed", "completed")]
+    with Session(engine) as session:
+        runs, _count = crud.list_runs(session, status="failed")
+        assert ids[1] in [r.id for r in runs] and all(r.status == "failed" for r in runs)
+        page, total = crud.list_runs(session, limit=2, offset=0)
+        assert [r.id for r in page] == [ids[2], ids[1]] and total >= 3
