@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test bench lint emulator clean
+.PHONY: run compare test bench lint install emulator clean
 
 $(BIN)/python:
 	@command -v $(PY) >/dev/null 2>&1 || { echo "need $(PY) on PATH"; exit 1; }
@@ -17,7 +17,12 @@ $(STAMP): pyproject.toml | $(BIN)/python
 
 install: $(STAMP)
 
+# The dashboard on the simulated rig with SQLite (data/antrum.db): http://127.0.0.1:8000
 run: $(STAMP)
+	$(BIN)/antrum serve
+
+# The paper's comparison on the simulated rig, printed as a table.
+compare: $(STAMP)
 	$(BIN)/antrum simulate --object gelatin-round --mode custom --admittance compare --duration-s 60 --rate-hz 18
 
 lint: $(STAMP)
@@ -37,7 +42,7 @@ clean:
 # The firmware's portable core built on the host into a pty emulator (no Arduino toolchain).
 EMULATOR := hardware/firmware/build/antrum-emulator
 emulator: $(EMULATOR)
-$(EMULATOR): $(wildcard hardware/firmware/core/*.cpp hardware/firmware/core/*.h hardware/firmware/emulator/*.cpp)
+$(EMULATOR): $(wildcard hardware/firmware/core/*.cpp hardware/firmware/core/*.h hardware/firmware/emulator/*.cpp hardware/firmware/emulator/*.h)
 	mkdir -p $(dir $@)
 	g++ -std=c++17 -O2 -Wall -Wextra -Werror -Ihardware/firmware/core \
 		hardware/firmware/core/*.cpp hardware/firmware/emulator/*.cpp -o $@ -lutil -lm
