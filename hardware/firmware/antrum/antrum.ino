@@ -1,0 +1,38 @@
+// Antrum bellows firmware for an Arduino Mega 2560 (5 bellows; the Mega for its PWM pins).
+//
+// Board wiring, per bellow i (0..4), behind channel i of a TCA9548A I2C multiplexer:
+//   proximity sensor  VCNL4040 at 0x60 (PS_DATA, 16 bit)   -> displacement counts
+//   force sensor      load-cell amplifier into an ADS1115 at 0x48 (continuous, 860 SPS)
+// and three valves: inflate (PWM, from the pressure regulator), vacuum (PWM, from the vacuum
+// regulator) and exhaust (on/off, to atmosphere).
+//
+// Everything that matters for safety or the protocol lives in the portable core
+// (hardware/firmware/core, Arduino library "AntrumCore": hardware/PROTOCOL.md). This file only
+// binds it to the board (board.h). Build (one line):
+//   arduino-cli compile --fqbn arduino:avr:mega --library hardware/firmware/core
+//                       hardware/firmware/antrum
+#include "board.h"
+
+void setup() {
+  using namespace board;
+  for (uint8_t i = 0; i < kBellows; ++i) {
+    pinMode(kInflatePin[i], OUTPUT);
+    pinMode(kVacuumPin[i], OUTPUT);
+    pinMode(kExhaustPin[i], OUTPUT);
+  }
+  device.begin();  // vented before anything else
+  Serial.begin(115200);
+  Wire.begin();
+  Wire.setClock(400000);
+  Wire.setWireTimeout(3000, true);  // a stuck bus fails a read (FAULT SENSOR), never hangs
+  sensors.begin();  // a sensor that is missing shows up as FAULT SENSOR on the first sample
+}
+
+void loop() {
+  using namespace board;
+  while (Serial.available() > 0) {
+    const uint8_t b = static_cast<uint8_t>(Serial.read());
+    device.on_bytes(&b, 1);
+  }
+  device.tick();
+}

@@ -1,0 +1,233 @@
+"""Build and run the pty emulator: the firmware core compiled for the host with a bellow plant.
+
+`build_emulator()` compiles hardware/firmware/{core,emulator}/*.cpp with the Makefile's g++ line
+when the binary is missing or older than a source; `EmulatorProcess` runs it and reads the pty
+path from its first stdout line; `emulator_main` is the `antrum emulator` command.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import os
+import select
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import IO
+
+FIRMWARE_DIR = Path(__file__).resolve().parents[1] / "firmware"
+BINARY_NAME = "antrum-emulator"
+
+
+class EmulatorError(RuntimeError):
+    """The emulator could not be built or started; the message carries the compiler's or its
+    own words."""
+
+
+def _sources() -> list[Path]:
+    return sorted(
+        p
+        for sub in ("core", "emulator")
+        for pattern in ("*.cpp", "*.h")
+        for p in (FIRMWARE_DIR / sub).glob(pattern)
+    )
+
+
+def _build_dir() -> Path:
+    """hardware/firmware/build, or a temp dir where the package is installed read-only."""
+    preferred = FIRMWARE_DIR / "build"
+    try:
+        preferred.mkdir(parents=True, exist_ok=True)
+        if os.access(preferred, os.W_OK):
+            return preferred
+    except OSError:
+        pass
+    fallback = Path(tempfile.gettempdir()) / "antrum-emulator-build"
+    fallback.mkdir(parents=True, exist_ok=True)
+    return fallback
+
+
+def _is_fresh(binary: Path) -> bool:
+    if not binary.exists():
+        return False
+    built = binary.stat().st_mtime
+    return all(src.stat().st_mtime <= built for src in _sources())
+
+
+def build_emulator(*, force: bool = False) -> Path:
+    """Path of an up-to-date emulator binary, compiling it first if needed (~5 s)."""
+    out_dir = _build_dir()
+    binary = out_dir / BINARY_NAME
+    if not force and _is_fresh(binary):
+        return binary
+    compiler = shutil.which("g++")
+    if compiler is None:
+        raise EmulatorError("g++ not found: install a C++17 compiler (Debian: build-essential)")
+    with open(out_dir / ".build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # parallel test processes build once
+        if not force and _is_fresh(binary):
+            return binary
+        tmp = out_dir / f".{BINARY_NAME}.{os.getpid()}"
+        cpp = [str(p) for p in _sources() if p.suffix == ".cpp"]
+        cmd = [compiler, "-std=c++17", "-O2", "-Wall", "-Wextra", "-Werror",
+               f"-I{FIRMWARE_DIR / 'core'}", *cpp, "-o", str(tmp), "-lutil", "-lm"]  # fmt: skip
+        result = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if result.returncode != 0:
+            raise EmulatorError(f"building the emulator failed:\n{result.stderr[-4000:]}")
+        os.replace(tmp, binary)
+    return binary
+
+
+class EmulatorProcess:
+    """A running emulator. `start(*flags)` returns self; `port` is its pty path.
+
+    Its stderr event lines ("event NAME bellow=B value=V t_s=T") are collected in `events`
+    (and echoed to `echo` if given).
+    """
+
+    def __init__(self, binary: Path | None = None, *, echo: IO[str] | None = None) -> None:
+        self._binary = binary
+        self._echo = echo
+        self._proc: subprocess.Popen[str] | None = None
+        self._port: str | None = None
+        self._lines: list[str] = []
+        self._cond = threading.Condition()
+
+    def start(self, *flags: str, timeout_s: float = 10.0) -> EmulatorProcess:
+        if self._proc is not None:
+            raise EmulatorError("this EmulatorProcess was already started")
+        binary = self._binary or build_emulator()
+        self._proc = proc = subprocess.Popen(
+            [str(binary), *flags],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        assert proc.stdout is not None and proc.stderr is not None
+        threading.Thread(target=self._collect, args=(proc.stderr,), daemon=True).start()
+        ready, _, _ = select.select([proc.stdout], [], [], timeout_s)
+        line = proc.stdout.readline().strip() if ready else ""
+        if not line.startswith("/"):
+            self.kill()
+            with self._cond:
+                said = "".join(self._lines[-20:])
+            raise EmulatorError(
+                f"emulator {flags} gave no pty path (got {line!r}); it said:\n{said}"
+            )
+        self._port = line
+        return self
+
+    def _collect(self, stream: IO[str]) -> None:
+        for line in stream:
+            with self._cond:
+                self._lines.append(line)
+                self._cond.notify_all()
+            if self._echo is not None:
+                self._echo.write(line)
+                self._echo.flush()
+
+    @property
+    def port(self) -> str:
+        if self._port is None:
+            raise EmulatorError("emulator not started")
+        return self._port
+
+    @property
+    def events(self) -> list[str]:
+        """Names of the events so far, in order (e.g. "vent_host", "fault", "vent_watchdog")."""
+        with self._cond:
+            return [ln.split()[1] for ln in self._lines if ln.startswith("event ")]
+
+    def event_lines(self) -> list[str]:
+        with self._cond:
+            return [ln.rstrip("\n") for ln in self._lines if ln.startswith("event ")]
+
+    def wait_for_event(self, name: str, timeout_s: float = 2.0, *, count: int = 1) -> bool:
+        """Whether event `name` has occurred `count` times (in all) within timeout_s."""
+        end = time.monotonic() + timeout_s
+        with self._cond:
+            while self.events.count(name) < count:
+                left = end - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cond.wait(left)
+            return True
+
+    @property
+    def alive(self) -> bool:
+        return self._proc is not None and self._proc.poll() is None
+
+    @property
+    def returncode(self) -> int | None:
+        return None if self._proc is None else self._proc.poll()
+
+    def kill(self) -> None:
+        """SIGKILL: the board dies mid-run, nothing is closed cleanly."""
+        if self._proc is not None and self._proc.poll() is None:
+            self._proc.kill()
+            self._proc.wait()
+
+    def stop(self, timeout_s: float = 3.0) -> int | None:
+        """SIGTERM and wait (SIGKILL if it will not go); returns the exit code."""
+        proc = self._proc
+        if proc is None:
+            return None
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout_s)
+            except subprocess.TimeoutExpired:
+                self.kill()
+        if proc.stdout is not None:
+            proc.stdout.close()
+        return proc.returncode
+
+    def __enter__(self) -> EmulatorProcess:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+def emulator_main(argv: list[str] | None = None) -> int:
+    """`antrum emulator [flags]`: build if needed, start, print the pty path, run until Ctrl-C.
+
+    Flags go to the emulator unchanged (`--help` lists them); its events are echoed to stderr.
+    """
+    args = list(sys.argv[1:] if argv is None else argv)
+    try:
+        binary = build_emulator()
+    except EmulatorError as exc:
+        print(exc, file=sys.stderr)
+        return 1
+    if "--help" in args or "-h" in args or "--self-test" in args:
+        return subprocess.run([str(binary), *args], check=False).returncode
+    emu = EmulatorProcess(binary, echo=sys.stderr)
+    try:
+        emu.start(*args)
+    except EmulatorError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    print(emu.port, flush=True)
+    print(f"antrum emulator on {emu.port}; Ctrl-C stops it", file=sys.stderr, flush=True)
+    interrupted = False
+    code: int | None = None
+    try:
+        while emu.alive:
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        with contextlib.suppress(KeyboardInterrupt):
+            code = emu.stop()
+    return 0 if interrupted else (code or 0)
+
+
+if __name__ == "__main__":
+    raise SystemExit(emulator_main())
