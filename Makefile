@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run compare test bench lint install emulator clean
+.PHONY: run compare test bench lint install emulator clean system-tools
 
 $(BIN)/python:
 	@command -v $(PY) >/dev/null 2>&1 || { echo "need $(PY) on PATH"; exit 1; }
@@ -30,7 +30,23 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy controller hardware
 
-test: $(STAMP) lint
+# The browser tests need Debian's Chromium and the deployment test docker-compose (no engine):
+# installed with apt when we are root, otherwise a message that says how.
+SYSTEM_TOOLS := /usr/bin/chromium:chromium /usr/bin/docker-compose:docker-compose
+system-tools:
+	@missing=""; for pair in $(SYSTEM_TOOLS); do \
+		test -x "$${pair%%:*}" || missing="$$missing $${pair##*:}"; done; \
+	if [ -n "$$missing" ]; then \
+		if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+			echo "installing$$missing with apt-get"; \
+			apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
+		else \
+			echo "the tests need$$missing: sudo apt-get update && sudo apt-get install -y$$missing"; \
+			exit 1; \
+		fi; \
+	fi
+
+test: $(STAMP) lint system-tools
 	$(BIN)/pytest -q
 
 bench: $(STAMP)

@@ -1,0 +1,186 @@
+"""Browser tests against the real service: `antrum serve` in a subprocess on free ports with a
+temporary SQLite database and the viser 3D view, driven by Debian's Chromium through Playwright.
+
+Fixtures: `server` (base URL, viser URL, an API helper), `browser_context` (one Chromium for the
+session, a fresh user-data-dir), and `page` (a new tab per test that records console errors,
+page errors and failed requests, saves a screenshot under test-output/screenshots/ and fails the
+test on any error it was not told to expect).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+from e2e_support import REPO_ROOT, PageErrors, Server
+
+SCREENSHOTS = REPO_ROOT / "test-output" / "screenshots"
+CHROMIUM = Path(os.environ.get("ANTRUM_CHROMIUM", "/usr/bin/chromium"))
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    # without these Chromium's own background connections are refused by a closed network
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+START_TIMEOUT_S = 60.0
+PAGE_TIMEOUT_MS = 20_000
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
+def _server_command(port: int, viser_port: int, database_url: str) -> list[str]:
+    flags = ["serve", "--host", "127.0.0.1", "--port", str(port), "--viser-port", str(viser_port)]
+    flags += ["--database-url", database_url, "--rig", "sim"]
+    script = Path(sys.executable).with_name("antrum")
+    if script.exists():
+        return [str(script), *flags]
+    return [sys.executable, "-c", "from backend.cli import main; raise SystemExit(main())", *flags]
+
+
+def _wait_healthy(process: subprocess.Popen[bytes], base_url: str, log_path: Path) -> None:
+    deadline = time.monotonic() + START_TIMEOUT_S
+    while time.monotonic() < deadline:
+        if process.poll() is not None:
+            raise RuntimeError(
+                f"antrum serve exited ({process.returncode}):\n{log_path.read_text()}"
+            )
+        with contextlib.suppress(httpx.HTTPError):
+            if httpx.get(f"{base_url}/api/health", timeout=1.0).status_code == 200:
+                return
+        time.sleep(0.2)
+    raise RuntimeError(
+        f"antrum serve not healthy after {START_TIMEOUT_S} s:\n{log_path.read_text()}"
+    )
+
+
+def _stop(process: subprocess.Popen[bytes]) -> None:
+    """SIGINT for uvicorn's graceful shutdown (it stops the worker), then the process group."""
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+        try:
+            process.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait(timeout=5)
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(process.pid, signal.SIGKILL)  # a worker left behind by a crashed server
+
+
+# Module scope, not session: Playwright's sync API keeps an event loop running in this thread
+# while it is open, which would break every later test in the session that calls asyncio.run().
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    folder = tmp_path_factory.mktemp("antrum-e2e")
+    port, viser_port = free_port(), free_port()
+    log_path = folder / "server.log"
+    # only our settings: the developer's ANTRUM_* variables or .env must not leak in
+    env = {k: v for k, v in os.environ.items() if not k.startswith("ANTRUM_")}
+    env["ANTRUM_STREAM_HZ"] = "20"
+    command = _server_command(port, viser_port, f"sqlite:///{folder / 'antrum.db'}")
+    with log_path.open("wb") as log:
+        process = subprocess.Popen(
+            command,
+            cwd=folder,
+            env=env,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+    base_url = f"http://127.0.0.1:{port}"
+    try:
+        _wait_healthy(process, base_url, log_path)
+        with httpx.Client(base_url=base_url, timeout=30.0) as client:
+            yield Server(base_url, viser_port, log_path, client)
+    finally:
+        _stop(process)
+
+
+@pytest.fixture(scope="module")
+def browser_context(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
+    if not CHROMIUM.exists():
+        pytest.fail(
+            f"Chromium not found at {CHROMIUM}: the browser tests need Debian's Chromium. Install "
+            "it with `sudo apt-get update && sudo apt-get install -y chromium` (or point "
+            "ANTRUM_CHROMIUM at a Chromium binary)",
+            pytrace=False,
+        )
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        context = playwright.chromium.launch_persistent_context(
+            str(tmp_path_factory.mktemp("chromium-profile")),
+            executable_path=str(CHROMIUM),
+            headless=True,
+            args=CHROMIUM_ARGS,
+            viewport={"width": 1440, "height": 900},
+            accept_downloads=True,
+        )
+        context.set_default_timeout(PAGE_TIMEOUT_MS)
+        try:
+            yield context
+        finally:
+            context.close()
+
+
+def _request_failed(errors: PageErrors, request: Any) -> None:
+    # ERR_ABORTED is a load cancelled by the page itself (closing the tab, a replaced iframe)
+    if "ERR_ABORTED" not in str(request.failure):
+        errors.page.append(f"request failed: {request.url} {request.failure}")
+
+
+@pytest.fixture
+def page_errors() -> PageErrors:
+    return PageErrors()
+
+
+@pytest.fixture
+def page(
+    browser_context: Any, server: Server, page_errors: PageErrors, request: pytest.FixtureRequest
+) -> Iterator[Any]:
+    tab = browser_context.new_page()
+
+    def on_console(message: Any) -> None:
+        if message.type == "error":
+            where = message.location.get("url", "") if message.location else ""
+            page_errors.console.append(f"{message.text} @ {where}")
+
+    tab.on("console", on_console)
+    tab.on("pageerror", lambda exc: page_errors.page.append(f"uncaught: {exc}"))
+    tab.on("response", lambda r: r.status >= 400 and page_errors.http.append(f"{r.status} {r.url}"))
+    tab.on("requestfailed", lambda r: _request_failed(page_errors, r))
+    # the viser view renders in software here (no GPU) and slows everything down: hidden unless
+    # a test shows it with the page's own toggle
+    tab.add_init_script("window.localStorage.setItem('antrum.view3d', 'off')")
+    tab.goto(server.base_url + "/")
+    tab.wait_for_selector("body[data-ready='true']")
+    try:
+        yield tab
+    finally:
+        SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+        name = re.sub(r"[^A-Za-z0-9_.-]+", "_", request.node.name)
+        with contextlib.suppress(Exception):
+            tab.screenshot(path=str(SCREENSHOTS / f"{name}.png"), full_page=True)
+        tab.close()
+        server.stop_live()
+    problems = page_errors.unexpected()
+    assert not problems, "errors in the page:\n" + "\n".join(problems)

@@ -1,0 +1,123 @@
+"""Calibration in the browser: upload a CSV of synthetic three-phase compression data, fit it,
+see the data with the four models and their R²; a malformed CSV shows the server's message."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from e2e_support import PageErrors, Server
+from playwright.sync_api import expect
+
+MODELS = ("three_phase", "piecewise_linear", "power_law", "linear")
+
+
+def three_phase_force(delta_m: np.ndarray) -> np.ndarray:
+    """model.md §3 written out here (independent of controller.contact), round-gelatin values:
+    Hertz k_H δ^1.5, then the exponential GW phase, then k_P δ^n continuous at δ2, blended by
+    logistic weights of width w."""
+    k_h, d1, c_gw, sigma, d2, n, w = 4200.0, 1.0e-3, 1.0, 5e-3, 4.0e-3, 3.0, 1e-4
+    f1 = k_h * delta_m**1.5
+    f2 = k_h * d1**1.5 + c_gw * np.expm1((delta_m - d1) / sigma)
+    k_p = (k_h * d1**1.5 + c_gw * math.expm1((d2 - d1) / sigma)) / d2**n
+    f3 = k_p * delta_m**n
+    s1 = 1.0 / (1.0 + np.exp(-(delta_m - d1) / w))
+    s2 = 1.0 / (1.0 + np.exp(-(delta_m - d2) / w))
+    return (1 - s1) * f1 + s1 * (1 - s2) * f2 + s1 * s2 * f3
+
+
+def write_csv(path: Path, seed: int = 7) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    delta_m = np.linspace(0.02e-3, 6.0e-3, 300)
+    force_n = three_phase_force(delta_m) * (1 + 0.01 * rng.standard_normal(delta_m.size))
+    rows = zip(delta_m, force_n, strict=True)
+    lines = ["delta_mm,force_n"] + [f"{d * 1e3:.6f},{f:.6g}" for d, f in rows]
+    path.write_text("\n".join(lines) + "\n")
+    return delta_m, force_n
+
+
+def test_fit_an_uploaded_csv_and_see_the_four_models(
+    page: Any, server: Server, tmp_path: Path
+) -> None:
+    csv_path = tmp_path / "compression.csv"
+    write_csv(csv_path)
+    page.click("nav a[data-view='calibration']")
+    page.fill("#calib-name", "e2e synthetic gelatin")
+    page.check("#calib-src-file")
+    page.set_input_files("#calib-file", str(csv_path))
+    page.click("#btn-fit")
+    expect(page.locator("#calib-message")).to_contain_text("Stored as calibration #")
+    stored = server.get("/api/calibrations")[0]
+    assert stored["name"] == "e2e synthetic gelatin" and stored["n_points"] > 0
+
+    rows = page.locator("#calib-r2 tbody tr")
+    expect(rows).to_have_count(4)
+    shown = {}
+    for model in MODELS:
+        text = page.locator(f"#calib-r2 tr[data-model='{model}'] td").inner_text()
+        shown[model] = float(text)
+        assert math.isclose(shown[model], stored["r2"][model], abs_tol=1e-4), model
+    # on three-phase data the three-phase model explains it best (model.md's expected ranking)
+    assert shown["three_phase"] > 0.99
+    assert shown["three_phase"] == max(shown.values())
+    assert shown["linear"] == min(shown.values())
+
+    # the plot: the data points and the four model curves on one axis
+    plot = page.locator("#calib-plot figure")
+    expect(plot).to_have_count(1)
+    assert int(plot.get_attribute("data-points")) >= len(stored["curve"]["data"]["delta_m"])
+    legend = plot.locator(".u-legend")
+    for label in ("data", "three-phase", "piecewise-linear", "power law", "linear"):
+        expect(legend).to_contain_text(label)
+    expect(page.locator(f"#calib-list tr[data-calibration='{stored['id']}']")).to_be_visible()
+
+    # the fit is now an object for a simulated run
+    page.click("nav a[data-view='dashboard']")
+    option = page.locator(f"#run-object option[value='calibration:{stored['id']}']")
+    expect(option).to_have_count(1)
+
+
+def test_malformed_csv_shows_the_servers_message(
+    page: Any, server: Server, page_errors: PageErrors, tmp_path: Path
+) -> None:
+    page_errors.expect_http(422, r"/api/calibrations$")
+    bad = tmp_path / "bad.csv"
+    bad.write_text("delta_mm,force_n\n0.1,0.01\n0.2,lots\n")
+    page.click("nav a[data-view='calibration']")
+    page.fill("#calib-name", "e2e bad")
+    page.set_input_files("#calib-file", str(bad))
+    page.click("#btn-fit")
+    files = {"file": ("bad.csv", bad.read_bytes(), "text/csv")}
+    response = server.client.post("/api/calibrations", data={"name": "x"}, files=files)
+    assert response.status_code == 422
+    detail = response.json()["detail"]
+    message = page.locator("#calib-message")
+    expect(message).to_contain_text(detail)
+    expect(message).to_contain_text("line 3")
+    assert all(c["name"] != "e2e bad" for c in server.get("/api/calibrations"))
+
+
+def test_fit_the_loading_samples_of_a_run(page: Any, server: Server) -> None:
+    body = {"name": "e2e to fit", "object": "gelatin-round", "duration_s": 25, "realtime": False}
+    run = server.wait_run(server.start_run(**body)["id"])
+    page.click("nav a[data-view='calibration']")
+    expect(page.locator(f"#calib-run option[value='{run['id']}']")).to_have_count(1)
+    page.fill("#calib-name", "e2e from a run")
+    page.check("#calib-src-run")
+    page.select_option("#calib-run", str(run["id"]))
+    page.click("#btn-fit")
+    expect(page.locator("#calib-message")).to_contain_text("Stored as calibration #")
+    stored = next(c for c in server.get("/api/calibrations") if c["name"] == "e2e from a run")
+    assert stored["source"] == f"run:{run['id']}"
+    expect(page.locator("#calib-r2 tbody tr")).to_have_count(4)
+    for model in MODELS:
+        text = page.locator(f"#calib-r2 tr[data-model='{model}'] td").inner_text()
+        assert math.isclose(float(text), stored["r2"][model], abs_tol=1e-4), model
+    # the estimated contact points are shown in mm (round gelatin: x_c = 14.75 mm)
+    contact = page.locator("#calib-params tr", has_text="x_c").locator("td.num").inner_text()
+    shown_mm = [float(v) for v in contact.split(",")]
+    pairs = zip(shown_mm, stored["contact_m"], strict=True)
+    assert all(math.isclose(s, c * 1e3, rel_tol=1e-3) for s, c in pairs), shown_mm
+    assert all(10.0 < s < 20.0 for s in shown_mm), shown_mm

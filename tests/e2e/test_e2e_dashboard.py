@@ -1,0 +1,234 @@
+"""The dashboard in a real browser against the real service: status bar, a live run with its
+plots and 3D view, live tuning, the server's refusal of invalid gains, and the emergency stop."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import re
+from typing import Any
+
+from e2e_support import REPO_ROOT, PageErrors, Server
+from playwright.sync_api import Error as PlaywrightError
+from playwright.sync_api import expect
+
+FORCE_PLOT = "#live-plots figure[data-chart='force_n']"
+LIVE_TIMEOUT_MS = 30_000
+
+
+def plotted_points(page: Any, selector: str = FORCE_PLOT) -> int:
+    return int(page.locator(selector).get_attribute("data-points") or 0)
+
+
+def wait_points_above(page: Any, n: int, selector: str = FORCE_PLOT) -> int:
+    page.wait_for_function(
+        "([sel, n]) => Number(document.querySelector(sel)?.dataset.points || 0) > n",
+        arg=[selector, n],
+        timeout=LIVE_TIMEOUT_MS,
+    )
+    return plotted_points(page, selector)
+
+
+def live_run_in_page(page: Any, run_id: int) -> None:
+    expect(page.locator("#st-run")).to_contain_text(f"#{run_id}", timeout=LIVE_TIMEOUT_MS)
+
+
+def server_message(server: Server, method: str, path: str, body: dict[str, Any]) -> str:
+    """The server's own words for a refused request (what the page must show)."""
+    response = server.client.request(method, path, json=body)
+    assert response.status_code == 422, response.text
+    detail = response.json()["detail"]
+    if isinstance(detail, str):
+        return detail
+    return "; ".join(item["msg"] for item in detail)
+
+
+def save_docs_screenshot(page: Any) -> None:
+    """docs/screenshot-dashboard.png for the README (only with ANTRUM_DOCS_SCREENSHOT=1):
+    the dashboard with a few seconds more of the run, without viser's software-GL notice."""
+    with contextlib.suppress(PlaywrightError):
+        notice = page.frame_locator("#view3d").locator(".mantine-Notification-closeButton")
+        notice.first.evaluate("(button) => button.click()", timeout=10_000)
+    page.set_viewport_size({"width": 1440, "height": 1400})
+    page.wait_for_timeout(8000)
+    page.screenshot(path=str(REPO_ROOT / "docs" / "screenshot-dashboard.png"))
+    page.set_viewport_size({"width": 1440, "height": 900})
+
+
+def test_page_loads_with_its_assets_and_labelled_controls(page: Any, server: Server) -> None:
+    expect(page.locator("#st-rig")).to_contain_text("simulated")
+    expect(page.locator("#st-stream")).to_have_text("live")
+    expect(page.locator("#st-loop")).to_have_text("idle")
+    expect(page.locator("#estop")).to_be_visible()
+    # every asset from the app itself (no CDN; the iframe is the service's own viser port)
+    origins = page.evaluate(
+        "() => performance.getEntriesByType('resource').map((e) => new URL(e.name).origin)"
+    )
+    viser_origin = f"http://127.0.0.1:{server.viser_port}"
+    assert server.base_url in origins
+    assert set(origins) <= {server.base_url, viser_origin}, origins
+    icon = page.locator("link[rel='icon']").get_attribute("href")
+    assert server.client.get("/" + icon).status_code == 200
+    # keyboard and screen readers: every field has a label
+    unlabelled = page.evaluate(
+        """() => [...document.querySelectorAll('input, select, textarea')]
+            .filter((e) => !e.labels?.length && !e.getAttribute('aria-label'))
+            .map((e) => e.id || e.name)"""
+    )
+    assert unlabelled == []
+    page.keyboard.press("Tab")
+    assert page.evaluate("() => document.activeElement.className") == "skip-link"
+    page.locator("#estop").focus()
+    assert page.evaluate("() => document.activeElement.id") == "estop"
+    # laptop to lab monitor: no sideways scrolling on any view
+    for width, height in ((1280, 720), (1920, 1080), (2560, 1440)):
+        page.set_viewport_size({"width": width, "height": height})
+        for view in ("dashboard", "runs", "compare", "calibration"):
+            page.click(f"nav a[data-view='{view}']")
+            overflow = page.evaluate("() => document.documentElement.scrollWidth - innerWidth")
+            assert overflow <= 0, (width, view, overflow)
+    page.set_viewport_size({"width": 1440, "height": 900})
+
+
+def test_live_run_updates_plots_and_view_and_takes_a_stiffness_change(
+    page: Any, server: Server
+) -> None:
+    page.fill("#run-name", "e2e live")
+    page.fill("#run-operator", "playwright")
+    page.select_option("#run-object", "gelatin-round")
+    page.select_option("#run-mode", "custom")
+    # long enough for a slow machine; the test stops it
+    page.fill("#run-duration", "120")
+    page.check("#run-realtime")
+    page.click("#btn-start")
+    expect(page.locator("#run-message")).to_contain_text("started")
+    run_id = int(re.search(r"#(\d+)", page.locator("#run-message").inner_text()).group(1))
+    live_run_in_page(page, run_id)
+    expect(page.locator("#btn-start")).to_be_enabled()
+
+    # the live plots grow, fed at >= 10 samples per second of run time
+    first = wait_points_above(page, 5)
+    wait_points_above(page, first + 10)
+    # one read of what a single redraw wrote: point count and the time span it covers
+    points, span_s = page.evaluate(
+        """() => {
+            const plots = document.querySelector('#live-plots');
+            const n = Number(plots.querySelector("figure[data-chart='force_n']").dataset.points);
+            return [n, Number(plots.dataset.tLast) - Number(plots.dataset.tFirst)];
+        }"""
+    )
+    assert (points - 1) / span_s >= 10.0, (points, span_s)
+
+    # the live displacement is drawn in mm (the stroke is 20.8 mm), never in m
+    disp = page.evaluate(
+        "() => document.querySelector(\"#live-plots figure[data-chart='disp_m']\").plotData"
+    )
+    peak_mm = max(v for series in disp[1:] for v in series if v is not None)
+    assert 1.0 < peak_mm < 32.0, peak_mm
+
+    # a stiffness change during the run: ω and ζ follow, the event comes back from the worker
+    page.fill("#tune-mass-num", "10")
+    page.fill("#tune-damping-num", "140")
+    page.fill("#tune-stiffness-num", "600")
+    expect(page.locator("#tune-omega")).to_have_text(f"{math.sqrt(600 / 10):.4g}")
+    expect(page.locator("#tune-zeta")).to_have_text(f"{140 / (2 * math.sqrt(600 * 10)):.3g}")
+    page.click("#btn-apply")
+    expect(page.locator("#tune-message")).to_contain_text(f"Gains sent to run #{run_id}")
+    event = page.locator("#live-events li[data-kind='gains']")
+    expect(event).to_contain_text("K 600 N/m", timeout=LIVE_TIMEOUT_MS)
+    stored = server.get(f"/api/runs/{run_id}/events")
+    gains = [e for e in stored if e["kind"] == "gains"]
+    assert gains and gains[-1]["data"]["stiffness_n_per_m"] == 600
+
+    # the motility mode switch of the live run
+    page.click("#btn-mode-postprandial")
+    expect(page.locator("#live-events li[data-kind='mode']")).to_contain_text("postprandial")
+    expect(page.locator("#btn-mode-postprandial")).to_have_attribute("aria-pressed", "true")
+
+    # the 3D view is the viser page from /api/status, and it changes while the run moves
+    viser_url = server.get("/api/status")["viser_url"]
+    assert viser_url and viser_url.endswith(f":{server.viser_port}")
+    frame = page.locator("#view3d")
+    expect(frame).to_be_hidden()
+    page.check("#view3d-toggle")
+    expect(frame).to_be_visible()
+    assert frame.get_attribute("src").rstrip("/") == viser_url.rstrip("/")
+    expect(page.frame_locator("#view3d").locator("canvas").first).to_be_visible(
+        timeout=LIVE_TIMEOUT_MS
+    )
+    before = frame.screenshot()
+    wait_points_above(page, plotted_points(page) + 20)
+    assert frame.screenshot() != before, "the 3D view did not change during the run"
+
+    if os.environ.get("ANTRUM_DOCS_SCREENSHOT"):
+        save_docs_screenshot(page)
+    page.uncheck("#view3d-toggle")
+    expect(frame).to_be_hidden()
+    assert frame.get_attribute("src") is None
+
+    page.click("#btn-stop")
+    expect(page.locator("#run-message")).to_contain_text(f"Stop requested for run #{run_id}")
+    assert server.wait_run(run_id)["status"] == "stopped"
+    expect(page.locator("#st-run")).to_have_text("none", timeout=LIVE_TIMEOUT_MS)
+
+
+def test_invalid_values_show_the_servers_message(
+    page: Any, server: Server, page_errors: PageErrors
+) -> None:
+    page_errors.expect_http(422, r"/api/runs$")
+    page_errors.expect_http(422, r"/api/runs/\d+/admittance$")
+    # a run refused at start: duration 0
+    page.fill("#run-duration", "0")
+    page.click("#btn-start")
+    body = {"object": "gelatin-round", "mode": "custom", "duration_s": 0}
+    expected = server_message(server, "POST", "/api/runs", body)
+    expect(page.locator("#run-message")).to_contain_text(expected)
+    expect(page.locator("#run-message")).to_contain_text("duration_s")
+    assert server.idle()
+
+    run = server.start_run(name="e2e gains", object="gelatin-round", duration_s=120, realtime=True)
+    live_run_in_page(page, run["id"])
+    path = f"/api/runs/{run['id']}/admittance"
+    good = {"mass_kg": 10, "damping_n_s_per_m": 140, "stiffness_n_per_m": 1000}
+    # field limits (pydantic's list of errors) and a domain check (ω_a above the Nyquist rate)
+    for field, value in (("mass_kg", 0), ("damping_n_s_per_m", -5), ("stiffness_n_per_m", 1e5)):
+        values = {**good, field: value}
+        page.fill("#tune-mass-num", str(values["mass_kg"]))
+        page.fill("#tune-damping-num", str(values["damping_n_s_per_m"]))
+        page.fill("#tune-stiffness-num", str(values["stiffness_n_per_m"]))
+        page.click("#btn-apply")
+        expected = server_message(server, "PUT", path, {**values, "force_setpoint_n": 0})
+        message = page.locator("#tune-message")
+        expect(message).to_contain_text(expected)
+        expect(message).to_contain_text(field)
+        expect(message).to_have_class(re.compile("error"))
+        expect(page.locator("#btn-apply")).to_be_enabled()
+    expect(page.locator("#tune-zeta")).not_to_have_text("undefined")
+    page.fill("#tune-mass-num", "0")
+    expect(page.locator("#tune-omega")).to_have_text("undefined")
+    # nothing refused reached the run
+    events = server.get(f"/api/runs/{run['id']}/events")
+    assert [e for e in events if e["kind"] == "gains"] == []
+    assert server.get(f"/api/runs/{run['id']}")["status"] == "running"
+
+
+def test_emergency_stop_aborts_the_run_and_the_alarm_stays_until_acknowledged(
+    page: Any, server: Server
+) -> None:
+    run = server.start_run(name="e2e estop", object="gelatin-round", duration_s=120, realtime=True)
+    live_run_in_page(page, run["id"])
+    page.click("#estop")
+    expect(page.locator("#estop-message")).to_contain_text("rig vented")
+    assert server.wait_run(run["id"])["status"] == "aborted"
+    alarm = page.locator("#alarm-list li", has_text=f"Run #{run['id']} aborted")
+    expect(alarm).to_be_visible(timeout=LIVE_TIMEOUT_MS)
+    # still there after several status polls, until the operator acknowledges it
+    page.wait_for_timeout(2500)
+    expect(alarm).to_be_visible()
+    expect(page.locator("#alarms")).to_be_visible()
+    alarms = page.locator("#alarm-list li")
+    assert alarms.count() >= 2  # the estop event and the aborted run
+    while alarms.count():
+        alarms.first.get_by_role("button", name="Acknowledge").click()
+    expect(page.locator("#alarms")).to_be_hidden()

@@ -1,0 +1,152 @@
+"""Run history, the page of one run with its CSV download, and the comparison of two runs, in a
+real browser against the real service (simulated runs as fast as the worker can go)."""
+
+from __future__ import annotations
+
+import csv
+import datetime as dt
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+from e2e_support import Server
+from playwright.sync_api import expect
+
+from controller.metrics import METRIC_NAMES
+from hardware.closed_loop import SAMPLE_FIELDS
+
+#: What the page shows for a metric: SI value times this (mm for lengths).
+DISPLAY_SCALE = {"tracking_rms_m": 1e3, "tracking_max_m": 1e3}
+DISPLAY_SCALE |= {"tracking_rms_xr_m": 1e3, "tracking_max_xr_m": 1e3}
+
+
+def shown_number(text: str) -> float:
+    return float(text.replace("−", "-").replace("%", "").strip())
+
+
+def assert_shown(text: str, value: float) -> None:
+    """The page rounds to 4 significant figures."""
+    assert math.isclose(shown_number(text), value, rel_tol=1e-3, abs_tol=1e-12), (text, value)
+
+
+def fast_run(server: Server, **overrides: Any) -> dict[str, Any]:
+    body = {"object": "gelatin-round", "mode": "custom", "duration_s": 20, "realtime": False}
+    run = server.start_run(**(body | overrides))
+    return server.wait_run(run["id"])
+
+
+def test_run_in_history_with_metrics_page_and_csv(
+    page: Any, server: Server, tmp_path: Path
+) -> None:
+    # start it from the page, as fast as the worker can go
+    page.fill("#run-name", "e2e history")
+    page.fill("#run-duration", "20")
+    page.uncheck("#run-realtime")
+    page.click("#btn-start")
+    expect(page.locator("#run-message")).to_contain_text("started")
+    run_id = int(re.search(r"#(\d+)", page.locator("#run-message").inner_text()).group(1))
+    run = server.wait_run(run_id)
+    assert run["status"] == "completed" and run["metrics"]
+
+    page.click("nav a[data-view='runs']")
+    row = page.locator(f"#runs-table tr[data-run='{run_id}']")
+    expect(row).to_contain_text("e2e history")
+    expect(row).to_contain_text("completed")
+    mean_force = row.locator("td[data-metric='mean_force_n']").inner_text()
+    assert_shown(mean_force, run["metrics"]["mean_force_n"])
+
+    # filters: status, mode, object and date each keep or drop the run
+    today = dt.date.today()
+    checks = [
+        ("select[name='status']", "completed", True),
+        ("select[name='status']", "aborted", False),
+        ("select[name='mode']", "fasting", False),
+        ("input[name='object']", "balloon", False),
+        ("input[name='from']", (today + dt.timedelta(days=1)).isoformat(), False),
+        ("input[name='to']", (today + dt.timedelta(days=1)).isoformat(), True),
+    ]
+    for selector, value, kept in checks:
+        page.click("#runs-filter button[type='reset']")
+        field = page.locator(f"#runs-filter {selector}")
+        if selector.startswith("select"):
+            field.select_option(value)
+        else:
+            field.fill(value)
+        page.click("#runs-filter button[type='submit']")
+        expect(page.locator(f"#runs-table tr[data-run='{run_id}']")).to_have_count(int(kept))
+    page.click("#runs-filter button[type='reset']")
+    page.click("#runs-filter button[type='submit']")
+
+    # the run page: metrics as stored, events, plots of the stored samples
+    page.locator(f"#runs-table tr[data-run='{run_id}'] a").first.click()
+    expect(page).to_have_url(re.compile(f"#/runs/{run_id}$"))
+    expect(page.locator("#run-status")).to_have_text("completed")
+    for name in (*METRIC_NAMES, "force_threshold_n"):
+        cell = page.locator(f"#run-metrics tr[data-metric='{name}'] td.num")
+        assert_shown(cell.inner_text(), run["metrics"][name] * DISPLAY_SCALE.get(name, 1.0))
+    expect(page.locator("#run-events tr[data-kind='start']")).to_have_count(1)
+    force_plot = page.locator("#run-plots figure[data-chart='force_n']")
+    expect(force_plot).to_have_attribute("data-points", str(run["n_samples"]))
+    # drawn in display units: displacement in mm, force in N, pressure in kPa (bellow 1, last step)
+    samples = server.get(f"/api/runs/{run_id}/samples")
+    for field, scale in (("disp_m", 1e3), ("force_n", 1.0), ("pressure_pa", 1e-3)):
+        drawn = page.evaluate(
+            "(f) => document.querySelector(`#run-plots figure[data-chart='${f}']`).plotData",
+            field,
+        )
+        assert drawn[0] == samples["t_s"]
+        assert math.isclose(drawn[1][-1], samples[field][-1][0] * scale, rel_tol=1e-9)
+
+    # the CSV download: every stored step, the same values as the samples API
+    with page.expect_download() as info:
+        page.click("#run-csv")
+    path = tmp_path / "run.csv"
+    info.value.save_as(path)
+    with path.open() as handle:
+        rows = list(csv.reader(handle))
+    header = ["step", "t_s"] + [f"{f}_{i}" for f in SAMPLE_FIELDS for i in range(5)]
+    assert rows[0] == header
+    assert len(rows) - 1 == run["n_samples"]
+    last = rows[-1]
+    assert math.isclose(float(last[1]), samples["t_s"][-1], abs_tol=1e-6)
+    for b in range(5):
+        force = float(last[header.index(f"force_n_{b}")])
+        assert math.isclose(force, samples["force_n"][-1][b], rel_tol=1e-8, abs_tol=1e-12)
+
+
+def test_compare_two_runs_shows_tables_and_force_traces(page: Any, server: Server) -> None:
+    off = fast_run(server, name="e2e off", admittance={"enabled": False})
+    on = fast_run(server, name="e2e on", admittance={"enabled": True})
+    expected = server.get("/api/compare", a=off["id"], b=on["id"])
+
+    page.click("nav a[data-view='runs']")
+    for run in (off, on):
+        page.locator(f"#runs-table tr[data-run='{run['id']}'] input[type='checkbox']").check()
+    page.click("#runs-compare")
+    expect(page).to_have_url(re.compile(rf"#/compare\?a={off['id']}&b={on['id']}$"))
+    table = page.locator("#compare-table")
+    expect(table.locator("tbody tr")).to_have_count(len(expected["metrics"]))
+    for name, metric in expected["metrics"].items():
+        row = table.locator(f"tr[data-metric='{name}']")
+        cells = row.locator("td")
+        scale = DISPLAY_SCALE.get(name, 1.0)
+        if metric["a"] is not None:
+            assert_shown(cells.nth(0).inner_text(), metric["a"] * scale)
+        if metric["b"] is not None:
+            assert_shown(cells.nth(1).inner_text(), metric["b"] * scale)
+        change = cells.nth(2).inner_text()
+        if metric["change_pct"] is None:
+            assert change == "–"
+        else:
+            assert change.endswith("%")
+            assert math.isclose(shown_number(change), metric["change_pct"], abs_tol=0.006)
+    # the paper's headline: the admittance loop lowers the mean force on the round gelatin
+    mean = expected["metrics"]["mean_force_n"]
+    assert mean["change_pct"] < 0
+    expect(page.locator("#compare-threshold")).to_contain_text(f"run #{expected['baseline']}")
+    plot = page.locator("#compare-plot figure")
+    expect(plot).to_have_count(1)
+    assert int(plot.get_attribute("data-points")) >= min(off["n_samples"], on["n_samples"])
+    expect(plot.locator(".u-legend")).to_contain_text(f"run #{off['id']}")
+    expect(plot.locator(".u-legend")).to_contain_text(f"run #{on['id']}")

@@ -1,0 +1,130 @@
+// Run control: start a run from the form, stop it, and the emergency stop (always reachable).
+
+import { get, post } from "./api.js";
+import { byId, el, say, withPending } from "./dom.js";
+import { liveRunId, subscribe } from "./state.js";
+import { toM } from "./units.js";
+import { applyStatus } from "./status.js";
+
+const OPERATOR_KEY = "antrum.operator";
+
+/** A list of five numbers from "1, 1, 0.5, 1, 1" (undefined when blank). */
+function fiveNumbers(text, name) {
+  if (!text.trim()) return undefined;
+  const values = text.split(/[,\s]+/).filter(Boolean).map(Number);
+  if (values.length !== 5 || values.some((v) => !Number.isFinite(v))) {
+    throw new Error(`${name}: expected five numbers separated by commas`);
+  }
+  return values;
+}
+
+/** The POST /api/runs body from the form, in SI units (mm converted to m here, at the edge). */
+export function runBody(form) {
+  const data = new FormData(form);
+  const body = {
+    name: String(data.get("name") ?? "").trim(),
+    operator: String(data.get("operator") ?? "").trim(),
+    notes: String(data.get("notes") ?? ""),
+    object: String(data.get("object")),
+    mode: String(data.get("mode")),
+    duration_s: Number(data.get("duration_s")),
+    realtime: byId("run-realtime").checked,
+  };
+  const admittance = String(data.get("admittance"));
+  if (admittance !== "default") body.admittance = { enabled: admittance === "on" };
+  const trajectory = {};
+  const amplitude = String(data.get("amplitude_mm") ?? "").trim();
+  if (amplitude) trajectory.amplitude_m = toM(Number(amplitude));
+  const frequency = String(data.get("frequency_hz") ?? "").trim();
+  if (frequency) trajectory.frequency_hz = Number(frequency);
+  const scale = fiveNumbers(String(data.get("amplitude_scale") ?? ""), "amplitude scale");
+  if (scale) trajectory.amplitude_scale = scale;
+  const phase = fiveNumbers(String(data.get("phase_rad") ?? ""), "phase");
+  if (phase) trajectory.phase_rad = phase;
+  const asym = String(data.get("asymmetric_bellow") ?? "");
+  if (asym !== "") trajectory.asymmetric_bellow = Number(asym);
+  if (Object.keys(trajectory).length) body.trajectory = trajectory;
+  return body;
+}
+
+async function start(event) {
+  event.preventDefault();
+  const form = byId("run-form");
+  const message = byId("run-message");
+  say(message, "");
+  await withPending(byId("btn-start"), message, async () => {
+    const body = runBody(form);
+    if (body.operator) window.localStorage.setItem(OPERATOR_KEY, body.operator);
+    const run = await post("/api/runs", body);
+    say(message, `Run #${run.id} started.`, "ok");
+    await applyStatus(await get("/api/status"));
+  });
+}
+
+async function stop() {
+  const message = byId("run-message");
+  const id = liveRunId();
+  if (id === null) {
+    say(message, "No run is live.", "error");
+    return;
+  }
+  await withPending(byId("btn-stop"), message, async () => {
+    const run = await post(`/api/runs/${id}/stop`);
+    say(message, `Stop requested for run #${id}.`, "ok");
+  });
+}
+
+async function estop() {
+  const message = byId("estop-message");
+  message.hidden = false;
+  message.textContent = "Emergency stop sent…";
+  const button = byId("estop");
+  // no withPending here: a second press must always go out, even while the first is in flight
+  button.classList.add("pending");
+  try {
+    const result = await post("/api/estop");
+    message.textContent = `Emergency stop: rig vented${result?.aborted_run_id ? `, run #${result.aborted_run_id} aborted` : ""}.`;
+  } catch (err) {
+    message.textContent = `Emergency stop FAILED: ${err.message}`;
+  } finally {
+    button.classList.remove("pending");
+    window.setTimeout(() => { message.hidden = true; }, 8000);
+  }
+}
+
+/** Stored calibrations as extra objects `calibration:<id>` in the object list. */
+export async function loadObjects() {
+  const select = byId("run-object");
+  const datalist = byId("object-list");
+  let calibrations = [];
+  try {
+    const response = await get("/api/calibrations");
+    calibrations = Array.isArray(response) ? response : response?.data ?? [];
+  } catch {
+    // no calibrations available: the presets still work
+  }
+  for (const node of select.querySelectorAll("option[data-calibration]")) node.remove();
+  for (const c of calibrations) {
+    const r2 = c.r2?.three_phase;
+    const label = `calibration #${c.id}: ${c.name}${r2 !== undefined ? ` (R² ${r2.toFixed(3)})` : ""}`;
+    select.append(el("option", { value: `calibration:${c.id}`, "data-calibration": c.id }, label));
+  }
+  const names = [...select.options].map((o) => o.value);
+  datalist.replaceChildren(...names.map((value) => el("option", { value })));
+}
+
+function reflectLive() {
+  const live = liveRunId() !== null;
+  byId("btn-stop").disabled = !live;
+}
+
+export function initControl() {
+  byId("run-form").addEventListener("submit", start);
+  byId("btn-stop").addEventListener("click", stop);
+  byId("estop").addEventListener("click", estop);
+  byId("run-operator").value = window.localStorage.getItem(OPERATOR_KEY) ?? "";
+  subscribe("status", reflectLive);
+  subscribe("calibrations", loadObjects);
+  reflectLive();
+  loadObjects();
+}

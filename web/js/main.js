@@ -1,0 +1,80 @@
+// Entry point: hash routing between the views, and the live event list of the dashboard.
+
+import { initCalibration, showCalibration } from "./calibration.js";
+import { initCompare, showCompare } from "./compare.js";
+import { initControl } from "./control.js";
+import { byId, el } from "./dom.js";
+import { initLive } from "./live.js";
+import { initRuns, loadRuns, showRun } from "./runs.js";
+import { publish, subscribe } from "./state.js";
+import { applyStatus, initStatus } from "./status.js";
+import { initTuning } from "./tuning.js";
+import { get } from "./api.js";
+import { eventDetail } from "./events.js";
+
+const MAX_LIVE_EVENTS = 200;
+
+/** #/, #/runs, #/runs/12, #/compare?a=1&b=2, #/calibration -> [view, argument, params]. */
+export function parseRoute(hash) {
+  const [path, search = ""] = hash.replace(/^#/, "").split("?");
+  const parts = path.split("/").filter(Boolean);
+  const params = new URLSearchParams(search);
+  if (parts[0] === "runs" && /^\d+$/.test(parts[1] ?? "")) return ["run", Number(parts[1]), params];
+  if (["runs", "compare", "calibration"].includes(parts[0])) return [parts[0], null, params];
+  return ["dashboard", null, params];
+}
+
+function route() {
+  const [view, argument, params] = parseRoute(window.location.hash);
+  for (const section of document.querySelectorAll("main > .view")) {
+    section.hidden = section.dataset.view !== view;
+  }
+  const tab = view === "run" ? "runs" : view;
+  for (const link of document.querySelectorAll(".tabs a")) {
+    if (link.dataset.view === tab) link.setAttribute("aria-current", "page");
+    else link.removeAttribute("aria-current");
+  }
+  publish("route", view);
+  if (view === "runs") loadRuns();
+  else if (view === "run") showRun(argument);
+  else if (view === "compare") showCompare(params);
+  else if (view === "calibration") showCalibration();
+}
+
+function addLiveEvent(event) {
+  const list = byId("live-events");
+  const when = event.t_s === null || event.t_s === undefined ? "" : `t = ${Number(event.t_s).toFixed(2)} s `;
+  const detail = eventDetail(event);
+  const run = event.run_id === null || event.run_id === undefined ? "" : `run #${event.run_id} `;
+  list.prepend(
+    el("li", { "data-kind": event.kind }, `${when}${run}`, el("span", { class: "kind" }, event.kind),
+      `: ${event.message ?? ""}`, detail ? ` (${detail})` : ""),
+  );
+  while (list.children.length > MAX_LIVE_EVENTS) list.lastElementChild.remove();
+}
+
+/** A run that ended (stream "run" message): refresh status now rather than at the next poll. */
+async function onRunMessage() {
+  try {
+    await applyStatus(await get("/api/status"));
+  } catch {
+    // the poll will retry
+  }
+}
+
+function init() {
+  initStatus();
+  initControl();
+  initTuning();
+  initLive();
+  initRuns();
+  initCompare();
+  initCalibration();
+  subscribe("event", addLiveEvent);
+  subscribe("runMessage", onRunMessage);
+  window.addEventListener("hashchange", route);
+  route();
+  document.body.dataset.ready = "true";
+}
+
+init();

@@ -1,0 +1,99 @@
+// Thin wrapper over uPlot: one titled chart that follows its container's width.
+
+import uPlot from "../vendor/uplot/uPlot.esm.js";
+
+export const BELLOW_COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e"];
+
+/**
+ * A line chart in `parent`. series: [{label, color, dash?, width?, points?}]; xLabel/yLabel
+ * name the axes with their units. Returns {setData(data), destroy(), root}; data is uPlot's
+ * column form [x[], y1[], y2[], ...]. The root carries data-points (x count) for tests.
+ */
+export function lineChart(parent, { title, xLabel, yLabel, series, height = 190, scatter = false }) {
+  const root = document.createElement("figure");
+  root.className = "plot";
+  root.style.margin = "0";
+  const caption = document.createElement("figcaption");
+  caption.className = "plot-title";
+  caption.textContent = title;
+  root.append(caption);
+  parent.append(root);
+  root.dataset.points = "0";
+
+  const opts = {
+    width: Math.max(200, parent.clientWidth || 600),
+    height,
+    scales: { x: { time: false } },
+    cursor: { drag: { x: true, y: false } },
+    legend: { live: false },
+    axes: [
+      { label: xLabel, size: 38, labelSize: 18 },
+      { label: yLabel, size: 60, labelSize: 18 },
+    ],
+    series: [
+      { label: xLabel },
+      ...series.map(seriesOptions(scatter)),
+    ],
+  };
+  const empty = [[], ...series.map(() => [])];
+  const chart = new uPlot(opts, empty, root);
+
+  const resize = new ResizeObserver(() => {
+    const width = parent.clientWidth;
+    if (width > 0 && Math.abs(width - chart.width) > 2) chart.setSize({ width, height });
+  });
+  resize.observe(parent);
+
+  return {
+    root,
+    chart,
+    setData(data) {
+      chart.setData(data);
+      root.dataset.points = String(data[0].length);
+      root.plotData = data; // what is drawn, in display units (read by the browser tests)
+    },
+    destroy() {
+      resize.disconnect();
+      chart.destroy();
+      root.remove();
+    },
+  };
+}
+
+/** uPlot options of one series; only keys that are set, since uPlot copies undefined too. */
+function seriesOptions(scatter) {
+  return (spec) => {
+    const options = { label: spec.label, stroke: spec.color, width: spec.width ?? 1.5 };
+    if (spec.dash) options.dash = spec.dash;
+    if (scatter || spec.dotsOnly) {
+      options.points = { show: true, size: 4, fill: spec.color };
+    } else {
+      options.points = { show: false };
+    }
+    if (spec.dotsOnly) options.paths = () => null;
+    if (spec.spanGaps) options.spanGaps = true;
+    return options;
+  };
+}
+
+/** Series specs for five bellows of one quantity. */
+export function bellowSeries(prefix = "bellow") {
+  return BELLOW_COLORS.map((color, b) => ({ label: `${prefix} ${b + 1}`, color }));
+}
+
+/**
+ * uPlot needs one shared x: merge curves [{x: [], y: []}, ...] onto the sorted union of their
+ * x values, with null where a curve has no point (draw those series with spanGaps).
+ */
+export function mergeCurves(curves) {
+  const xs = [...new Set(curves.flatMap((c) => c.x))].sort((p, q) => p - q);
+  const index = new Map(xs.map((x, i) => [x, i]));
+  const columns = curves.map((c) => {
+    const column = new Array(xs.length).fill(null);
+    c.x.forEach((x, i) => {
+      column[index.get(x)] = c.y[i];
+    });
+    return column;
+  });
+  return [xs, ...columns];
+}
