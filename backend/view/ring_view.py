@@ -97,6 +97,9 @@ class RingView:
         if self.port not in (0, bound):
             log.warning("ring view: port %d is taken; serving on %d instead", self.port, bound)
         self.port = bound
+        # The view is embedded in the dashboard: its own control panel starts minimised so it
+        # does not cover the ring (one click on its bar opens it).
+        server.gui.main_panel.minimize()
         try:
             with server.atomic():
                 self._scene = RingScene(server, self.force_max_n, self.layout)
