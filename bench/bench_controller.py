@@ -37,7 +37,7 @@ def _median_us(fn: Callable[[], object], repeat: int) -> float:
     return statistics.median(samples) * 1e6
 
 
-def control_step_figures(rounds: int = 7, per_round: int = 200) -> None:
+def control_step_figures(rounds: int = 11, per_round: int = 200) -> None:
     cfg = ControllerConfig(rate_hz=18.0)
     w = cfg.weights
     B = input_matrix(cfg.bellow)
@@ -77,20 +77,24 @@ def control_step_figures(rounds: int = 7, per_round: int = 200) -> None:
     def fn_slow() -> None:
         solve_each(A, B, C_OUT, w.Q, w.R, w.terminal, z, wd, tau)
 
-    med = {name: [] for name in ("step", "step_base", "fn", "fn_base")}
+    med: dict[str, list[float]] = {name: [] for name in ("step", "step_base", "fn", "fn_base")}
     for _ in range(rounds):  # interleaved, so machine load hits both alike
         med["step"].append(_median_us(fast, per_round))
         med["step_base"].append(_median_us(slow, per_round // 10))
         med["fn"].append(_median_us(fn_fast, per_round))
         med["fn_base"].append(_median_us(fn_slow, per_round // 10))
     m = {k: statistics.median(v) for k, v in med.items()}
+    step_ratio = statistics.median(
+        b / f for b, f in zip(med["step_base"], med["step"], strict=True)
+    )
+    fn_ratio = statistics.median(b / f for b, f in zip(med["fn_base"], med["fn"], strict=True))
     print("== one control step, five bellows (admittance + FT-SDRE: ARE, Lyapunov, closed form)")
-    print(f"batched closed form      median {m['step']:8.1f} µs")
-    print(f"5 x scipy (ARE, Lyapunov, expm) {m['step_base']:8.1f} µs")
-    print(f"ratio                    {m['step_base'] / m['step']:8.1f} x  (target >= 20 x)")
+    print(f"batched closed form             median {m['step']:8.1f} µs")
+    print(f"5 x scipy (ARE, Lyapunov, expm) median {m['step_base']:8.1f} µs")
+    print(f"ratio (median of {rounds} interleaved rounds) {step_ratio:6.1f} x  (target >= 20 x)")
     print(
-        f"finite_horizon_solution  median {m['fn']:8.1f} µs vs baseline {m['fn_base']:.1f} µs"
-        f" -> {m['fn_base'] / m['fn']:.1f} x"
+        f"finite_horizon_solution alone   median {m['fn']:8.1f} µs vs baseline "
+        f"{m['fn_base']:.1f} µs -> {fn_ratio:.1f} x"
     )
     print(f"paper's host: five Riccati solves {PAPER_RICCATI_S['off'] * 1e3:.2f} ms per step")
 

@@ -34,6 +34,8 @@ from typing import TypeVar, cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from controller import small_linalg
+
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
 
@@ -66,7 +68,7 @@ class StableBasis:
         H[..., :n, n:] = -E
         H[..., n:, :n] = -V
         H[..., n:, n:] = -_t(A)
-        lam, vec = np.linalg.eig(H)
+        lam, vec = small_linalg.eig(H)
         # Hamiltonian eigenvalues come in pairs (λ, −λ): exactly n are stable when P_ss exists.
         stable = lam.real < 0.0
         if np.count_nonzero(stable) != stable.size // 2:
@@ -76,15 +78,14 @@ class StableBasis:
         vec = _t(_t(vec)[stable].reshape(*batch, n, 2 * n))
         U = vec[..., :n, :]
         try:
-            U_inv = np.linalg.inv(U)
+            U_inv = small_linalg.inv(U)
         except np.linalg.LinAlgError:  # the stable subspace is not a graph: no P_ss
             raise np.linalg.LinAlgError(_NO_SOLUTION) from None
-        P = (vec[..., n:, :] @ U_inv).real
-        self.P_ss: FloatArray = 0.5 * (P + _t(P))
-        # eig returns real arrays when every eigenvalue is real; the algebra below is the same.
-        self.lam: ComplexArray = cast(ComplexArray, lam)
-        self.U: ComplexArray = cast(ComplexArray, U)
-        self.U_inv: ComplexArray = cast(ComplexArray, U_inv)
+        # Symmetric up to rounding; P(τ) is symmetrised once at the end.
+        self.P_ss: FloatArray = (vec[..., n:, :] @ U_inv).real
+        self.lam: ComplexArray = lam
+        self.U: ComplexArray = U
+        self.U_inv: ComplexArray = U_inv
         self.s: ComplexArray = lam[..., :, None] + lam[..., None, :]
 
     def transition(self, tau_s: FloatArray) -> FloatArray:

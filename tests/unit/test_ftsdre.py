@@ -198,3 +198,20 @@ def test_refuses_unstabilisable_and_negative_horizon():
     Ab, Bb, Q, R = bellow_problem(np.array([0.0]))
     with pytest.raises(ValueError, match="tau_s"):
         finite_horizon_solution(Ab, Bb, C_OUT, Q, R, Q, [[0, 0]], [[0, 0, 0]], [-1.0])
+
+
+def test_small_linalg_eig_agrees_with_numpy():
+    from controller import small_linalg
+
+    rng = np.random.default_rng(11)
+    H = rng.normal(size=(7, 6, 6))
+    lam, vec = small_linalg.eig(H)
+    assert lam.dtype == np.complex128 and vec.dtype == np.complex128
+    np.testing.assert_allclose(H @ vec, vec * lam[..., None, :], atol=1e-10)
+    ref = np.sort_complex(np.linalg.eigvals(H).astype(complex))
+    np.testing.assert_allclose(np.sort_complex(lam), ref, atol=1e-10)
+    np.testing.assert_allclose(
+        small_linalg.inv(vec) @ vec, np.broadcast_to(np.eye(6), vec.shape), atol=1e-9
+    )
+    with pytest.raises(np.linalg.LinAlgError):
+        small_linalg.inv(np.zeros((2, 3, 3), dtype=complex))
