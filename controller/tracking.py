@@ -88,6 +88,8 @@ class FtSdreController:
         self._p_decay = math.exp(-config.dt_s / config.bellow.pressure_lag_s)
         tau_v = config.velocity_filter_s
         self._v_alpha = math.exp(-config.dt_s / tau_v) if tau_v > 0 else 0.0
+        #: Run time at which the trajectory's cycles start (moves when the trajectory switches).
+        self.cycle_origin_s = 0.0
         self.stability: StabilityReport | None = None
         if check_stability:
             self.stability = self._check()
@@ -154,7 +156,8 @@ class FtSdreController:
         cfg = self.config
         horizon = cfg.weights.horizon
         if horizon == "cycle":
-            return cfg.cycle_period_s - math.fmod(t_s, cfg.cycle_period_s)
+            phase_s = (t_s - self.cycle_origin_s) % cfg.cycle_period_s
+            return cfg.cycle_period_s - phase_s
         if horizon == "run":
             return max(cfg.run_duration_s - t_s, 0.0)
         return cfg.weights.receding_horizon_s

@@ -8,6 +8,7 @@ caller's business (the simulated rig does not sleep; a serial rig waits in `adva
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
@@ -138,6 +139,8 @@ class ClosedLoop:
         self.admittance_enabled = settings.admittance_enabled
         self.trajectory = settings.trajectory
         self._t0_s = first.t_s
+        #: Run time at which the current trajectory's clock reads zero (moves on a live switch).
+        self.trajectory_origin_s = 0.0
         self.steps_done = 0
 
     @property
@@ -157,17 +160,30 @@ class ClosedLoop:
         self.admittance_enabled = enabled
 
     def set_trajectory(self, trajectory: Trajectory) -> None:
-        """Switch the reference; the cycle horizon follows the new period."""
+        """Switch the reference live, without a jump: the new wave starts where the old one is.
+
+        The new trajectory runs on its own clock t − t0, with t0 chosen so that (for bellow 0)
+        it continues from the current reference position in the same direction of travel:
+        ½A'(1 − cos θ') = x_d now, θ' on the rising or falling half as x_d was moving. A
+        position above the new stroke starts the new wave at its peak. The cycle horizon
+        follows the new period and origin.
+        """
+        t = self.t_s
+        x_now, v_now = self.trajectory.reference(t - self.trajectory_origin_s)
         self.trajectory = trajectory
+        self.trajectory_origin_s = t - _phase_time_s(
+            trajectory, float(x_now[0]), rising=float(v_now[0]) >= 0.0
+        )
         cfg = replace(self.controller.config, cycle_period_s=trajectory.period_s)
         self.controller.config = cfg
+        self.controller.cycle_origin_s = self.trajectory_origin_s
 
     def step(self) -> Sample:
         """Read, compute, command, advance one period; raises SafetyLimitError (rig vented)."""
         t = self.t_s
         reading = self.rig.read()
         self._check_force(reading.force_n)
-        x_d, v_d = self.trajectory.reference(t)
+        x_d, v_d = self.trajectory.reference(t - self.trajectory_origin_s)
         if self.admittance_enabled:
             x_r, v_r = self.admittance.step(reading.force_n, x_d, v_d)
         else:
@@ -198,6 +214,16 @@ class ClosedLoop:
                 f"{limit:.3f} N; the rig has been vented",
                 bellow=worst,
             )
+
+
+def _phase_time_s(trajectory: Trajectory, disp_m: float, *, rising: bool) -> float:
+    """Time on `trajectory`'s clock at which bellow 0's reference is at disp_m (m)."""
+    amplitude = float(trajectory.amplitudes_m[0])
+    fraction = min(max(disp_m / amplitude, 0.0), 1.0)
+    theta = math.acos(1.0 - 2.0 * fraction)  # in [0, π]: the rising half
+    if not rising:
+        theta = 2.0 * math.pi - theta
+    return (theta + trajectory.phase_rad[0]) / (2.0 * math.pi * trajectory.frequency_hz)
 
 
 @dataclass

@@ -154,6 +154,8 @@ class Worker:
             "mode": command["mode"],
             "trajectory": command["trajectory"],
             "admittance_enabled": live.loop.admittance_enabled,
+            # The new wave's clock reads zero at this run time (it continues without a jump).
+            "trajectory_origin_s": live.loop.trajectory_origin_s,
         }
         self.event(live.spec.run_id, "mode", f"mode changed to {command['mode']}", t_s, data)
 

@@ -134,3 +134,32 @@ def test_cli_refuses_bad_values_with_a_message():
     out = run_cli("--duration-s", "-3", "--json")
     assert out.returncode == 2
     assert "duration_s" in out.stderr and "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize("at_s", [3.0, 7.0, 14.0])
+def test_live_trajectory_switch_continues_without_a_jump(at_s):
+    """Rising (3 s), falling (7 s) and above the new stroke (14 s: 18.8 mm > 16 mm, rising)."""
+    from controller.trajectory import postprandial
+    from hardware.closed_loop import ClosedLoop
+
+    settings = LoopSettings(rate_hz=18.0, duration_s=20.0)
+    loop = ClosedLoop(SimulatedRig("none", seed=2), settings)
+    samples = [loop.step() for _ in range(int(at_s * 18))]
+    loop.set_trajectory(postprandial())
+    samples += [loop.step() for _ in range(60)]
+    ref = np.array([s.ref_m[0] for s in samples])
+    k = int(at_s * 18)
+    new = postprandial()
+    expected, _ = new.reference(np.array([s.t_s for s in samples[k:]]) - loop.trajectory_origin_s)
+    np.testing.assert_allclose(ref[k:], expected[:, 0], atol=1e-15)
+    step = np.abs(np.diff(ref[k - 3 : k + 3]))
+    old_speed = np.pi * settings.trajectory.frequency_hz * settings.trajectory.amplitude_m
+    if at_s < 10:  # inside the new stroke: continuous in position
+        assert step.max() <= old_speed / 18.0
+        assert np.sign(ref[k + 1] - ref[k]) == np.sign(ref[k - 1] - ref[k - 2])
+    else:  # above it: the new wave starts at its peak and falls
+        assert ref[k] == pytest.approx(new.amplitude_m)
+        assert ref[k + 1] < ref[k]
+    assert loop.controller.time_to_go(samples[k].t_s) == pytest.approx(
+        new.period_s - (samples[k].t_s - loop.trajectory_origin_s) % new.period_s
+    )

@@ -97,8 +97,15 @@ def test_mode_change_switches_the_reference_live(service: Service) -> None:
     s = samples(service, run["id"])
     t = np.array(s["t_s"])
     after = t >= event["t_s"]
-    x_d, _ = fasting().reference(t[after])
-    np.testing.assert_allclose(np.array(s["ref_m"])[after], x_d, rtol=1e-12, atol=1e-15)
+    origin = event["data"]["trajectory_origin_s"]
+    x_d, _ = fasting().reference(t[after] - origin)
+    ref = np.array(s["ref_m"])
+    np.testing.assert_allclose(ref[after], x_d, rtol=1e-12, atol=1e-15)
+    # The switch continues the wave where it was: no jump beyond one period's travel.
+    k = int(np.argmax(after))
+    # the old wave (0.5 Hz, 20.8 mm) is the faster of the two
+    max_speed = np.pi * LIVE["trajectory"]["frequency_hz"] * fasting().amplitude_m
+    assert np.abs(ref[k] - ref[k - 1]).max() <= 1.5 * max_speed / RATE_HZ
     np.testing.assert_array_equal(np.array(s["admit_ref_m"])[after], np.array(s["ref_m"])[after])
 
 
