@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+from datetime import UTC, datetime
 from itertools import chain
 from typing import Any
 
@@ -32,6 +33,11 @@ def get_run(session: Session, *, run_id: int) -> Run | None:
     return session.get(Run, run_id)
 
 
+def _as_utc(moment: datetime) -> datetime:
+    """A bound in UTC (a time without a zone is taken as UTC, like the stored ones)."""
+    return moment.replace(tzinfo=UTC) if moment.tzinfo is None else moment.astimezone(UTC)
+
+
 def list_runs(
     session: Session,
     *,
@@ -39,11 +45,20 @@ def list_runs(
     object_name: str | None = None,
     mode: str | None = None,
     operator: str | None = None,
+    created_after: datetime | None = None,
+    created_before: datetime | None = None,
     offset: int = 0,
     limit: int = 100,
 ) -> tuple[list[Run], int]:
-    """Runs newest first matching every filter given, and the total count of matches."""
+    """Runs newest first matching every filter given, and the total count of matches.
+
+    created_after / created_before bound the creation time (inclusive / exclusive, UTC).
+    """
     conditions = []
+    if created_after is not None:
+        conditions.append(col(Run.created_at) >= _as_utc(created_after))
+    if created_before is not None:
+        conditions.append(col(Run.created_at) < _as_utc(created_before))
     if status is not None:
         conditions.append(col(Run.status) == status)
     if object_name is not None:

@@ -174,3 +174,27 @@ def test_unknown_ids_are_404(service: Service) -> None:
         assert response.status_code == 404, path
         assert "not found" in response.json()["detail"]
     assert service.client.post("/api/runs/424242/stop").status_code == 404
+
+
+def test_list_filters_by_creation_date(service: Service, completed: dict) -> None:
+    from datetime import UTC, datetime, timedelta, timezone
+
+    created = datetime.fromisoformat(completed["created_at"])
+    if created.tzinfo is None:
+        created = created.replace(tzinfo=UTC)
+
+    def ids(**params: str) -> list[int]:
+        response = service.client.get("/api/runs", params=params)
+        assert response.status_code == 200, response.text
+        return [r["id"] for r in response.json()["data"]]
+
+    second = timedelta(seconds=1)
+    assert completed["id"] in ids(created_after=(created - second).isoformat())
+    assert completed["id"] not in ids(created_after=(created + second).isoformat())
+    assert completed["id"] in ids(created_before=(created + second).isoformat())
+    assert completed["id"] not in ids(created_before=(created - second).isoformat())
+    # the same instant written in another zone selects the same runs
+    elsewhere = (created - second).astimezone(timezone(timedelta(hours=-5))).isoformat()
+    assert completed["id"] in ids(created_after=elsewhere)
+    bad = service.client.get("/api/runs", params={"created_after": "yesterday"})
+    assert bad.status_code == 422 and "created_after" in bad.text

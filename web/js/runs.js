@@ -1,7 +1,7 @@
 // Run history (filters, paging, selection for comparison) and the page of one run.
 
 import { apiToken, del, get, query, setApiToken } from "./api.js";
-import { byId, el, epochMs, formatTime, say, withPending } from "./dom.js";
+import { byId, el, formatTime, say, withPending } from "./dom.js";
 import { eventDetail } from "./events.js";
 import { buildSignalCharts, chartData, viewFromSamples } from "./signals.js";
 import { subscribe } from "./state.js";
@@ -20,12 +20,16 @@ function filters() {
   return Object.fromEntries([...data.entries()].map(([k, v]) => [k, String(v).trim()]));
 }
 
-/** Date filter on created_at (local dates, inclusive), applied to the page the server sent. */
-function inDateRange(run, from, to) {
-  const created = epochMs(run.created_at);
-  if (from && created < new Date(`${from}T00:00:00`).getTime()) return false;
-  if (to && created > new Date(`${to}T23:59:59.999`).getTime()) return false;
-  return true;
+/** The date filter (local dates, both inclusive) as the server's created_after/before bounds. */
+function dateBounds(from, to) {
+  const bounds = {};
+  if (from) bounds.created_after = new Date(`${from}T00:00:00`).toISOString();
+  if (to) {
+    const next = new Date(`${to}T00:00:00`);
+    next.setDate(next.getDate() + 1);
+    bounds.created_before = next.toISOString();
+  }
+  return bounds;
 }
 
 function statusCell(status) {
@@ -63,10 +67,9 @@ export async function loadRuns() {
   const message = byId("runs-message");
   const f = filters();
   try {
-    const response = await get(
-      `/api/runs${query({ status: f.status, mode: f.mode, object: f.object, offset, limit: PAGE })}`,
-    );
-    const runs = (response.data ?? response).filter((r) => inDateRange(r, f.from, f.to));
+    const params = { status: f.status, mode: f.mode, object: f.object, ...dateBounds(f.from, f.to) };
+    const response = await get(`/api/runs${query({ ...params, offset, limit: PAGE })}`);
+    const runs = response.data ?? response;
     total = response.count ?? runs.length;
     byId("runs-table").querySelector("tbody").replaceChildren(...runs.map(runRow));
     byId("runs-count").textContent = `${total ? offset + 1 : 0}–${Math.min(offset + PAGE, total)} of ${total}`;

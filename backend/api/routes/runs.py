@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any
+from datetime import datetime
+from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query, Response, status
 from sqlalchemy.exc import IntegrityError
@@ -49,6 +50,12 @@ def list_runs(
     object_name: str | None = Query(None, alias="object"),
     mode: str | None = None,
     operator: str | None = None,
+    created_after: Annotated[
+        datetime | None, Query(description="ISO 8601; runs created at or after")
+    ] = None,
+    created_before: Annotated[
+        datetime | None, Query(description="ISO 8601; runs created before")
+    ] = None,
     offset: int = Query(0, ge=0),
     limit: int = Query(100, ge=1, le=1000),
 ) -> RunsPublic:
@@ -58,6 +65,8 @@ def list_runs(
         object_name=object_name,
         mode=mode,
         operator=operator,
+        created_after=created_after,
+        created_before=created_before,
         offset=offset,
         limit=limit,
     )
