@@ -168,7 +168,7 @@ def test_live_run_updates_plots_and_view_and_takes_a_stiffness_change(
     assert frame.get_attribute("src") is None
 
     page.click("#btn-stop")
-    expect(page.locator("#run-message")).to_contain_text(f"Stop requested for run #{run_id}")
+    expect(page.locator("#run-message")).to_contain_text(f"Run #{run_id} stopped")
     assert server.wait_run(run_id)["status"] == "stopped"
     expect(page.locator("#st-run")).to_have_text("none", timeout=LIVE_TIMEOUT_MS)
 

@@ -112,7 +112,9 @@ def test_mode_change_switches_the_reference_live(service: Service) -> None:
 def test_stop_and_changes_to_a_run_that_is_not_live(service: Service) -> None:
     run = service.start_run(**LIVE, duration_s=30.0)
     service.wait_steps(run["id"], 10)
-    assert service.client.post(f"/api/runs/{run['id']}/stop").status_code == 200
+    stopped = service.client.post(f"/api/runs/{run['id']}/stop")
+    assert stopped.status_code == 200
+    assert stopped.json()["status"] == "stopped"  # the answer is the run after the stop
     ended = service.wait_run(run["id"])
     assert ended["status"] == "stopped" and "operator" in ended["reason"]
     assert 10 <= ended["n_samples"] < 30 * RATE_HZ

@@ -70,7 +70,9 @@ async function stop() {
   }
   await withPending(byId("btn-stop"), message, async () => {
     const run = await post(`/api/runs/${id}/stop`);
-    say(message, `Stop requested for run #${id}.`, "ok");
+    // The server answers once the worker has ended the run (or after 2 s with it still live).
+    const live = run.status === "running" || run.status === "pending";
+    say(message, live ? `Stop requested for run #${id}.` : `Run #${id} ${run.status}.`, "ok");
   });
 }
 

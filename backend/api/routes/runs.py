@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from datetime import datetime
 from typing import Annotated, Any
 
@@ -78,11 +79,23 @@ def read_run(run_id: int, session: SessionDep) -> Run:
     return _get(session, run_id)
 
 
+#: How long a stop request waits for the worker to end the run before answering.
+STOP_WAIT_S = 2.0
+
+
 @router.post("/{run_id}/stop", response_model=RunPublic, dependencies=[Authorized])
 def stop_run(run_id: int, session: SessionDep, manager: ManagerDep) -> Run:
-    run = _get(session, run_id)
+    """Ask the worker to end the run; answers with the run once it has ended (normally within
+    a control period), or as it stands after STOP_WAIT_S."""
+    _get(session, run_id)
     manager.stop_run(run_id)
-    return run
+    deadline = time.monotonic() + STOP_WAIT_S
+    while True:
+        session.expire_all()  # read what the writer committed, not this session's cache
+        run = _get(session, run_id)
+        if run.status not in LIVE_STATUSES or time.monotonic() >= deadline:
+            return run
+        time.sleep(0.02)
 
 
 @router.put("/{run_id}/admittance", dependencies=[Authorized])
