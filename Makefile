@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run compare test bench lint install emulator clean system-tools
+.PHONY: run compare test bench lint install emulator firmware-avr clean system-tools
 
 $(BIN)/python:
 	@command -v $(PY) >/dev/null 2>&1 || { echo "need $(PY) on PATH"; exit 1; }
@@ -30,12 +30,15 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy controller hardware
 
-# The browser tests need Debian's Chromium and the deployment test docker-compose (no engine):
-# installed with apt when we are root, otherwise a message that says how.
-SYSTEM_TOOLS := /usr/bin/chromium:chromium /usr/bin/docker-compose:docker-compose
+# The browser tests need Debian's Chromium, the deployment test docker-compose (no engine), the
+# firmware test the AVR toolchain and Arduino core: installed with apt when we are root,
+# otherwise a message that says how. Each entry is file:package.
+SYSTEM_TOOLS := /usr/bin/chromium:chromium /usr/bin/docker-compose:docker-compose \
+	/usr/bin/avr-g++:gcc-avr /usr/lib/avr/include/avr/io.h:avr-libc \
+	/usr/share/arduino/hardware/arduino/avr/cores/arduino/Arduino.h:arduino-core-avr
 system-tools:
 	@missing=""; for pair in $(SYSTEM_TOOLS); do \
-		test -x "$${pair%%:*}" || missing="$$missing $${pair##*:}"; done; \
+		test -e "$${pair%%:*}" || missing="$$missing $${pair##*:}"; done; \
 	if [ -n "$$missing" ]; then \
 		if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
 			echo "installing$$missing with apt-get"; \
@@ -54,6 +57,10 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build *.egg-info
+
+# The sketch for the Arduino Mega 2560 with Debian's gcc-avr and Arduino core (build/avr/*.hex).
+firmware-avr:
+	bash hardware/firmware/build_avr.sh
 
 # The firmware's portable core built on the host into a pty emulator (no Arduino toolchain).
 EMULATOR := hardware/firmware/build/antrum-emulator
