@@ -19,7 +19,16 @@ from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
 from backend.api import errors
-from backend.api.routes import calibrations, compare, estop, runs, samples, status, stream
+from backend.api.routes import (
+    calibrations,
+    compare,
+    estop,
+    events,
+    runs,
+    samples,
+    status,
+    stream,
+)
 from backend.db.engine import make_engine
 from backend.db.migrate import REPO_ROOT, upgrade_head
 from backend.services.run_config import Limits
@@ -103,7 +112,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     errors.install(app)
     api = APIRouter(prefix="/api")
-    for module in (status, runs, samples, estop, compare, calibrations, stream):
+    for module in (status, runs, samples, events, estop, compare, calibrations, stream):
         api.include_router(module.router)
     app.include_router(api)
     if settings.cors_origins:

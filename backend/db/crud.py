@@ -122,6 +122,23 @@ def list_events(session: Session, *, run_id: int) -> list[Event]:
     return list(session.scalars(query))
 
 
+def search_events(
+    session: Session,
+    *,
+    kinds: Sequence[str] = (),
+    since: datetime | None = None,
+    limit: int = 100,
+) -> list[Event]:
+    """Events of any run, newest first: of the given kinds (all when empty), at or after since."""
+    conditions = []
+    if kinds:
+        conditions.append(col(Event.kind).in_(list(kinds)))
+    if since is not None:
+        conditions.append(col(Event.wall_time) >= _as_utc(since))
+    query = select(Event).where(*conditions).order_by(col(Event.id).desc()).limit(limit)
+    return list(session.scalars(query))
+
+
 def create_calibration(session: Session, *, calibration: Calibration) -> Calibration:
     session.add(calibration)
     session.commit()

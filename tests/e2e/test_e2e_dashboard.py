@@ -229,6 +229,15 @@ def test_emergency_stop_aborts_the_run_and_the_alarm_stays_until_acknowledged(
     expect(page.locator("#alarms")).to_be_visible()
     alarms = page.locator("#alarm-list li")
     assert alarms.count() >= 2  # the estop event and the aborted run
+    # a page opened afterwards still shows the unacknowledged e-stop, from the server's events
+    page.reload()
+    estop_alarm = page.locator("#alarm-list li", has_text=f"estop: run #{run['id']}")
+    expect(estop_alarm).to_be_visible(timeout=LIVE_TIMEOUT_MS)
     while alarms.count():
         alarms.first.get_by_role("button", name="Acknowledge").click()
+    expect(page.locator("#alarms")).to_be_hidden()
+    # acknowledged alarms stay acknowledged across a reload
+    page.reload()
+    page.wait_for_selector("body[data-ready]")
+    page.wait_for_timeout(1500)
     expect(page.locator("#alarms")).to_be_hidden()

@@ -141,6 +141,16 @@ def test_emergency_stop_aborts_the_live_run(service: Service) -> None:
     assert events(service, run["id"], "estop")
     # idle: an e-stop still answers (and vents), with no run to abort
     assert service.client.post("/api/estop").json()["aborted_run_id"] is None
+    # a page opened later finds the alarm among the events of every run
+    found = service.client.get("/api/events", params={"kind": ["estop", "safety"]}).json()
+    assert any(e["run_id"] == run["id"] and e["kind"] == "estop" for e in found)
+    assert all(e["kind"] in ("estop", "safety") for e in found)
+    assert [e["id"] for e in found] == sorted((e["id"] for e in found), reverse=True)
+    later = service.client.get(
+        "/api/events", params={"kind": "estop", "since": "2999-01-01T00:00:00Z"}
+    ).json()
+    assert later == []
+    assert service.client.get("/api/events", params={"since": "soon"}).status_code == 422
 
 
 def test_two_concurrent_starts_give_one_run_and_one_409(service: Service) -> None:

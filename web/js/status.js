@@ -11,6 +11,23 @@ const ALARM_KINDS = new Set(["safety", "fault", "estop", "error", "abort", "abor
 const ALARM_STATUSES = new Set(["aborted", "failed", "interrupted"]);
 const alarms = new Map(); // key -> {text, when}
 const seenEnded = new Set();
+/** Alarms from before the page was opened: the last day's events of these kinds. */
+const RECOVER_KINDS = ["safety", "fault", "estop", "error"];
+const RECOVER_MS = 24 * 3600 * 1000;
+const ACKED_STORE = "antrum.ackedAlarms";
+
+function ackedKeys() {
+  try {
+    return new Set(JSON.parse(window.localStorage.getItem(ACKED_STORE) ?? "[]"));
+  } catch {
+    return new Set();
+  }
+}
+
+function rememberAcked(keys) {
+  const all = [...ackedKeys(), ...keys].slice(-500); // bounded: only recent alarms matter
+  window.localStorage.setItem(ACKED_STORE, JSON.stringify(all));
+}
 
 /** First value of `key` anywhere in a nested object (configs nest loop settings differently). */
 export function findKey(obj, key) {
@@ -133,18 +150,32 @@ async function noteEnded(id) {
   }
 }
 
-export function raiseAlarm(key, text) {
-  if (alarms.has(key)) return;
-  alarms.set(key, { text, when: new Date() });
+export function raiseAlarm(key, text, when = new Date()) {
+  if (alarms.has(key) || ackedKeys().has(key)) return;
+  alarms.set(key, { text, when });
   renderAlarms();
 }
 
-/** Events from the stream: alarms for safety trips and faults. */
-export function alarmForEvent(event) {
+/** Events from the stream or the server's log: alarms for safety trips and faults. The key is
+ * the same for both (run, run time, kind), so a reload does not raise an alarm twice. */
+export function alarmForEvent(event, when = new Date()) {
   if (!ALARM_KINDS.has(String(event.kind))) return;
-  const key = `event-${event.id ?? `${event.run_id}-${event.t_s}-${event.kind}`}`;
+  const key = `event-${event.run_id}-${event.t_s}-${event.kind}`;
   const where = event.run_id !== undefined && event.run_id !== null ? `run #${event.run_id}: ` : "";
-  raiseAlarm(key, `${event.kind}: ${where}${event.message ?? ""}`);
+  raiseAlarm(key, `${event.kind}: ${where}${event.message ?? ""}`, when);
+}
+
+/** Alarms raised while no page was open (GET /api/events), unless acknowledged here before. */
+async function recoverAlarms() {
+  const since = new Date(Date.now() - RECOVER_MS).toISOString();
+  const params = new URLSearchParams({ since });
+  for (const kind of RECOVER_KINDS) params.append("kind", kind);
+  try {
+    const found = await get(`/api/events?${params}`);
+    for (const event of [...found].reverse()) alarmForEvent(event, new Date(epochMs(event.wall_time)));
+  } catch {
+    // an older server without the route: alarms from now on still work
+  }
 }
 
 function renderAlarms() {
@@ -164,6 +195,7 @@ function renderAlarms() {
 
 function acknowledge(key) {
   alarms.delete(key);
+  rememberAcked([key]);
   renderAlarms();
 }
 
@@ -179,6 +211,7 @@ async function poll() {
 
 export function initStatus() {
   byId("alarms-ack-all").addEventListener("click", () => {
+    rememberAcked([...alarms.keys()]);
     alarms.clear();
     renderAlarms();
   });
@@ -187,6 +220,7 @@ export function initStatus() {
   subscribe("streamStatus", (worker) => {
     if (state.status && worker.state === "running") renderLoop(worker);
   });
-  subscribe("event", alarmForEvent);
+  subscribe("event", (event) => alarmForEvent(event));
+  recoverAlarms();
   poll();
 }
