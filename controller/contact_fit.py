@@ -34,11 +34,17 @@ from scipy.optimize import least_squares, minimize_scalar
 from scipy.signal import savgol_filter
 
 from controller.contact import FloatArray, ThreePhaseParams, force_smooth
+from controller.contact_baselines import (
+    BASELINES,
+    baseline_force,
+    fit_baselines,
+    power_ols,
+    r_squared,
+)
 
 MIN_POINTS_PER_PHASE = 8
 KAPPA_END_OF_HERTZ = 0.25  # κ falls from 0.5 (Hertz) to δ1/σ_s (GW) at δ1
 KAPPA_START_OF_POWER = 1.2  # κ rises from δ2/σ_s (GW) to n − 1 (power law) at δ2
-BASELINES = ("linear", "power_law", "piecewise_linear")
 _EXP_CAP = 700.0
 
 
@@ -72,7 +78,7 @@ class ThreePhaseFit:
         if name not in BASELINES:
             raise ValueError(f"name: unknown baseline {name!r}, expected one of {BASELINES}")
         d = np.asarray(delta_m, dtype=np.float64)
-        return _baseline_force(name, self.baseline_coefficients[name], self.phase_boundaries_m, d)
+        return baseline_force(name, self.baseline_coefficients[name], self.phase_boundaries_m, d)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary (numbers, lists and strings only); inverse `from_dict`."""
@@ -119,10 +125,10 @@ def fit_three_phase(
     delta1_m, delta2_m, start = _search_breakpoints(rec, g1, g2)
     params = _fit_widths(rec, _fit_phases(rec, delta1_m, delta2_m, start))
     bounds = (delta1_m, delta2_m)
-    coefficients = _fit_baselines(d, f, bounds)
-    r2 = {"three_phase": _r2(f, force_smooth(params, d))}
+    coefficients = fit_baselines(d, f, bounds)
+    r2 = {"three_phase": r_squared(f, force_smooth(params, d))}
     for name in BASELINES:
-        r2[name] = _r2(f, _baseline_force(name, coefficients[name], bounds, d))
+        r2[name] = r_squared(f, baseline_force(name, coefficients[name], bounds, d))
     return ThreePhaseFit(params, bounds, r2, int(d.size), coefficients, (g1, g2))
 
 
@@ -271,20 +277,11 @@ class _Record:
         sse1 = float(self.sum_ff[i] - k_h * self.sum_fd15[i])
         y = f[i:j] - k_h * delta1_m**1.5
         sse2, s, lam = _phase2_profile(d[i:j] - delta1_m, y, self.lam_lo, self.lam_hi)
-        ln_k_p, n = _power_ols(d[j:], f[j:])
+        ln_k_p, n = power_ols(d[j:], f[j:])
         if not n > 1.0:  # also rejects NaN
             return math.inf, 0.0, 0.0
         sse3 = float(np.sum((f[j:] - np.exp(ln_k_p + n * np.log(d[j:]))) ** 2))
         return sse1 + sse2 + sse3, s, lam
-
-
-def _power_ols(d: FloatArray, f: FloatArray) -> tuple[float, float]:
-    """(ln k, n) of the ordinary least squares `ln F = ln k + n ln δ`; NaN if δ is constant."""
-    x = np.log(d)
-    if np.ptp(x) == 0.0:
-        return math.nan, math.nan
-    n, ln_k = np.polyfit(x, np.log(f), 1)
-    return float(ln_k), float(n)
 
 
 def _search_breakpoints(
@@ -368,7 +365,7 @@ def _fit_phases(
         x_scale="jac",
     )
     s, lam = (float(v) for v in sol.x)
-    ln_k_p, n = _power_ols(d[j:], f[j:])
+    ln_k_p, n = power_ols(d[j:], f[j:])
     return ThreePhaseParams(
         k_h, delta1_m, s / lam, 1.0 / lam, delta2_m, math.exp(ln_k_p), n, 0.0, 0.0
     )
@@ -390,51 +387,3 @@ def _fit_widths(rec: _Record, p: ThreePhaseParams) -> ThreePhaseParams:
     ]
     sse = [float(np.sum((rec.f - force_smooth(q, rec.d)) ** 2)) for q in candidates]
     return candidates[int(np.argmin(sse))]
-
-
-def _fit_baselines(
-    d: FloatArray, f: FloatArray, bounds: tuple[float, float]
-) -> dict[str, tuple[float, ...]]:
-    """Least-squares coefficients of the three baselines (layout in `ThreePhaseFit`)."""
-    lin = np.linalg.lstsq(np.column_stack([d, np.ones_like(d)]), f, rcond=None)[0]
-    ln_d = np.log(d)
-
-    def model(q: FloatArray) -> FloatArray:
-        return np.exp(np.minimum(q[0] + q[1] * ln_d, _EXP_CAP))
-
-    power = least_squares(
-        lambda q: model(q) - f,
-        x0=_power_ols(d, f),
-        jac=lambda q: np.column_stack([model(q), model(q) * ln_d]),
-        method="lm",  # MINPACK: far faster than TRF for two parameters and 10k residuals
-    ).x
-    hinge = np.column_stack(
-        [np.ones_like(d), d, np.maximum(d - bounds[0], 0.0), np.maximum(d - bounds[1], 0.0)]
-    )
-    pwl = np.linalg.lstsq(hinge, f, rcond=None)[0]
-    return {
-        "linear": (float(lin[0]), float(lin[1])),
-        "power_law": (math.exp(float(power[0])), float(power[1])),
-        "piecewise_linear": tuple(float(c) for c in pwl),
-    }
-
-
-def _baseline_force(
-    name: str, c: tuple[float, ...], bounds: tuple[float, float], d: FloatArray
-) -> FloatArray:
-    """Force (N) of one baseline at δ (m), 0 for δ <= 0."""
-    dp = np.maximum(d, 0.0)
-    if name == "linear":
-        f = c[0] * dp + c[1]
-    elif name == "power_law":
-        f = c[0] * dp ** c[1]
-    else:
-        hinges = c[2] * np.maximum(dp - bounds[0], 0.0) + c[3] * np.maximum(dp - bounds[1], 0.0)
-        f = c[0] + c[1] * dp + hinges
-    return np.where(d > 0.0, f, 0.0)
-
-
-def _r2(f: FloatArray, model: FloatArray) -> float:
-    """Coefficient of determination 1 − SSE/SST (NaN if F is constant)."""
-    sst = float(np.sum((f - f.mean()) ** 2))
-    return 1.0 - float(np.sum((f - model) ** 2)) / sst if sst > 0.0 else math.nan
