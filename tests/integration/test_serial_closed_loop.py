@@ -37,13 +37,12 @@ def test_closed_loop_through_the_emulator(emulator, rate_hz):
     assert rec["disp_m"].max() > 5e-3
 
 
+def simulate_command(*args: str) -> list[str]:
+    return [sys.executable, "-m", "backend.cli", "simulate", *args]
+
+
 def run_cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "backend.cli", "simulate", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
+    return subprocess.run(simulate_command(*args), capture_output=True, text=True, timeout=timeout)
 
 
 def test_cli_serial_reports_rate_and_dropped_frames(emulator):
@@ -74,11 +73,7 @@ def test_cli_serial_reports_rate_and_dropped_frames(emulator):
 
 def test_cli_ends_quickly_with_one_line_when_the_rig_dies(emulator):
     proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "backend.cli",
-            "simulate",
+        simulate_command(
             "--rig",
             "serial",
             "--port",
@@ -88,7 +83,7 @@ def test_cli_ends_quickly_with_one_line_when_the_rig_dies(emulator):
             "--duration-s",
             "30",
             "--json",
-        ],
+        ),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
