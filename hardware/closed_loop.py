@@ -138,7 +138,6 @@ class ClosedLoop:
         self.admittance = AdmittanceFilter(settings.gains, settings.dt_s, n, settings.gain_ramp_s)
         self.admittance_enabled = settings.admittance_enabled
         self.trajectory = settings.trajectory
-        self._t0_s = first.t_s
         #: Run time at which the current trajectory's clock reads zero (moves on a live switch).
         self.trajectory_origin_s = 0.0
         self.steps_done = 0

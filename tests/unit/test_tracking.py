@@ -7,7 +7,7 @@ import pytest
 
 from controller.ftsdre_reference import solve_each
 from controller.params import BellowParams, SdreWeights
-from controller.sdc import C_OUT
+from controller.sdc import C_OUT, input_matrix
 from controller.tracking import ControllerConfig, FtSdreController, UnstableDesignError
 
 
@@ -33,7 +33,7 @@ def test_batched_step_equals_scipy_baseline_step():
     cfg = ControllerConfig(rate_hz=18.0)
     fast = FtSdreController(cfg)
     weights = cfg.weights
-    B = np.array([[0.0], [0.0], [1.0 / cfg.bellow.pressure_lag_s]])
+    B = input_matrix(cfg.bellow)
 
     def baseline(A, z, w, tau):
         return solve_each(A, B, C_OUT, weights.Q, weights.R, weights.terminal, z, w, tau)
