@@ -6,10 +6,12 @@ Per bellow (model.md §4)::
     x_r = x_d + e ,   ẋ_r = ẋ_d + ė
 
 With the state s = [e, ė] this is ṡ = A s + b u, A = [[0, 1], [−K_a/M_a, −D_a/M_a]],
-b = [0, 1/M_a]. The force is sampled once per control period and held, so the zero-order-hold
-discretisation is exact (not Euler):
+b = [0, 1/M_a]. The force is sampled once per control period and held over the period that ends
+at the sample, so the zero-order-hold discretisation is exact (not Euler):
 
-    s_{k+1} = Φ s_k + Γ u_k ,   [[Φ, Γ], [0, 1]] = expm([[A, b], [0, 0]] · dt)
+    s_k = Φ s_{k−1} + Γ u_k ,   [[Φ, Γ], [0, 1]] = expm([[A, b], [0, 0]] · dt)
+
+The reference at instant k thus already answers the force read at k (no extra period of lag).
 
 Quasi-statically the reference retreats by (F − F_d)/K_a.
 """
@@ -111,21 +113,35 @@ def _interpolate(start: AdmittanceGains, end: AdmittanceGains, alpha: float) -> 
     )
 
 
-class AdmittanceFilter:
-    """The admittance law for n bellows at once, stepped once per control period.
+def smoothstep(progress: float) -> tuple[float, float]:
+    """β = 3s² − 2s³ and dβ/ds = 6 s (1 − s), s in [0, 1]: a fade with zero slope at both ends."""
+    s = min(max(progress, 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s)
 
-    `step(F_k, x_d_k, ẋ_d_k)` returns x_r and ẋ_r at instant k (from the state s_k, which the
-    forces up to k − 1 produced), then advances the state to k + 1 with F_k held over the period.
-    So the force read now shapes the reference from the next period on: this is exactly the ZOH
-    sampled system, and the one-period lag is the honest one of a loop that reads the force,
-    steps the filter and then commands the rig.
+
+class AdmittanceFilter:
+    """The admittance law for n bellows at once, advanced once per control period.
+
+    `advance(F_k)` moves the state to instant k with the force just read held over the period
+    that ended at k (s_k = Φ s_{k−1} + Γ u_k): the reference of instant k already answers the
+    force of instant k, with no extra period of lag. `offsets()` gives e, ė, ë at instant k and
+    `offsets_next()` the same one period ahead with the force held, which is what a feed-forward
+    needs to aim at the next sample.
 
     Gain changes are ramped linearly in (M_a, D_a, K_a, F_d) over `ramp_s` rather than stepped;
     during a ramp each step re-discretises (one 3 × 3 expm), afterwards Φ and Γ are cached again.
+    Turning the law on or off fades its offset in or out over the same ramp with a smoothstep
+    weight β (x_r = x_d + β e): the filter itself keeps running, so switching never steps x_r.
     """
 
     def __init__(
-        self, gains: AdmittanceGains, dt_s: float, n_bellows: int = 5, ramp_s: float = 1.0
+        self,
+        gains: AdmittanceGains,
+        dt_s: float,
+        n_bellows: int = 5,
+        ramp_s: float = 1.0,
+        *,
+        enabled: bool = True,
     ) -> None:
         check.positive("dt_s", dt_s)
         if isinstance(n_bellows, bool) or not isinstance(n_bellows, int) or n_bellows < 1:
@@ -136,10 +152,14 @@ class AdmittanceFilter:
         self._n = n_bellows
         self._ramp_s = float(ramp_s)
         self._state: FloatArray = np.zeros((n_bellows, 2))
+        self._input: FloatArray = np.zeros(n_bellows)  # u_k = −(F_k − F_d)₊ of the last advance
         self._start = gains
         self._target = gains
         self._ramp_steps = 0  # steps of the current ramp; 0 when no ramp is running
         self._ramp_done = 0
+        self._enabled = enabled
+        self._fade = 1.0 if enabled else 0.0  # progress s of the on/off fade, 1 = fully on
+        self._fade_step = 0.0  # change of s per advance while fading
         self._load(gains)
 
     def _load(self, gains: AdmittanceGains) -> None:
@@ -172,6 +192,16 @@ class AdmittanceFilter:
         return self._ramp_steps > 0
 
     @property
+    def enabled(self) -> bool:
+        """Whether the law is on (or fading in); its offset reaches x_r with weight `weight`."""
+        return self._enabled
+
+    @property
+    def weight(self) -> float:
+        """β in [0, 1]: how much of the offset e reaches x_r now."""
+        return smoothstep(self._fade)[0]
+
+    @property
     def state(self) -> FloatArray:
         """A copy of the state, shape (n, 2): column 0 is e (m), column 1 is ė (m/s)."""
         return self._state.copy()
@@ -179,9 +209,21 @@ class AdmittanceFilter:
     def reset(self) -> None:
         """Zero the state (x_r = x_d again) and finish any running ramp at its target gains."""
         self._state = np.zeros((self._n, 2))
+        self._input = np.zeros(self._n)
         if self._effective is not self._target:
             self._load(self._target)
         self._ramp_steps = 0
+
+    def set_enabled(self, enabled: bool, ramp_s: float | None = None) -> None:
+        """Fade the law in or out over ramp_s (default the filter's; 0 switches at once)."""
+        ramp = self._ramp_s if ramp_s is None else ramp_s
+        check.non_negative("ramp_s", ramp)
+        self._enabled = bool(enabled)
+        target = 1.0 if enabled else 0.0
+        if ramp == 0:
+            self._fade, self._fade_step = target, 0.0
+        else:
+            self._fade_step = (1.0 if enabled else -1.0) * self._dt_s / ramp
 
     def set_gains(self, gains: AdmittanceGains, ramp_s: float | None = None) -> None:
         """Ramp from the current effective gains to `gains` over ramp_s (default: the filter's).
@@ -213,31 +255,66 @@ class AdmittanceFilter:
             alpha = self._ramp_done / self._ramp_steps
             self._load(_interpolate(self._start, self._target, alpha))
 
-    def step(
-        self, force_n: ArrayLike, x_d_m: ArrayLike, xdot_d_m_s: ArrayLike
-    ) -> tuple[FloatArray, FloatArray]:
-        """Return (x_r (m), ẋ_r (m/s)) for now, each (n,), and advance the state one period.
+    def advance(self, force_n: ArrayLike) -> None:
+        """Move the state to now with the force F_k (N, (n,) or a scalar) just read.
 
-        force_n: measured force F_k (N); x_d_m, xdot_d_m_s: desired position (m) and velocity
-        (m/s) now. Each is (n,) or a scalar. With no force above the set-point from reset on,
-        e stays exactly zero and x_r is x_d bit for bit.
+        With no force above the set-point from reset on, e stays exactly zero.
         """
         force = np.asarray(force_n, dtype=float)
-        x_d = np.asarray(x_d_m, dtype=float)
-        xdot_d = np.asarray(xdot_d_m_s, dtype=float)
-        for name, arr in (("force_n", force), ("x_d_m", x_d), ("xdot_d_m_s", xdot_d)):
-            if arr.shape not in ((self._n,), ()):
-                raise ValueError(f"{name}: expected shape ({self._n},), found {arr.shape}")
+        if force.shape not in ((self._n,), ()):
+            raise ValueError(f"force_n: expected shape ({self._n},), found {force.shape}")
         # One NaN would poison the state for good, so refuse it before touching anything.
         if not np.isfinite(force).all():
             raise ValueError(f"force_n must be finite, got {force}")
-        x_r = x_d + self._state[:, 0]
-        xdot_r = xdot_d + self._state[:, 1]
         if self._ramp_steps:
             self._advance_ramp()
+        if self._fade_step:
+            self._fade = min(max(self._fade + self._fade_step, 0.0), 1.0)
+            if self._fade in (0.0, 1.0):
+                self._fade_step = 0.0
         excess = force - self._effective.force_setpoint_n
         if self._effective.dead_zone:
             excess = np.maximum(excess, 0.0)
-        # u = −excess; excess[..., None] is (n, 1) or, for a scalar force, (1,): both broadcast.
-        self._state = self._state @ self._PhiT - excess[..., None] * self._Gamma
-        return x_r, xdot_r
+        self._input = np.broadcast_to(-excess, (self._n,)).astype(float)
+        self._state = self._state @ self._PhiT + self._input[:, None] * self._Gamma
+
+    def _acceleration(self, state: FloatArray) -> FloatArray:
+        g = self._effective
+        return (
+            self._input - g.damping_n_s_per_m * state[:, 1] - g.stiffness_n_per_m * state[:, 0]
+        ) / g.mass_kg
+
+    def _weighted(
+        self, state: FloatArray, fade: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(β e, d/dt(β e), d²/dt²(β e)) for a state and fade progress (β̈ neglected)."""
+        beta, dbeta_ds = smoothstep(fade)
+        beta_dot = dbeta_ds * self._fade_step / self._dt_s
+        e, e_dot, e_ddot = state[:, 0], state[:, 1], self._acceleration(state)
+        return beta * e, beta * e_dot + beta_dot * e, beta * e_ddot + 2.0 * beta_dot * e_dot
+
+    def offsets(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """What the law adds to x_d, ẋ_d, ẍ_d now (m, m/s, m/s²), each (n,)."""
+        return self._weighted(self._state, self._fade)
+
+    def offsets_next(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The same one period ahead, with the force held and the gains as now."""
+        state = self._state @ self._PhiT + self._input[:, None] * self._Gamma
+        return self._weighted(state, min(max(self._fade + self._fade_step, 0.0), 1.0))
+
+    def step(
+        self, force_n: ArrayLike, x_d_m: ArrayLike, xdot_d_m_s: ArrayLike
+    ) -> tuple[FloatArray, FloatArray]:
+        """`advance(force_n)`, then (x_r (m), ẋ_r (m/s)) now for a desired x_d, ẋ_d, each (n,).
+
+        x_d_m, xdot_d_m_s: (n,) or scalars. With no force above the set-point from reset on,
+        x_r is x_d bit for bit.
+        """
+        x_d = np.asarray(x_d_m, dtype=float)
+        xdot_d = np.asarray(xdot_d_m_s, dtype=float)
+        for name, arr in (("x_d_m", x_d), ("xdot_d_m_s", xdot_d)):
+            if arr.shape not in ((self._n,), ()):
+                raise ValueError(f"{name}: expected shape ({self._n},), found {arr.shape}")
+        self.advance(force_n)
+        e, e_dot, _ = self.offsets()
+        return x_d + e, xdot_d + e_dot

@@ -226,28 +226,29 @@ def stiffness_smooth(p: ThreePhaseParams, delta_m: npt.ArrayLike) -> FloatArray:
     return np.where(contact & (raw < DELTA_CAP_M), k, 0.0)
 
 
-# Object presets, calibrated so that the digital twin (`antrum simulate --mode custom`, 20.8 mm at
-# 0.1 Hz, 18 Hz control, the default admittance gains for every object) reproduces the paper's
-# no-admittance mean force and its reduction with admittance (model.md §7, Table 3):
+# Object presets, calibrated to what an object is: its force under displacement control. The
+# digital twin (`antrum simulate --mode custom`, 20.8 mm at 0.1 Hz, 18 Hz control, seed 1, 60 s)
+# without admittance reproduces the paper's no-admittance mean force (model.md §7, Table 3):
 #
-#   object              paper off -> on (change)        this preset, seed 1, 60 s
-#   irregular gelatin   0.0277 -> 0.0246 N (−11.2 %)    0.0278 -> 0.0248 N (−10.6 %)
-#   round gelatin       0.2078 -> 0.1704 N (−18.0 %)    0.2045 -> 0.1611 N (−21.2 %)
+#   object              paper, admittance off    this preset, admittance off
+#   irregular gelatin   0.0277 N                 0.0277 N
+#   round gelatin       0.2078 N                 0.2078 N
 #
-# How: model.md's starting values (k_H 1050 / 4200 N/m^1.5, C_GW 0.21 / 1.0 N, n = 3) overshoot
-# both mean forces (0.041 and 0.264 N) and give the round gelatin too large a reduction (−25.5 %).
-# The force level scales with k_H and C_GW together; the reduction grows with the local stiffness
-# at the peak relative to the force there, F/k_loc = δ/n in the power-law phase. So the irregular
-# piece keeps its shape, is scaled to 0.55 of the force and hardens faster (n = 4: the contact area
-# of an uneven piece grows quickly as its corners flatten), and the round piece is scaled to 0.75
-# and hardens more gently (n = 2.5, which keeps κ = n − 1 above the fit's 1.2 threshold). Both
-# remain soft-gel values: the equivalent Hertz modulus E* = 3 k_H / (4 √R) is about 6 kPa and
-# 22 kPa for R ≈ 10 mm. Phase boundaries, σ_s and the blend widths are model.md's. k_P follows from
-# force continuity at δ2 (irregular 9.50e8 N/m^4, round 7.08e5 N/m^2.5).
+# and nothing else is fitted: what admittance then does to the force is the controller's result
+# (README, "The digital twin of the paper"). How: model.md's shapes (δ1, δ2, σ_s, blend widths)
+# with the force level, k_H and C_GW together, scaled to the paper's mean force; the irregular
+# piece hardens faster (n = 4: the contact area of an uneven piece grows quickly as its corners
+# flatten) and the round one more gently (n = 2.5, which keeps κ = n − 1 above the fit's 1.2
+# threshold). The scale was first set under the paper-literal law, whose steady position error
+# (about −1.1 mm at full stroke) kept the bellows out of the deepest millimetre; the offset-free
+# law reaches the full stroke, so the same force needs a softer object: irregular 0.46 and round
+# 0.59 of the earlier level. Both stay soft-gel values: the equivalent Hertz modulus
+# E* = 3 k_H / (4 √R) is about 2 kPa and 14 kPa for R ≈ 10 mm. k_P follows from force
+# continuity at δ2.
 GELATIN_IRREGULAR = ThreePhaseParams.with_continuous_k_p(
-    k_h=577.5,
+    k_h=267.0,
     delta1_m=0.8e-3,
-    c_gw_n=0.1155,
+    c_gw_n=0.0534,
     sigma_s_m=5e-3,
     delta2_m=3.0e-3,
     n=4.0,
@@ -255,9 +256,9 @@ GELATIN_IRREGULAR = ThreePhaseParams.with_continuous_k_p(
     w2_m=1e-4,
 )
 GELATIN_ROUND = ThreePhaseParams.with_continuous_k_p(
-    k_h=3150.0,
+    k_h=1860.0,
     delta1_m=1.0e-3,
-    c_gw_n=0.75,
+    c_gw_n=0.443,
     sigma_s_m=5e-3,
     delta2_m=4.0e-3,
     n=2.5,

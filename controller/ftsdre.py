@@ -117,10 +117,18 @@ class FiniteHorizonProblem:
     """The constant part of the problem (B, C, Q, R, F_T) prepared once; `solve` per step.
 
     B: (..., n, m) in state units per input unit; C: (p, n); Q, F_T: (p, p); R: (m, m).
+    terminal_state_weight: (n, n) ⪰ 0 added to S_f = Cᵀ F_T C, with its target state given to
+    `solve` (g_f = Cᵀ F_T z + S_x x_f); it weights what C does not see at t_f, e.g. the pressure.
     """
 
     def __init__(
-        self, B: ArrayLike, C: ArrayLike, Q: ArrayLike, R: ArrayLike, F_T: ArrayLike
+        self,
+        B: ArrayLike,
+        C: ArrayLike,
+        Q: ArrayLike,
+        R: ArrayLike,
+        F_T: ArrayLike,
+        terminal_state_weight: ArrayLike | None = None,
     ) -> None:
         B = np.asarray(B, dtype=float)
         C = np.asarray(C, dtype=float)
@@ -131,15 +139,26 @@ class FiniteHorizonProblem:
         self.CtQ: FloatArray = C.T @ np.asarray(Q, dtype=float)
         self.V: FloatArray = self.CtQ @ C
         self.CtF: FloatArray = C.T @ np.asarray(F_T, dtype=float)
-        self.S_f: FloatArray = self.CtF @ C
         self.n: int = C.shape[1]
+        self.S_x: FloatArray = (
+            np.zeros((self.n, self.n))
+            if terminal_state_weight is None
+            else np.asarray(terminal_state_weight, dtype=float)
+        )
+        self.S_f: FloatArray = self.CtF @ C + self.S_x
 
     def solve(
-        self, A: FloatArray, z: FloatArray, w: FloatArray, tau_s: FloatArray
+        self,
+        A: FloatArray,
+        z: FloatArray,
+        w: FloatArray,
+        tau_s: FloatArray,
+        x_terminal: FloatArray | None = None,
     ) -> tuple[FloatArray, FloatArray, StableBasis]:
         """P(τ), g(τ) (shapes (..., n, n) and (..., n)) and the basis they came from.
 
-        A: (..., n, n); z: (..., p); w: (..., n); tau_s: (...), all of one batch shape.
+        A: (..., n, n); z: (..., p); w: (..., n); tau_s: (...), all of one batch shape;
+        x_terminal: (..., n), the target state of the terminal state weight (0 if omitted).
         """
         basis = StableBasis(A, self.E, self.V)
         n = self.n
@@ -148,7 +167,10 @@ class FiniteHorizonProblem:
         z_col = z[..., None]
         g_ss = basis.solve_closed_loop_t(basis.P_ss @ w_col - self.CtQ @ z_col)
         y_p = basis.solve_closed_loop(-(self.E @ g_ss) - w_col)
-        rhs = (self.CtF @ z_col - g_ss) + Y @ (Phi @ y_p - y_p)
+        g_f = self.CtF @ z_col
+        if x_terminal is not None:
+            g_f = g_f + self.S_x @ x_terminal[..., None]
+        rhs = (g_f - g_ss) + Y @ (Phi @ y_p - y_p)
         sol = np.linalg.solve(M, np.concatenate([Y @ Phi, rhs], axis=-1))
         correction = _t(Phi) @ sol
         P = basis.P_ss + correction[..., :n]

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from controller import validation as check
-
-HORIZONS = ("cycle", "run", "receding")
+from controller.horizon import HORIZONS
 
 
 @dataclass(frozen=True)
@@ -59,13 +58,19 @@ class SdreWeights:
     """Cost J = ½ eᵀ(t_f) F_T e(t_f) + ½∫(eᵀ Q e + R u²) dt on e = [x_r − x, ẋ_r − v].
 
     Q: (2, 2), units m⁻² and s²/m²; R: (1, 1) in Pa⁻²; F_T: (2, 2) terminal weight (default 5 Q).
+    terminal_pressure_weight (Pa⁻²): weight on the pressure's distance from the one that holds
+    the reference at t_f; without it P(0) has no pressure row and the command of the last step
+    of a finite horizon collapses to zero (None: the steady-state P_ss[2, 2] at rest).
+    horizon: `receding` (τ fixed at receding_horizon_s, the default), `cycle` (the paper's:
+    t_f the end of each bellow's trajectory period) or `run` (t_f the end of the run).
     """
 
     Q: NDArray[np.float64] = field(default_factory=_default_q)
     R: NDArray[np.float64] = field(default_factory=lambda: np.array([[1e-9]]))
     F_T: NDArray[np.float64] | None = None
-    horizon: str = "cycle"
+    horizon: str = "receding"
     receding_horizon_s: float = 1.0
+    terminal_pressure_weight: float | None = None
 
     def __post_init__(self) -> None:
         Q = check.matrix("Q", self.Q, (2, 2))
@@ -77,6 +82,8 @@ class SdreWeights:
         if self.horizon not in HORIZONS:
             raise ValueError(f"horizon must be one of {HORIZONS}, got {self.horizon!r}")
         check.positive("receding_horizon_s", self.receding_horizon_s)
+        if self.terminal_pressure_weight is not None:
+            check.non_negative("terminal_pressure_weight", self.terminal_pressure_weight)
         object.__setattr__(self, "Q", Q)
         object.__setattr__(self, "R", R)
         object.__setattr__(self, "F_T", F_T)
@@ -91,6 +98,21 @@ class SdreWeights:
         """The same weights with Q[0, 0] (and F_T by default) multiplied by `position_factor`."""
         Q = self.Q.copy()
         Q[0, 0] *= position_factor
-        return SdreWeights(
-            Q=Q, R=self.R, horizon=self.horizon, receding_horizon_s=self.receding_horizon_s
-        )
+        return replace(self, Q=Q, F_T=None)
+
+
+#: R of the offset-free law (Pa⁻²), ten times model.md's 1e-9. That law penalises u − u_ff, the
+#: departure from the feed-forward that already holds the reference, so R sets only how hard the
+#: feedback corrects. With 1e-9 the continuous-time gain moves the pressure pole from −5 to
+#: −27 rad/s (ωT ≈ 1.5 at 18 Hz): stable on the design plant, unstable on the corner of ±30 %
+#: with a softer, larger-area, faster bellow (spectral radius 1.49). 1e-8 keeps all 16 corners
+#: stable at 18 Hz for sensing delays of 0–2 periods and changes the free-space tracking RMS by
+#: under 0.01 mm (controller/loop_check.py, bench/bench_robustness.py).
+OFFSET_FREE_R_PER_PA2 = 1e-8
+
+
+def default_weights(law: str) -> SdreWeights:
+    """The default weights of a law: model.md's for `paper`, R = OFFSET_FREE_R_PER_PA2 else."""
+    if law == "paper":
+        return SdreWeights()
+    return SdreWeights(R=np.array([[OFFSET_FREE_R_PER_PA2]]))

@@ -126,14 +126,30 @@ class Trajectory:
         x_d = ½ A_i (1 − cos θ_i), ẋ_d = ½ A_i · 2π f · sin θ_i, θ_i = 2π f t − φ_i, and both are
         0 while θ_i ≤ 0 (before the bellow's start, including t < 0).
         """
+        x_d, xdot_d, _ = self.motion(t_s)
+        return x_d, xdot_d
+
+    def motion(self, t_s: float | ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """x_d (m), ẋ_d (m/s) and ẍ_d = ½ A_i (2π f)² cos θ_i (m/s²), shaped as `reference`.
+
+        The acceleration steps from 0 to ½ A_i (2π f)² when a bellow starts (a raised cosine
+        leaves rest with zero velocity but not zero acceleration).
+        """
         t = np.asarray(t_s, dtype=float)
         omega_rad_s = 2 * math.pi * self.frequency_hz
         theta = omega_rad_s * t[..., None] - self._phase_array
         half_amplitude = self._half_amplitude_m
         running = theta > 0.0
-        x_d = np.where(running, half_amplitude * (1.0 - np.cos(theta)), 0.0)
+        cos_theta = np.cos(theta)
+        x_d = np.where(running, half_amplitude * (1.0 - cos_theta), 0.0)
         xdot_d = np.where(running, half_amplitude * omega_rad_s * np.sin(theta), 0.0)
-        return x_d, xdot_d
+        xddot_d = np.where(running, half_amplitude * omega_rad_s**2 * cos_theta, 0.0)
+        return x_d, xdot_d, xddot_d
+
+    @property
+    def max_speed_m_s(self) -> float:
+        """Largest |ẋ_d| of any bellow, ½ A_i · 2π f (m/s)."""
+        return float(self._half_amplitude_m.max()) * 2 * math.pi * self.frequency_hz
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready values; `from_dict` inverts it."""

@@ -78,11 +78,15 @@ def test_constant_force_settles_at_quasi_static_retreat(force_setpoint_n: float)
     ],
 )
 def test_step_response_is_the_analytic_second_order_response(gains: AdmittanceGains) -> None:
-    """e(t) = −(F/K)[1 − e^{−ζωt}(cos ω_d t + ζ/√(1−ζ²) sin ω_d t)], exact at sample instants."""
+    """e(t) = −(F/K)[1 − e^{−ζωt}(cos ω_d t + ζ/√(1−ζ²) sin ω_d t)], exact at sample instants.
+
+    The force read at sample k is held over the period that ends there, so a force read from
+    sample 0 on has acted for (k + 1) periods at sample k.
+    """
     force_n, dt_s = 1.5, 1e-3
     filt = AdmittanceFilter(gains, dt_s, n_bellows=1)
     x_r, xdot_r = _run(filt, np.full((3000, 1), force_n))
-    t = np.arange(3000) * dt_s
+    t = (np.arange(3000) + 1) * dt_s
     w, z = gains.omega_rad_s, gains.zeta
     wd = w * math.sqrt(1 - z * z)
     envelope = np.exp(-z * w * t)
@@ -117,7 +121,6 @@ def test_zoh_matches_continuous_solution_with_piecewise_constant_force() -> None
     M, D, K = gains.mass_kg, gains.damping_n_s_per_m, gains.stiffness_n_per_m
     state = np.zeros(2)
     for k, force in enumerate(forces[:, 0]):
-        np.testing.assert_allclose([x_r[k, 0], xdot_r[k, 0]], state, rtol=0, atol=1e-12)
         u = -max(force, 0.0)
         sol = solve_ivp(
             lambda _t, s, u=u: [s[1], (u - D * s[1] - K * s[0]) / M],
@@ -128,6 +131,8 @@ def test_zoh_matches_continuous_solution_with_piecewise_constant_force() -> None
             atol=1e-15,
         )
         state = sol.y[:, -1]
+        # Sample k answers the force read at k, held over the period that ended there.
+        np.testing.assert_allclose([x_r[k, 0], xdot_r[k, 0]], state, rtol=0, atol=1e-12)
     np.testing.assert_allclose(filt.state[0], state, rtol=0, atol=1e-12)
 
 
@@ -237,8 +242,9 @@ def test_gain_change_does_not_jump_the_reference() -> None:
 
     ramped, stepped = increments(ramp_s), increments(0.0)
     total = 1.0 / 500.0 - 1.0 / 1000.0
-    # ramped[4] = x_r[300] − x_r[299] spans the set_gains call: x_r is continuous through it.
-    assert ramped[:5].max() < 1e-12
+    # ramped[:4] come before the set_gains call (settled: no motion); ramped[4] = x_r[300] −
+    # x_r[299] spans it and is one ramp step, like those after it.
+    assert ramped[:4].max() < 1e-12
     # The retreat is spread over the ramp: no step moves more than twice the even share.
     assert ramped.max() < 2.0 * total * dt_s / ramp_s
     assert stepped.max() > 2.0 * ramped.max()

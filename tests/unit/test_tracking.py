@@ -1,79 +1,122 @@
-"""The FT-SDRE controller: stability check at the real rate, baseline agreement, saturation."""
+"""The two FT-SDRE laws: design checks at the real rate, baseline agreement, saturation, and the
+identity that makes the offset-free law the paper's law with the input penalised as u − u_eq."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from controller.design import ControllerConfig, UnstableDesignError
+from controller.ftsdre import FiniteHorizonProblem
 from controller.ftsdre_reference import solve_each
-from controller.params import BellowParams, SdreWeights
-from controller.sdc import C_OUT, input_matrix
-from controller.tracking import ControllerConfig, FtSdreController, UnstableDesignError
+from controller.loop_check import check_loop
+from controller.params import BellowParams, SdreWeights, default_weights
+from controller.reference import ReferencePoint
+from controller.sdc import C_OUT, disturbance_matrix, input_matrix, state_matrix
+from controller.tracking import make_controller
+
+LAWS = ("offset-free", "paper")
 
 
-def test_default_design_is_stable_at_18_hz():
-    ctrl = FtSdreController(ControllerConfig(rate_hz=18.0))
-    assert ctrl.stability is not None
-    assert ctrl.stability.spectral_radius < 1.0
+@pytest.mark.parametrize("law", LAWS)
+def test_default_design_is_stable_at_18_hz(law: str) -> None:
+    report = check_loop(ControllerConfig(rate_hz=18.0, law=law))
+    assert report.stable and report.spectral_radius < 0.95
 
 
-def test_ten_times_the_position_weight_is_refused_at_18_hz():
+def test_ten_times_the_paper_position_weight_is_refused_at_18_hz() -> None:
     weights = SdreWeights().scaled(10.0)
     with pytest.raises(UnstableDesignError) as err:
-        FtSdreController(ControllerConfig(rate_hz=18.0, weights=weights))
+        make_controller(ControllerConfig(rate_hz=18.0, weights=weights, law="paper"))
     message = str(err.value)
     assert "18 Hz" in message and "Q[0,0]" in message and "spectral radius" in message
 
 
-def test_a_faster_rate_accepts_the_higher_weight():
-    FtSdreController(ControllerConfig(rate_hz=100.0, weights=SdreWeights().scaled(10.0)))
+def test_an_aggressive_offset_free_design_is_refused_and_a_faster_rate_accepts_it() -> None:
+    weights = default_weights("offset-free").scaled(100.0)
+    with pytest.raises(UnstableDesignError, match="offset-free law is unstable at 18 Hz"):
+        make_controller(ControllerConfig(rate_hz=18.0, weights=weights))
+    make_controller(ControllerConfig(rate_hz=100.0, weights=weights))
 
 
-def test_batched_step_equals_scipy_baseline_step():
-    cfg = ControllerConfig(rate_hz=18.0)
-    fast = FtSdreController(cfg)
-    weights = cfg.weights
+def test_the_paper_law_with_one_period_of_delay_is_refused_and_offset_free_is_not() -> None:
+    with pytest.raises(UnstableDesignError, match=r"55\.6 ms"):
+        make_controller(ControllerConfig(rate_hz=18.0, law="paper", delay_s=1 / 18))
+    make_controller(ControllerConfig(rate_hz=18.0, delay_s=1 / 18))
+
+
+def _random_inputs(rng: np.random.Generator) -> tuple:
+    disp = rng.uniform(0, 20e-3, 5)
+    force = rng.uniform(0, 0.5, 5)
+    now = ReferencePoint(rng.uniform(0, 20e-3, 5), rng.normal(0, 5e-3, 5), rng.normal(0, 1e-2, 5))
+    nxt = ReferencePoint(now.disp_m + 1e-4, now.vel_m_s, now.acc_m_s2)
+    return disp, force, now, nxt, rng.uniform(0, 8e4, 5)
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_batched_step_equals_scipy_baseline_step(law: str) -> None:
+    cfg = ControllerConfig(rate_hz=18.0, law=law)
+    w = cfg.weights
     B = input_matrix(cfg.bellow)
 
-    def baseline(A, z, w, tau):
-        return solve_each(A, B, C_OUT, weights.Q, weights.R, weights.terminal, z, w, tau)
+    def baseline(A, z, wd, tau):
+        return solve_each(A, B, C_OUT, w.Q, w.R, w.terminal, z, wd, tau)
 
-    slow = FtSdreController(cfg, solver=baseline)
+    # The baseline knows no terminal pressure weight: compare with it switched off.
+    plain = ControllerConfig(
+        rate_hz=18.0,
+        law=law,
+        weights=SdreWeights(Q=w.Q, R=w.R, terminal_pressure_weight=0.0),
+    )
+    fast = make_controller(plain)
+    slow = make_controller(plain, solver=baseline)
     rng = np.random.default_rng(4)
     for k in range(20):
-        disp = rng.uniform(0, 20e-3, 5)
-        force = rng.uniform(0, 0.5, 5)
-        ref = rng.uniform(0, 20e-3, 5)
-        vel = rng.normal(0, 5e-3, 5)
-        press = rng.uniform(0, 8e4, 5)
-        t = k / 18.0
-        u_fast = fast.step(t, disp, force, ref, vel, press)
-        u_slow = slow.step(t, disp, force, ref, vel, press)
+        disp, force, now, nxt, press = _random_inputs(rng)
+        u_fast = fast.step(k, disp, force, now, nxt, press)
+        u_slow = slow.step(k, disp, force, now, nxt, press)
         np.testing.assert_allclose(u_fast, u_slow, rtol=1e-7, atol=1e-6)
 
 
-def test_command_is_saturated():
+@pytest.mark.parametrize("law", LAWS)
+def test_command_is_saturated(law: str) -> None:
     b = BellowParams()
-    ctrl = FtSdreController(ControllerConfig())
-    u = ctrl.step(1.0, np.zeros(5), np.zeros(5), np.full(5, 0.2), np.zeros(5), np.zeros(5))
+    ctrl = make_controller(ControllerConfig(law=law))
+    far = ReferencePoint.at_rest(np.full(5, 0.2))
+    u = ctrl.step(1, np.zeros(5), np.zeros(5), far, far, np.zeros(5))
     assert np.all(u == b.pressure_max_pa)
-    u = ctrl.step(1.1, np.full(5, 0.03), np.zeros(5), np.full(5, -0.2), np.zeros(5), np.zeros(5))
+    back = ReferencePoint.at_rest(np.full(5, -0.2))
+    for k in range(2, 40):  # the offset-free estimate needs a few readings to believe 30 mm
+        u = ctrl.step(k, np.full(5, 0.03), np.zeros(5), back, back, np.zeros(5))
     assert np.all(u == b.pressure_min_pa)
 
 
-@pytest.mark.parametrize(
-    ("horizon", "t", "expected"),
-    [
-        ("cycle", 0.0, 10.0),
-        ("cycle", 12.5, 7.5),
-        ("run", 20.0, 40.0),
-        ("run", 70.0, 0.0),
-        ("receding", 33.0, 1.0),
-    ],
-)
-def test_time_to_go(horizon, t, expected):
-    cfg = ControllerConfig(
-        weights=SdreWeights(horizon=horizon), cycle_period_s=10.0, run_duration_s=60.0
-    )
-    ctrl = FtSdreController(cfg)
-    assert ctrl.time_to_go(t) == pytest.approx(expected)
+def test_deviation_law_is_the_paper_law_with_the_input_penalised_from_u_eq() -> None:
+    """For a reference at rest, g(τ) with w' = w + B u_eq equals P(τ) X_ref: u − u_eq = −K δX."""
+    b = BellowParams()
+    w = SdreWeights()
+    S_x = np.diag([0.0, 0.0, 3e-9])
+    problem = FiniteHorizonProblem(input_matrix(b), C_OUT, w.Q, w.R, w.terminal, S_x)
+    x_r = np.array([0.0, 5e-3, 12e-3, 20e-3])
+    force = np.array([0.0, 0.1, 0.3, 0.05])
+    p_eq = (b.stiffness_at(x_r) * x_r + force) / b.area_m2
+    X_ref = np.stack([x_r, np.zeros(4), p_eq], axis=1)
+    A = state_matrix(b, x_r)
+    w_force = disturbance_matrix(b)[:, 0] * force[:, None]
+    w_total = w_force + input_matrix(b)[:, 0] * p_eq[:, None]  # w' = B_d F + B u_eq
+    for tau in (0.0, 0.05, 0.7, 5.0):
+        taus = np.full(4, tau)
+        P, g, _ = problem.solve(A, X_ref[:, :2], w_total, taus, X_ref)
+        np.testing.assert_allclose(g, (P @ X_ref[:, :, None])[:, :, 0], rtol=1e-8, atol=1e-6)
+
+
+def test_paper_law_never_commands_zero_at_the_end_of_a_cycle() -> None:
+    """The terminal pressure weight: as τ → 0 the command tends to the holding pressure."""
+    cfg = ControllerConfig(law="paper", weights=SdreWeights(horizon="cycle"))
+    ctrl = make_controller(cfg)
+    steps = round(cfg.cycle_period_s * cfg.rate_hz)
+    x = np.full(5, 15e-3)
+    ref = ReferencePoint.at_rest(x)
+    p_hold = cfg.bellow.stiffness_at(x) * x / cfg.bellow.area_m2
+    u = [ctrl.step(k, x, np.zeros(5), ref, ref, p_hold) for k in range(steps)]
+    assert np.min(u) > 0.5 * p_hold[0]

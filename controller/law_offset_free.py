@@ -1,0 +1,119 @@
+"""The offset-free FT-SDRE law: estimate, predict over the delay, feed forward, correct.
+
+Per control step k, for every bellow (model.md §5 on the deviation from the reference):
+
+    ξ̂_k = [X̂, d̂_F, d̂_p]        Kalman filter on the (delayed) reading, rolled forward over the
+                                 delay with the commands already sent (controller.observer)
+    X_ref = [x_r, ẋ_r, p_ref]     p_ref holds the design model on x_r against F + d̂_F
+    u_ff                          the held command that moves p_ref(t_k) to p_ref(t_{k+1})
+    P(τ)                          finite-horizon Riccati solution at the frozen A(X̂)
+    u_k = sat(u_ff − R⁻¹Bᵀ P(τ) (X̂ − X_ref))
+
+Where the reference is an equilibrium of the frozen model, g(τ) = P(τ) X_ref solves the g
+equation with the input penalised as u − u_eq, so this is exactly the paper's law with that
+cost (checked in the tests); along a moving reference u_ff carries what a frozen z cannot.
+The disturbance estimates make the tracking offset-free; the predictor makes a known delay
+invisible to the law.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from controller.design import ControllerConfig, FloatArray, Solver, design_problem, saturate
+from controller.ftsdre import StableBasis
+from controller.observer import DelayedObserver
+from controller.reference import Feedforward, ReferencePoint, reference_pressure_pa
+from controller.sdc import state_matrix
+
+
+class OffsetFreeLaw:
+    """The law of the module docstring for `config.n_bellows` bellows at once."""
+
+    def __init__(self, config: ControllerConfig, *, solver: Solver | None = None) -> None:
+        self.config = config
+        self._bellow = config.bellow
+        self._problem = design_problem(config)
+        self._solver = solver
+        self._feedforward = Feedforward(config.bellow, config.dt_s)
+        self.observer = DelayedObserver(
+            config.bellow,
+            config.dt_s,
+            config.n_bellows,
+            measured_pressure=config.use_measured_pressure,
+            delay_s=config.delay_s,
+            tuning=config.observer,
+        )
+        self._horizon = config.horizon()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the estimates (start of a run)."""
+        n = self.config.n_bellows
+        self.observer.reset()
+        self._A = state_matrix(self._bellow, np.zeros(n))
+        self._minus_k0_over_m = -self._bellow.stiffness_n_per_m / self._bellow.mass_kg
+        self._k2_over_m = self._bellow.hardening_n_per_m3 / self._bellow.mass_kg
+        self._xi = np.zeros((n, self.observer.n_states))
+        self.u_pa = np.zeros(n)
+
+    @property
+    def v_hat(self) -> FloatArray:
+        """Velocity estimate of now (m/s)."""
+        return self._xi[:, 1].copy()
+
+    @property
+    def p_hat(self) -> FloatArray:
+        """Pressure estimate of now (Pa)."""
+        return self._xi[:, 2].copy()
+
+    @property
+    def force_offset_n(self) -> FloatArray:
+        """d̂_F: the force the design model misses (N)."""
+        return self._xi[:, 3].copy()
+
+    def set_cycle(self, period_s: float, start_s: tuple[float, ...], origin_s: float) -> None:
+        """A new trajectory: the cycle horizon follows its period, lags and origin."""
+        self._horizon = replace(
+            self._horizon, period_s=period_s, start_s=start_s, origin_s=origin_s
+        )
+
+    def riccati(self, X: FloatArray, tau_s: FloatArray) -> FloatArray:
+        """P(τ) (n, 3, 3) at the frozen A(X) of every bellow."""
+        A = self._A
+        x = X[:, 0]
+        A[:, 1, 0] = self._minus_k0_over_m - self._k2_over_m * x * x
+        if self._solver is not None:
+            z = X[:, :2]
+            P, _ = self._solver(A, z, np.zeros_like(X), tau_s)
+            return P
+        basis = StableBasis(A, self._problem.E, self._problem.V)
+        return self._problem.riccati(basis, tau_s)
+
+    def step(
+        self,
+        step: int,
+        disp_m: FloatArray,
+        force_n: FloatArray,
+        ref_now: ReferencePoint,
+        ref_next: ReferencePoint,
+        pressure_pa: FloatArray | None = None,
+    ) -> FloatArray:
+        """One control step for every bellow; returns the saturated pressure command u (Pa)."""
+        observer = self.observer
+        observer.update(disp_m, pressure_pa if observer.pressure else None, force_n)
+        xi = self._xi = observer.now()
+        X, d_force = xi[:, :3], xi[:, 3]
+        d_pressure = xi[:, 4] if observer.pressure else 0.0
+        b = self._bellow
+        p_now = reference_pressure_pa(b, ref_now, force_n, d_force)
+        p_next = reference_pressure_pa(b, ref_next, force_n, d_force)
+        u_ff = self._feedforward.command_pa(p_now, p_next, d_pressure)
+        deviation = X - np.stack([ref_now.disp_m, ref_now.vel_m_s, p_now], axis=1)
+        P = self.riccati(X, self._horizon.time_to_go(step, X.shape[0]))
+        feedback = (self._problem.R_inv_Bt @ (P @ deviation[:, :, None]))[:, 0, 0]
+        self.u_pa = saturate(u_ff - feedback, b)
+        observer.sent(self.u_pa)
+        return self.u_pa
