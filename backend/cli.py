@@ -1,12 +1,12 @@
-"""The `antrum` command: simulate, emulator, serve."""
+"""The `antrum` command: simulate, check, emulator, serve."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
+from backend import check_cli, simulate_cli
 from backend import serve as serve_cli
-from backend import simulate_cli
 from hardware.errors import RigError
 
 
@@ -15,6 +15,10 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("simulate", help="closed-loop run(s) on the simulated or serial rig")
     simulate_cli.add_arguments(sim)
+    check = sub.add_parser(
+        "check", help="the pre-run check of the sampled loop (stability, margins)"
+    )
+    check_cli.add_arguments(check)
     sub.add_parser("emulator", help="start the firmware emulator on a pty; prints its path")
     serve = sub.add_parser("serve", help="start the lab service (REST API, stream, 3D view)")
     serve_cli.add_arguments(serve)
@@ -28,6 +32,10 @@ def main(argv: list[str] | None = None) -> int:
             if rest:
                 raise SystemExit(f"antrum simulate: unrecognised arguments: {' '.join(rest)}")
             return simulate_cli.run(args)
+        if args.command == "check":
+            if rest:
+                raise SystemExit(f"antrum check: unrecognised arguments: {' '.join(rest)}")
+            return check_cli.run(args)
         if args.command == "emulator":
             from hardware.serial.emulator import emulator_main
 

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from controller.admittance import AdmittanceGains
+from controller.design import LAWS
 from controller.metrics import METRIC_NAMES
 from controller.paper import PAPER_RESULTS
 from controller.trajectory import custom, preset
@@ -55,7 +56,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="no parameter perturbation, noise, quantisation or delay",
     )
-    p.add_argument("--delay-steps", type=int, default=0, help="sensor transport delay (periods)")
+    p.add_argument(
+        "--delay-steps", type=int, default=0, help="the simulated sensor's true delay (periods)"
+    )
+    p.add_argument(
+        "--assumed-delay-steps",
+        type=float,
+        default=None,
+        help="the delay the controller compensates, in periods (default: what the rig declares; "
+        "0 with --delay-steps 2 simulates an unmodelled delay)",
+    )
+    p.add_argument(
+        "--law",
+        choices=LAWS,
+        default="offset-free",
+        help="inner loop: offset-free (default) or the paper-literal FT-SDRE",
+    )
     p.add_argument(
         "--valve",
         choices=VALVE_MODELS,
@@ -124,8 +140,14 @@ def build_settings(args: argparse.Namespace) -> LoopSettings:
     gains = AdmittanceGains()
     if args.stiffness_n_per_m is not None:
         gains = replace(gains, stiffness_n_per_m=args.stiffness_n_per_m)
+    assumed = None if args.assumed_delay_steps is None else args.assumed_delay_steps / args.rate_hz
     return LoopSettings(
-        rate_hz=args.rate_hz, duration_s=args.duration_s, trajectory=trajectory, gains=gains
+        rate_hz=args.rate_hz,
+        duration_s=args.duration_s,
+        trajectory=trajectory,
+        gains=gains,
+        law=args.law,
+        assumed_delay_s=assumed,
     )
 
 
@@ -258,7 +280,7 @@ def _print_paper(
         ),
         (
             "cycle freq change %",
-            "+{:.0f} to +{:.0f}".format(*paper.cycle_freq_change_pct),
+            paper.cycle_freq_text(),
             _pct(change["cycle_freq_hz"]),
         ),
     ]

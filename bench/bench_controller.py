@@ -1,9 +1,9 @@
 """Benchmarks of the controller core and the simulated rig (figures printed, nothing asserted).
 
-1. One control step for five bellows (admittance + FT-SDRE with ARE, Lyapunov and closed form):
-   the batched closed form against a baseline of five separate scipy solves per step, measured
-   interleaved in the same run. Also the bare `finite_horizon_solution` call against the same
-   baseline.
+1. One control step for five bellows (admittance, observer and predictor, feed-forward and the
+   FT-SDRE solve): the batched closed form against a baseline of five separate scipy solves per
+   step, measured interleaved in the same run, for the offset-free and the paper law. Also the
+   bare `finite_horizon_solution` call against the same baseline.
 2. A 60 s five-bellow closed-loop simulation at 18 Hz and at 100 Hz: times faster than real time.
 3. The digital twin of the paper: Tables 3 and 4 beside ours, same default gains for every object.
 """
@@ -18,11 +18,13 @@ from collections.abc import Callable
 import numpy as np
 
 from controller.admittance import AdmittanceFilter, AdmittanceGains
+from controller.design import ControllerConfig
 from controller.ftsdre import finite_horizon_solution
 from controller.ftsdre_reference import solve_each
 from controller.paper import PAPER_RESULTS, PAPER_RICCATI_S
+from controller.reference import ReferencePoint
 from controller.sdc import C_OUT, disturbance_matrix, input_matrix, state_matrix
-from controller.tracking import ControllerConfig, FtSdreController
+from controller.tracking import Controller, make_controller
 from hardware.closed_loop import LoopSettings, run_closed_loop
 from hardware.experiment import change_pct, run_experiment
 from hardware.simulated.rig import SimulatedRig
@@ -37,8 +39,8 @@ def _median_us(fn: Callable[[], object], repeat: int) -> float:
     return statistics.median(samples) * 1e6
 
 
-def control_step_figures(rounds: int = 11, per_round: int = 200) -> None:
-    cfg = ControllerConfig(rate_hz=18.0)
+def control_step_figures(law: str, rounds: int = 11, per_round: int = 200) -> None:
+    cfg = ControllerConfig(rate_hz=18.0, law=law)
     w = cfg.weights
     B = input_matrix(cfg.bellow)
 
@@ -51,21 +53,22 @@ def control_step_figures(rounds: int = 11, per_round: int = 200) -> None:
         for _ in range(64)
     ]
 
-    def stepper(ctrl: FtSdreController) -> Callable[[], None]:
+    def stepper(ctrl: Controller) -> Callable[[], None]:
         adm = AdmittanceFilter(AdmittanceGains(), cfg.dt_s)
+        desired = ReferencePoint.at_rest(np.full(5, 10e-3))
         k = [0]
 
         def step() -> None:
             disp, force, press = states[k[0] % 64]
-            t = k[0] * cfg.dt_s
-            x_r, v_r = adm.step(force, np.full(5, 10e-3), np.zeros(5))
-            ctrl.step(t, disp, force, x_r, v_r, press)
+            adm.advance(force)
+            now, nxt = desired.shifted(adm.offsets()), desired.shifted(adm.offsets_next())
+            ctrl.step(k[0], disp, force, now, nxt, press)
             k[0] += 1
 
         return step
 
-    fast = stepper(FtSdreController(cfg))
-    slow = stepper(FtSdreController(cfg, solver=baseline_solver))
+    fast = stepper(make_controller(cfg))
+    slow = stepper(make_controller(cfg, solver=baseline_solver))
     A = state_matrix(cfg.bellow, np.linspace(0, 20e-3, 5))
     z = np.full((5, 2), 10e-3)
     wd = 0.2 * disturbance_matrix(cfg.bellow)[:, 0] * np.ones((5, 1))
@@ -88,10 +91,10 @@ def control_step_figures(rounds: int = 11, per_round: int = 200) -> None:
         b / f for b, f in zip(med["step_base"], med["step"], strict=True)
     )
     fn_ratio = statistics.median(b / f for b, f in zip(med["fn_base"], med["fn"], strict=True))
-    print("== one control step, five bellows (admittance + FT-SDRE: ARE, Lyapunov, closed form)")
+    print(f"== one control step, five bellows, {law} law (admittance + estimate + FT-SDRE)")
     print(f"batched closed form             median {m['step']:8.1f} µs")
     print(f"5 x scipy (ARE, Lyapunov, expm) median {m['step_base']:8.1f} µs")
-    print(f"ratio (median of {rounds} interleaved rounds) {step_ratio:6.1f} x  (target >= 20 x)")
+    print(f"ratio (median of {rounds} interleaved rounds) {step_ratio:6.1f} x")
     print(
         f"finite_horizon_solution alone   median {m['fn']:8.1f} µs vs baseline "
         f"{m['fn_base']:.1f} µs -> {fn_ratio:.1f} x"
@@ -139,12 +142,13 @@ def digital_twin() -> None:
         print(
             f"{'':<18}{'paper':>6}{paper.mean_force_off_n:9.4f}{paper.mean_force_on_n:9.4f}"
             f"{paper.mean_force_change_pct:+8.1f}{paper.rms_force_change_pct:+8.1f}"
-            f"{'-39..-35':>9}{'+110..121':>9}"
+            f"{'-39..-35':>9}{paper.cycle_freq_text():>14}"
         )
 
 
 def main() -> int:
-    control_step_figures()
+    for law in ("offset-free", "paper"):
+        control_step_figures(law)
     simulation_figures()
     digital_twin()
     return 0

@@ -8,16 +8,18 @@ caller's business (the simulated rig does not sleep; a serial rig waits in `adva
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 
 from controller.admittance import AdmittanceFilter, AdmittanceGains
-from controller.params import BellowParams, SdreWeights
-from controller.tracking import ControllerConfig, FtSdreController
+from controller.design import DEFAULT_RATE_HZ, LAWS, ControllerConfig
+from controller.desired import DesiredMotion
+from controller.loop_check import LoopReport, check_loop
+from controller.params import BellowParams, SdreWeights, default_weights
+from controller.tracking import make_controller
 from controller.trajectory import Trajectory, custom
 from hardware.errors import SafetyLimitError
 from hardware.rig import FloatArray, Rig
@@ -36,18 +38,24 @@ SAMPLE_FIELDS = (
 
 @dataclass(frozen=True)
 class LoopSettings:
-    """Everything a run is driven by. force_limit_n: a reading above it aborts the run."""
+    """Everything a run is driven by. force_limit_n: a reading above it aborts the run.
 
-    rate_hz: float = 18.0
+    law: the inner loop's law (`offset-free` or `paper`, controller.tracking); assumed_delay_s:
+    the sensing-to-actuation delay the controller compensates (None: what the rig declares).
+    """
+
+    rate_hz: float = DEFAULT_RATE_HZ
     duration_s: float = 60.0
     trajectory: Trajectory = field(default_factory=custom)
     admittance_enabled: bool = True
     gains: AdmittanceGains = field(default_factory=AdmittanceGains)
     gain_ramp_s: float = 1.0
-    weights: SdreWeights = field(default_factory=SdreWeights)
+    weights: SdreWeights = None  # type: ignore[assignment]  # None: the law's default_weights
     bellow: BellowParams = field(default_factory=lambda: BellowParams(travel_max_m=31.2e-3))
     velocity_filter_s: float = 0.02
     force_limit_n: float = 5.0
+    law: str = "offset-free"
+    assumed_delay_s: float | None = None
 
     def __post_init__(self) -> None:
         if not self.rate_hz > 0:
@@ -56,6 +64,10 @@ class LoopSettings:
             raise ValueError(f"duration_s must be > 0, got {self.duration_s}")
         if not self.force_limit_n > 0:
             raise ValueError(f"force_limit_n must be > 0, got {self.force_limit_n}")
+        if self.law not in LAWS:
+            raise ValueError(f"law must be one of {LAWS}, got {self.law!r}")
+        if self.weights is None:
+            object.__setattr__(self, "weights", default_weights(self.law))
 
     @property
     def dt_s(self) -> float:
@@ -93,16 +105,22 @@ class LoopSettings:
             "bellow": asdict(self.bellow),
             "velocity_filter_s": self.velocity_filter_s,
             "force_limit_n": self.force_limit_n,
+            "law": self.law,
+            "assumed_delay_s": self.assumed_delay_s,
         }
 
-    def controller_config(self, measured_pressure: bool) -> ControllerConfig:
+    def controller_config(self, measured_pressure: bool, delay_s: float = 0.0) -> ControllerConfig:
+        """The inner loop's design; delay_s is used unless assumed_delay_s overrides it."""
         return ControllerConfig(
             rate_hz=self.rate_hz,
             bellow=self.bellow,
             weights=self.weights,
+            law=self.law,
+            delay_s=delay_s if self.assumed_delay_s is None else self.assumed_delay_s,
             velocity_filter_s=self.velocity_filter_s,
             use_measured_pressure=measured_pressure,
             cycle_period_s=self.trajectory.period_s,
+            start_s=self.trajectory.start_s,
             run_duration_s=self.duration_s,
         )
 
@@ -125,22 +143,38 @@ class ClosedLoop:
     """The control loop of one run on one rig; `step()` once per control period."""
 
     def __init__(
-        self, rig: Rig, settings: LoopSettings, *, measured_pressure: bool | None = None
+        self,
+        rig: Rig,
+        settings: LoopSettings,
+        *,
+        measured_pressure: bool | None = None,
+        check_stability: bool = True,
     ) -> None:
+        """check_stability: refuse (UnstableDesignError) a loop the pre-run check finds unstable
+        at the rig's declared delay; only benchmarks that show what it prevents turn it off."""
         self.rig = rig
         self.settings = settings
         first = rig.read()
         self._measured_pressure = (
             first.pressure_pa is not None if measured_pressure is None else measured_pressure
         )
-        self.controller = FtSdreController(settings.controller_config(self._measured_pressure))
+        self.delay_s = declared_delay_s(rig, settings.dt_s)
+        self.controller_config = settings.controller_config(self._measured_pressure, self.delay_s)
+        self.controller = make_controller(self.controller_config, check_stability=check_stability)
         n = rig.info.n_bellows
-        self.admittance = AdmittanceFilter(settings.gains, settings.dt_s, n, settings.gain_ramp_s)
-        self.admittance_enabled = settings.admittance_enabled
-        self.trajectory = settings.trajectory
-        #: Run time at which the current trajectory's clock reads zero (moves on a live switch).
-        self.trajectory_origin_s = 0.0
+        self.admittance = AdmittanceFilter(
+            settings.gains,
+            settings.dt_s,
+            n,
+            settings.gain_ramp_s,
+            enabled=settings.admittance_enabled,
+        )
+        self.desired = DesiredMotion(settings.trajectory)
         self.steps_done = 0
+
+    def check(self) -> LoopReport:
+        """The full pre-run check of this loop: spectral radius, delay and parameter margins."""
+        return check_loop(self.controller_config)
 
     @property
     def t_s(self) -> float:
@@ -151,53 +185,58 @@ class ClosedLoop:
     def done(self) -> bool:
         return self.steps_done >= self.settings.n_steps
 
+    @property
+    def trajectory(self) -> Trajectory:
+        return self.desired.trajectory
+
+    @property
+    def trajectory_origin_s(self) -> float:
+        """Run time at which the current trajectory's clock reads zero (moves on a switch)."""
+        return self.desired.origin_s
+
+    @property
+    def admittance_enabled(self) -> bool:
+        return self.admittance.enabled
+
     def set_gains(self, gains: AdmittanceGains, ramp_s: float | None = None) -> None:
         """New admittance gains, ramped (validated against the rate by the filter)."""
         self.admittance.set_gains(gains, ramp_s)
 
     def set_admittance_enabled(self, enabled: bool) -> None:
-        self.admittance_enabled = enabled
+        """Fade the admittance law in or out over the gain ramp: x_r never steps."""
+        if enabled != self.admittance.enabled:
+            self.admittance.set_enabled(enabled)
 
     def set_trajectory(self, trajectory: Trajectory) -> None:
-        """Switch the reference live, without a jump: the new wave starts where the old one is.
-
-        The new trajectory runs on its own clock t − t0, with t0 chosen so that (for bellow 0)
-        it continues from the current reference position in the same direction of travel:
-        ½A'(1 − cos θ') = x_d now, θ' on the rising or falling half as x_d was moving. A
-        position above the new stroke starts the new wave at its peak. The cycle horizon
-        follows the new period and origin.
-        """
-        t = self.t_s
-        x_now, v_now = self.trajectory.reference(t - self.trajectory_origin_s)
-        self.trajectory = trajectory
-        self.trajectory_origin_s = t - _phase_time_s(
-            trajectory, float(x_now[0]), rising=float(v_now[0]) >= 0.0
-        )
-        cfg = replace(self.controller.config, cycle_period_s=trajectory.period_s)
-        self.controller.config = cfg
-        self.controller.cycle_origin_s = self.trajectory_origin_s
+        """Switch the reference live without a jump (controller.desired); the cycle horizon
+        follows the new period, lags and origin."""
+        self.desired.switch(trajectory, self.t_s)
+        self.controller.set_cycle(trajectory.period_s, trajectory.start_s, self.desired.origin_s)
 
     def step(self) -> Sample:
         """Read, compute, command, advance one period; raises SafetyLimitError (rig vented)."""
-        t = self.t_s
+        k = self.steps_done
+        dt = self.settings.dt_s
+        t = k * dt
         reading = self.rig.read()
         self._check_force(reading.force_n)
-        x_d, v_d = self.trajectory.reference(t - self.trajectory_origin_s)
-        if self.admittance_enabled:
-            x_r, v_r = self.admittance.step(reading.force_n, x_d, v_d)
-        else:
-            x_r, v_r = x_d, v_d
-        u = self.controller.step(t, reading.disp_m, reading.force_n, x_r, v_r, reading.pressure_pa)
+        self.admittance.advance(reading.force_n)
+        desired = self.desired.at(t)
+        ref_now = desired.shifted(self.admittance.offsets())
+        ref_next = self.desired.at(t + dt).shifted(self.admittance.offsets_next())
+        u = self.controller.step(
+            k, reading.disp_m, reading.force_n, ref_now, ref_next, reading.pressure_pa
+        )
         self.rig.command(u)
-        self.rig.advance(self.settings.dt_s)
+        self.rig.advance(dt)
         self.steps_done += 1
         pressure = reading.pressure_pa if reading.pressure_pa is not None else self.controller.p_hat
         return Sample(
             t,
-            x_d,
-            x_r,
+            desired.disp_m,
+            ref_now.disp_m,
             reading.disp_m,
-            self.controller.v_hat.copy(),
+            np.array(self.controller.v_hat, dtype=float),
             reading.force_n,
             u.copy(),
             np.array(pressure, dtype=float),
@@ -215,14 +254,10 @@ class ClosedLoop:
             )
 
 
-def _phase_time_s(trajectory: Trajectory, disp_m: float, *, rising: bool) -> float:
-    """Time on `trajectory`'s clock at which bellow 0's reference is at disp_m (m)."""
-    amplitude = float(trajectory.amplitudes_m[0])
-    fraction = min(max(disp_m / amplitude, 0.0), 1.0)
-    theta = math.acos(1.0 - 2.0 * fraction)  # in [0, π]: the rising half
-    if not rising:
-        theta = 2.0 * math.pi - theta
-    return (theta + trajectory.phase_rad[0]) / (2.0 * math.pi * trajectory.frequency_hz)
+def declared_delay_s(rig: Rig, dt_s: float) -> float:
+    """The sensing-to-actuation delay a rig declares for control period dt_s (s; 0 if none)."""
+    declare = getattr(rig, "declared_delay_s", None)
+    return float(declare(dt_s)) if callable(declare) else 0.0
 
 
 @dataclass
@@ -248,13 +283,15 @@ def run_closed_loop(
     rig: Rig,
     settings: LoopSettings,
     progress: Callable[[int, int], None] | None = None,
+    *,
+    check_stability: bool = True,
 ) -> Recording:
     """Run `settings.duration_s` of closed loop on `rig`; returns every step's sample.
 
     progress(step, n_steps) is called every 1 % of the run. The rig is vented at the end (or on
     any error) but not closed: the caller owns it.
     """
-    loop = ClosedLoop(rig, settings)
+    loop = ClosedLoop(rig, settings, check_stability=check_stability)
     samples: list[Sample] = []
     n = settings.n_steps
     every = max(1, n // 100)

@@ -16,8 +16,8 @@ from sqlmodel import Session
 from backend.api.schemas import AdmittanceIn, RunCreate, TrajectoryIn
 from backend.db import crud
 from controller.admittance import AdmittanceGains
+from controller.loop_check import require_stable
 from controller.params import BellowParams
-from controller.tracking import FtSdreController
 from controller.trajectory import MAX_STROKE_M, MODE_ADMITTANCE_DEFAULT, Trajectory, preset
 from hardware.closed_loop import LoopSettings
 from hardware.simulated.objects import OBJECT_NAMES
@@ -127,8 +127,8 @@ def resolve_run(session: Session, body: RunCreate, limits: Limits) -> ResolvedRu
         bellow=bellow,
         force_limit_n=limits.force_limit_n,
     )
-    # Build the controller once here so an unstable design is a 422 now, not a failed run later.
-    FtSdreController(settings.controller_config(measured_pressure=False))
+    # Check the sampled loop here so an unstable design is a 422 now, not a failed run later.
+    require_stable(settings.controller_config(measured_pressure=False))
     object_spec = resolve_object(session, body.object)
     seed = limits.seed if body.seed is None else body.seed
     config = settings.to_dict()

@@ -95,7 +95,7 @@ class Balloon:
 
     radius_m: float = 34.3e-3 / 2
     inflation_pa: float = 1.6e3
-    compliance_v0_per_p0: float = 6.0
+    compliance_v0_per_p0: float = 7.75
     hysteresis: float = 0.15
     bulge_limit_v0: float = math.inf
     stiff_compliance_v0_per_p0: float = 0.5

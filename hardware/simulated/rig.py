@@ -39,7 +39,8 @@ class SimulationOptions:
     solenoid valves instead of proportional regulators), `coulomb_n`/`stiction_n` (tip friction,
     hardware/simulated/friction.py), `command_latency_s` (a new command reaches the valves that
     long after the reading it was computed from, within the period) and `delay_steps` (readings
-    k control periods old).
+    k control periods old). The `*_scale` factors multiply the perturbed stiffness (k0 and k2),
+    damping, area and pressure lag of every bellow: a rig off the design by a known amount.
     """
 
     substep_s: float = 1e-3
@@ -58,8 +59,16 @@ class SimulationOptions:
     command_latency_s: float = 0.0
     travel_min_m: float = -3e-3
     travel_max_m: float = 31.5e-3
+    stiffness_scale: float = 1.0
+    damping_scale: float = 1.0
+    area_scale: float = 1.0
+    lag_scale: float = 1.0
 
     def __post_init__(self) -> None:
+        for name in ("stiffness_scale", "damping_scale", "area_scale", "lag_scale"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
         if not 0 < self.substep_s <= 1e-3:
             raise ValueError(f"substep_s must be in (0, 1e-3] (≥ 1 kHz), got {self.substep_s}")
         if not 0 <= self.perturbation < 0.5:
@@ -123,12 +132,16 @@ class SimulatedRig:
         self._rng = np.random.default_rng(seed)
         spread = self.options.perturbation
         d = self.design
+        o = self.options
         self.mass_kg = _perturbed(d.mass_kg, self._rng, spread)
         self.stiffness_n_per_m = _perturbed(d.stiffness_n_per_m, self._rng, spread)
+        self.stiffness_n_per_m *= o.stiffness_scale
         self.hardening_n_per_m3 = _perturbed(d.hardening_n_per_m3, self._rng, spread)
+        self.hardening_n_per_m3 *= o.stiffness_scale
         self.damping_n_s_per_m = _perturbed(d.damping_n_s_per_m, self._rng, spread)
-        self.area_m2 = _perturbed(d.area_m2, self._rng, spread)
-        self.pressure_lag_s = _perturbed(d.pressure_lag_s, self._rng, spread)
+        self.damping_n_s_per_m *= o.damping_scale
+        self.area_m2 = _perturbed(d.area_m2, self._rng, spread) * o.area_scale
+        self.pressure_lag_s = _perturbed(d.pressure_lag_s, self._rng, spread) * o.lag_scale
         self._valves = SolenoidBank(
             self.options.valve, N_BELLOWS, d.pressure_min_pa, d.pressure_max_pa
         )
@@ -149,6 +162,11 @@ class SimulatedRig:
 
     def read(self) -> Reading:
         return self._readings[0]
+
+    def declared_delay_s(self, dt_s: float) -> float:
+        """Sensing-to-actuation delay at control period dt_s: the readings' age plus the
+        command latency (s), as the options set them."""
+        return self.options.delay_steps * dt_s + self.options.command_latency_s
 
     def command(self, pressure_pa: FloatArray) -> None:
         d = self.design

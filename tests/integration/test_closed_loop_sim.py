@@ -138,28 +138,30 @@ def test_cli_refuses_bad_values_with_a_message():
 
 @pytest.mark.parametrize("at_s", [3.0, 7.0, 14.0])
 def test_live_trajectory_switch_continues_without_a_jump(at_s):
-    """Rising (3 s), falling (7 s) and above the new stroke (14 s: 18.8 mm > 16 mm, rising)."""
+    """Rising (3 s), falling (7 s) and above the new stroke (14 s: 18.8 mm > 16 mm, rising):
+    bellow 0 continues on the new wave's phase; what is left is blended out, never stepped."""
     from controller.trajectory import postprandial
     from hardware.closed_loop import ClosedLoop
 
-    settings = LoopSettings(rate_hz=18.0, duration_s=20.0)
+    settings = LoopSettings(rate_hz=18.0, duration_s=60.0)
     loop = ClosedLoop(SimulatedRig("none", seed=2), settings)
     samples = [loop.step() for _ in range(int(at_s * 18))]
     loop.set_trajectory(postprandial())
-    samples += [loop.step() for _ in range(60)]
+    samples += [loop.step() for _ in range(40 * 18)]
     ref = np.array([s.ref_m[0] for s in samples])
     k = int(at_s * 18)
     new = postprandial()
-    expected, _ = new.reference(np.array([s.t_s for s in samples[k:]]) - loop.trajectory_origin_s)
-    np.testing.assert_allclose(ref[k:], expected[:, 0], atol=1e-15)
-    step = np.abs(np.diff(ref[k - 3 : k + 3]))
-    old_speed = np.pi * settings.trajectory.frequency_hz * settings.trajectory.amplitude_m
-    if at_s < 10:  # inside the new stroke: continuous in position
-        assert step.max() <= old_speed / 18.0
+    own_step = new.max_speed_m_s / 18.0
+    old_step = settings.trajectory.max_speed_m_s / 18.0
+    steps = np.abs(np.diff(ref[k - 3 :]))
+    assert steps[:3].max() <= old_step  # before the switch: the old wave
+    assert steps[3:].max() <= 1.5 * max(own_step, old_step)
+    t = np.array([s.t_s for s in samples[k:]])
+    expected, _ = new.reference(t - loop.trajectory_origin_s)
+    if at_s < 10:  # inside the new stroke: the new wave itself, in the same direction
+        np.testing.assert_allclose(ref[k:], expected[:, 0], atol=1e-15)
         assert np.sign(ref[k + 1] - ref[k]) == np.sign(ref[k - 1] - ref[k - 2])
-    else:  # above it: the new wave starts at its peak and falls
-        assert ref[k] == pytest.approx(new.amplitude_m)
-        assert ref[k + 1] < ref[k]
-    assert loop.controller.time_to_go(samples[k].t_s) == pytest.approx(
-        new.period_s - (samples[k].t_s - loop.trajectory_origin_s) % new.period_s
-    )
+    else:  # above it: the new wave from its peak, with the excess blended out over time
+        assert abs(ref[k] - ref[k - 1]) <= old_step
+        assert expected[0, 0] == pytest.approx(new.amplitude_m)
+        np.testing.assert_allclose(ref[-18:], expected[-18:, 0], atol=1e-15)

@@ -9,6 +9,7 @@ import time
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pytest
 
 if TYPE_CHECKING:
     from service_fixtures import ServiceFactory
@@ -90,7 +91,7 @@ def test_force_above_the_limit_aborts_the_run_and_vents(service_factory: Service
         for e in service.client.get(f"/api/runs/{run['id']}/events").json()
         if e["kind"] == "safety"
     ]
-    assert len(safety) == 1 and safety[0]["t_s"] == ended["n_samples"] / 18.0
+    assert len(safety) == 1 and safety[0]["t_s"] == pytest.approx(ended["n_samples"] / 18.0)
     force = np.array(service.client.get(f"/api/runs/{run['id']}/samples").json()["force_n"])
     assert force.max() <= limit_n  # the reading that crossed it stopped the loop before storing
     assert service.client.get("/api/status").json()["loop"]["state"] == "idle"

@@ -55,9 +55,14 @@ def test_disabling_admittance_live_makes_admit_ref_equal_ref(service: Service) -
     assert event["data"]["enabled"] is False and event["t_s"] > 1.0
     s = samples(service, run["id"])
     t = np.array(s["t_s"])
-    gap = np.abs(np.array(s["admit_ref_m"]) - np.array(s["ref_m"])).max(axis=1)
+    admit_ref = np.array(s["admit_ref_m"])
+    gap = np.abs(admit_ref - np.array(s["ref_m"])).max(axis=1)
     assert gap[t < event["t_s"]].max() > 1e-4  # the admittance was yielding before ...
-    assert gap[t >= event["t_s"]].max() == 0.0  # ... and x_r = x_d exactly from the change on
+    # ... fades out over the run's gain ramp (1 s) whatever ramp_s the gains asked for ...
+    assert gap[t >= event["t_s"] + ended["config"]["gain_ramp_s"]].max() == 0.0
+    # ... and x_r never stepped: no move beyond the wave's own per-step travel and a share.
+    own = np.pi * LIVE["trajectory"]["frequency_hz"] * 20.8e-3 / RATE_HZ
+    assert np.abs(np.diff(admit_ref, axis=0)).max() <= 1.5 * own
 
 
 def test_stiffer_gains_shrink_the_retreat(service: Service) -> None:
@@ -91,7 +96,7 @@ def test_mode_change_switches_the_reference_live(service: Service) -> None:
     response = service.client.put(f"/api/runs/{run['id']}/mode", json={"mode": "fasting"})
     assert response.status_code == 200, response.text
     assert response.json()["admittance_enabled"] is False  # the fasting default
-    service.wait_run(run["id"])
+    ended = service.wait_run(run["id"])
     (event,) = events(service, run["id"], "mode")
     assert event["data"]["mode"] == "fasting"
     s = samples(service, run["id"])
@@ -106,7 +111,9 @@ def test_mode_change_switches_the_reference_live(service: Service) -> None:
     # the old wave (0.5 Hz, 20.8 mm) is the faster of the two
     max_speed = np.pi * LIVE["trajectory"]["frequency_hz"] * fasting().amplitude_m
     assert np.abs(ref[k] - ref[k - 1]).max() <= 1.5 * max_speed / RATE_HZ
-    np.testing.assert_array_equal(np.array(s["admit_ref_m"])[after], np.array(s["ref_m"])[after])
+    # Fasting turns admittance off: its offset fades out over the gain ramp, then x_r = x_d.
+    faded = t >= event["t_s"] + ended["config"]["gain_ramp_s"]
+    np.testing.assert_array_equal(np.array(s["admit_ref_m"])[faded], ref[faded])
 
 
 def test_stop_and_changes_to_a_run_that_is_not_live(service: Service) -> None:
