@@ -20,6 +20,7 @@ at 18 Hz with the default grid, checked in the tests against a direct matrix exp
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,6 +95,12 @@ def tangent_force_n(plant: PlantArrays, disp_m: FloatArray, force_n: FloatArray)
     return 2.0 * plant.hardening_n_per_m3 * disp_m**3 - force_n
 
 
+@functools.lru_cache(maxsize=64)
+def zoh_table(params: BellowParams, h_s: float) -> ZohTable:
+    """The table of (params, h_s), built once per process (it is never modified)."""
+    return ZohTable(params, h_s)
+
+
 class ZohTable:
     """Φ, Γ_u, Γ_f of one step h_s tabulated over x₀ for one set of design parameters.
 
@@ -109,6 +116,7 @@ class ZohTable:
         Phi, G_u, G_f = tangent_zoh(PlantArrays.of(params), self.grid_m, h_s)
         # One flat table of 15 numbers per grid point: one gather serves all three matrices.
         self._table = np.concatenate([Phi.reshape(n_points, 9), G_u, G_f], axis=1)
+        self._table.flags.writeable = False  # shared between controllers (zoh_table)
         self._last = n_points - 2
 
     def at(self, disp_m: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:

@@ -26,6 +26,7 @@ from controller.design import ControllerConfig, FloatArray, Solver, design_probl
 from controller.ftsdre import StableBasis
 from controller.observer import DelayedObserver
 from controller.reference import Feedforward, ReferencePoint, reference_pressure_pa
+from controller.riccati_table import RiccatiTable
 from controller.sdc import state_matrix
 
 
@@ -47,6 +48,13 @@ class OffsetFreeLaw:
             tuning=config.observer,
         )
         self._horizon = config.horizon()
+        # A fixed time to go makes P a function of x alone: tabulate it (riccati_table).
+        receding = self._horizon.kind == "receding" and solver is None
+        self._table = (
+            RiccatiTable(config.bellow, self._problem, self._horizon.receding_s)
+            if receding
+            else None
+        )
         self.reset()
 
     def reset(self) -> None:
@@ -82,6 +90,8 @@ class OffsetFreeLaw:
 
     def riccati(self, X: FloatArray, tau_s: FloatArray) -> FloatArray:
         """P(τ) (n, 3, 3) at the frozen A(X) of every bellow."""
+        if self._table is not None:
+            return self._table.at(X[:, 0])
         A = self._A
         x = X[:, 0]
         A[:, 1, 0] = self._minus_k0_over_m - self._k2_over_m * x * x

@@ -23,6 +23,7 @@ posterior forward over D with the commands already sent (a model-based predictor
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -36,6 +37,7 @@ from controller.discrete_model import (
     ZohTable,
     tangent_force_n,
     tangent_zoh,
+    zoh_table,
 )
 from controller.params import BellowParams
 
@@ -136,6 +138,20 @@ def noise_covariances(tuning: ObserverTuning, pressure: bool) -> tuple[FloatArra
     return np.diag(np.square(process)), np.diag(np.square(measure))
 
 
+@functools.lru_cache(maxsize=64)
+def _gain_table(
+    params: BellowParams, dt_s: float, pressure: bool, tuning: ObserverTuning
+) -> FloatArray:
+    """Kalman gains at GAIN_POINTS over the travel of the table's grid (built once)."""
+    grid = zoh_table(params, dt_s).grid_m
+    points = np.linspace(grid[0], grid[-1], GAIN_POINTS)
+    F, H = augmented(*tangent_zoh(PlantArrays.of(params), points, dt_s), pressure)
+    Q_n, R_n = noise_covariances(tuning, pressure)
+    gains = kalman_gain(F, H, Q_n, R_n)
+    gains.flags.writeable = False
+    return gains
+
+
 class DelayedObserver:
     """The Kalman filter on the readings' time line and its predictor to now, for n bellows."""
 
@@ -159,9 +175,9 @@ class DelayedObserver:
         self.delay_steps = math.floor(delay_s / dt_s + 1e-9)
         self.delay_frac_s = max(0.0, delay_s - self.delay_steps * dt_s)
         self._plant = PlantArrays.of(params)
-        self.full_table = ZohTable(params, dt_s)
-        self.head_table = ZohTable(params, self.delay_frac_s) if self.delay_frac_s > 0 else None
-        self.tail_table = ZohTable(params, dt_s - self.delay_frac_s) if self.head_table else None
+        self.full_table = zoh_table(params, dt_s)
+        self.head_table = zoh_table(params, self.delay_frac_s) if self.delay_frac_s > 0 else None
+        self.tail_table = zoh_table(params, dt_s - self.delay_frac_s) if self.head_table else None
         self._gain_table = self._gains()
         self.reset()
 
@@ -177,10 +193,7 @@ class DelayedObserver:
         """L at GAIN_POINTS displacements over the travel: (points, n_states, outputs)."""
         grid = self.full_table.grid_m
         self._gain_grid_m = np.linspace(grid[0], grid[-1], GAIN_POINTS)
-        Phi, G_u, G_f = tangent_zoh(self._plant, self._gain_grid_m, self.dt_s)
-        F, H = augmented(Phi, G_u, G_f, self.pressure)
-        Q_n, R_n = noise_covariances(self.tuning, self.pressure)
-        return kalman_gain(F, H, Q_n, R_n)
+        return _gain_table(self.params, self.dt_s, self.pressure, self.tuning)
 
     def gain_at(self, disp_m: FloatArray) -> FloatArray:
         """Kalman gain (n, n_states, outputs) interpolated at x₀ = disp_m (n,)."""

@@ -54,7 +54,10 @@ def _random_inputs(rng: np.random.Generator) -> tuple:
 
 
 @pytest.mark.parametrize("law", LAWS)
-def test_batched_step_equals_scipy_baseline_step(law: str) -> None:
+@pytest.mark.parametrize("horizon", ["receding", "cycle"])
+def test_batched_step_equals_scipy_baseline_step(law: str, horizon: str) -> None:
+    """The cycle horizon solves every step in closed form: equal to 1e-7. The offset-free law's
+    receding horizon interpolates P from a table (riccati_table, tested to 1e-5 on its own)."""
     cfg = ControllerConfig(rate_hz=18.0, law=law)
     w = cfg.weights
     B = input_matrix(cfg.bellow)
@@ -66,8 +69,9 @@ def test_batched_step_equals_scipy_baseline_step(law: str) -> None:
     plain = ControllerConfig(
         rate_hz=18.0,
         law=law,
-        weights=SdreWeights(Q=w.Q, R=w.R, terminal_pressure_weight=0.0),
+        weights=SdreWeights(Q=w.Q, R=w.R, terminal_pressure_weight=0.0, horizon=horizon),
     )
+    tabulated = law == "offset-free" and horizon == "receding"
     fast = make_controller(plain)
     slow = make_controller(plain, solver=baseline)
     rng = np.random.default_rng(4)
@@ -75,7 +79,7 @@ def test_batched_step_equals_scipy_baseline_step(law: str) -> None:
         disp, force, now, nxt, press = _random_inputs(rng)
         u_fast = fast.step(k, disp, force, now, nxt, press)
         u_slow = slow.step(k, disp, force, now, nxt, press)
-        np.testing.assert_allclose(u_fast, u_slow, rtol=1e-7, atol=1e-6)
+        np.testing.assert_allclose(u_fast, u_slow, rtol=1e-5 if tabulated else 1e-7, atol=1e-6)
 
 
 @pytest.mark.parametrize("law", LAWS)
