@@ -32,14 +32,17 @@ class UnstableDesignError(ValueError):
 class ControllerConfig:
     """Everything the inner loop is designed from (SI units).
 
-    rate_hz: control rate; delay_s: the sensing-to-actuation delay the controller assumes and
-    compensates (offset-free law); velocity_filter_s: the paper law's velocity filter;
-    cycle_period_s / start_s: the trajectory period and each bellow's start lag, for the
-    `cycle` horizon; run_duration_s: for the `run` horizon.
+    rate_hz: control rate; bellow: the design bellow (its dynamics, and the pressure limits and
+    travel of every bellow); model: one BellowParams per bellow when the bellows differ (a rig
+    profile), with the design's limits and travel; delay_s: the sensing-to-actuation delay the
+    controller assumes and compensates (offset-free law); velocity_filter_s: the paper law's
+    velocity filter; cycle_period_s / start_s: the trajectory period and each bellow's start
+    lag, for the `cycle` horizon; run_duration_s: for the `run` horizon.
     """
 
     rate_hz: float = DEFAULT_RATE_HZ
     bellow: BellowParams = field(default_factory=BellowParams)
+    model: tuple[BellowParams, ...] | None = None
     weights: SdreWeights = None  # type: ignore[assignment]  # None: the law's default_weights
     law: str = "offset-free"
     n_bellows: int = 5
@@ -63,6 +66,27 @@ class ControllerConfig:
             object.__setattr__(self, "weights", default_weights(self.law))
         if self.n_bellows < 1:
             raise ValueError(f"n_bellows must be >= 1, got {self.n_bellows}")
+        if self.model is not None:
+            if len(self.model) != self.n_bellows:
+                raise ValueError(
+                    f"model: one BellowParams per bellow ({self.n_bellows}), got {len(self.model)}"
+                )
+            b = self.bellow
+            limits = (b.pressure_min_pa, b.pressure_max_pa, b.travel_min_m, b.travel_max_m)
+            for i, m in enumerate(self.model):
+                if (m.pressure_min_pa, m.pressure_max_pa, m.travel_min_m, m.travel_max_m) != limits:
+                    raise ValueError(f"model[{i}]: limits and travel must be the design bellow's")
+
+    @property
+    def models(self) -> tuple[BellowParams, ...]:
+        """The model of each bellow: `model`, or the design bellow for every one."""
+        return self.model if self.model is not None else (self.bellow,) * self.n_bellows
+
+    @property
+    def shared_model(self) -> tuple[BellowParams, ...]:
+        """`models` folded to one entry when every bellow has the same (tables are shared)."""
+        models = self.models
+        return models[:1] if all(m == models[0] for m in models) else models
 
     @property
     def dt_s(self) -> float:
@@ -86,15 +110,34 @@ def saturate(u_pa: FloatArray, params: BellowParams) -> FloatArray:
     return np.minimum(np.maximum(u_pa, params.pressure_min_pa), params.pressure_max_pa)
 
 
-def design_problem(config: ControllerConfig) -> FiniteHorizonProblem:
-    """The finite-horizon problem of config: B, C, Q, R, F_T and the terminal pressure weight."""
-    b, w = config.bellow, config.weights
-    B = input_matrix(b)
-    weight = w.terminal_pressure_weight
-    if weight is None:
+def design_problem(
+    config: ControllerConfig, models: tuple[BellowParams, ...] | None = None
+) -> FiniteHorizonProblem:
+    """The finite-horizon problem: B, C, Q, R, F_T and the terminal pressure weight, batched over
+    `models` (default config.shared_model: one bellow model, or one per bellow)."""
+    models = config.shared_model if models is None else models
+    w = config.weights
+    B = np.stack([input_matrix(m) for m in models])  # (models, 3, 1)
+    weights = w.terminal_pressure_weight
+    S_x = np.zeros((len(models), 3, 3))
+    if weights is None:
         plain = FiniteHorizonProblem(B, C_OUT, w.Q, w.R, w.terminal)
-        at_rest = StableBasis(state_matrix(b, np.zeros(1)), plain.E, plain.V)
-        weight = float(at_rest.P_ss[0, 2, 2])
-    S_x = np.zeros((3, 3))
-    S_x[2, 2] = weight
+        A = np.stack([state_matrix(m, np.zeros(1))[0] for m in models])
+        S_x[:, 2, 2] = StableBasis(A, plain.E, plain.V).P_ss[:, 2, 2]
+    else:
+        S_x[:, 2, 2] = weights
     return FiniteHorizonProblem(B, C_OUT, w.Q, w.R, w.terminal, terminal_state_weight=S_x)
+
+
+def to_command(u_effective_pa: FloatArray, models: tuple[BellowParams, ...]) -> FloatArray:
+    """The command u that makes each bellow's regulator aim at u_eff: u = (u_eff − b)/g."""
+    gain = np.array([m.regulator_gain for m in models])
+    offset = np.array([m.regulator_offset_pa for m in models])
+    return np.asarray((u_effective_pa - offset) / gain)
+
+
+def to_effective(u_pa: FloatArray, models: tuple[BellowParams, ...]) -> FloatArray:
+    """What the regulator aims at for a command u: u_eff = g u + b."""
+    gain = np.array([m.regulator_gain for m in models])
+    offset = np.array([m.regulator_offset_pa for m in models])
+    return np.asarray(gain * u_pa + offset)

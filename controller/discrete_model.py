@@ -95,35 +95,59 @@ def tangent_force_n(plant: PlantArrays, disp_m: FloatArray, force_n: FloatArray)
     return 2.0 * plant.hardening_n_per_m3 * disp_m**3 - force_n
 
 
+Models = tuple[BellowParams, ...]
+
+
 @functools.lru_cache(maxsize=64)
-def zoh_table(params: BellowParams, h_s: float) -> ZohTable:
-    """The table of (params, h_s), built once per process (it is never modified)."""
-    return ZohTable(params, h_s)
+def zoh_table(models: Models, h_s: float) -> ZohTable:
+    """The table of (models, h_s), built once per process (it is never modified)."""
+    return ZohTable(models, h_s)
+
+
+def plant_arrays(models: Models) -> PlantArrays:
+    """The models' parameters as arrays of shape (len(models),)."""
+    fields = PlantArrays.__dataclass_fields__
+    return PlantArrays(*(np.array([getattr(m, f) for m in models], dtype=float) for f in fields))
 
 
 class ZohTable:
-    """Φ, Γ_u, Γ_f of one step h_s tabulated over x₀ for one set of design parameters.
+    """Φ, Γ_u, Γ_f of one step h_s tabulated over x₀, per bellow model.
 
-    `at(x)` interpolates linearly for every bellow at once (x outside the grid is clamped).
+    models: one BellowParams per bellow (or one for all); every model's travel must be the same
+    (the grid is shared). `at(x)` interpolates linearly for every bellow at once, bellow i in
+    table i (x outside the grid is clamped).
     """
 
-    def __init__(self, params: BellowParams, h_s: float, n_points: int = GRID_POINTS) -> None:
+    def __init__(self, models: Models, h_s: float, n_points: int = GRID_POINTS) -> None:
         self.h_s = h_s
-        lo = params.travel_min_m - GRID_MARGIN_M
-        hi = params.travel_max_m + GRID_MARGIN_M
+        first = models[0]
+        travel = (first.travel_min_m, first.travel_max_m)
+        if any((m.travel_min_m, m.travel_max_m) != travel for m in models):
+            raise ValueError("every bellow model must have the same travel (one shared grid)")
+        lo = first.travel_min_m - GRID_MARGIN_M
+        hi = first.travel_max_m + GRID_MARGIN_M
         self.grid_m = np.linspace(lo, hi, n_points)
         self._lo, self._step = lo, (hi - lo) / (n_points - 1)
-        Phi, G_u, G_f = tangent_zoh(PlantArrays.of(params), self.grid_m, h_s)
-        # One flat table of 15 numbers per grid point: one gather serves all three matrices.
-        self._table = np.concatenate([Phi.reshape(n_points, 9), G_u, G_f], axis=1)
+        plant = plant_arrays(models)
+        grid = np.broadcast_to(self.grid_m[:, None], (n_points, len(models)))
+        Phi, G_u, G_f = tangent_zoh(plant, grid, h_s)
+        # One flat table of 15 numbers per (model, grid point): one gather serves all three.
+        table = np.concatenate([Phi.reshape(n_points, len(models), 9), G_u, G_f], axis=2)
+        self._table = np.ascontiguousarray(np.swapaxes(table, 0, 1))  # (models, points, 15)
         self._table.flags.writeable = False  # shared between controllers (zoh_table)
         self._last = n_points - 2
+        self._single = len(models) == 1
 
     def at(self, disp_m: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Interpolated Φ (n, 3, 3), Γ_u (n, 3), Γ_f (n, 3) at x₀ = disp_m (n,)."""
         pos = (disp_m - self._lo) / self._step
         i = np.clip(pos.astype(np.int64), 0, self._last)
         frac = np.clip(pos - i, 0.0, 1.0)[:, None]
-        rows = self._table[i] * (1.0 - frac) + self._table[i + 1] * frac
         n = disp_m.shape[0]
+        if self._single:
+            table = self._table[0]
+            rows = table[i] * (1.0 - frac) + table[i + 1] * frac
+        else:
+            b = np.arange(n)
+            rows = self._table[b, i] * (1.0 - frac) + self._table[b, i + 1] * frac
         return rows[:, :9].reshape(n, 3, 3), rows[:, 9:12], rows[:, 12:15]

@@ -13,7 +13,8 @@ Where the reference is an equilibrium of the frozen model, g(τ) = P(τ) X_ref s
 equation with the input penalised as u − u_eq, so this is exactly the paper's law with that
 cost (checked in the tests); along a moving reference u_ff carries what a frozen z cannot.
 The disturbance estimates make the tracking offset-free; the predictor makes a known delay
-invisible to the law.
+invisible to the law. Every model runs per bellow (a rig profile may give each bellow its own),
+on the effective command u_eff = g u + b the regulator aims at; the rig is sent u.
 """
 
 from __future__ import annotations
@@ -22,12 +23,20 @@ from dataclasses import replace
 
 import numpy as np
 
-from controller.design import ControllerConfig, FloatArray, Solver, design_problem, saturate
+from controller.design import (
+    ControllerConfig,
+    FloatArray,
+    Solver,
+    design_problem,
+    saturate,
+    to_command,
+    to_effective,
+)
+from controller.discrete_model import plant_arrays
 from controller.ftsdre import StableBasis
 from controller.observer import DelayedObserver
 from controller.reference import Feedforward, ReferencePoint, reference_pressure_pa
 from controller.riccati_table import RiccatiTable
-from controller.sdc import state_matrix
 
 
 class OffsetFreeLaw:
@@ -35,12 +44,13 @@ class OffsetFreeLaw:
 
     def __init__(self, config: ControllerConfig, *, solver: Solver | None = None) -> None:
         self.config = config
-        self._bellow = config.bellow
+        self._models = config.shared_model
+        self._plant = plant_arrays(self._models)
         self._problem = design_problem(config)
         self._solver = solver
-        self._feedforward = Feedforward(config.bellow, config.dt_s)
+        self._feedforward = Feedforward(self._plant, config.dt_s)
         self.observer = DelayedObserver(
-            config.bellow,
+            self._models,
             config.dt_s,
             config.n_bellows,
             measured_pressure=config.use_measured_pressure,
@@ -51,7 +61,7 @@ class OffsetFreeLaw:
         # A fixed time to go makes P a function of x alone: tabulate it (riccati_table).
         receding = self._horizon.kind == "receding" and solver is None
         self._table = (
-            RiccatiTable(config.bellow, self._problem, self._horizon.receding_s)
+            RiccatiTable(self._models, self._problem, self._horizon.receding_s)
             if receding
             else None
         )
@@ -61,9 +71,14 @@ class OffsetFreeLaw:
         """Forget the estimates (start of a run)."""
         n = self.config.n_bellows
         self.observer.reset()
-        self._A = state_matrix(self._bellow, np.zeros(n))
-        self._minus_k0_over_m = -self._bellow.stiffness_n_per_m / self._bellow.mass_kg
-        self._k2_over_m = self._bellow.hardening_n_per_m3 / self._bellow.mass_kg
+        plant = self._plant
+        self._A = np.zeros((n, 3, 3))
+        self._A[:, 0, 1] = 1.0
+        self._A[:, 1, 1] = -plant.damping_n_s_per_m / plant.mass_kg
+        self._A[:, 1, 2] = plant.area_m2 / plant.mass_kg
+        self._A[:, 2, 2] = -1.0 / plant.pressure_lag_s
+        self._minus_k0_over_m = -plant.stiffness_n_per_m / plant.mass_kg
+        self._k2_over_m = plant.hardening_n_per_m3 / plant.mass_kg
         self._xi = np.zeros((n, self.observer.n_states))
         self.u_pa = np.zeros(n)
 
@@ -96,8 +111,7 @@ class OffsetFreeLaw:
         x = X[:, 0]
         A[:, 1, 0] = self._minus_k0_over_m - self._k2_over_m * x * x
         if self._solver is not None:
-            z = X[:, :2]
-            P, _ = self._solver(A, z, np.zeros_like(X), tau_s)
+            P, _ = self._solver(A, X[:, :2], np.zeros_like(X), tau_s)
             return P
         basis = StableBasis(A, self._problem.E, self._problem.V)
         return self._problem.riccati(basis, tau_s)
@@ -117,13 +131,12 @@ class OffsetFreeLaw:
         xi = self._xi = observer.now()
         X, d_force = xi[:, :3], xi[:, 3]
         d_pressure = xi[:, 4] if observer.pressure else 0.0
-        b = self._bellow
-        p_now = reference_pressure_pa(b, ref_now, force_n, d_force)
-        p_next = reference_pressure_pa(b, ref_next, force_n, d_force)
+        p_now = reference_pressure_pa(self._plant, ref_now, force_n, d_force)
+        p_next = reference_pressure_pa(self._plant, ref_next, force_n, d_force)
         u_ff = self._feedforward.command_pa(p_now, p_next, d_pressure)
         deviation = X - np.stack([ref_now.disp_m, ref_now.vel_m_s, p_now], axis=1)
         P = self.riccati(X, self._horizon.time_to_go(step, X.shape[0]))
         feedback = (self._problem.R_inv_Bt @ (P @ deviation[:, :, None]))[:, 0, 0]
-        self.u_pa = saturate(u_ff - feedback, b)
-        observer.sent(self.u_pa)
+        self.u_pa = saturate(to_command(u_ff - feedback, self._models), self.config.bellow)
+        observer.sent(to_effective(self.u_pa, self._models))
         return self.u_pa

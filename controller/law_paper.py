@@ -19,9 +19,17 @@ from dataclasses import replace
 
 import numpy as np
 
-from controller.design import ControllerConfig, FloatArray, Solver, design_problem, saturate
+from controller.design import (
+    ControllerConfig,
+    FloatArray,
+    Solver,
+    design_problem,
+    saturate,
+    to_command,
+    to_effective,
+)
+from controller.discrete_model import plant_arrays
 from controller.reference import ReferencePoint
-from controller.sdc import disturbance_matrix, state_matrix
 
 
 class PaperLaw:
@@ -29,11 +37,11 @@ class PaperLaw:
 
     def __init__(self, config: ControllerConfig, *, solver: Solver | None = None) -> None:
         self.config = config
-        self._bellow = config.bellow
+        self._models = config.shared_model
+        self._plant = plant_arrays(self._models)
         self._problem = design_problem(config)
         self._solver = solver
-        self._B_d = disturbance_matrix(config.bellow)[:, 0]
-        self._p_decay = math.exp(-config.dt_s / config.bellow.pressure_lag_s)
+        self._p_decay = np.exp(-config.dt_s / self._plant.pressure_lag_s)
         tau_v = config.velocity_filter_s
         self._v_alpha = math.exp(-config.dt_s / tau_v) if tau_v > 0 else 0.0
         self._horizon = config.horizon()
@@ -42,10 +50,14 @@ class PaperLaw:
     def reset(self) -> None:
         """Forget the estimator state (start of a run)."""
         n = self.config.n_bellows
-        b = self._bellow
-        self._A = state_matrix(b, np.zeros(n))
-        self._minus_k0_over_m = -b.stiffness_n_per_m / b.mass_kg
-        self._k2_over_m = b.hardening_n_per_m3 / b.mass_kg
+        plant = self._plant
+        self._A = np.zeros((n, 3, 3))
+        self._A[:, 0, 1] = 1.0
+        self._A[:, 1, 1] = -plant.damping_n_s_per_m / plant.mass_kg
+        self._A[:, 1, 2] = plant.area_m2 / plant.mass_kg
+        self._A[:, 2, 2] = -1.0 / plant.pressure_lag_s
+        self._minus_k0_over_m = -plant.stiffness_n_per_m / plant.mass_kg
+        self._k2_over_m = plant.hardening_n_per_m3 / plant.mass_kg
         self._X = np.zeros((n, 3, 1))
         self._z = np.zeros((n, 2))
         self._w = np.zeros((n, 3))
@@ -98,18 +110,20 @@ class PaperLaw:
         # A(X) differs between bellows only in the spring entry −k(x)/m.
         A[:, 1, 0] = self._minus_k0_over_m - self._k2_over_m * disp_m * disp_m
         z[:, 0], z[:, 1] = ref_now.disp_m, ref_now.vel_m_s
-        w[:, 1] = self._B_d[1] * force_n
+        plant = self._plant
+        w[:, 1] = -force_n / plant.mass_kg  # B_d F
         tau = self._horizon.time_to_go(step, disp_m.shape[0])
-        b = self._bellow
         x_r = ref_now.disp_m
         self._x_terminal[:, :2] = z
-        self._x_terminal[:, 2] = (b.stiffness_at(x_r) * x_r + force_n) / b.area_m2
+        spring = (plant.stiffness_n_per_m + plant.hardening_n_per_m3 * x_r * x_r) * x_r
+        self._x_terminal[:, 2] = (spring + force_n) / plant.area_m2
         if self._solver is not None:
             P, g = self._solver(A, z, w, tau)
         else:
             P, g, _ = self._problem.solve(A, z, w, tau, self._x_terminal)
-        u = (self._problem.R_inv_Bt @ (g[..., None] - P @ X))[:, 0, 0]
-        self.u_pa = saturate(u, b)
+        u_eff = (self._problem.R_inv_Bt @ (g[..., None] - P @ X))[:, 0, 0]
+        self.u_pa = saturate(to_command(u_eff, self._models), self.config.bellow)
         # The model pressure estimate advances with the command now held for one period.
-        self._p_hat = self._p_decay * p_hat + (1.0 - self._p_decay) * self.u_pa
+        applied = to_effective(self.u_pa, self._models)
+        self._p_hat = self._p_decay * p_hat + (1.0 - self._p_decay) * applied
         return self.u_pa

@@ -111,7 +111,8 @@ def _paper_gains(config: ControllerConfig, disp_m: FloatArray, taus: FloatArray)
 
 class LinearisedLoop:
     """The controller's side of the linearised loop at the points disp_m, built once; `maps`
-    closes it with a true plant (variations of the design) and a true delay."""
+    closes it with a true plant (variations of the design) and a true delay. One bellow model:
+    the design bellow of `config` (loop_check runs one loop per model of a rig profile)."""
 
     def __init__(self, config: ControllerConfig, disp_m: FloatArray) -> None:
         self.config = config
@@ -149,7 +150,7 @@ class LinearisedLoop:
 def _observer(config: ControllerConfig) -> DelayedObserver:
     """The observer exactly as the offset-free law builds it (one bellow is enough)."""
     return DelayedObserver(
-        config.bellow,
+        (config.bellow,),
         config.dt_s,
         1,
         measured_pressure=config.use_measured_pressure,

@@ -156,7 +156,25 @@ def parameter_margin(loop: LinearisedLoop) -> float:
 
 
 def check_loop(config: ControllerConfig, *, margins: bool = True) -> LoopReport:
-    """The report of the module docstring; margins=False gives the spectral radius only."""
+    """The report of the module docstring, over every bellow model of `config` (the worst
+    radius, the smallest margins); margins=False gives the spectral radius only."""
+    reports = [
+        _check_model(replace(config, bellow=m, model=None), margins) for m in config.shared_model
+    ]
+    worst = max(reports, key=lambda r: r.spectral_radius)
+    if not margins or not all(r.stable for r in reports):
+        return replace(
+            worst, delay_margin_periods=None, parameter_margin=None, worst_corner_radius=None
+        )
+    return replace(
+        worst,
+        delay_margin_periods=min(r.delay_margin_periods or 0.0 for r in reports),
+        parameter_margin=min(r.parameter_margin or 0.0 for r in reports),
+        worst_corner_radius=max(r.worst_corner_radius or 0.0 for r in reports),
+    )
+
+
+def _check_model(config: ControllerConfig, margins: bool) -> LoopReport:
     b = config.bellow
     loop = LinearisedLoop(config, np.linspace(b.travel_min_m, b.travel_max_m, DISP_POINTS))
     rho = spectral_radii(loop)[0]

@@ -33,13 +33,14 @@ from numpy.typing import NDArray
 
 from controller import validation as check
 from controller.discrete_model import (
+    Models,
     PlantArrays,
     ZohTable,
+    plant_arrays,
     tangent_force_n,
     tangent_zoh,
     zoh_table,
 )
-from controller.params import BellowParams
 
 FloatArray = NDArray[np.float64]
 
@@ -139,13 +140,14 @@ def noise_covariances(tuning: ObserverTuning, pressure: bool) -> tuple[FloatArra
 
 
 @functools.lru_cache(maxsize=64)
-def _gain_table(
-    params: BellowParams, dt_s: float, pressure: bool, tuning: ObserverTuning
-) -> FloatArray:
-    """Kalman gains at GAIN_POINTS over the travel of the table's grid (built once)."""
-    grid = zoh_table(params, dt_s).grid_m
+def _gain_table(models: Models, dt_s: float, pressure: bool, tuning: ObserverTuning) -> FloatArray:
+    """Kalman gains (models, GAIN_POINTS, n_states, outputs) over the table's grid (built once)."""
+    grid = zoh_table(models, dt_s).grid_m
     points = np.linspace(grid[0], grid[-1], GAIN_POINTS)
-    F, H = augmented(*tangent_zoh(PlantArrays.of(params), points, dt_s), pressure)
+    plant = plant_arrays(models)
+    x0 = np.broadcast_to(points[None, :], (len(models), GAIN_POINTS))
+    expand = PlantArrays(*(getattr(plant, f)[:, None] for f in PlantArrays.__dataclass_fields__))
+    F, H = augmented(*tangent_zoh(expand, x0, dt_s), pressure)
     Q_n, R_n = noise_covariances(tuning, pressure)
     gains = kalman_gain(F, H, Q_n, R_n)
     gains.flags.writeable = False
@@ -153,11 +155,14 @@ def _gain_table(
 
 
 class DelayedObserver:
-    """The Kalman filter on the readings' time line and its predictor to now, for n bellows."""
+    """The Kalman filter on the readings' time line and its predictor to now, for n bellows.
+
+    models: one BellowParams for every bellow, or one per bellow (a rig profile).
+    """
 
     def __init__(
         self,
-        params: BellowParams,
+        models: Models,
         dt_s: float,
         n_bellows: int,
         *,
@@ -167,17 +172,18 @@ class DelayedObserver:
     ) -> None:
         check.positive("dt_s", dt_s)
         check.non_negative("delay_s", delay_s)
-        self.params = params
+        self.models = models
         self.dt_s = dt_s
         self.n_bellows = n_bellows
         self.pressure = measured_pressure
         self.tuning = tuning or ObserverTuning()
         self.delay_steps = math.floor(delay_s / dt_s + 1e-9)
         self.delay_frac_s = max(0.0, delay_s - self.delay_steps * dt_s)
-        self._plant = PlantArrays.of(params)
-        self.full_table = zoh_table(params, dt_s)
-        self.head_table = zoh_table(params, self.delay_frac_s) if self.delay_frac_s > 0 else None
-        self.tail_table = zoh_table(params, dt_s - self.delay_frac_s) if self.head_table else None
+        self._plant = plant_arrays(models)
+        self.full_table = zoh_table(models, dt_s)
+        frac = self.delay_frac_s
+        self.head_table = zoh_table(models, frac) if frac > 0 else None
+        self.tail_table = zoh_table(models, dt_s - frac) if self.head_table else None
         self._gain_table = self._gains()
         self.reset()
 
@@ -190,18 +196,25 @@ class DelayedObserver:
         return 5 if self.pressure else 4
 
     def _gains(self) -> FloatArray:
-        """L at GAIN_POINTS displacements over the travel: (points, n_states, outputs)."""
+        """L per model at GAIN_POINTS displacements: (models, points, n_states, outputs)."""
         grid = self.full_table.grid_m
         self._gain_grid_m = np.linspace(grid[0], grid[-1], GAIN_POINTS)
-        return _gain_table(self.params, self.dt_s, self.pressure, self.tuning)
+        return _gain_table(self.models, self.dt_s, self.pressure, self.tuning)
 
     def gain_at(self, disp_m: FloatArray) -> FloatArray:
-        """Kalman gain (n, n_states, outputs) interpolated at x₀ = disp_m (n,)."""
+        """Kalman gain (n, n_states, outputs) interpolated at x₀ = disp_m (n,), bellow i with
+        model i (or the one model)."""
         grid = self._gain_grid_m
         pos = np.interp(disp_m, grid, np.arange(grid.size))
         i = np.minimum(pos.astype(np.int64), grid.size - 2)
         frac = (pos - i)[:, None, None]
-        return self._gain_table[i] * (1 - frac) + self._gain_table[i + 1] * frac
+        table = self._gain_table
+        b = (
+            np.zeros(disp_m.shape[0], dtype=np.int64)
+            if table.shape[0] == 1
+            else np.arange(disp_m.shape[0])
+        )
+        return table[b, i] * (1 - frac) + table[b, i + 1] * frac
 
     def reset(self) -> None:
         """Every bellow at rest, no disturbance learned, no command sent yet."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -13,7 +14,11 @@ from controller.horizon import HORIZONS
 
 @dataclass(frozen=True)
 class BellowParams:
-    """m ẍ + c ẋ + (k0 + k2 x²) x = A_b p − F ;  ṗ = (u − p)/τ_p.  Every field in SI."""
+    """m ẍ + c ẋ + (k0 + k2 x²) x = A_b p − F ;  ṗ = (g u + b − p)/τ_p.  Every field in SI.
+
+    The regulator's gain g and offset b (Pa) are 1 and 0 by design; a rig profile may identify
+    others (controller.rig_profile).
+    """
 
     mass_kg: float = 0.005
     stiffness_n_per_m: float = 60.0
@@ -25,8 +30,13 @@ class BellowParams:
     pressure_max_pa: float = 150e3
     travel_min_m: float = -2e-3
     travel_max_m: float = 20.8e-3
+    regulator_gain: float = 1.0
+    regulator_offset_pa: float = 0.0
 
     def __post_init__(self) -> None:
+        check.positive("regulator_gain", self.regulator_gain)
+        if not math.isfinite(self.regulator_offset_pa):
+            raise ValueError(f"regulator_offset_pa must be finite, got {self.regulator_offset_pa}")
         check.positive("mass_kg", self.mass_kg)
         check.positive("stiffness_n_per_m", self.stiffness_n_per_m)
         check.non_negative("hardening_n_per_m3", self.hardening_n_per_m3)

@@ -17,13 +17,12 @@ exact extension to a moving one.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.params import BellowParams
+from controller.discrete_model import PlantArrays
 
 FloatArray = NDArray[np.float64]
 
@@ -48,25 +47,25 @@ class ReferencePoint:
 
 
 def reference_pressure_pa(
-    params: BellowParams, ref: ReferencePoint, force_n: FloatArray, force_offset_n: FloatArray
+    plant: PlantArrays, ref: ReferencePoint, force_n: FloatArray, force_offset_n: FloatArray
 ) -> FloatArray:
-    """p_ref (Pa) that holds the design bellow on `ref` against F + d_F (N)."""
+    """p_ref (Pa) that holds each bellow's model on `ref` against F + d_F (N)."""
     x = ref.disp_m
-    spring_n = params.stiffness_at(x) * x
-    inertia_n = params.mass_kg * ref.acc_m_s2 + params.damping_n_s_per_m * ref.vel_m_s
-    return np.asarray((inertia_n + spring_n + force_n + force_offset_n) / params.area_m2)
+    spring_n = (plant.stiffness_n_per_m + plant.hardening_n_per_m3 * x * x) * x
+    inertia_n = plant.mass_kg * ref.acc_m_s2 + plant.damping_n_s_per_m * ref.vel_m_s
+    return np.asarray((inertia_n + spring_n + force_n + force_offset_n) / plant.area_m2)
 
 
 class Feedforward:
-    """u_ff of the module docstring for one control period dt_s."""
+    """u_ff of the module docstring for one control period dt_s, per bellow model."""
 
-    def __init__(self, params: BellowParams, dt_s: float) -> None:
-        self.params = params
-        self.decay = math.exp(-dt_s / params.pressure_lag_s)
+    def __init__(self, plant: PlantArrays, dt_s: float) -> None:
+        self.plant = plant
+        self.decay = np.exp(-dt_s / plant.pressure_lag_s)
 
     def command_pa(
         self, p_now_pa: FloatArray, p_next_pa: FloatArray, offset_pa: FloatArray | float
     ) -> FloatArray:
-        """The held command (Pa) that moves the design regulator from p_now to p_next."""
+        """The held command (Pa) that moves each model's regulator from p_now to p_next."""
         a = self.decay
         return np.asarray((p_next_pa - a * p_now_pa) / (1.0 - a) - offset_pa)

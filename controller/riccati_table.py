@@ -21,22 +21,33 @@ FloatArray = NDArray[np.float64]
 
 
 class RiccatiTable:
-    """P(τ; x) at a fixed τ for the design bellow, interpolated at any displacements."""
+    """P(τ; x) at a fixed τ, per bellow model, interpolated at any displacements.
 
-    def __init__(self, params: BellowParams, problem: FiniteHorizonProblem, tau_s: float) -> None:
-        lo = params.travel_min_m - GRID_MARGIN_M
-        hi = params.travel_max_m + GRID_MARGIN_M
+    models: one BellowParams for every bellow or one per bellow, with `problem` batched over
+    them (controller.design.design_problem).
+    """
+
+    def __init__(
+        self, models: tuple[BellowParams, ...], problem: FiniteHorizonProblem, tau_s: float
+    ) -> None:
+        lo = models[0].travel_min_m - GRID_MARGIN_M
+        hi = models[0].travel_max_m + GRID_MARGIN_M
         self.grid_m = np.linspace(lo, hi, GRID_POINTS)
         self._lo, self._step = lo, (hi - lo) / (GRID_POINTS - 1)
-        basis = StableBasis(state_matrix(params, self.grid_m), problem.E, problem.V)
-        P = problem.riccati(basis, np.full(GRID_POINTS, tau_s))
-        self._table = P.reshape(GRID_POINTS, 9)
+        A = np.stack([state_matrix(m, self.grid_m) for m in models], axis=1)  # (points, m, 3, 3)
+        basis = StableBasis(A, problem.E, problem.V)
+        P = problem.riccati(basis, np.full((GRID_POINTS, len(models)), tau_s))
+        table = P.reshape(GRID_POINTS, len(models), 9)
+        self._table = np.ascontiguousarray(np.swapaxes(table, 0, 1))  # (models, points, 9)
         self._last = GRID_POINTS - 2
 
     def at(self, disp_m: FloatArray) -> FloatArray:
-        """P (n, 3, 3) at each displacement of disp_m (n,), clamped to the grid."""
+        """P (n, 3, 3) at each displacement of disp_m (n,), bellow i with model i (or the one
+        model), clamped to the grid."""
         pos = (disp_m - self._lo) / self._step
         i = np.clip(pos.astype(np.int64), 0, self._last)
         frac = np.clip(pos - i, 0.0, 1.0)[:, None]
-        rows = self._table[i] * (1.0 - frac) + self._table[i + 1] * frac
-        return rows.reshape(-1, 3, 3)
+        n = disp_m.shape[0]
+        b = np.zeros(n, dtype=np.int64) if self._table.shape[0] == 1 else np.arange(n)
+        rows = self._table[b, i] * (1.0 - frac) + self._table[b, i + 1] * frac
+        return rows.reshape(n, 3, 3)

@@ -20,7 +20,7 @@ from controller.desired import DesiredMotion
 from controller.loop_check import LoopReport, check_loop
 from controller.params import BellowParams, SdreWeights, default_weights
 from controller.tracking import make_controller
-from controller.trajectory import Trajectory, custom
+from controller.trajectory import Wave, custom
 from hardware.errors import SafetyLimitError
 from hardware.rig import FloatArray, Rig
 
@@ -41,12 +41,14 @@ class LoopSettings:
     """Everything a run is driven by. force_limit_n: a reading above it aborts the run.
 
     law: the inner loop's law (`offset-free` or `paper`, controller.tracking); assumed_delay_s:
-    the sensing-to-actuation delay the controller compensates (None: what the rig declares).
+    the sensing-to-actuation delay the controller compensates (None: what the rig declares);
+    model: one BellowParams per bellow (a rig profile) as the controller's model, on `bellow`'s
+    limits and travel (None: `bellow` for every one).
     """
 
     rate_hz: float = DEFAULT_RATE_HZ
     duration_s: float = 60.0
-    trajectory: Trajectory = field(default_factory=custom)
+    trajectory: Wave = field(default_factory=custom)
     admittance_enabled: bool = True
     gains: AdmittanceGains = field(default_factory=AdmittanceGains)
     gain_ramp_s: float = 1.0
@@ -56,6 +58,7 @@ class LoopSettings:
     force_limit_n: float = 5.0
     law: str = "offset-free"
     assumed_delay_s: float | None = None
+    model: tuple[BellowParams, ...] | None = None
 
     def __post_init__(self) -> None:
         if not self.rate_hz > 0:
@@ -107,6 +110,7 @@ class LoopSettings:
             "force_limit_n": self.force_limit_n,
             "law": self.law,
             "assumed_delay_s": self.assumed_delay_s,
+            "model": None if self.model is None else [asdict(m) for m in self.model],
         }
 
     def controller_config(self, measured_pressure: bool, delay_s: float = 0.0) -> ControllerConfig:
@@ -115,6 +119,7 @@ class LoopSettings:
             rate_hz=self.rate_hz,
             bellow=self.bellow,
             weights=self.weights,
+            model=self.model,
             law=self.law,
             delay_s=delay_s if self.assumed_delay_s is None else self.assumed_delay_s,
             velocity_filter_s=self.velocity_filter_s,
@@ -186,7 +191,7 @@ class ClosedLoop:
         return self.steps_done >= self.settings.n_steps
 
     @property
-    def trajectory(self) -> Trajectory:
+    def trajectory(self) -> Wave:
         return self.desired.trajectory
 
     @property
@@ -207,7 +212,7 @@ class ClosedLoop:
         if enabled != self.admittance.enabled:
             self.admittance.set_enabled(enabled)
 
-    def set_trajectory(self, trajectory: Trajectory) -> None:
+    def set_trajectory(self, trajectory: Wave) -> None:
         """Switch the reference live without a jump (controller.desired); the cycle horizon
         follows the new period, lags and origin."""
         self.desired.switch(trajectory, self.t_s)

@@ -125,7 +125,10 @@ class SimulatedRig:
         seed: int = 0,
         bellow: BellowParams | None = None,
         options: SimulationOptions | None = None,
+        models: tuple[BellowParams, ...] | None = None,
     ) -> None:
+        """models: one BellowParams per bellow (a rig profile) as the plant's true parameters,
+        in place of the perturbed design; the options' scales still apply."""
         self.options = options or SimulationOptions()
         self.object = make_object(obj) if isinstance(obj, str) else obj
         self.design = bellow or BellowParams()
@@ -133,15 +136,27 @@ class SimulatedRig:
         spread = self.options.perturbation
         d = self.design
         o = self.options
-        self.mass_kg = _perturbed(d.mass_kg, self._rng, spread)
-        self.stiffness_n_per_m = _perturbed(d.stiffness_n_per_m, self._rng, spread)
-        self.stiffness_n_per_m *= o.stiffness_scale
-        self.hardening_n_per_m3 = _perturbed(d.hardening_n_per_m3, self._rng, spread)
-        self.hardening_n_per_m3 *= o.stiffness_scale
-        self.damping_n_s_per_m = _perturbed(d.damping_n_s_per_m, self._rng, spread)
-        self.damping_n_s_per_m *= o.damping_scale
-        self.area_m2 = _perturbed(d.area_m2, self._rng, spread) * o.area_scale
-        self.pressure_lag_s = _perturbed(d.pressure_lag_s, self._rng, spread) * o.lag_scale
+
+        def per_bellow(name: str) -> FloatArray:
+            nominal = getattr(d, name)
+            drawn = _perturbed(nominal, self._rng, spread)  # drawn always: seeds stay aligned
+            if models is None:
+                return drawn
+            return np.array([getattr(m, name) for m in models], dtype=float)
+
+        self.mass_kg = per_bellow("mass_kg")
+        self.stiffness_n_per_m = per_bellow("stiffness_n_per_m") * o.stiffness_scale
+        self.hardening_n_per_m3 = per_bellow("hardening_n_per_m3") * o.stiffness_scale
+        self.damping_n_s_per_m = per_bellow("damping_n_s_per_m") * o.damping_scale
+        self.area_m2 = per_bellow("area_m2") * o.area_scale
+        self.pressure_lag_s = per_bellow("pressure_lag_s") * o.lag_scale
+        ones = np.ones(N_BELLOWS)
+        self.regulator_gain = (
+            ones if models is None else np.array([m.regulator_gain for m in models])
+        )
+        self.regulator_offset_pa = (
+            0 * ones if models is None else np.array([m.regulator_offset_pa for m in models])
+        )
         self._valves = SolenoidBank(
             self.options.valve, N_BELLOWS, d.pressure_min_pa, d.pressure_max_pa
         )
@@ -169,10 +184,10 @@ class SimulatedRig:
         return self.options.delay_steps * dt_s + self.options.command_latency_s
 
     def command(self, pressure_pa: FloatArray) -> None:
+        """Set-points, clamped to the pressure limits; each regulator aims at g u + b."""
         d = self.design
-        self._u_pa = np.clip(
-            np.asarray(pressure_pa, dtype=float), d.pressure_min_pa, d.pressure_max_pa
-        )
+        u = np.clip(np.asarray(pressure_pa, dtype=float), d.pressure_min_pa, d.pressure_max_pa)
+        self._u_pa = self.regulator_gain * u + self.regulator_offset_pa
 
     def vent(self) -> None:
         """Open every chamber to atmosphere: command and chamber pressure drop to zero now."""

@@ -63,7 +63,7 @@ def test_one_step_prediction_against_the_nonlinear_model(rate_hz: float) -> None
 
 @pytest.mark.parametrize("h", [1 / 18, 1 / 100, 0.013])
 def test_table_interpolates_within_its_stated_accuracy(h: float) -> None:
-    table = ZohTable(B, h)
+    table = ZohTable((B,), h)
     x = np.random.default_rng(0).uniform(B.travel_min_m, B.travel_max_m, 300)
     got = table.at(x)
     want = tangent_zoh(PLANT, x, h)

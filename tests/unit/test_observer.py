@@ -72,7 +72,7 @@ def test_predictor_reaches_the_true_present_state(delay_periods: float) -> None:
     k = np.arange(n_steps)
     read = _truth(commands, dt, 1.0, 0.0, k * dt - delay_periods * dt)
     present = _truth(commands, dt, 1.0, 0.0, k * dt)
-    obs = DelayedObserver(B, dt, 1, measured_pressure=True, delay_s=delay_periods * dt)
+    obs = DelayedObserver((B,), dt, 1, measured_pressure=True, delay_s=delay_periods * dt)
     errors = []
     for j in k:
         obs.update(read[j, :1], read[j, 2:], np.zeros(1))
@@ -89,7 +89,7 @@ def test_a_wrong_area_is_learned_as_the_force_it_misses(pressure: bool) -> None:
     commands = np.full(200, 4e4)
     k = np.arange(201)
     X = _truth(commands, dt, 1.2, 0.05, k * dt)
-    obs = DelayedObserver(B, dt, 1, measured_pressure=pressure)
+    obs = DelayedObserver((B,), dt, 1, measured_pressure=pressure)
     for j in range(200):
         obs.update(X[j, :1], X[j, 2:] if pressure else None, np.array([0.05]))
         obs.sent(commands[j : j + 1])

@@ -15,7 +15,7 @@ from controller.sdc import state_matrix
 def test_table_equals_the_direct_solve(law: str) -> None:
     config = ControllerConfig(law=law)
     problem = design_problem(config)
-    table = RiccatiTable(config.bellow, problem, config.weights.receding_horizon_s)
+    table = RiccatiTable((config.bellow,), problem, config.weights.receding_horizon_s)
     b = config.bellow  # the grid covers the travel and GRID_MARGIN_M beyond both ends
     x = np.random.default_rng(3).uniform(b.travel_min_m - 4e-3, b.travel_max_m + 4e-3, 200)
     basis = StableBasis(state_matrix(config.bellow, x), problem.E, problem.V)

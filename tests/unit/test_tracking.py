@@ -124,3 +124,39 @@ def test_paper_law_never_commands_zero_at_the_end_of_a_cycle() -> None:
     p_hold = cfg.bellow.stiffness_at(x) * x / cfg.bellow.area_m2
     u = [ctrl.step(k, x, np.zeros(5), ref, ref, p_hold) for k in range(steps)]
     assert np.min(u) > 0.5 * p_hold[0]
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_a_model_per_bellow_equals_one_controller_per_bellow(law: str) -> None:
+    """A rig profile's five models in one batched controller act exactly as five controllers,
+    one per bellow, each designed for its own bellow (regulator gain and offset included)."""
+    from dataclasses import replace
+
+    base = BellowParams(travel_max_m=31.2e-3)
+    models = tuple(
+        replace(
+            base,
+            stiffness_n_per_m=60.0 * s,
+            area_m2=3.318e-5 / s,
+            pressure_lag_s=0.2 * s,
+            regulator_gain=s,
+            regulator_offset_pa=500.0 * (s - 1),
+        )
+        # The paper law is unstable at 18 Hz for the faster, softer ones: a milder spread.
+        for s in ((0.8, 0.9, 1.0, 1.1, 1.25) if law == "offset-free" else (0.96, 1.0, 1.04) * 2)[:5]
+    )
+    batched = make_controller(ControllerConfig(bellow=base, model=models, law=law))
+    single = [
+        make_controller(ControllerConfig(bellow=m, n_bellows=1, law=law, start_s=(0.0,)))
+        for m in models
+    ]
+    rng = np.random.default_rng(9)
+    for k in range(15):
+        disp, force, now, nxt, press = _random_inputs(rng)
+        u = batched.step(k, disp, force, now, nxt, press)
+        for i, ctrl in enumerate(single):
+            one = lambda a, i=i: a[i : i + 1]  # noqa: E731
+            ref_now = ReferencePoint(one(now.disp_m), one(now.vel_m_s), one(now.acc_m_s2))
+            ref_next = ReferencePoint(one(nxt.disp_m), one(nxt.vel_m_s), one(nxt.acc_m_s2))
+            u_i = ctrl.step(k, one(disp), one(force), ref_now, ref_next, one(press))
+            np.testing.assert_allclose(u[i], u_i[0], rtol=1e-9, atol=1e-6)
