@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller.reference import ReferencePoint
-from controller.trajectory import Trajectory
+from controller.trajectory import Wave
 
 FloatArray = NDArray[np.float64]
 
@@ -52,7 +52,7 @@ class _Blend:
 class DesiredMotion:
     """x_d, ẋ_d, ẍ_d of every bellow at run time t, through live trajectory switches."""
 
-    def __init__(self, trajectory: Trajectory) -> None:
+    def __init__(self, trajectory: Wave) -> None:
         self.trajectory = trajectory
         #: Run time at which the current trajectory's clock reads zero.
         self.origin_s = 0.0
@@ -65,12 +65,12 @@ class DesiredMotion:
             point = point.shifted(self._blend.offsets(t_s))
         return point
 
-    def switch(self, trajectory: Trajectory, t_s: float) -> None:
+    def switch(self, trajectory: Wave, t_s: float) -> None:
         """Continue with `trajectory` from run time t_s without a jump (module docstring)."""
         now = self.at(t_s)
         self.trajectory = trajectory
-        self.origin_s = t_s - phase_time_s(
-            trajectory, float(now.disp_m[0]), rising=float(now.vel_m_s[0]) >= 0.0
+        self.origin_s = t_s - trajectory.clock_at(
+            float(now.disp_m[0]), rising=float(now.vel_m_s[0]) >= 0.0
         )
         x_new, _, _ = trajectory.motion(t_s - self.origin_s)
         jump = now.disp_m - x_new
@@ -80,13 +80,3 @@ class DesiredMotion:
             return
         duration = max(MIN_BLEND_S, math.pi * largest / trajectory.max_speed_m_s)
         self._blend = _Blend(jump, t_s, duration)
-
-
-def phase_time_s(trajectory: Trajectory, disp_m: float, *, rising: bool) -> float:
-    """Time on `trajectory`'s clock at which bellow 0's reference is at disp_m (m)."""
-    amplitude = float(trajectory.amplitudes_m[0])
-    fraction = min(max(disp_m / amplitude, 0.0), 1.0) if amplitude > 0 else 0.0
-    theta = math.acos(1.0 - 2.0 * fraction)  # in [0, π]: the rising half
-    if not rising:
-        theta = 2.0 * math.pi - theta
-    return (theta + trajectory.phase_rad[0]) / (2.0 * math.pi * trajectory.frequency_hz)

@@ -15,7 +15,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any, Final
+from typing import Any, Final, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -151,9 +151,20 @@ class Trajectory:
         """Largest |ẋ_d| of any bellow, ½ A_i · 2π f (m/s)."""
         return float(self._half_amplitude_m.max()) * 2 * math.pi * self.frequency_hz
 
+    def clock_at(self, disp_m: float, *, rising: bool) -> float:
+        """Time on this wave's clock at which bellow 0 is at disp_m (m), on the rising half or
+        the falling one; a position beyond the stroke maps to its peak."""
+        amplitude = float(self.amplitudes_m[0])
+        fraction = min(max(disp_m / amplitude, 0.0), 1.0) if amplitude > 0 else 0.0
+        theta = math.acos(1.0 - 2.0 * fraction)  # in [0, π]: the rising half
+        if not rising:
+            theta = 2.0 * math.pi - theta
+        return (theta + self.phase_rad[0]) / (2.0 * math.pi * self.frequency_hz)
+
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready values; `from_dict` inverts it."""
         return {
+            "kind": "raised_cosine",
             "amplitude_m": self.amplitude_m,
             "frequency_hz": self.frequency_hz,
             "amplitude_scale": list(self.amplitude_scale),
@@ -167,10 +178,39 @@ class Trajectory:
     def from_dict(cls, data: Mapping[str, Any]) -> Trajectory:
         """Build from `to_dict` output; missing keys take defaults, unknown keys are refused."""
         known = set(cls.__dataclass_fields__)
+        data = {k: v for k, v in data.items() if k != "kind"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"unknown trajectory field(s) {unknown}; valid: {sorted(known)}")
         return cls(**dict(data))
+
+
+class Wave(Protocol):
+    """What a run's desired motion needs of a wave: the raised cosine (`Trajectory`) or the
+    identification multisine (`controller.excitation.Multisine`)."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def period_s(self) -> float: ...
+
+    @property
+    def frequency_hz(self) -> float: ...
+
+    @property
+    def start_s(self) -> tuple[float, ...]: ...
+
+    @property
+    def max_speed_m_s(self) -> float: ...
+
+    def motion(self, t_s: float | ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]: ...
+
+    def reference(self, t_s: float | ArrayLike) -> tuple[FloatArray, FloatArray]: ...
+
+    def clock_at(self, disp_m: float, *, rising: bool) -> float: ...
+
+    def to_dict(self) -> dict[str, Any]: ...
 
 
 def _floats(name: str, values: Sequence[float]) -> tuple[float, ...]:

@@ -1,0 +1,120 @@
+"""Identification on hidden truth, ten seeds (figures printed, nothing asserted).
+
+Each seed is a simulated rig whose bellows are perturbed by up to ±30 % (unknown to the fit),
+with sensor noise and quantisation. One `identify` run (60 s at 100 Hz, multisine) is fitted;
+printed per seed: the worst error of the parameters the data identify (mechanics as ratios to
+A_b, the regulator as it is), how many were identified, the time the fit took, the tracking RMS
+of the paper's trajectory into the round gelatin with the default model and with the identified
+profile (same rig), and the overlay NRMSE of that run against its twin on a rig set to the
+profile (worst bellow). `.venv/bin/python bench/bench_identification.py` (about 2 min).
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from controller.excitation import identification_wave
+from controller.id_common import nrmse
+from controller.params import BellowParams
+from controller.rig_profile import identify
+from controller.trajectory import custom
+from hardware.closed_loop import LoopSettings, run_closed_loop
+from hardware.simulated.rig import SimulatedRig, SimulationOptions
+
+DESIGN = BellowParams(travel_max_m=31.2e-3)
+HIDDEN = SimulationOptions(perturbation=0.3)
+RATE_HZ = 100.0
+RATIO_OF = {"pressure_lag_s": False, "regulator_gain": False}
+
+
+def one_seed(seed: int) -> dict[str, float]:
+    rig = SimulatedRig("none", seed=seed, options=HIDDEN)
+    wave = identification_wave(DESIGN, RATE_HZ, seed=seed)
+    rec = run_closed_loop(
+        rig,
+        LoopSettings(rate_hz=RATE_HZ, duration_s=60.0, trajectory=wave, admittance_enabled=False),
+    )
+    t0 = time.perf_counter()
+    ident = identify(
+        1 / RATE_HZ,
+        rec["pressure_cmd_pa"],
+        rec["disp_m"],
+        rec["force_n"],
+        rec["pressure_pa"],
+        DESIGN,
+    )
+    fit_s = time.perf_counter() - t0
+    worst, n_id, n_all = 0.0, 0, 0
+    for i, b in enumerate(ident.bellows):
+        for name, source in b.sources.items():
+            if name in ("regulator_offset_pa", "area_m2"):
+                continue
+            n_all += 1
+            if source != "data":
+                continue
+            n_id += 1
+            est = getattr(b.params, name)
+            truth = getattr(rig, name)[i]
+            if RATIO_OF.get(name, True):
+                est, truth = est / b.params.area_m2, truth / rig.area_m2[i]
+            worst = max(worst, abs(est / truth - 1))
+
+    def paper(rig: SimulatedRig, model=None):  # type: ignore[no-untyped-def]
+        s = LoopSettings(
+            duration_s=60.0, trajectory=custom(), admittance_enabled=False, model=model
+        )
+        return run_closed_loop(rig, s)
+
+    measured = paper(SimulatedRig("gelatin-round", seed=seed, options=HIDDEN))
+    tuned = paper(SimulatedRig("gelatin-round", seed=seed, options=HIDDEN), ident.models)
+    twin = paper(SimulatedRig("gelatin-round", seed=seed + 1000, models=ident.models))
+    keep = measured.t_s >= 10.0
+
+    def rms(r):  # type: ignore[no-untyped-def]
+        return float(np.sqrt(np.mean((r["disp_m"] - r["ref_m"])[keep] ** 2)) * 1e3)
+
+    x_n = max(nrmse(measured["disp_m"][keep, i], twin["disp_m"][keep, i]) for i in range(5))
+    f_n = max(nrmse(measured["force_n"][keep, i], twin["force_n"][keep, i]) for i in range(5))
+    return {
+        "seed": seed,
+        "worst_pct": 100 * worst,
+        "identified": n_id,
+        "of": n_all,
+        "fit_s": fit_s,
+        "rms_default_mm": rms(measured),
+        "rms_profile_mm": rms(tuned),
+        "nrmse_x_pct": 100 * x_n,
+        "nrmse_f_pct": 100 * f_n,
+    }
+
+
+def main() -> int:
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        rows = list(pool.map(one_seed, range(101, 111)))
+    print("== identification on hidden truth (±30 % bellows, noise, quantisation), 10 seeds")
+    print(
+        f"{'seed':>5}{'worst err %':>12}{'identified':>12}{'fit s':>7}{'RMS default':>13}"
+        f"{'RMS profile':>13}{'overlay x %':>13}{'overlay F %':>13}"
+    )
+    for r in rows:
+        print(
+            f"{r['seed']:>5}{r['worst_pct']:12.2f}{r['identified']:>7}/{r['of']:<4}"
+            f"{r['fit_s']:7.2f}{r['rms_default_mm']:11.3f}mm{r['rms_profile_mm']:11.3f}mm"
+            f"{r['nrmse_x_pct']:13.2f}{r['nrmse_f_pct']:13.2f}"
+        )
+    med = {k: statistics.median(r[k] for r in rows) for k in rows[0] if k != "seed"}
+    print(
+        f"median: worst error {med['worst_pct']:.2f} %, fit {med['fit_s']:.2f} s, tracking "
+        f"{med['rms_default_mm']:.3f} -> {med['rms_profile_mm']:.3f} mm, overlay NRMSE x "
+        f"{med['nrmse_x_pct']:.2f} %, F {med['nrmse_f_pct']:.2f} % (targets: 5 %, 5 %, 10 %)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
