@@ -1,0 +1,90 @@
+"""A study's points run in one batch compute what each computes alone (antrum simulate's path)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from controller.admittance import AdmittanceGains
+from controller.params import BellowParams
+from controller.trajectory import custom, peristaltic_phases, preset
+from hardware.batch_loop import batch_key, run_batch
+from hardware.closed_loop import LoopSettings, run_closed_loop
+from hardware.errors import SafetyLimitError
+from hardware.simulated.rig import SimulatedRig, SimulationOptions
+
+
+def _points() -> list[tuple[LoopSettings, str, int, dict]]:
+    base = LoopSettings(duration_s=25.0)
+    profile = tuple(
+        replace(base.bellow, stiffness_n_per_m=60.0 * s, pressure_lag_s=0.2 * s)
+        for s in (0.9, 0.95, 1.0, 1.05, 1.1)
+    )
+    return [
+        (replace(base, gains=AdmittanceGains(stiffness_n_per_m=400.0)), "gelatin-round", 1, {}),
+        (replace(base, admittance_enabled=False), "gelatin-irregular", 2, {}),
+        (
+            replace(base, trajectory=custom(frequency_hz=0.15, phase_rad=peristaltic_phases())),
+            "none",
+            3,
+            {},
+        ),
+        (
+            replace(base, trajectory=preset("postprandial"), model=profile),
+            "gelatin-round",
+            4,
+            {"models": profile},
+        ),
+        (
+            replace(base, gains=AdmittanceGains(mass_kg=5.0, damping_n_s_per_m=90.0)),
+            "balloon",
+            5,
+            {},
+        ),
+        (replace(base, force_limit_n=0.3), "gelatin-round", 6, {}),  # aborts on the gel
+    ]
+
+
+def _rig(name: str, seed: int, extra: dict) -> SimulatedRig:
+    return SimulatedRig(name, seed=seed, **extra)
+
+
+def test_a_batched_point_equals_its_single_run() -> None:
+    points = _points()
+    batch = run_batch([(s, _rig(o, seed, extra)) for s, o, seed, extra in points])
+    for (settings, obj, seed, extra), result in zip(points, batch, strict=True):
+        try:
+            single = run_closed_loop(_rig(obj, seed, extra), settings)
+            aborted = ""
+        except SafetyLimitError as exc:
+            aborted = str(exc)
+            single = None
+        assert result.aborted == aborted, obj
+        if single is None:
+            assert 0 < len(result.recording) < settings.n_steps
+            continue
+        assert len(result.recording) == len(single)
+        np.testing.assert_array_equal(result.recording.t_s, single.t_s)
+        for name, values in single.fields.items():
+            scale = max(float(np.abs(values).max()), 1e-12)
+            assert np.abs(result.recording[name] - values).max() <= 1e-9 * scale, (obj, name)
+
+
+def test_points_that_cannot_share_a_batch_are_refused() -> None:
+    a = (LoopSettings(duration_s=5.0), SimulatedRig("none", seed=1))
+    b = (LoopSettings(duration_s=5.0, rate_hz=50.0), SimulatedRig("none", seed=2))
+    assert batch_key(*a) != batch_key(*b)
+    with pytest.raises(ValueError, match="batch_key"):
+        run_batch([a, b])
+    effects = SimulationOptions(stiction_n=0.05, coulomb_n=0.03)
+    with pytest.raises(ValueError, match="actuator effects"):
+        run_batch([(LoopSettings(duration_s=5.0), SimulatedRig("none", options=effects))])
+
+
+def test_profile_models_must_keep_the_design_travel() -> None:
+    short = tuple(BellowParams() for _ in range(5))  # travel 20.8 mm, the loop's is 31.2 mm
+    settings = LoopSettings(duration_s=2.0, model=short)
+    with pytest.raises(ValueError, match="limits and travel"):
+        run_batch([(settings, SimulatedRig("none", seed=1))])
