@@ -21,7 +21,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,6 +52,7 @@ class Multisine:
     high_m: float = 0.9 * SYMMETRIC_STROKE_M
     seed: int = 0
     name: str = field(default="identify")
+    kind: Literal["multisine"] = "multisine"
 
     def __post_init__(self) -> None:
         if not (0 < self.base_hz < self.max_hz and math.isfinite(self.max_hz)):
@@ -60,6 +61,8 @@ class Multisine:
             )
         if not (0 <= self.low_m < self.high_m <= SYMMETRIC_STROKE_M * 1.5):
             raise ValueError(f"need 0 <= low_m < high_m, got {self.low_m}, {self.high_m}")
+        if self.kind != "multisine":
+            raise ValueError(f"kind must be 'multisine', got {self.kind!r}")
 
     @property
     def period_s(self) -> float:
@@ -136,7 +139,7 @@ class Multisine:
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "kind": "multisine",
+            "kind": self.kind,
             "base_hz": self.base_hz,
             "max_hz": self.max_hz,
             "low_m": self.low_m,
@@ -147,7 +150,7 @@ class Multisine:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Multisine:
-        values = {k: v for k, v in data.items() if k != "kind"}
+        values = dict(data)
         unknown = sorted(set(values) - set(cls.__dataclass_fields__))
         if unknown:
             raise ValueError(f"unknown multisine field(s) {unknown}")

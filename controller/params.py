@@ -59,8 +59,15 @@ class BellowParams:
         return self.stiffness_n_per_m + self.hardening_n_per_m3 * disp_m**2
 
 
+#: model.md §5's defaults: Q = diag(1e5 m⁻², 10 s²/m²), R = 1e-9 Pa⁻², F_T = 5 Q.
+DEFAULT_Q_POSITION_PER_M2 = 1e5
+DEFAULT_Q_VELOCITY_S2_PER_M2 = 10.0
+DEFAULT_R_PER_PA2 = 1e-9
+DEFAULT_TERMINAL_SCALE = 5.0
+
+
 def _default_q() -> NDArray[np.float64]:
-    return np.diag([1e5, 10.0])
+    return np.diag([DEFAULT_Q_POSITION_PER_M2, DEFAULT_Q_VELOCITY_S2_PER_M2])
 
 
 @dataclass(frozen=True)
@@ -76,7 +83,7 @@ class SdreWeights:
     """
 
     Q: NDArray[np.float64] = field(default_factory=_default_q)
-    R: NDArray[np.float64] = field(default_factory=lambda: np.array([[1e-9]]))
+    R: NDArray[np.float64] = field(default_factory=lambda: np.array([[DEFAULT_R_PER_PA2]]))
     F_T: NDArray[np.float64] | None = None
     horizon: str = "receding"
     receding_horizon_s: float = 1.0
@@ -85,7 +92,11 @@ class SdreWeights:
     def __post_init__(self) -> None:
         Q = check.matrix("Q", self.Q, (2, 2))
         R = check.matrix("R", self.R, (1, 1))
-        F_T = 5.0 * Q if self.F_T is None else check.matrix("F_T", self.F_T, (2, 2))
+        F_T = (
+            DEFAULT_TERMINAL_SCALE * Q
+            if self.F_T is None
+            else check.matrix("F_T", self.F_T, (2, 2))
+        )
         check.symmetric("Q", Q, definite=False)
         check.symmetric("R", R, definite=True)
         check.symmetric("F_T", F_T, definite=False)

@@ -15,7 +15,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any, Final, Protocol
+from typing import Any, Final, Literal, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -58,6 +58,7 @@ class Trajectory:
     asymmetric_bellow: int | None = None
     asymmetric_amplitude_m: float = MAX_STROKE_M
     name: str = "custom"
+    kind: Literal["raised_cosine"] = "raised_cosine"
 
     def __post_init__(self) -> None:
         # Lists (e.g. from JSON) are stored as tuples of floats so the instance stays hashable.
@@ -91,6 +92,8 @@ class Trajectory:
             )
         if not isinstance(self.name, str) or not self.name:
             raise ValueError(f"name must be a non-empty string, got {self.name!r}")
+        if self.kind != "raised_cosine":
+            raise ValueError(f"kind must be 'raised_cosine', got {self.kind!r}")
 
     @property
     def period_s(self) -> float:
@@ -164,7 +167,7 @@ class Trajectory:
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready values; `from_dict` inverts it."""
         return {
-            "kind": "raised_cosine",
+            "kind": self.kind,
             "amplitude_m": self.amplitude_m,
             "frequency_hz": self.frequency_hz,
             "amplitude_scale": list(self.amplitude_scale),
@@ -178,7 +181,6 @@ class Trajectory:
     def from_dict(cls, data: Mapping[str, Any]) -> Trajectory:
         """Build from `to_dict` output; missing keys take defaults, unknown keys are refused."""
         known = set(cls.__dataclass_fields__)
-        data = {k: v for k, v in data.items() if k != "kind"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise ValueError(f"unknown trajectory field(s) {unknown}; valid: {sorted(known)}")

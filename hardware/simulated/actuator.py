@@ -25,6 +25,7 @@ Switching is resolved to the integrator's substep (1 ms).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,6 +55,17 @@ class ValveOptions:
     min_pulse_s: float = 0.0
 
     def __post_init__(self) -> None:
+        for name in (
+            "band_pa",
+            "switch_period_s",
+            "flow_lag_s",
+            "supply_pa",
+            "vacuum_pa",
+            "min_pulse_s",
+        ):
+            value = getattr(self, name)
+            if value is not None and not math.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value!r}")
         if self.model not in VALVE_MODELS:
             raise ValueError(f"valve model must be one of {VALVE_MODELS}, got {self.model!r}")
         if self.band_pa < 0:

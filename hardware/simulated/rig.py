@@ -30,6 +30,21 @@ from hardware.simulated.actuator import SolenoidBank, ValveOptions
 from hardware.simulated.friction import Friction
 from hardware.simulated.objects import ContactObject, NoObject, make_object
 
+#: Largest value of each non-negative option (SI): beyond them the twin is not a bellow rig.
+_BOUNDS = {
+    "disp_noise_m": 1e-3,
+    "force_noise_n": 1.0,
+    "pressure_noise_pa": 1e4,
+    "disp_lsb_m": 1e-3,
+    "force_lsb_n": 0.1,
+    "pressure_lsb_pa": 1e4,
+    "coulomb_n": 5.0,
+    "stiction_n": 5.0,
+    "command_latency_s": 0.5,
+    "travel_max_m": 0.1,
+}
+MAX_DELAY_STEPS = 50
+
 
 @dataclass(frozen=True)
 class SimulationOptions:
@@ -65,18 +80,22 @@ class SimulationOptions:
     lag_scale: float = 1.0
 
     def __post_init__(self) -> None:
+        for name, upper in _BOUNDS.items():
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0 <= value <= upper):
+                raise ValueError(f"{name} must be a finite number in [0, {upper:g}], got {value!r}")
         for name in ("stiffness_scale", "damping_scale", "area_scale", "lag_scale"):
             value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+            if not (math.isfinite(value) and 0.1 <= value <= 10):
+                raise ValueError(f"{name} must be a finite number in [0.1, 10], got {value!r}")
+        if not self.travel_min_m < 0 < self.travel_max_m:
+            raise ValueError("need travel_min_m < 0 < travel_max_m")
+        if isinstance(self.delay_steps, bool) or not 0 <= self.delay_steps <= MAX_DELAY_STEPS:
+            raise ValueError(f"delay_steps must be in 0..{MAX_DELAY_STEPS}, got {self.delay_steps}")
         if not 0 < self.substep_s <= 1e-3:
             raise ValueError(f"substep_s must be in (0, 1e-3] (≥ 1 kHz), got {self.substep_s}")
         if not 0 <= self.perturbation < 0.5:
             raise ValueError(f"perturbation must be in [0, 0.5), got {self.perturbation}")
-        if self.delay_steps < 0:
-            raise ValueError(f"delay_steps must be >= 0, got {self.delay_steps}")
-        if self.command_latency_s < 0:
-            raise ValueError(f"command_latency_s must be >= 0, got {self.command_latency_s}")
         if not 0 <= self.coulomb_n <= self.stiction_n:
             raise ValueError(
                 f"need 0 <= coulomb_n <= stiction_n, got coulomb_n {self.coulomb_n}, "
