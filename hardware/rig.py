@@ -2,12 +2,16 @@
 
 A control cycle is: `read()` the sensors, compute, `command()` the pressures, then
 `advance(dt_s)` to let one control period of rig time pass. A simulated rig integrates its
-physics over `dt_s` without sleeping (pacing to wall-clock time is the runtime's job); a real
-rig waits until the period's deadline while it services the line.
+physics over `dt_s` without sleeping (pacing to wall-clock time is the runtime's job). A real
+rig (SerialRig) paces `advance` with its own deadline clock while it services the line, unless
+it was opened with `external_clock=True`: then `advance` only services the line and the caller
+paces with hardware.pacing.DeadlinePacer, calling the rig's `service(timeout_s)` while it waits
+(see `line_service`). Either way a run has one clock.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -70,3 +74,10 @@ class Rig(Protocol):
     def close(self) -> None:
         """Vent and release the rig. Safe to call more than once."""
         ...
+
+
+def line_service(rig: Rig) -> Callable[[float], None] | None:
+    """The rig's `service(timeout_s)` when it has a line to service while its caller waits
+    (a SerialRig with an external clock), else None (a simulated rig: nothing to service)."""
+    service = getattr(rig, "service", None)
+    return service if callable(service) and getattr(rig, "external_clock", False) else None

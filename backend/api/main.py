@@ -29,12 +29,12 @@ from backend.api.routes import (
     status,
     stream,
 )
-from backend.db.engine import make_engine
+from backend.db.engine import check_writable, make_engine, make_writer_engine
 from backend.db.migrate import REPO_ROOT, upgrade_head
 from backend.services.run_config import Limits
 from backend.services.run_manager import RunManager
 from backend.services.stream_hub import StreamHub
-from backend.settings import Settings
+from backend.settings import Settings, sqlite_path
 from backend.worker.messages import WorkerConfig
 
 log = logging.getLogger(__name__)
@@ -56,6 +56,11 @@ def _start_view(settings: Settings) -> tuple[Any, str | None]:
     return view, f"http://{settings.host}:{settings.viser_port}"
 
 
+def _journal_path(database_url: str) -> Path | None:
+    path = sqlite_path(database_url)
+    return None if path is None else path.with_name(path.name + ".journal")
+
+
 def _manager(settings: Settings, engine: Any, hub: StreamHub, view: Any) -> RunManager:
     worker_config = WorkerConfig(
         rig=settings.rig,
@@ -67,6 +72,8 @@ def _manager(settings: Settings, engine: Any, hub: StreamHub, view: Any) -> RunM
     )
     return RunManager(
         engine=engine,
+        writer_engine=make_writer_engine(settings.database_url),
+        journal_path=_journal_path(settings.database_url),
         worker_config=worker_config,
         hub=hub,
         stream_hz=settings.stream_hz,
@@ -78,6 +85,7 @@ def _manager(settings: Settings, engine: Any, hub: StreamHub, view: Any) -> RunM
 @asynccontextmanager
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: Settings = app.state.settings
+    check_writable(settings.database_url)  # before SQLite maps anything (see its docstring)
     await asyncio.to_thread(upgrade_head, settings.database_url)
     engine = make_engine(settings.database_url)
     hub = StreamHub()
@@ -104,6 +112,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         if view is not None:
             view.close()
         engine.dispose()
+        manager.writer.engine.dispose()
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

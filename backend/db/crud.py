@@ -84,6 +84,12 @@ def delete_run(session: Session, *, run_id: int) -> bool:
     return bool(result.rowcount)  # type: ignore[attr-defined]
 
 
+def live_run_ids(session: Session) -> list[int]:
+    """Runs still pending or running, oldest first."""
+    query = select(col(Run.id)).where(col(Run.status).in_(LIVE_STATUSES)).order_by(col(Run.id))
+    return [int(i) for i in session.scalars(query) if i is not None]
+
+
 def interrupt_live_runs(session: Session, *, reason: str) -> list[int]:
     """Mark every run left pending/running as interrupted (a server start-up after a crash)."""
     query = select(col(Run.id)).where(col(Run.status).in_(LIVE_STATUSES))
@@ -109,8 +115,11 @@ def add_event(
     message: str,
     t_s: float | None = None,
     data: dict[str, Any] | None = None,
+    wall_time: datetime | None = None,
 ) -> Event:
     event = Event(run_id=run_id, kind=kind, message=message, t_s=t_s, data=data)
+    if wall_time is not None:
+        event.wall_time = wall_time
     session.add(event)
     session.commit()
     session.refresh(event)

@@ -1,40 +1,99 @@
-"""The SQLAlchemy engine: SQLite in WAL mode with foreign keys and a busy timeout.
+"""The SQLAlchemy engines: SQLite in WAL mode with foreign keys and a busy timeout.
 
 WAL lets the request handlers read while the sample writer commits; `busy_timeout` makes a
 writer wait for another instead of failing with "database is locked"; foreign keys are off by
 default in SQLite and must be switched on per connection (they cascade a run's deletion).
+
+Two engines: the requests' (`make_engine`, no pool: every request opens its own connection,
+which costs ~0.1 ms on SQLite, so no number of slow readers can exhaust a pool) and the sample
+writer's (`make_writer_engine`: one connection nobody else uses, a short busy timeout so a
+locked database sends samples to the journal quickly rather than stalling the queue).
 """
 
 from __future__ import annotations
 
+import os
+from functools import partial
 from typing import Any
 
 from sqlalchemy import Engine, create_engine, event
+from sqlalchemy.pool import NullPool
 
-from backend.settings import ensure_database_folder
+from backend.settings import ensure_database_folder, sqlite_path
 
 BUSY_TIMEOUT_MS = 10_000
+WRITER_BUSY_TIMEOUT_MS = 1_000
 
 
-def _on_connect(dbapi_connection: Any, _record: Any) -> None:
+def _on_connect(busy_timeout_ms: int, dbapi_connection: Any, _record: Any) -> None:
     cursor = dbapi_connection.cursor()
     cursor.execute("PRAGMA journal_mode=WAL")
     cursor.execute("PRAGMA foreign_keys=ON")
-    cursor.execute(f"PRAGMA busy_timeout={BUSY_TIMEOUT_MS}")
+    cursor.execute(f"PRAGMA busy_timeout={busy_timeout_ms}")
     # NORMAL is durable across a process crash in WAL mode (only a power cut can lose the last
     # commits), and it keeps a commit per batch cheap.
     cursor.execute("PRAGMA synchronous=NORMAL")
     cursor.close()
 
 
-def make_engine(database_url: str) -> Engine:
-    """Engine for `database_url`; the SQLite file's folder is created if missing."""
+def make_engine(database_url: str, *, busy_timeout_ms: int = BUSY_TIMEOUT_MS) -> Engine:
+    """Engine for `database_url` (no pooling for SQLite); the file's folder is created."""
     ensure_database_folder(database_url)
     is_sqlite = database_url.startswith("sqlite")
-    connect_args = (
-        {"check_same_thread": False, "timeout": BUSY_TIMEOUT_MS / 1000} if is_sqlite else {}
-    )
-    engine = create_engine(database_url, connect_args=connect_args)
-    if is_sqlite:
-        event.listen(engine, "connect", _on_connect)
+    if not is_sqlite:
+        return create_engine(database_url)
+    connect_args = {"check_same_thread": False, "timeout": busy_timeout_ms / 1000}
+    engine = create_engine(database_url, connect_args=connect_args, poolclass=NullPool)
+    event.listen(engine, "connect", partial(_on_connect, busy_timeout_ms))
     return engine
+
+
+def make_writer_engine(database_url: str) -> Engine:
+    """The sample writer's own engine: one pooled connection, re-opened after `dispose()`."""
+    ensure_database_folder(database_url)
+    if not database_url.startswith("sqlite"):
+        return create_engine(database_url, pool_size=1, max_overflow=0)
+    connect_args = {"check_same_thread": False, "timeout": WRITER_BUSY_TIMEOUT_MS / 1000}
+    engine = create_engine(
+        database_url, connect_args=connect_args, pool_size=1, max_overflow=0, pool_timeout=5
+    )
+    event.listen(engine, "connect", partial(_on_connect, WRITER_BUSY_TIMEOUT_MS))
+    return engine
+
+
+class StorageNotWritableError(RuntimeError):
+    """The database's folder or files cannot be written: the service refuses to start."""
+
+
+def check_writable(database_url: str) -> None:
+    """Refuse to start on an SQLite database we could not write to, before SQLite maps its
+    `-shm` file: a read-only or truncated -shm can kill the process with SIGBUS, and a
+    read-only database loses every run. Opens each existing file for writing (file modes do
+    not stop root, so os.access would not tell) and creates and removes a file in the folder.
+    """
+    path = sqlite_path(database_url)
+    if path is None:
+        return
+    folder = path.parent
+    probe = folder / f".{path.name}.write-probe"
+    try:
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise StorageNotWritableError(
+            f"the database folder {folder} is not writable ({exc.strerror}); SQLite needs it "
+            "for its -wal and -shm files and the journal: fix its permissions or choose "
+            "another ANTRUM_DATABASE_URL"
+        ) from exc
+    for suffix in ("", "-wal", "-shm", ".journal"):
+        name = path.with_name(path.name + suffix)
+        if not name.exists():
+            continue
+        try:
+            fd = os.open(name, os.O_RDWR)
+            os.close(fd)
+        except OSError as exc:
+            raise StorageNotWritableError(
+                f"{name} is not writable ({exc.strerror}): the service would lose its runs "
+                "(and SQLite can crash on a read-only -shm file); fix its permissions or owner"
+            ) from exc

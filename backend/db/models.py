@@ -1,8 +1,9 @@
 """Tables and their public shapes, in the Base / table / Public family of the FastAPI template.
 
-`run` holds one experiment and its resolved configuration; `sample` one row per bellow per
-control step (SI units); `event` what happened during a run (gain and mode changes, safety trips,
-faults, operator actions); `calibration` a stored three-phase fit.
+`run` holds one experiment and its resolved configuration (and whether its data are complete);
+`sample` one row per bellow per control step (SI units); `event` what happened during a run
+(gain and mode changes, safety trips, faults, operator actions, gaps in its data);
+`calibration` a stored three-phase fit.
 """
 
 from __future__ import annotations
@@ -44,6 +45,8 @@ class Run(RunBase, table=True):
     ended_at: datetime | None = None
     n_samples: int = 0
     software_version: str = Field(default="", max_length=64)
+    #: Some samples could not be kept (see the run's `gap` events for which steps and why).
+    data_incomplete: bool = Field(default=False, sa_column_kwargs={"server_default": "0"})
 
 
 class RunPublic(RunBase):
@@ -57,6 +60,7 @@ class RunPublic(RunBase):
     ended_at: datetime | None
     n_samples: int
     software_version: str
+    data_incomplete: bool
 
 
 class RunsPublic(SQLModel):

@@ -11,11 +11,12 @@ from dataclasses import dataclass, replace
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
+import numpy as np
 from sqlmodel import Session
 
 from backend.api.schemas import AdmittanceIn, RunCreate, TrajectoryIn
 from backend.db import crud
-from controller.admittance import AdmittanceGains
+from controller.admittance import AdmittanceGains, zoh_matrices
 from controller.params import BellowParams
 from controller.tracking import FtSdreController
 from controller.trajectory import MAX_STROKE_M, MODE_ADMITTANCE_DEFAULT, Trajectory, preset
@@ -73,13 +74,42 @@ def resolve_trajectory(mode: str, overrides: TrajectoryIn | None) -> Trajectory:
         raise ValueError(f"trajectory: {exc}") from exc
 
 
+def check_gains(gains: AdmittanceGains, rate_hz: float) -> None:
+    """Raise ValueError unless the admittance filter is usable at rate_hz: ω_a below Nyquist
+    (AdmittanceGains.validate_for_rate), and its exact ZOH discretisation s_{k+1} = Φ s_k + Γ u_k
+    (controller.admittance.zoh_matrices) finite with spectral radius ρ(Φ) < 1, so a NaN or a
+    growing reference can never come out of it. (The FT-SDRE inner loop and its sampled-loop
+    check do not depend on these gains: it is checked once per run, in resolve_run.)"""
+    gains.validate_for_rate(rate_hz)
+    try:
+        with np.errstate(all="raise"):
+            phi, gamma = zoh_matrices(gains, 1.0 / rate_hz)
+            radius = float(np.max(np.abs(np.linalg.eigvals(phi))))
+    except (ArithmeticError, FloatingPointError, np.linalg.LinAlgError, ValueError) as exc:
+        raise ValueError(
+            f"the admittance filter cannot be discretised at {rate_hz:g} Hz with these gains "
+            f"({type(exc).__name__}): choose mass_kg, damping_n_s_per_m and stiffness_n_per_m "
+            "of ordinary magnitudes"
+        ) from None
+    if not (np.isfinite(phi).all() and np.isfinite(gamma).all() and np.isfinite(radius)):
+        raise ValueError(
+            f"the admittance filter's discretisation at {rate_hz:g} Hz is not finite with these "
+            "gains: choose mass_kg, damping_n_s_per_m and stiffness_n_per_m of ordinary magnitudes"
+        )
+    if radius >= 1.0:
+        raise ValueError(
+            f"the admittance filter is not stable at {rate_hz:g} Hz: spectral radius of its "
+            f"discretisation {radius:.6g} >= 1 (damping_n_s_per_m must be > 0)"
+        )
+
+
 def resolve_gains(admittance: AdmittanceIn | None, rate_hz: float) -> AdmittanceGains:
     values = {} if admittance is None else admittance.model_dump(exclude_none=True)
     values.pop("enabled", None)
-    gains = AdmittanceGains(**values)
     try:
-        gains.validate_for_rate(rate_hz)
-    except ValueError as exc:
+        gains = AdmittanceGains(**values)
+        check_gains(gains, rate_hz)
+    except (ValueError, ArithmeticError) as exc:
         raise ValueError(f"admittance: {exc}") from exc
     return gains
 

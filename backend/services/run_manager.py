@@ -1,38 +1,54 @@
 """The run manager: one live run at a time, its life cycle, and the worker's output.
 
-Handlers call `start_run`, `stop_run`, `set_gains`, `set_mode`, `estop`; the worker's messages
-arrive in the worker handle's reader thread and go to the single sample writer (samples, and in
-order after them every event and the final status with its metrics), to the stream hub and to
-the 3D view. The live slot is cleared only after the final status is committed, so a run that
-reads `completed` already has its metrics.
+Handlers call `start_run`, `stop_run`, `set_gains`, `set_mode`, `estop`. The manager's lock
+only guards the live slot: no send to the worker and no database write happens under it, and
+the e-stop does not take it at all (backend.services.estop). Commands time out
+(WorkerBusyError); gains go to the worker's one-slot mailbox (latest wins).
+
+The worker's messages arrive in the worker handle's reader thread and go to the single writer
+(samples, then in order every event, run update and the run's end with its metrics), to the
+stream hub and to the 3D view. The live slot is freed when the writer has handled the run's
+end (stored, or journaled while the database refuses writes), so a run that reads `completed`
+already has its metrics.
 """
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import threading
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
-import numpy as np
-from numpy.typing import NDArray
 from sqlalchemy import Engine
 from sqlmodel import Session
 
 from backend.db import crud
+from backend.db.journal import Journal
 from backend.db.models import Run, utc_now
 from backend.db.sample_writer import SampleWriter
-from backend.services import metrics as run_metrics
-from backend.services.live_output import View, decimate, push_view, reset_view, samples_message
+from backend.db.write_ops import EndOp, EventOp
+from backend.services import estop as estop_service
+from backend.services.live_output import View, reset_view
 from backend.services.run_config import ResolvedRun, software_version
+from backend.services.run_end import store_end
 from backend.services.stream_hub import StreamHub
-from backend.services.worker_handle import WorkerGoneError, WorkerHandle
-from backend.worker.messages import RunSpec, WorkerConfig
+from backend.services.worker_handle import WorkerBusyError, WorkerGoneError, WorkerHandle
+from backend.services.worker_output import WorkerOutput
+from backend.worker.messages import (
+    AbortRun,
+    Command,
+    RunSpec,
+    SetGains,
+    SetMode,
+    StartRun,
+    StopRun,
+    WorkerConfig,
+)
 
 log = logging.getLogger(__name__)
 
-ESTOP_WAIT_S = 1.0
+INTERRUPTED = "the server stopped while the run was live; samples committed before that are kept"
 
 
 class RunConflictError(RuntimeError):
@@ -55,6 +71,8 @@ class RunManager:
         self,
         *,
         engine: Engine,
+        writer_engine: Engine,
+        journal_path: Path | None,
         worker_config: WorkerConfig,
         hub: StreamHub,
         stream_hz: float,
@@ -64,27 +82,32 @@ class RunManager:
         self.engine = engine
         self.worker_config = worker_config
         self.hub = hub
-        self.stream_dt_s = 1.0 / stream_hz
         self.batch_steps = batch_steps
         self.view = view
-        self.writer = SampleWriter(engine)
+        journal = None if journal_path is None else Journal(journal_path)
+        self.writer = SampleWriter(
+            writer_engine, journal, end_run=store_end, on_lost=self._storage_lost
+        )
+        self.output = WorkerOutput(self, 1.0 / stream_hz)
         self.live: LiveRun | None = None
         self.loop_status: dict[str, Any] = {"state": "starting"}
         self.restarts = 0
-        self._lock = threading.RLock()
+        self._lock = threading.Lock()
+        self._starting = False
         self._closing = False
         self.worker: WorkerHandle | None = None
 
     # -- life cycle -----------------------------------------------------------------------
 
     def start(self) -> list[int]:
-        """Mark runs a previous server left live as interrupted, then spawn the worker."""
+        """Replay a journal left behind, end runs a previous server left live as interrupted
+        (with their metrics, from their stored samples), then spawn the worker."""
+        self.writer.replay_now()
         with Session(self.engine) as session:
-            ids = crud.interrupt_live_runs(
-                session,
-                reason="the server stopped while the run was live; samples committed "
-                "before that are kept",
-            )
+            ids = crud.live_run_ids(session)
+        for run_id in ids:
+            self.writer.put(EndOp(run_id, "interrupted", INTERRUPTED))
+        self.writer.flush()
         self._spawn()
         return ids
 
@@ -96,18 +119,16 @@ class RunManager:
         self.writer.close()
 
     def _spawn(self) -> None:
-        self.worker = WorkerHandle(self.worker_config, self._on_message, self._on_exit)
+        self.worker = WorkerHandle(self.worker_config, self.output.on_message, self._on_exit)
 
     # -- operations (request handlers) ----------------------------------------------------
 
     def start_run(self, *, meta: dict[str, Any], resolved: ResolvedRun) -> Run:
         """Create the run row and start it in the worker; RunConflictError if one is live."""
         with self._lock:
-            if self.live is not None:
-                raise RunConflictError(
-                    f"run {self.live.run_id} is live: stop it (POST /api/runs/"
-                    f"{self.live.run_id}/stop) before starting another"
-                )
+            self._check_free()
+            self._starting = True
+        try:
             row = Run(
                 **meta,
                 status="pending",
@@ -116,28 +137,46 @@ class RunManager:
             )
             with Session(self.engine) as session:
                 run = crud.create_run(session, run=row)
+                session.expunge(run)
             assert run.id is not None
-            self.live = LiveRun(run.id, resolved.settings.rate_hz, done=threading.Event())
-            spec = RunSpec(
-                run.id,
-                resolved.settings,
-                resolved.object_spec,
-                seed=resolved.seed,
-                realtime=resolved.realtime,
-                batch_steps=self.batch_steps,
+            live = LiveRun(run.id, resolved.settings.rate_hz, done=threading.Event())
+            with self._lock:
+                self.live = live
+        finally:
+            self._starting = False
+        spec = RunSpec(
+            run.id,
+            resolved.settings,
+            resolved.object_spec,
+            seed=resolved.seed,
+            realtime=resolved.realtime,
+            batch_steps=self.batch_steps,
+        )
+        if self.view is not None:
+            reset_view(self.view, meta["object"], resolved.object_spec)
+        handle = self.worker
+        try:
+            if handle is None:
+                raise WorkerGoneError("the worker has not started")
+            handle.send(StartRun(spec, estop_seq=handle.estop.last_seq))
+        except (WorkerGoneError, WorkerBusyError) as exc:
+            self._abandon(live, f"could not start: {exc}")
+            raise
+        return run
+
+    def _check_free(self) -> None:
+        if self.live is not None:
+            raise RunConflictError(
+                f"run {self.live.run_id} is live: stop it (POST /api/runs/"
+                f"{self.live.run_id}/stop) before starting another"
             )
-            if self.view is not None:
-                reset_view(self.view, meta["object"], resolved.object_spec)
-            try:
-                self._send({"cmd": "start", "spec": spec})
-            except WorkerGoneError as exc:
-                self.live = None
-                with Session(self.engine) as session:
-                    crud.update_run(
-                        session, run_id=run.id, status="failed", reason=str(exc), ended_at=utc_now()
-                    )
-                raise
-            return run
+        if self._starting:
+            raise RunConflictError("another run is being started")
+
+    def _abandon(self, live: LiveRun, reason: str) -> None:
+        live.ended = True
+        self.writer.put(EndOp(live.run_id, "failed", reason, 0))
+        self.writer.call(lambda: self._free(live.run_id))
 
     def live_run(self, run_id: int) -> LiveRun:
         live = self.live
@@ -146,54 +185,44 @@ class RunManager:
         return live
 
     def stop_run(self, run_id: int) -> None:
-        with self._lock:
-            self.live_run(run_id)
-            self._send({"cmd": "stop"})
+        self.live_run(run_id)
+        self._send(StopRun(run_id))
 
-    def set_gains(
-        self, run_id: int, *, gains: dict[str, float], ramp_s: float | None, enabled: bool | None
-    ) -> LiveRun:
-        with self._lock:
-            live = self.live_run(run_id)
-            self._send({"cmd": "set_gains", "gains": gains, "ramp_s": ramp_s, "enabled": enabled})
-            return live
+    def set_gains(self, command: SetGains) -> LiveRun:
+        live = self.live_run(command.run_id)
+        handle = self.worker
+        if handle is None or not handle.alive():
+            raise WorkerGoneError("the worker process is not running")
+        handle.gains.post(command)
+        return live
 
     def set_mode(
         self, run_id: int, *, mode: str, trajectory: dict[str, Any], admittance_enabled: bool
     ) -> None:
-        with self._lock:
-            self.live_run(run_id)
-            self._send(
-                {
-                    "cmd": "set_mode",
-                    "mode": mode,
-                    "trajectory": trajectory,
-                    "admittance_enabled": admittance_enabled,
-                }
-            )
+        self.live_run(run_id)
+        self._send(SetMode(run_id, mode, trajectory, admittance_enabled))
 
-    def estop(self) -> int | None:
-        """Vent now. The live run (if any) is marked aborted at once, whatever the worker does;
-        a worker that does not end the run within ESTOP_WAIT_S is killed."""
-        with self._lock:
-            live = self.live
-            reason = "emergency stop: the rig was vented by the operator"
-            if live is not None:
-                live.override = ("aborted", reason)
-                with Session(self.engine) as session:
-                    crud.update_run(session, run_id=live.run_id, status="aborted", reason=reason)
-            with contextlib.suppress(WorkerGoneError):
-                self._send({"cmd": "estop"})
-        if live is not None and live.done is not None and not live.done.wait(ESTOP_WAIT_S):
-            log.error("worker did not end run %s after an e-stop: killing it", live.run_id)
-            if self.worker is not None:
-                self.worker.process.kill()
-        return None if live is None else live.run_id
+    async def estop(self) -> estop_service.EstopResult:
+        """Vent now (backend.services.estop); the live run is marked aborted with what
+        happened, and the `estop` event is stored by the writer once the database takes it."""
+        live = self.live
+        if live is not None:
+            live.override = ("aborted", "emergency stop")
+        run_id = None if live is None else live.run_id
+        result = await estop_service.signal_worker(self.worker, self.worker_config.rig, run_id)
+        if live is not None:
+            live.override = ("aborted", f"emergency stop: {result.message}")
+        self.writer.put(
+            EventOp(run_id, "estop", f"emergency stop: {result.message}", None, result.public())
+        )
+        self.output.publish_event(run_id, "estop", result.message, result.public())
+        return result
 
-    def _send(self, command: dict[str, Any]) -> None:
-        if self.worker is None:
+    def _send(self, command: Command) -> None:
+        handle = self.worker
+        if handle is None:
             raise WorkerGoneError("the worker has not started")
-        self.worker.send(command)
+        handle.send(command)
 
     def status(self) -> dict[str, Any]:
         worker = self.worker
@@ -203,78 +232,29 @@ class RunManager:
             "worker_restarts": self.restarts,
             "live_run_id": None if self.live is None else self.live.run_id,
             "loop": dict(self.loop_status),
-            "writer": {"rows_written": self.writer.rows_written, "errors": self.writer.errors},
+            "writer": self.writer.stats(),
         }
 
-    # -- worker output (reader thread) ----------------------------------------------------
+    # -- ends -----------------------------------------------------------------------------
 
-    def _on_message(self, message: tuple[Any, ...]) -> None:
-        kind = message[0]
-        if kind == "samples":
-            self._on_samples(*message[1:])
-        elif kind == "event":
-            self._on_event(*message[1:])
-        elif kind == "started":
-            self._on_started(message[1], message[2])
-        elif kind == "ended":
-            self._on_ended(message[1], message[2], message[3])
-        elif kind == "status":
-            self.loop_status = message[1]
-            self.hub.publish({"type": "status", **message[1]})
-
-    def _on_samples(self, run_id: int, start: int, batch: NDArray[np.float64], sent: float) -> None:
-        self.writer.put(run_id, start, batch)
-        live = self.live
-        if live is not None and live.run_id == run_id:
-            live.steps_received = start + batch.shape[0]
-            keep, live.next_stream_t_s = decimate(
-                batch[:, 0], live.next_stream_t_s, self.stream_dt_s
-            )
-            if keep and self.hub.n_clients:
-                self.hub.publish(samples_message(run_id, start, batch, keep, sent))
-        if self.view is not None:
-            push_view(self.view, batch)
-
-    def _on_event(
-        self,
-        run_id: int | None,
-        t_s: float | None,
-        kind: str,
-        message: str,
-        data: dict[str, Any] | None,
-    ) -> None:
-        def store() -> None:
-            with Session(self.engine) as session:
-                crud.add_event(
-                    session, run_id=run_id, kind=kind, message=message, t_s=t_s, data=data
-                )
-
-        self.writer.call(store)
-        self.hub.publish(
-            {
-                "type": "event",
-                "run_id": run_id,
-                "t_s": t_s,
-                "kind": kind,
-                "message": message,
-                "data": data,
-            }
-        )
-
-    def _on_started(self, run_id: int, rig: dict[str, Any]) -> None:
-        def store() -> None:
-            with Session(self.engine) as session:
-                crud.update_run(session, run_id=run_id, status="running", started_at=utc_now())
-
-        self.writer.call(store)
-
-    def _on_ended(self, run_id: int, status: str, reason: str) -> None:
+    def end_live(self, run_id: int, status: str, reason: str, steps: int | None) -> None:
+        """The run ended (worker's Ended, or its death): store the end, then free the slot."""
         live = self.live
         if live is not None and live.run_id == run_id:
             live.ended = True
             if live.override is not None:
                 status, reason = live.override
-        self.writer.call(lambda: self._finalize(run_id, status, reason))
+        self.writer.put(EndOp(run_id, status, reason, steps, utc_now()))
+        self.writer.call(lambda: self._free(run_id))
+        self.output.publish_run(run_id, status, reason, steps)
+
+    def _free(self, run_id: int) -> None:
+        with self._lock:
+            live = self.live
+            if live is not None and live.run_id == run_id:
+                self.live = None
+                if live.done is not None:
+                    live.done.set()
 
     def _on_exit(self, exitcode: int | None, expected: bool) -> None:
         if expected or self._closing:
@@ -283,49 +263,23 @@ class RunManager:
         log.error(reason)
         live = self.live
         if live is not None and not live.ended:
-            live.ended = True
-            status, why = live.override or ("failed", reason)
-            self._on_event(live.run_id, None, "fault", reason, {"exitcode": exitcode})
-            self.writer.call(lambda: self._finalize(live.run_id, status, why))
+            self.output.on_event(live.run_id, None, "fault", reason, {"exitcode": exitcode})
+            self.end_live(live.run_id, "failed", reason, None)
         self.restarts += 1
         self._spawn()
 
-    def _finalize(self, run_id: int, status: str, reason: str) -> None:
-        """In the writer thread, after every sample of the run: status, metrics, sample count.
-        The live slot is freed even if this fails, so one bad run cannot block the next."""
-        try:
-            n_steps = self._store_end(run_id, status, reason)
-        finally:
-            with self._lock:
-                live = self.live
-                if live is not None and live.run_id == run_id:
-                    self.live = None
-                    if live.done is not None:
-                        live.done.set()
-        self.hub.publish(
-            {
-                "type": "run",
-                "run_id": run_id,
-                "status": status,
-                "reason": reason,
-                "n_samples": n_steps,
-            }
-        )
+    def _storage_lost(self, run_id: int, reason: str) -> None:
+        """In the writer thread: samples of run_id can be kept nowhere. Vent and abort it."""
+        live = self.live
+        if live is None or live.run_id != run_id:
+            return
+        live.override = ("aborted", f"aborted: {reason}")
+        threading.Thread(target=self._abort, args=(run_id, reason), daemon=True).start()
 
-    def _store_end(self, run_id: int, status: str, reason: str) -> int:
-        with Session(self.engine) as session:
-            run = crud.get_run(session, run_id=run_id)
-            config = None if run is None else run.config
-            conn = session.connection()
-            n_steps = crud.count_samples(conn, run_id=run_id) // 5
-            metrics = run_metrics.final_metrics(conn, run_id=run_id, config=config)
-            crud.update_run(
-                session,
-                run_id=run_id,
-                status=status,
-                reason=reason,
-                ended_at=utc_now(),
-                n_samples=n_steps,
-                metrics=metrics,
-            )
-        return n_steps
+    def _abort(self, run_id: int, reason: str) -> None:
+        handle = self.worker
+        try:
+            self._send(AbortRun(run_id, f"aborted: {reason}", "fault"))
+        except (WorkerGoneError, WorkerBusyError):
+            if handle is not None:  # the pipe is not taking it: vent through the e-stop path
+                handle.estop.trigger()

@@ -1,16 +1,13 @@
-"""What crosses the pipes between the server and the worker (all plain picklable values).
+"""What crosses the pipes between the server and the worker: frozen dataclasses, both ways,
+dispatched with `match` on each side.
 
-Commands in (dicts with a "cmd" key): start {spec: RunSpec}, stop, estop, set_gains {gains,
-ramp_s, enabled}, set_mode {mode, trajectory, admittance_enabled}, shutdown.
+Commands in, on the command pipe: StartRun, StopRun, AbortRun, SetMode, Shutdown. Gains do not
+use the pipe: they go through a one-slot mailbox (GainsMailbox, latest wins), and the emergency
+stop has a channel of its own (EstopChannel); see backend.worker.channels.
 
-Messages out (tuples, kind first):
-    ("samples", run_id, start_step, batch (k, 36) float64, sent_wall_s)
-    ("event", run_id | None, t_s | None, kind, message, data | None)
-    ("started", run_id, rig_info dict)
-    ("ended", run_id, status, reason, steps)
-    ("status", dict)
-A batch row is t_s, then each SAMPLE_FIELDS name for bellows 0..4 (field-major): one array per
-batch, so a pickle carries k steps instead of k pickles of 35 floats.
+Messages out, on the output pipe: Samples, Event, Started, Ended, Status. A Samples batch row
+is t_s, then each SAMPLE_FIELDS name for bellows 0..4 (field-major): one array per batch, so a
+pickle carries k steps instead of k pickles of 35 floats.
 """
 
 from __future__ import annotations
@@ -57,6 +54,115 @@ class WorkerConfig:
     status_period_s: float = 0.5
     nice: int = -10  # scheduling priority asked for (applied only where permitted)
     rt_priority: int = 10  # SCHED_FIFO priority of real-time runs; 0 keeps normal scheduling
+
+
+# -- commands (server -> worker) ---------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StartRun:
+    """Start a run, unless an e-stop newer than estop_seq (the last one the server had sent
+    when it decided to start) arrived meanwhile: then the run is refused, `aborted`."""
+
+    spec: RunSpec
+    estop_seq: int = 0
+
+
+@dataclass(frozen=True)
+class StopRun:
+    """End the live run `stopped` (the operator asked)."""
+
+    run_id: int
+    reason: str = "stopped by the operator"
+
+
+@dataclass(frozen=True)
+class AbortRun:
+    """Vent and end the live run `aborted` with this reason (e.g. its data cannot be kept)."""
+
+    run_id: int
+    reason: str
+    event_kind: str = "fault"
+
+
+@dataclass(frozen=True)
+class SetGains:
+    """New admittance gains (SI) ramped over ramp_s (None: the run's default); enabled None
+    keeps the admittance on or off as it is. Carried by the GainsMailbox, not the pipe."""
+
+    run_id: int
+    mass_kg: float
+    damping_n_s_per_m: float
+    stiffness_n_per_m: float
+    force_setpoint_n: float
+    ramp_s: float | None = None
+    enabled: bool | None = None
+
+    def gains(self) -> dict[str, float]:
+        return {
+            "mass_kg": self.mass_kg,
+            "damping_n_s_per_m": self.damping_n_s_per_m,
+            "stiffness_n_per_m": self.stiffness_n_per_m,
+            "force_setpoint_n": self.force_setpoint_n,
+        }
+
+
+@dataclass(frozen=True)
+class SetMode:
+    run_id: int
+    mode: str
+    trajectory: dict[str, Any]
+    admittance_enabled: bool
+
+
+@dataclass(frozen=True)
+class Shutdown:
+    """Vent, end a live run `interrupted`, and exit."""
+
+
+Command = StartRun | StopRun | AbortRun | SetMode | Shutdown
+
+
+# -- messages (worker -> server) ---------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Samples:
+    run_id: int
+    start_step: int
+    batch: NDArray[np.float64]  # (k, BATCH_COLUMNS)
+    sent_wall_s: float
+
+
+@dataclass(frozen=True)
+class Event:
+    run_id: int | None
+    t_s: float | None
+    kind: str
+    message: str
+    data: dict[str, Any] | None = None
+
+
+@dataclass(frozen=True)
+class Started:
+    run_id: int
+    rig: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Ended:
+    run_id: int
+    status: str
+    reason: str
+    steps: int
+
+
+@dataclass(frozen=True)
+class Status:
+    status: dict[str, Any]
+
+
+Message = Samples | Event | Started | Ended | Status
 
 
 def pack_row(out: NDArray[np.float64], sample: Sample) -> None:

@@ -1,54 +1,74 @@
 """The worker process: receives commands, runs one closed loop at a time, sends batches out.
 
-Request handlers never touch the rig: this process owns it. Between runs it blocks on the command
-pipe (an emergency stop vents at once); during a run it checks the pipe before every step and,
-in real-time mode, while it waits for the next deadline, so a stop or an emergency stop acts
-within one period at most (immediately while waiting).
+Request handlers never touch the rig: this process owns it. The emergency stop has a channel
+of its own (backend.worker.channels): the worker waits on it together with the command pipe
+while idle and inside every pacer wait, and reads its word before every step, so it vents at
+once while waiting and within one step otherwise, then acknowledges. Gains come through a
+one-slot mailbox read before every step. One clock paces a real-time run: this worker's
+DeadlinePacer, whose poll also services the serial line (the SerialRig runs with an external
+clock and does not wait in `advance`). A sample with a non-finite value is never sent: the rig
+is vented and the run fails, saying which field.
 """
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import time
 from dataclasses import asdict
-from multiprocessing.connection import Connection
+from multiprocessing.connection import Connection, wait
 from typing import Any
 
 import numpy as np
 
-from backend.worker.messages import BATCH_COLUMNS, RunSpec, WorkerConfig, pack_row
-from backend.worker.pacing import DeadlinePacer
+from backend.worker.channels import GainsMailbox, WorkerEstop
+from backend.worker.loop_state import LiveRun, first_bad_field, loop_stats
+from backend.worker.messages import (
+    AbortRun,
+    Command,
+    Ended,
+    Event,
+    Message,
+    RunSpec,
+    Samples,
+    SetGains,
+    SetMode,
+    Shutdown,
+    Started,
+    StartRun,
+    Status,
+    StopRun,
+    WorkerConfig,
+    pack_row,
+)
 from backend.worker.rigs import make_serial_rig, make_sim_rig
 from backend.worker.scheduling import raise_priority, set_scheduler
 from controller.admittance import AdmittanceGains
 from controller.trajectory import Trajectory
-from hardware.closed_loop import ClosedLoop
 from hardware.errors import RigError, SafetyLimitError
 from hardware.rig import Rig
 
+log = logging.getLogger(__name__)
 
-class _Live:
-    """The run in progress: its loop, rig, pacer and the batch being filled."""
-
-    def __init__(self, spec: RunSpec, rig: Rig) -> None:
-        self.spec = spec
-        self.rig = rig
-        self.loop = ClosedLoop(rig, spec.settings)
-        self.pacer = DeadlinePacer(spec.settings.dt_s) if spec.realtime else None
-        self.batch = np.empty((spec.batch_steps, BATCH_COLUMNS))
-        self.n_batch = 0
-        self.batch_start = 0
-        self.last_flush_s = time.perf_counter()
-        self.started_s = time.perf_counter()
+#: Longest wait on the serial line inside a pacer wait: the pipe and the e-stop word are looked
+#: at least this often even when no frame arrives (frames arrive every 5 ms at 200 Hz anyway).
+LINE_SLICE_S = 0.005
 
 
 class Worker:
-    """One worker: `serve()` until a shutdown command or the server's end of the pipe closes."""
+    """One worker: `serve()` until Shutdown or the server's end of the pipe closes."""
 
-    def __init__(self, commands: Connection, out: Connection, config: WorkerConfig) -> None:
-        self.commands = commands
-        self.out = out
-        self.config = config
-        self.live: _Live | None = None
+    def __init__(
+        self,
+        commands: Connection,
+        out: Connection,
+        config: WorkerConfig,
+        estop: WorkerEstop,
+        gains: GainsMailbox,
+    ) -> None:
+        self.commands, self.out, self.config = commands, out, config
+        self.estop, self.gains = estop, gains
+        self.live: LiveRun | None = None
         self.serial_rig: Rig | None = None
         self.running = True
         self.last_status_s = 0.0
@@ -56,127 +76,173 @@ class Worker:
         self.scheduler = ""
 
     def serve(self) -> None:
+        self.estop.setup()
         self.send_status()
         while self.running:
-            if self.live is None:
-                self.poll(self.config.status_period_s)
+            if self.estop.pending():
+                self.emergency_stop()
+            elif self.live is None:
+                self.wait_inputs(self.config.status_period_s)
             else:
                 self.step()
             if time.perf_counter() - self.last_status_s > self.config.status_period_s:
                 self.send_status()
         self._close_rigs()
 
-    # -- commands -------------------------------------------------------------------------
+    # -- inputs ---------------------------------------------------------------------------
 
-    def poll(self, timeout_s: float) -> None:
-        """Service every pending command, waiting at most timeout_s for the first."""
+    def wait_inputs(self, timeout_s: float) -> None:
+        """Wait up to timeout_s for a command or an e-stop, then service all that is pending."""
+        with contextlib.suppress(OSError):
+            wait([self.commands, self.estop], timeout_s)
+        self.service_inputs()
+
+    def service_inputs(self) -> None:
+        """The e-stop first, then every command waiting in the pipe (never blocks)."""
+        if self.estop.pending():
+            self.emergency_stop()
         try:
-            while self.running and self.commands.poll(timeout_s):
+            while self.running and self.commands.poll(0.0):
                 self.handle(self.commands.recv())
-                timeout_s = 0.0
+                if self.estop.pending():
+                    self.emergency_stop()
         except (EOFError, OSError):
-            # The server is gone (its end of the pipe closed): vent and leave.
-            if self.live is not None:
-                self.live.rig.vent()
-            self.running = False
+            self.server_gone()
 
-    def handle(self, command: dict[str, Any]) -> None:
-        kind = command["cmd"]
-        if kind == "estop":
-            self.estop()
-        elif kind == "shutdown":
-            self.running = False
-            if self.live is not None:
-                self.end("interrupted", "the server shut down during the run")
-        elif kind == "start":
-            self.start(command["spec"])
-        elif self.live is None:
-            self.event(None, "error", f"command {kind!r} ignored: no run is live")
-        elif kind == "stop":
-            self.end("stopped", "stopped by the operator")
-        elif kind == "set_gains":
-            self.set_gains(command)
-        elif kind == "set_mode":
-            self.set_mode(command)
+    def pacer_poll(self, timeout_s: float) -> bool:
+        """The pacer's poll: service inputs (and the serial line) for up to timeout_s; True when
+        the run ended meanwhile (stop, e-stop, a fault on the line), so the wait ends."""
+        live = self.live
+        if live is None:
+            return True
+        if live.line is None:
+            self.wait_inputs(timeout_s)
         else:
-            self.event(self.live.spec.run_id, "error", f"unknown command {kind!r}")
+            self.service_inputs()
+            if self.live is live:
+                try:
+                    live.line(min(timeout_s, LINE_SLICE_S))
+                except RigError as exc:
+                    self.loop_error(live, exc)
+        return self.live is not live
+
+    def handle(self, command: Command) -> None:
+        match command:
+            case Shutdown():
+                self.running = False
+                if self.live is not None:
+                    self.end("interrupted", "the server shut down during the run")
+            case StartRun(spec=spec, estop_seq=seq) if self.estop.handled > seq:
+                why = "emergency stop before the run started: it was not started"
+                self.send(Ended(spec.run_id, "aborted", why, 0))
+            case StartRun(spec=spec):
+                self.start(spec)
+            case StopRun(run_id=run_id, reason=reason) if self._is_live(run_id):
+                self.end("stopped", reason)
+            case AbortRun(run_id=run_id, reason=reason, event_kind=kind) if self._is_live(run_id):
+                self.end("aborted", reason, kind)
+            case SetMode() if self._is_live(command.run_id):
+                self.set_mode(command)
+            case _:
+                self.event(None, "error", f"{type(command).__name__} ignored: its run is not live")
+
+    def _is_live(self, run_id: int) -> bool:
+        return self.live is not None and self.live.spec.run_id == run_id
+
+    def server_gone(self) -> None:
+        """The server's end of the pipe closed: vent and leave."""
+        if self.live is not None:
+            self.live.rig.vent()
+        self.running = False
+
+    # -- operations -----------------------------------------------------------------------
 
     def start(self, spec: RunSpec) -> None:
         if self.live is not None:
-            self.send("ended", spec.run_id, "failed", "a run is already live in the worker", 0)
+            self.send(Ended(spec.run_id, "failed", "a run is already live in the worker", 0))
             return
         try:
             rig = self._rig_for(spec)
-            self.live = _Live(spec, rig)
-        except (RigError, ValueError, OSError) as exc:
-            self.send("ended", spec.run_id, "failed", f"could not start the rig: {exc}", 0)
+            self.live = LiveRun(spec, rig)
+        except (RigError, ValueError, OSError, ArithmeticError) as exc:
+            self.send(Ended(spec.run_id, "failed", f"could not start the rig: {exc}", 0))
             return
         if spec.realtime:
             self.scheduler = set_scheduler(self.config.rt_priority)
         info = asdict(rig.info)
-        self.send("started", spec.run_id, info)
+        self.send(Started(spec.run_id, info))
         self.event(spec.run_id, "start", f"run started on the {info['kind']} rig", 0.0)
 
-    def estop(self) -> None:
-        """Vent now, whatever the state; a live run ends `aborted`."""
-        rig = self.live.rig if self.live is not None else self.serial_rig
-        if rig is not None:
-            rig.vent()
-        if self.live is not None:
-            self.end("aborted", "emergency stop: the rig was vented by the operator", "estop")
-        else:
-            self.event(None, "estop", "emergency stop while idle: the rig was vented")
-
-    def set_gains(self, command: dict[str, Any]) -> None:
+    def emergency_stop(self) -> None:
+        """Vent now, whatever the state, acknowledge, then end a live run `aborted`."""
+        seq = self.estop.pending()
         live = self.live
-        assert live is not None
+        rig = live.rig if live is not None else self.serial_rig
+        outcome = "no_rig"
+        if rig is not None:
+            try:
+                rig.vent()
+                outcome = "vented"
+            except Exception:  # the server then says so; a serial rig's watchdog still vents
+                log.exception("emergency stop: rig.vent() failed")
+                outcome = "vent_failed"
+        run_id = None if live is None else live.spec.run_id
+        self.estop.acknowledge(seq, outcome=outcome, run_id=run_id)
+        if live is not None:
+            self.end("aborted", "emergency stop: the rig was vented by the operator")
+
+    def set_gains(self, live: LiveRun, command: SetGains) -> None:
         t_s = live.loop.t_s
+        gains = command.gains()
         try:
-            gains = AdmittanceGains(**command["gains"])
-            live.loop.set_gains(gains, command.get("ramp_s"))
-        except ValueError as exc:
+            live.loop.set_gains(AdmittanceGains(**gains), command.ramp_s)
+        except (ValueError, ArithmeticError) as exc:
             self.event(live.spec.run_id, "error", f"gains refused: {exc}", t_s)
             return
-        if command.get("enabled") is not None:
-            live.loop.set_admittance_enabled(bool(command["enabled"]))
-        data = {**command["gains"], "ramp_s": command.get("ramp_s")}
+        if command.enabled is not None:
+            live.loop.set_admittance_enabled(command.enabled)
+        data: dict[str, Any] = {**gains, "ramp_s": command.ramp_s}
         data["enabled"] = live.loop.admittance_enabled
         self.event(live.spec.run_id, "gains", "admittance gains changed (ramped)", t_s, data)
 
-    def set_mode(self, command: dict[str, Any]) -> None:
+    def set_mode(self, command: SetMode) -> None:
         live = self.live
         assert live is not None
         t_s = live.loop.t_s
-        trajectory = Trajectory.from_dict(command["trajectory"])
-        live.loop.set_trajectory(trajectory)
-        live.loop.set_admittance_enabled(bool(command["admittance_enabled"]))
+        live.loop.set_trajectory(Trajectory.from_dict(command.trajectory))
+        live.loop.set_admittance_enabled(command.admittance_enabled)
         data = {
-            "mode": command["mode"],
-            "trajectory": command["trajectory"],
+            "mode": command.mode,
+            "trajectory": command.trajectory,
             "admittance_enabled": live.loop.admittance_enabled,
             # The new wave's clock reads zero at this run time (it continues without a jump).
             "trajectory_origin_s": live.loop.trajectory_origin_s,
         }
-        self.event(live.spec.run_id, "mode", f"mode changed to {command['mode']}", t_s, data)
+        self.event(live.spec.run_id, "mode", f"mode changed to {command.mode}", t_s, data)
 
     # -- the loop -------------------------------------------------------------------------
 
     def step(self) -> None:
         live = self.live
         assert live is not None
-        self.poll(0.0)
+        self.service_inputs()
         if self.live is not live:
             return
+        gains = self.gains.take()
+        if gains is not None and gains.run_id == live.spec.run_id:
+            self.set_gains(live, gains)
         try:
             sample = live.loop.step()
-        except SafetyLimitError as exc:
-            self.end("aborted", str(exc), "safety")
-            return
         except (RigError, ValueError, ArithmeticError) as exc:
-            live.rig.vent()
-            self.end("failed", f"{type(exc).__name__}: {exc}", "fault")
+            self.loop_error(live, exc)
             return
-        pack_row(live.batch[live.n_batch], sample)
+        row = live.batch[live.n_batch]
+        pack_row(row, sample)
+        if not np.isfinite(row).all():
+            live.rig.vent()
+            why = f"non-finite {first_bad_field(row)} at step {live.loop.steps_done - 1}"
+            self.end("failed", f"{why}: the rig was vented; the step was not stored", "fault")
+            return
         live.n_batch += 1
         if live.loop.done:
             self.end("completed", "")
@@ -187,14 +253,24 @@ class Worker:
         ):
             self.flush()
         if live.pacer is not None:
-            live.pacer.wait(self.poll)
+            live.pacer.wait(self.pacer_poll)
+
+    def loop_error(self, live: LiveRun, exc: Exception) -> None:
+        if isinstance(exc, SafetyLimitError):
+            self.end("aborted", str(exc), "safety")
+            return
+        try:
+            live.rig.vent()
+        except RigError:
+            log.exception("vent after a fault failed")
+        self.end("failed", f"{type(exc).__name__}: {exc}", "fault")
 
     def flush(self) -> None:
         live = self.live
         assert live is not None
         if live.n_batch:
             batch = live.batch[: live.n_batch].copy()
-            self.send("samples", live.spec.run_id, live.batch_start, batch, time.time())
+            self.send(Samples(live.spec.run_id, live.batch_start, batch, time.time()))
             live.batch_start += live.n_batch
             live.n_batch = 0
         live.last_flush_s = time.perf_counter()
@@ -203,19 +279,22 @@ class Worker:
         live = self.live
         assert live is not None
         self.flush()
-        live.rig.vent()
-        if live.rig is not self.serial_rig:
-            live.rig.close()
+        try:
+            live.rig.vent()
+            if live.rig is not self.serial_rig:
+                live.rig.close()
+        except RigError:
+            log.exception("venting at the end of run %s failed", live.spec.run_id)
         run_id, t_s = live.spec.run_id, live.loop.t_s
         if event_kind is not None:
             self.event(run_id, event_kind, reason, t_s)
         self.last_run = {"run_id": run_id, "status": status, "scheduler": self.scheduler}
-        self.last_run.update(self._loop_stats(live))
+        self.last_run.update(loop_stats(live))
         if live.spec.realtime:
             self.scheduler = set_scheduler(0)
         self.live = None
         self.send_status()
-        self.send("ended", run_id, status, reason, live.loop.steps_done)
+        self.send(Ended(run_id, status, reason, live.batch_start))  # the steps sent out
 
     # -- plumbing -------------------------------------------------------------------------
 
@@ -241,7 +320,7 @@ class Worker:
         t_s: float | None = None,
         data: dict[str, Any] | None = None,
     ) -> None:
-        self.send("event", run_id, t_s, kind, message, data)
+        self.send(Event(run_id, t_s, kind, message, data))
 
     def send_status(self) -> None:
         live = self.live
@@ -252,28 +331,15 @@ class Worker:
             status["t_s"] = live.loop.t_s
             status["realtime"] = live.spec.realtime
             status["rate_hz"] = live.spec.settings.rate_hz
-            status.update(self._loop_stats(live))
+            status.update(loop_stats(live))
         elif self.serial_rig is not None:
             status["rig"] = asdict(self.serial_rig.info)
         status["last_run"] = self.last_run
         status["scheduler"] = self.scheduler
         self.last_status_s = time.perf_counter()
-        self.send("status", status)
+        self.send(Status(status))
 
-    @staticmethod
-    def _loop_stats(live: _Live) -> dict[str, Any]:
-        """Steps, achieved rate and (real time) jitter p99, missed deadlines; dropped frames."""
-        stats: dict[str, Any] = {"steps": live.loop.steps_done}
-        if live.pacer is not None:
-            stats.update(live.pacer.stats())
-        else:
-            elapsed = time.perf_counter() - live.started_s
-            stats["achieved_rate_hz"] = live.loop.steps_done / elapsed if elapsed else 0.0
-        dropped = getattr(getattr(live.rig, "stats", None), "frames_dropped", None)
-        stats["frames_dropped"] = dropped
-        return stats
-
-    def send(self, *message: Any) -> None:
+    def send(self, message: Message) -> None:
         try:
             self.out.send(message)
         except (BrokenPipeError, EOFError, OSError):
@@ -286,9 +352,15 @@ class Worker:
             self.serial_rig.close()
 
 
-def worker_main(commands: Connection, out: Connection, config: WorkerConfig) -> None:
+def worker_main(
+    commands: Connection,
+    out: Connection,
+    config: WorkerConfig,
+    estop: WorkerEstop,
+    gains: GainsMailbox,
+) -> None:
     """Process entry point (multiprocessing spawn target)."""
-    worker = Worker(commands, out, config)
+    worker = Worker(commands, out, config, estop, gains)
     raise_priority(config.nice)
     worker.scheduler = set_scheduler(0)
     worker.serve()

@@ -30,7 +30,8 @@ def make_sim_rig(spec: dict[str, Any], seed: int) -> Rig:
 def make_serial_rig(
     port: str, *, force_limit_n: float, pressure_min_pa: float, pressure_max_pa: float
 ) -> Rig:
-    """The real rig; imported lazily so the simulated service never needs pyserial."""
+    """The real rig, paced by the worker's clock (external_clock: its `advance` does not wait);
+    imported lazily so the simulated service never needs pyserial."""
     from hardware.serial.rig import SerialRig
 
     return SerialRig(
@@ -38,4 +39,5 @@ def make_serial_rig(
         force_limit_n=force_limit_n,
         pressure_min_pa=pressure_min_pa,
         pressure_max_pa=pressure_max_pa,
+        external_clock=True,
     )

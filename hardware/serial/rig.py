@@ -2,9 +2,12 @@
 
 The firmware streams SENSORS at its own rate (HELLO says which); the host keeps the newest,
 checks every sample against the force limit, and paces its cycle with deadlines while it
-services the line. The firmware vents by itself 250 ms after the last COMMAND/HEARTBEAT, so
-the host heartbeats whenever it services the line. Any fault leaves the rig vented (VENT, best
-effort) and raises a specific RigError; the rig then refuses further use until closed.
+services the line (hardware.pacing.DeadlinePacer), unless the caller is the clock
+(`external_clock=True`, as in the service's worker): then `advance` only services the line and
+the caller's pacer waits, calling `service(timeout_s)` while it does. The firmware vents by
+itself 250 ms after the last COMMAND/HEARTBEAT, so the host heartbeats whenever it services the
+line. Any fault leaves the rig vented (VENT, best effort) and raises a specific RigError; the
+rig then refuses further use until closed.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from hardware.errors import FrameError, RigConnectionError, RigError, SafetyLimitError
+from hardware.pacing import DeadlinePacer
 from hardware.rig import Reading, RigInfo
 from hardware.serial.calibration import Calibration
 from hardware.serial.codec import Command, Fault, FaultCode, Hello, Sensors, Vent
@@ -42,7 +46,8 @@ class SerialRig:
 
     timeout_s: a line silent this long is lost (reconnect); force_limit_n: any force reading
     above it vents and raises SafetyLimitError; pressure_min_pa/max_pa: commands are clamped
-    to these and to the firmware's limits; calibration: overrides the one in HELLO.
+    to these and to the firmware's limits; calibration: overrides the one in HELLO;
+    external_clock: the caller paces the cycle (advance does not wait; see `service`).
     """
 
     def __init__(
@@ -58,6 +63,7 @@ class SerialRig:
         max_reconnects: int = 3,
         handshake_timeout_s: float = 3.0,
         heartbeat_period_s: float = 0.05,
+        external_clock: bool = False,
     ) -> None:
         _check(baudrate > 0, "baudrate", "must be > 0", baudrate)
         _check(0 < timeout_s < math.inf, "timeout_s", "must be > 0 and finite", timeout_s)
@@ -83,7 +89,8 @@ class SerialRig:
         self._latest: Reading | None = None
         self._n_readings = 0  # SENSORS accepted so far
         self._returned = 0  # _n_readings when read()/read_next() last returned
-        self._deadline_s: float | None = None
+        self._pacer: DeadlinePacer | None = None
+        self.external_clock = external_clock
         self._clock = _RigClock()
         self._conn = Connection(
             port,
@@ -139,22 +146,28 @@ class SerialRig:
         self._guard(lambda: self._conn.send(msg))
 
     def advance(self, dt_s: float) -> None:
-        """Return at this cycle's deadline (the previous deadline + dt_s), servicing the line.
-
-        A cycle that starts more than dt_s late restarts the schedule rather than sprint.
+        """Let one cycle pass. With its own clock: return at this cycle's deadline (the previous
+        deadline + dt_s), servicing the line; a cycle that starts more than dt_s late restarts
+        the schedule rather than sprint. With an external clock: service the line once (faults,
+        force checks, a heartbeat when due) and return; the caller's pacer does the waiting.
         """
         self._check_usable()
         _check(dt_s >= 0 and math.isfinite(dt_s), "advance.dt_s", "must be >= 0", dt_s)
-        now = time.monotonic()
-        target = now + dt_s if self._deadline_s is None else self._deadline_s + dt_s
-        if target < now:
-            self._stats.deadline_overruns += 1 if dt_s > 0 else 0
-            if now - target > dt_s:
-                target = now
-        self._deadline_s = target
         self._service(0.0)
-        while (left := target - time.monotonic()) > 0:
-            self._service(min(left, self._conn.heartbeat_s))
+        if self.external_clock:
+            return
+        if self._pacer is None:
+            self._pacer = DeadlinePacer(dt_s if dt_s > 0 else 1.0, spin_s=0.0, max_behind=1)
+            self._pacer.restart()
+        missed = self._pacer.missed
+        self._pacer.wait(self.service, dt_s)
+        self._stats.deadline_overruns += self._pacer.missed - missed
+
+    def service(self, timeout_s: float) -> None:
+        """Service the line for up to timeout_s: handle what arrives (readings checked against
+        the force limit, faults), heartbeat when due. Returns early when a frame arrives."""
+        self._check_usable()
+        self._service(min(max(timeout_s, 0.0), self._conn.heartbeat_s))
 
     def vent(self) -> None:
         if self._closed:

@@ -134,13 +134,17 @@ def test_stop_and_changes_to_a_run_that_is_not_live(service: Service) -> None:
 def test_emergency_stop_aborts_the_live_run(service: Service) -> None:
     run = service.start_run(**LIVE, duration_s=30.0)
     service.wait_steps(run["id"], 10)
-    response = service.client.post("/api/estop")
-    assert response.json() == {"vented": True, "aborted_run_id": run["id"]}
+    response = service.client.post("/api/estop").json()
+    assert response["vent_confirmed"] and not response["worker_killed"]
+    assert response["aborted_run_id"] == run["id"] and response["outcome"] == "vented"
+    assert response["elapsed_ms"] < 100 and "confirmed" in response["message"]
     ended = service.wait_run(run["id"], timeout_s=5)
     assert ended["status"] == "aborted" and "emergency stop" in ended["reason"]
-    assert events(service, run["id"], "estop")
-    # idle: an e-stop still answers (and vents), with no run to abort
-    assert service.client.post("/api/estop").json()["aborted_run_id"] is None
+    (estop,) = events(service, run["id"], "estop")  # recorded once, with what happened
+    assert estop["data"]["vent_confirmed"] is True
+    # idle on the simulated rig: no rig is open, the worker says so, no run to abort
+    idle = service.client.post("/api/estop").json()
+    assert idle["aborted_run_id"] is None and idle["outcome"] == "no_rig"
     # a page opened later finds the alarm among the events of every run
     found = service.client.get("/api/events", params={"kind": ["estop", "safety"]}).json()
     assert any(e["run_id"] == run["id"] and e["kind"] == "estop" for e in found)

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from backend.worker import pacing
-from backend.worker.pacing import DeadlinePacer
+from hardware import pacing
+from hardware.pacing import DeadlinePacer
 
 
 class Clock:

@@ -28,4 +28,10 @@ def test_a_run_on_the_serial_rig_through_the_api(
     assert "serial" in start["message"]
     status = service.client.get("/api/status").json()
     assert status["rig"]["kind"] == "serial"  # the worker keeps the serial rig open between runs
-    assert service.client.post("/api/estop").json() == {"vented": True, "aborted_run_id": None}
+    idle = service.client.post("/api/estop").json()  # idle: the open serial rig is vented
+    assert (idle["vent_confirmed"], idle["worker_killed"], idle["outcome"]) == (
+        True,
+        False,
+        "vented",
+    )
+    assert idle["aborted_run_id"] is None and idle["rig"] == "serial"

@@ -18,6 +18,7 @@ from backend.db.engine import make_engine
 from backend.db.migrate import upgrade_head
 from backend.db.models import Run
 from backend.db.sample_writer import SampleWriter
+from backend.services.run_end import store_end
 from backend.worker.messages import BATCH_COLUMNS, pack_row, unpack_field
 from hardware.closed_loop import SAMPLE_FIELDS, Sample
 
@@ -82,11 +83,11 @@ def test_pack_row_places_each_field_of_each_bellow() -> None:
 
 def test_writer_orders_calls_after_batches_and_counts_rows(engine: Engine) -> None:
     run_id = new_run(engine)
-    writer = SampleWriter(engine)
+    writer = SampleWriter(engine, None, end_run=store_end)
     seen: list[int] = []
     batch = np.ones((10, BATCH_COLUMNS))
-    writer.put(run_id, 0, batch)
-    writer.put(run_id, 10, batch)
+    writer.put_samples(run_id, 0, batch)
+    writer.put_samples(run_id, 10, batch)
 
     def check() -> None:
         with engine.connect() as conn:

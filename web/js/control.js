@@ -85,7 +85,7 @@ async function estop() {
   button.classList.add("pending");
   try {
     const result = await post("/api/estop");
-    message.textContent = `Emergency stop: rig vented${result?.aborted_run_id ? `, run #${result.aborted_run_id} aborted` : ""}.`;
+    message.textContent = `Emergency stop: ${result?.message ?? "sent"}${result?.aborted_run_id ? `; run #${result.aborted_run_id} aborted` : ""}.`;
   } catch (err) {
     message.textContent = `Emergency stop FAILED: ${err.message}`;
   } finally {

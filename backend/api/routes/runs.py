@@ -14,7 +14,8 @@ from backend.api.deps import Authorized, LimitsDep, ManagerDep, SessionDep
 from backend.api.schemas import AdmittanceUpdate, ModeUpdate, RunCreate
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES, RUN_STATUSES, EventPublic, Run, RunPublic, RunsPublic
-from backend.services.run_config import resolve_run, resolve_trajectory
+from backend.services.run_config import check_gains, resolve_run, resolve_trajectory
+from backend.worker.messages import SetGains
 from controller.admittance import AdmittanceGains
 from controller.trajectory import MODE_ADMITTANCE_DEFAULT
 
@@ -106,10 +107,10 @@ def set_admittance(
     live = manager.live_run(run_id)
     gains = body.model_dump(exclude={"enabled", "ramp_s"})
     try:
-        AdmittanceGains(**gains).validate_for_rate(live.rate_hz)
+        check_gains(AdmittanceGains(**gains), live.rate_hz)
     except ValueError as exc:
         raise HTTPException(422, detail=f"admittance: {exc}") from exc
-    manager.set_gains(run_id, gains=gains, ramp_s=body.ramp_s, enabled=body.enabled)
+    manager.set_gains(SetGains(run_id, **gains, ramp_s=body.ramp_s, enabled=body.enabled))
     return {"run_id": run_id, "gains": gains, "ramp_s": body.ramp_s, "enabled": body.enabled}
 
 

@@ -1,0 +1,85 @@
+"""The emergency stop as the server runs it: signal the worker's own channel, wait a bounded
+time for its acknowledgement, kill it if none comes, and say exactly what happened.
+
+Nothing here touches the database, the manager's lock or the command pipe, and nothing can
+make it wait longer than ACK_TIMEOUT_S + KILL_WAIT_S: the channel is a shared-memory word and a
+non-blocking pipe write, the wait polls a shared word from the event loop (no thread needed,
+so a full thread pool cannot delay it). The database is written afterwards, by the writer
+(best effort, journaled and retried), with this result as the `estop` event.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from backend.services.worker_handle import WorkerHandle
+
+ACK_TIMEOUT_S = 0.5
+KILL_WAIT_S = 0.3
+POLL_S = 0.001
+WATCHDOG_NOTE = "the firmware watchdog vents within 250 ms of the last command"
+
+
+@dataclass(frozen=True)
+class EstopResult:
+    """What the operator is told. vent_confirmed: the worker reported rig.vent() returned (or
+    that no rig was open); worker_killed: it did not confirm in time and was killed."""
+
+    vent_confirmed: bool
+    worker_killed: bool
+    elapsed_ms: float
+    run_id: int | None
+    rig: str
+    outcome: str  # vented, no_rig, vent_failed, killed, no_worker
+    message: str
+
+    def public(self) -> dict[str, Any]:
+        body = asdict(self)
+        body["aborted_run_id"] = self.run_id
+        return body
+
+
+def _after_kill_note(rig: str) -> str:
+    if rig == "serial":
+        return f"; {WATCHDOG_NOTE}"
+    return "; the simulated rig ended with the worker process"
+
+
+async def signal_worker(handle: WorkerHandle | None, rig: str, run_id: int | None) -> EstopResult:
+    """Vent through the worker's e-stop channel; kill it when it does not confirm in time."""
+    t0 = time.perf_counter()
+
+    def result(confirmed: bool, killed: bool, outcome: str, message: str) -> EstopResult:
+        elapsed_ms = (time.perf_counter() - t0) * 1e3
+        return EstopResult(confirmed, killed, round(elapsed_ms, 3), run_id, rig, outcome, message)
+
+    if handle is None or not handle.alive():
+        note = f"; {WATCHDOG_NOTE}" if rig == "serial" else ""
+        return result(False, False, "no_worker", f"no worker process is running{note}")
+    seq = handle.estop.trigger()
+    deadline = t0 + ACK_TIMEOUT_S
+    while not handle.estop.acknowledged(seq) and time.perf_counter() < deadline:
+        if handle.exited.is_set():
+            break
+        await asyncio.sleep(POLL_S)
+    if handle.estop.acknowledged(seq):
+        outcome, _acked_run = handle.estop.ack_detail()
+        ms = (time.perf_counter() - t0) * 1e3
+        if outcome == "vented":
+            return result(True, False, outcome, f"rig vented: the worker confirmed in {ms:.1f} ms")
+        if outcome == "no_rig":
+            text = f"no rig was open, nothing to vent (the worker confirmed in {ms:.1f} ms)"
+            return result(True, False, outcome, text)
+        text = "the worker could not vent the rig (see the server log)" + _after_kill_note(rig)
+        return result(False, False, outcome, text)
+    handle.kill()
+    kill_deadline = time.perf_counter() + KILL_WAIT_S
+    while handle.process.is_alive() and time.perf_counter() < kill_deadline:
+        await asyncio.sleep(POLL_S)
+    why = f"the worker did not confirm within {ACK_TIMEOUT_S * 1e3:.0f} ms and was killed"
+    if handle.process.is_alive():
+        why += " (it has not exited yet)"
+    return result(False, True, "killed", why + _after_kill_note(rig))

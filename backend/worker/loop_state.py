@@ -1,0 +1,54 @@
+"""The run in progress inside the worker: its loop, rig, pacer and the batch being filled."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from backend.worker.messages import BATCH_COLUMNS, N_BELLOWS, RunSpec
+from hardware.closed_loop import SAMPLE_FIELDS, ClosedLoop
+from hardware.pacing import DeadlinePacer
+from hardware.rig import Rig, line_service
+
+
+class LiveRun:
+    """One live run. A pacer paces it when it is real time, and always on a rig with a line
+    (a serial rig cannot run faster than its line: as-fast-as-possible means at the rate)."""
+
+    def __init__(self, spec: RunSpec, rig: Rig) -> None:
+        self.spec = spec
+        self.rig = rig
+        self.line = line_service(rig)
+        self.loop = ClosedLoop(rig, spec.settings)
+        paced = spec.realtime or self.line is not None
+        self.pacer = DeadlinePacer(spec.settings.dt_s) if paced else None
+        self.batch = np.empty((spec.batch_steps, BATCH_COLUMNS))
+        self.n_batch = 0
+        self.batch_start = 0
+        self.last_flush_s = time.perf_counter()
+        self.started_s = time.perf_counter()
+
+
+def first_bad_field(row: NDArray[np.float64]) -> str:
+    """Name (and bellow) of the first non-finite value of a packed batch row."""
+    i = int(np.flatnonzero(~np.isfinite(row))[0])
+    if i == 0:
+        return "t_s"
+    field, bellow = divmod(i - 1, N_BELLOWS)
+    return f"{SAMPLE_FIELDS[field]} (bellow {bellow})"
+
+
+def loop_stats(live: LiveRun) -> dict[str, Any]:
+    """Steps, achieved rate and (paced) jitter p99, missed deadlines; dropped frames."""
+    stats: dict[str, Any] = {"steps": live.loop.steps_done}
+    if live.pacer is not None:
+        stats.update(live.pacer.stats())
+    else:
+        elapsed = time.perf_counter() - live.started_s
+        stats["achieved_rate_hz"] = live.loop.steps_done / elapsed if elapsed else 0.0
+    dropped = getattr(getattr(live.rig, "stats", None), "frames_dropped", None)
+    stats["frames_dropped"] = dropped
+    return stats
