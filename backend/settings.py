@@ -21,6 +21,7 @@ class Settings(BaseSettings):
 
     worker_rt_priority: SCHED_FIFO priority of the worker during real-time runs (0: normal
     scheduling); it takes effect only where the OS permits it (CAP_SYS_NICE or an rtprio limit).
+    With api_token set the 3D view (viser, which cannot check a token) binds to 127.0.0.1.
     """
 
     model_config = SettingsConfigDict(
@@ -43,6 +44,14 @@ class Settings(BaseSettings):
     seed: int = 1
     worker_rt_priority: int = Field(default=10, ge=0, le=99)
     cors_origins: list[str] = Field(default_factory=list)
+    #: Host names besides the bind host, localhost, 127.0.0.1 and ::1 that clients may use.
+    allowed_hosts: list[str] = Field(default_factory=list)
+    #: With a token set, GETs from loopback clients still need none.
+    open_reads_on_loopback: bool = False
+    #: Largest request body accepted (a calibration CSV upload); larger is a 413.
+    upload_max_bytes: int = Field(default=10_000_000, ge=1_000, le=1_000_000_000)
+    #: Largest run accepted, in control steps (duration_s x rate_hz); larger is a 422.
+    sample_budget_steps: int = Field(default=3_600_000, ge=1, le=100_000_000)
 
     @model_validator(mode="after")
     def _check(self) -> Settings:

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import secrets
 from collections.abc import Iterator
 from typing import Annotated
 
-from fastapi import Depends, HTTPException, Request, status
+from fastapi import Depends, Path, Request
 from sqlalchemy import Engine
 from sqlmodel import Session
 
+from backend.api.schemas import MAX_ID
 from backend.services.run_config import Limits
 from backend.services.run_manager import RunManager
 from backend.settings import Settings
@@ -40,24 +40,12 @@ def get_limits(request: Request) -> Limits:
     return limits
 
 
-def require_token(request: Request) -> None:
-    """With a configured api_token, every mutating request needs `Authorization: Bearer <token>`."""
-    token = request.app.state.settings.api_token
-    if token is None:
-        return
-    header = request.headers.get("authorization", "")
-    scheme, _, given = header.partition(" ")
-    if scheme.lower() != "bearer" or not secrets.compare_digest(given.strip(), token):
-        raise HTTPException(
-            status.HTTP_401_UNAUTHORIZED,
-            detail="this endpoint needs 'Authorization: Bearer <token>' (the ANTRUM_API_TOKEN)",
-            headers={"WWW-Authenticate": "Bearer"},
-        )
-
-
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 EngineDep = Annotated[Engine, Depends(get_engine)]
 SessionDep = Annotated[Session, Depends(get_session)]
 ManagerDep = Annotated[RunManager, Depends(get_manager)]
 LimitsDep = Annotated[Limits, Depends(get_limits)]
-Authorized = Depends(require_token)
+
+#: Row ids: positive and within SQLite's INTEGER (a bigger one is a 422, not an OverflowError).
+RunId = Annotated[int, Path(ge=1, le=MAX_ID, description="a run's id")]
+CalibrationId = Annotated[int, Path(ge=1, le=MAX_ID, description="a calibration's id")]

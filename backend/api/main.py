@@ -19,6 +19,7 @@ from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
 from backend.api import errors
+from backend.api.guard import GuardConfig, GuardMiddleware
 from backend.api.routes import (
     calibrations,
     compare,
@@ -48,12 +49,14 @@ def _start_view(settings: Settings) -> tuple[Any, str | None]:
     try:
         from backend.view.ring_view import RingView
 
-        view = RingView(settings.host, settings.viser_port)
+        # viser serves its own port and cannot check a token: with one set, loopback only.
+        host = "127.0.0.1" if settings.api_token is not None else settings.host
+        view = RingView(host, settings.viser_port)
         view.start()
     except Exception:  # the service runs without its 3D view rather than not at all
         log.exception("3D view could not start on port %s", settings.viser_port)
         return None, None
-    return view, f"http://{settings.host}:{settings.viser_port}"
+    return view, f"http://{host}:{settings.viser_port}"
 
 
 def _journal_path(database_url: str) -> Path | None:
@@ -97,6 +100,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         log.warning("runs left live by a previous server marked interrupted: %s", interrupted)
     app.state.engine, app.state.hub, app.state.manager = engine, hub, manager
     app.state.viser_url = viser_url
+    db_path = sqlite_path(settings.database_url)
     app.state.limits = Limits(
         rate_hz=settings.rate_hz,
         force_limit_n=settings.force_limit_n,
@@ -104,6 +108,8 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         pressure_max_pa=settings.pressure_max_pa,
         rig=settings.rig,
         seed=settings.seed,
+        sample_budget_steps=settings.sample_budget_steps,
+        data_folder=None if db_path is None else db_path.parent,
     )
     try:
         yield
@@ -131,6 +137,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             allow_methods=["*"],
             allow_headers=["*"],
         )
+    app.add_middleware(
+        GuardMiddleware,
+        config=GuardConfig(
+            bind_host=settings.host,
+            allowed_hosts=tuple(settings.allowed_hosts),
+            cors_origins=tuple(settings.cors_origins),
+            api_token=settings.api_token,
+            open_reads_on_loopback=settings.open_reads_on_loopback,
+        ),
+    )
     if (WEB_DIR / "index.html").is_file():
         app.mount("/", StaticFiles(directory=Path(WEB_DIR), html=True), name="web")
     return app

@@ -1,19 +1,37 @@
 """Request and response bodies of the API that are not tables (validated once, with Field limits).
 
-Every float refuses NaN and infinity; unknown keys are refused, so a typo in a field name is a 422
-that names it rather than a silently ignored setting.
+Every float refuses NaN and infinity and every number is bounded; every text is bounded and
+must be storable (valid Unicode without lone surrogates or NUL); unknown keys are refused, so a
+typo in a field name is a 422 that names it rather than a silently ignored setting.
 """
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from controller.trajectory import MAX_FREQUENCY_HZ, MAX_STROKE_M
 
 Mode = Literal["fasting", "postprandial", "custom"]
 _STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
+#: Largest time accepted in a query (s): longer than any run (duration_s <= 3600).
+MAX_TIME_S = 1e6
+MAX_ID = 2**63 - 1
+
+
+def storable_text(value: str) -> str:
+    """Refuse text SQLite and JSON cannot carry: lone surrogates ("\\ud800") and NUL."""
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError:
+        raise ValueError("text must be valid Unicode (no lone surrogates)") from None
+    if "\x00" in value:
+        raise ValueError("text must not contain NUL characters")
+    return value
+
+
+Text = Annotated[str, AfterValidator(storable_text)]
 
 
 class AdmittanceIn(BaseModel):
@@ -34,8 +52,12 @@ class TrajectoryIn(BaseModel):
     amplitude_mm: float | None = Field(None, gt=0, le=MAX_STROKE_M * 1e3)
     amplitude_m: float | None = Field(None, gt=0, le=MAX_STROKE_M)
     frequency_hz: float | None = Field(None, gt=0, le=MAX_FREQUENCY_HZ)
-    amplitude_scale: list[float] | None = Field(None, min_length=5, max_length=5)
-    phase_rad: list[float] | None = Field(None, min_length=5, max_length=5)
+    amplitude_scale: list[Annotated[float, Field(ge=0, le=10)]] | None = Field(
+        None, min_length=5, max_length=5
+    )
+    phase_rad: list[Annotated[float, Field(ge=0, le=7)]] | None = Field(
+        None, min_length=5, max_length=5, description="lags in [0, 2π) rad"
+    )
     asymmetric_bellow: int | None = Field(None, ge=0, le=4)
 
 
@@ -43,10 +65,10 @@ class RunCreate(BaseModel):
     """POST /api/runs. object: one of OBJECT_NAMES or "calibration:<id>"."""
 
     model_config = _STRICT
-    name: str = Field("", max_length=200)
-    operator: str = Field("", max_length=200)
-    notes: str = Field("", max_length=10_000)
-    object: str = Field("gelatin-round", min_length=1, max_length=200)
+    name: Text = Field("", max_length=200)
+    operator: Text = Field("", max_length=200)
+    notes: Text = Field("", max_length=10_000)
+    object: Text = Field("gelatin-round", min_length=1, max_length=200)
     mode: Mode = "custom"
     duration_s: float = Field(60.0, gt=0, le=3600)
     realtime: bool = True
@@ -82,9 +104,11 @@ class CalibrationFromRun(BaseModel):
     one value for all, or omitted (estimated from the force onset)."""
 
     model_config = _STRICT
-    name: str = Field(min_length=1, max_length=200)
-    run_id: int
-    contact_m: float | list[float] | None = None
+    name: Text = Field(min_length=1, max_length=200)
+    run_id: int = Field(ge=1, le=MAX_ID)
+    contact_m: (
+        Annotated[float, Field(ge=0, le=0.1)] | list[Annotated[float, Field(ge=0, le=0.1)]] | None
+    ) = None
 
 
 class StatusPublic(BaseModel):

@@ -159,6 +159,13 @@ def get_calibration(session: Session, *, calibration_id: int) -> Calibration | N
     return session.get(Calibration, calibration_id)
 
 
+def delete_calibration(session: Session, *, calibration_id: int) -> bool:
+    """Delete a stored calibration. False if unknown."""
+    result = session.execute(delete(Calibration).where(col(Calibration.id) == calibration_id))
+    session.commit()
+    return bool(result.rowcount)  # type: ignore[attr-defined]
+
+
 def list_calibrations(session: Session) -> list[Calibration]:
     return list(session.scalars(select(Calibration).order_by(col(Calibration.id).desc())))
 

@@ -50,6 +50,12 @@ class Run(RunBase, table=True):
 
 
 class RunPublic(RunBase):
+    # Responses restate the text columns without input limits: a stored value never breaks them.
+    name: str
+    operator: str
+    notes: str
+    object: str
+    mode: str
     id: int
     status: str
     reason: str
@@ -108,6 +114,8 @@ class Event(EventBase, table=True):
 
 
 class EventPublic(EventBase):
+    kind: str
+    message: str
     id: int
     run_id: int | None
     wall_time: datetime
@@ -131,6 +139,8 @@ class Calibration(CalibrationBase, table=True):
 
 
 class CalibrationPublic(CalibrationBase):
+    name: str
+    source: str
     id: int
     created_at: datetime
     params: dict[str, Any] | None

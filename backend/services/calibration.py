@@ -29,6 +29,10 @@ FloatArray = NDArray[np.float64]
 ONSET_FRACTION = 0.01
 HERTZ_FRACTION = 0.10
 CURVE_POINTS = 200
+#: Plausible magnitudes of a bellow's indentation (m) and contact force (N) in a CSV: far above
+#: any real one, far below what overflows the fit.
+DELTA_MAX_M = 1.0
+FORCE_MAX_N = 1e4
 DATA_POINTS = 400
 
 
@@ -39,10 +43,11 @@ class CsvFormatError(ValueError):
 def parse_csv(text: str) -> tuple[FloatArray, FloatArray]:
     """delta_m (m) and force_n (N) from a CSV with columns delta_m,force_n or delta_mm,force_n."""
     reader = csv.reader(io.StringIO(text))
-    header = [h.strip() for h in next(reader, [])]
+    header = [h.strip().lstrip("\ufeff") for h in next(reader, [])]
     if "force_n" not in header or not ({"delta_m", "delta_mm"} & set(header)):
         raise CsvFormatError(
-            f"line 1: header must have columns delta_m (or delta_mm) and force_n, found {header}"
+            "line 1: header must have columns delta_m (or delta_mm) and force_n, found "
+            f"{header[:10]}"
         )
     delta_col = "delta_m" if "delta_m" in header else "delta_mm"
     scale = 1.0 if delta_col == "delta_m" else 1e-3
@@ -55,20 +60,26 @@ def parse_csv(text: str) -> tuple[FloatArray, FloatArray]:
             raise CsvFormatError(
                 f"line {line_no}: expected {len(header)} columns, found {len(row)}"
             )
-        delta.append(_number(row[i_d], line_no, delta_col) * scale)
-        force.append(_number(row[i_f], line_no, "force_n"))
+        delta.append(_number(row[i_d], line_no, delta_col, DELTA_MAX_M / scale) * scale)
+        force.append(_number(row[i_f], line_no, "force_n", FORCE_MAX_N))
     if not delta:
         raise CsvFormatError("the CSV has a header but no data rows")
     return np.array(delta), np.array(force)
 
 
-def _number(cell: str, line_no: int, column: str) -> float:
+def _number(cell: str, line_no: int, column: str, bound: float) -> float:
     try:
         value = float(cell)
     except ValueError:
-        raise CsvFormatError(f"line {line_no}, column {column}: {cell!r} is not a number") from None
+        raise CsvFormatError(
+            f"line {line_no}, column {column}: {cell[:40]!r} is not a number"
+        ) from None
     if not math.isfinite(value):
-        raise CsvFormatError(f"line {line_no}, column {column}: {cell!r} is not finite")
+        raise CsvFormatError(f"line {line_no}, column {column}: {cell[:40]!r} is not finite")
+    if abs(value) > bound:
+        raise CsvFormatError(
+            f"line {line_no}, column {column}: {value:g} is outside [-{bound:g}, {bound:g}]"
+        )
     return value
 
 

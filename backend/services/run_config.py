@@ -7,8 +7,10 @@ limit, an FT-SDRE design that is unstable at this rate).
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import dataclass, replace
 from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -43,6 +45,8 @@ class Limits:
     pressure_max_pa: float
     rig: str
     seed: int
+    sample_budget_steps: int = 3_600_000
+    data_folder: Path | None = None  # where the database (and its journal) grow
 
 
 @dataclass(frozen=True)
@@ -119,10 +123,11 @@ def resolve_object(session: Session, name: str) -> dict[str, Any]:
         return {"kind": "preset", "name": name}
     if name.startswith(CALIBRATION_PREFIX):
         ident = name[len(CALIBRATION_PREFIX) :]
-        cal = crud.get_calibration(session, calibration_id=int(ident)) if ident.isdigit() else None
+        valid = ident.isascii() and ident.isdigit() and len(ident) <= 18  # SQLite INTEGER range
+        cal = crud.get_calibration(session, calibration_id=int(ident)) if valid else None
         if cal is None or cal.params is None or cal.contact_m is None:
             raise ValueError(
-                f"object: no calibration with id {ident!r} (see GET /api/calibrations)"
+                f"object: no calibration with id {ident[:40]!r} (see GET /api/calibrations)"
             )
         return {
             "kind": "three_phase",
@@ -131,13 +136,40 @@ def resolve_object(session: Session, name: str) -> dict[str, Any]:
             "name": name,
         }
     raise ValueError(
-        f"object: unknown object {name!r}; use one of {', '.join(OBJECT_NAMES)} or "
+        f"object: unknown object {name[:60]!r}; use one of {', '.join(OBJECT_NAMES)} or "
         "'calibration:<id>'"
     )
 
 
+#: Stored bytes per control step (5 sample rows and their index entries, measured ~560 B on
+#: SQLite), doubled for the journal, which may hold the same steps while SQLite refuses writes.
+BYTES_PER_STEP = 2 * 600
+
+
+def check_run_size(steps: int, limits: Limits) -> None:
+    """Raise ValueError when a run of `steps` control steps exceeds the sample budget or the
+    free disk space where the database grows."""
+    if steps > limits.sample_budget_steps:
+        raise ValueError(
+            f"duration_s x rate_hz = {steps} steps is above the sample budget of "
+            f"{limits.sample_budget_steps} steps (ANTRUM_SAMPLE_BUDGET_STEPS): shorten the run "
+            "or lower its rate"
+        )
+    if limits.data_folder is None:
+        return
+    free = shutil.disk_usage(limits.data_folder).free
+    need = steps * BYTES_PER_STEP
+    if need > free:
+        raise ValueError(
+            f"duration_s x rate_hz = {steps} steps needs about {need / 1e6:.0f} MB of disk, "
+            f"only {free / 1e6:.0f} MB are free in {limits.data_folder}: free some space or "
+            "shorten the run"
+        )
+
+
 def resolve_run(session: Session, body: RunCreate, limits: Limits) -> ResolvedRun:
     rate_hz = body.rate_hz or limits.rate_hz
+    check_run_size(round(body.duration_s * rate_hz), limits)
     trajectory = resolve_trajectory(body.mode, body.trajectory)
     gains = resolve_gains(body.admittance, rate_hz)
     enabled = body.admittance.enabled if body.admittance is not None else None

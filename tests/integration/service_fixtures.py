@@ -36,11 +36,15 @@ class Service:
         self.extra_env = env or {}
         self.proc: subprocess.Popen[bytes] | None = None
         self.log_path = db_path.with_suffix(f".{self.port}.log")
-        self.client = httpx.Client(base_url=f"http://127.0.0.1:{self.port}", timeout=30.0)
+        self.host = self.extra_env.get("ANTRUM_HOST", "127.0.0.1")
+        self.client = httpx.Client(base_url=f"http://{self.host}:{self.port}", timeout=30.0)
+        token = self.extra_env.get("ANTRUM_API_TOKEN")
+        #: What the fixture's own polls send (tests choose their headers themselves).
+        self.auth = {"Authorization": f"Bearer {token}"} if token else {}
 
     @property
     def url(self) -> str:
-        return f"http://127.0.0.1:{self.port}"
+        return f"http://{self.host}:{self.port}"
 
     def start(self) -> Service:
         env = {
@@ -57,7 +61,7 @@ class Service:
             if self.proc.poll() is not None:
                 raise RuntimeError(f"server exited: {self.log_path.read_text()[-2000:]}")
             try:
-                if self.client.get("/api/status").json()["worker_alive"]:
+                if self.client.get("/api/status", headers=self.auth).json()["worker_alive"]:
                     return self
             except (httpx.HTTPError, KeyError, ValueError):
                 pass

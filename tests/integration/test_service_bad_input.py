@@ -1,5 +1,6 @@
 """Every invalid value gets its status and a message naming the field, and nothing is written;
-a configured token guards every mutating endpoint; no token means loopback only."""
+a configured token guards every mutating endpoint (reads: test_service_exposure.py); no token
+means loopback only."""
 
 from __future__ import annotations
 
@@ -108,7 +109,6 @@ def test_token_guards_every_mutating_endpoint(service_factory: ServiceFactory) -
             response = service.client.request(method, path, json=body, headers=headers)
             assert response.status_code == 401, (method, path)
     assert service.count("run") == 0
-    assert service.client.get("/api/runs").status_code == 200  # reading needs no token
     ok = service.client.post("/api/runs", json=GOOD, headers={"Authorization": "Bearer s3cret"})
     assert ok.status_code == 201
 

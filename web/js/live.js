@@ -1,5 +1,6 @@
 // Live view: WebSocket /api/stream -> ring buffers -> uPlot charts redrawn once per frame.
 
+import { apiToken } from "./api.js";
 import { byId } from "./dom.js";
 import { SampleRing } from "./ring.js";
 import { publish, state, subscribe } from "./state.js";
@@ -54,7 +55,7 @@ function onSamples(message) {
 
 function streamUrl() {
   const scheme = window.location.protocol === "https:" ? "wss" : "ws";
-  return `${scheme}://${window.location.host}/api/stream`;
+  return `${scheme}://${window.location.host}/api/stream${apiToken() ? `?token=${encodeURIComponent(apiToken())}` : ""}`;
 }
 
 function setStreamState(text, cls) {

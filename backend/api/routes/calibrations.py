@@ -1,17 +1,19 @@
-"""Calibrations: POST a fit (JSON from a run's samples, or multipart with a CSV), list them."""
+"""Calibrations: POST a fit (JSON from a run's samples, or multipart with a CSV), list, read,
+delete them."""
 
 from __future__ import annotations
 
 from typing import Any
 
 import numpy as np
-from fastapi import APIRouter, HTTPException, Request
+from fastapi import APIRouter, HTTPException, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from pydantic import ValidationError
 from sqlalchemy import Engine
 from sqlmodel import Session
 
-from backend.api.deps import Authorized, EngineDep, SessionDep
+from backend.api import uploads
+from backend.api.deps import CalibrationId, EngineDep, SessionDep
 from backend.api.schemas import CalibrationFromRun
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES, Calibration, CalibrationPublic
@@ -19,6 +21,7 @@ from backend.services import calibration as cal
 from controller.contact_fit import fit_three_phase
 
 router = APIRouter(prefix="/calibrations", tags=["calibrations"])
+FIT_ERRORS = (ValueError, ArithmeticError, np.linalg.LinAlgError)
 
 
 @router.get("", response_model=list[CalibrationPublic])
@@ -27,33 +30,44 @@ def list_calibrations(session: SessionDep) -> list[Calibration]:
 
 
 @router.get("/{calibration_id}", response_model=CalibrationPublic)
-def read_calibration(calibration_id: int, session: SessionDep) -> Calibration:
+def read_calibration(calibration_id: CalibrationId, session: SessionDep) -> Calibration:
     found = crud.get_calibration(session, calibration_id=calibration_id)
     if found is None:
         raise HTTPException(404, detail=f"calibration {calibration_id} not found")
     return found
 
 
-@router.post("", status_code=201, response_model=CalibrationPublic, dependencies=[Authorized])
+@router.delete("/{calibration_id}", status_code=204, responses={404: {"description": "unknown"}})
+def delete_calibration(calibration_id: CalibrationId, session: SessionDep) -> Response:
+    """Runs that used it keep their own copy of its parameters (in their configuration)."""
+    if not crud.delete_calibration(session, calibration_id=calibration_id):
+        raise HTTPException(404, detail=f"calibration {calibration_id} not found")
+    return Response(status_code=204)
+
+
+@router.post(
+    "",
+    status_code=201,
+    response_model=CalibrationPublic,
+    responses={413: {"description": "upload above ANTRUM_UPLOAD_MAX_BYTES"}},
+)
 async def create_calibration(request: Request, engine: EngineDep) -> Calibration:
-    """JSON {"name", "run_id", "contact_m"?} or multipart form {name, file (CSV), contact_m?}."""
-    if request.headers.get("content-type", "").startswith("multipart/form-data"):
-        form = await request.form()
-        upload, name = form.get("file"), form.get("name")
-        if upload is None or isinstance(upload, str):
-            raise HTTPException(422, detail="file: a CSV upload is required")
-        if not isinstance(name, str) or not name.strip():
-            raise HTTPException(422, detail="name: required")
-        text = (await upload.read()).decode("utf-8", errors="replace")
-        contact = form.get("contact_m")
+    """JSON {"name", "run_id", "contact_m"?} or multipart form {name, file (CSV), contact_m?}.
+
+    The body is read up to the upload limit (413 past it) without parsing on the event loop;
+    the multipart form, the CSV and the fit are parsed in a worker thread."""
+    limit = request.app.state.settings.upload_max_bytes
+    body = await uploads.read_capped(request, limit)
+    content_type = request.headers.get("content-type", "")
+    if content_type.startswith("multipart/form-data"):
+        form = await run_in_threadpool(uploads.parse_multipart, content_type, body)
+        name, text, contact = uploads.calibration_form(form)
         return await run_in_threadpool(_from_csv, engine, name, text, contact)
     try:
-        body = CalibrationFromRun.model_validate(await request.json())
+        parsed = await run_in_threadpool(CalibrationFromRun.model_validate_json, body)
     except ValidationError as exc:
         raise HTTPException(422, detail=exc.errors(include_url=False)) from exc
-    except ValueError as exc:
-        raise HTTPException(422, detail=f"body: not valid JSON ({exc})") from exc
-    return await run_in_threadpool(_from_run, engine, body)
+    return await run_in_threadpool(_from_run, engine, parsed)
 
 
 def _store(engine: Engine, name: str, source: str, fields: dict[str, Any]) -> Calibration:
@@ -69,8 +83,8 @@ def _from_csv(engine: Engine, name: str, text: str, contact: Any) -> Calibration
         delta, force = cal.parse_csv(text)
         contact_m = _contact_list(contact) or cal.default_contact_m()
         fit = fit_three_phase(delta, force)
-    except ValueError as exc:
-        raise HTTPException(422, detail=str(exc)) from exc
+    except FIT_ERRORS as exc:
+        raise HTTPException(422, detail=f"{type(exc).__name__}: {exc}"[:500]) from exc
     fields = cal.stored_fields(fit, contact_m, cal.curve_points(fit, delta, force))
     return _store(engine, name, "csv", fields)
 
@@ -88,8 +102,8 @@ def _from_run(engine: Engine, body: CalibrationFromRun) -> Calibration:
         given = _contact_list(body.contact_m)
         contact = np.array(given) if given else cal.estimate_contact_m(disp, force)
         fit = cal.fit_run(disp, force, contact)
-    except ValueError as exc:
-        raise HTTPException(422, detail=str(exc)) from exc
+    except FIT_ERRORS as exc:
+        raise HTTPException(422, detail=f"{type(exc).__name__}: {exc}"[:500]) from exc
     delta = (disp - contact[None, :])[cal.loading_mask(disp)]
     curve = cal.curve_points(fit, delta, force[cal.loading_mask(disp)])
     stored = cal.stored_fields(fit, contact.tolist(), curve)
@@ -104,10 +118,12 @@ def _contact_list(value: Any) -> list[float] | None:
         try:
             value = [float(v) for v in value.split(",")]
         except ValueError:
-            raise ValueError(f"contact_m: {value!r} is not a number or list of numbers") from None
+            raise ValueError(
+                f"contact_m: {value[:60]!r} is not a number or list of numbers"
+            ) from None
     values = [float(value)] * 5 if isinstance(value, int | float) else [float(v) for v in value]
     if len(values) == 1:
         values *= 5
-    if len(values) != 5 or not all(np.isfinite(values)) or min(values) < 0:
-        raise ValueError(f"contact_m: need 1 or 5 finite values >= 0 (m), got {value!r}")
+    if len(values) != 5 or not all(np.isfinite(values)) or min(values) < 0 or max(values) > 0.1:
+        raise ValueError(f"contact_m: need 1 or 5 values in [0, 0.1] (m), got {values[:5]!r}")
     return values

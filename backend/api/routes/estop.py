@@ -12,12 +12,12 @@ from typing import Any
 
 from fastapi import APIRouter
 
-from backend.api.deps import Authorized, ManagerDep
+from backend.api.deps import ManagerDep
 
 router = APIRouter(tags=["estop"])
 
 
-@router.post("/estop", dependencies=[Authorized])
+@router.post("/estop")
 async def estop(manager: ManagerDep) -> dict[str, Any]:
     result = await manager.estop()
     return result.public()

@@ -10,7 +10,7 @@ from fastapi import APIRouter, HTTPException, Query, Response, status
 from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session
 
-from backend.api.deps import Authorized, LimitsDep, ManagerDep, SessionDep
+from backend.api.deps import LimitsDep, ManagerDep, RunId, SessionDep
 from backend.api.schemas import AdmittanceUpdate, ModeUpdate, RunCreate
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES, RUN_STATUSES, EventPublic, Run, RunPublic, RunsPublic
@@ -29,7 +29,7 @@ def _get(session: Session, run_id: int) -> Run:
     return run
 
 
-@router.post("", status_code=201, response_model=RunPublic, dependencies=[Authorized])
+@router.post("", status_code=201, response_model=RunPublic)
 def create_run(body: RunCreate, session: SessionDep, manager: ManagerDep, limits: LimitsDep) -> Run:
     try:
         resolved = resolve_run(session, body, limits)
@@ -49,16 +49,16 @@ def create_run(body: RunCreate, session: SessionDep, manager: ManagerDep, limits
 def list_runs(
     session: SessionDep,
     status_: str | None = Query(None, alias="status", pattern="^(" + "|".join(RUN_STATUSES) + ")$"),
-    object_name: str | None = Query(None, alias="object"),
-    mode: str | None = None,
-    operator: str | None = None,
+    object_name: str | None = Query(None, alias="object", max_length=200),
+    mode: str | None = Query(None, max_length=32),
+    operator: str | None = Query(None, max_length=200),
     created_after: Annotated[
         datetime | None, Query(description="ISO 8601; runs created at or after")
     ] = None,
     created_before: Annotated[
         datetime | None, Query(description="ISO 8601; runs created before")
     ] = None,
-    offset: int = Query(0, ge=0),
+    offset: int = Query(0, ge=0, le=2**31),
     limit: int = Query(100, ge=1, le=1000),
 ) -> RunsPublic:
     runs, count = crud.list_runs(
@@ -76,7 +76,7 @@ def list_runs(
 
 
 @router.get("/{run_id}", response_model=RunPublic)
-def read_run(run_id: int, session: SessionDep) -> Run:
+def read_run(run_id: RunId, session: SessionDep) -> Run:
     return _get(session, run_id)
 
 
@@ -84,8 +84,8 @@ def read_run(run_id: int, session: SessionDep) -> Run:
 STOP_WAIT_S = 2.0
 
 
-@router.post("/{run_id}/stop", response_model=RunPublic, dependencies=[Authorized])
-def stop_run(run_id: int, session: SessionDep, manager: ManagerDep) -> Run:
+@router.post("/{run_id}/stop", response_model=RunPublic)
+def stop_run(run_id: RunId, session: SessionDep, manager: ManagerDep) -> Run:
     """Ask the worker to end the run; answers with the run once it has ended (normally within
     a control period), or as it stands after STOP_WAIT_S."""
     _get(session, run_id)
@@ -99,9 +99,9 @@ def stop_run(run_id: int, session: SessionDep, manager: ManagerDep) -> Run:
         time.sleep(0.02)
 
 
-@router.put("/{run_id}/admittance", dependencies=[Authorized])
+@router.put("/{run_id}/admittance")
 def set_admittance(
-    run_id: int, body: AdmittanceUpdate, session: SessionDep, manager: ManagerDep
+    run_id: RunId, body: AdmittanceUpdate, session: SessionDep, manager: ManagerDep
 ) -> dict[str, Any]:
     _get(session, run_id)
     live = manager.live_run(run_id)
@@ -114,9 +114,9 @@ def set_admittance(
     return {"run_id": run_id, "gains": gains, "ramp_s": body.ramp_s, "enabled": body.enabled}
 
 
-@router.put("/{run_id}/mode", dependencies=[Authorized])
+@router.put("/{run_id}/mode")
 def set_mode(
-    run_id: int, body: ModeUpdate, session: SessionDep, manager: ManagerDep
+    run_id: RunId, body: ModeUpdate, session: SessionDep, manager: ManagerDep
 ) -> dict[str, Any]:
     _get(session, run_id)
     manager.live_run(run_id)
@@ -139,7 +139,7 @@ def set_mode(
 
 
 @router.get("/{run_id}/metrics")
-def read_metrics(run_id: int, session: SessionDep) -> dict[str, Any]:
+def read_metrics(run_id: RunId, session: SessionDep) -> dict[str, Any]:
     run = _get(session, run_id)
     if run.status in LIVE_STATUSES:
         raise HTTPException(409, detail=f"run {run_id} is {run.status}: metrics come at its end")
@@ -149,13 +149,13 @@ def read_metrics(run_id: int, session: SessionDep) -> dict[str, Any]:
 
 
 @router.get("/{run_id}/events", response_model=list[EventPublic])
-def read_events(run_id: int, session: SessionDep) -> list[Any]:
+def read_events(run_id: RunId, session: SessionDep) -> list[Any]:
     _get(session, run_id)
     return list(crud.list_events(session, run_id=run_id))
 
 
-@router.delete("/{run_id}", status_code=204, dependencies=[Authorized])
-def delete_run(run_id: int, session: SessionDep, manager: ManagerDep) -> Response:
+@router.delete("/{run_id}", status_code=204)
+def delete_run(run_id: RunId, session: SessionDep, manager: ManagerDep) -> Response:
     run = _get(session, run_id)
     live = manager.live
     if run.status in LIVE_STATUSES or (live is not None and live.run_id == run_id):

@@ -1,0 +1,355 @@
+"""The fault matrix: each fault of issue 9 against the real server and worker on a temporary
+database, with an emergency stop during the fault. Every test checks that the e-stop was
+answered and the vent applied in time (100 ms with a live worker, 1.1 s with a hung one), that
+the estop event is stored once the database takes writes, that every sample produced is kept
+or its loss recorded, and what the run's final status says; and adds its row to the table
+(conftest.py) printed at the end of the session and written to test-output/fault_matrix.md.
+
+Full disk: a 6 MB tmpfs (we are root in CI and here; without root the test is skipped, and
+says so). Read-only files: `chattr +i` (file modes do not stop root; the immutable flag does,
+even through files already open).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+from service_fixtures import Service, ServiceFactory
+
+pytest_plugins = ["service_fixtures"]
+
+RATE_HZ = 50.0
+REALTIME = dict(object="gelatin-round", mode="custom", rate_hz=RATE_HZ, realtime=True)
+ALIVE_BOUND_MS = 100.0
+HUNG_BOUND_MS = 1100.0
+
+LOCKER = """
+import sqlite3, sys, time
+conn = sqlite3.connect(sys.argv[1], isolation_level=None, timeout=30)
+conn.execute("BEGIN IMMEDIATE")
+print("locked", flush=True)
+time.sleep(float(sys.argv[2]))
+conn.execute("ROLLBACK")
+"""
+
+
+def estop(service: Service) -> tuple[float, dict[str, Any]]:
+    """POST /api/estop: (client-side answer time in ms, body)."""
+    t0 = time.perf_counter()
+    response = service.client.post("/api/estop", timeout=10.0)
+    answered_ms = (time.perf_counter() - t0) * 1e3
+    assert response.status_code == 200, response.text
+    return answered_ms, dict(response.json())
+
+
+def stored_steps(service: Service, run_id: int) -> int:
+    """Whole steps stored, checked contiguous from 0 (a gap would show as max + 1 > count)."""
+    with service.db() as conn:
+        n, top = conn.execute(
+            "SELECT COUNT(DISTINCT step), MAX(step) FROM sample WHERE run_id = ?", (run_id,)
+        ).fetchone()
+        rows = conn.execute("SELECT COUNT(*) FROM sample WHERE run_id = ?", (run_id,)).fetchone()
+    assert rows[0] == 5 * n and (n == 0 or top == n - 1)
+    return int(n)
+
+
+def produced_steps(service: Service, run_id: int) -> int | None:
+    last = service.client.get("/api/status").json()["loop"].get("last_run") or {}
+    return int(last["steps"]) if last.get("run_id") == run_id else None
+
+
+def events(service: Service, run_id: int, kind: str) -> list[dict[str, Any]]:
+    found = service.client.get(f"/api/runs/{run_id}/events").json()
+    return [e for e in found if e["kind"] == kind]
+
+
+def estop_events(service: Service) -> list[dict[str, Any]]:
+    """Every stored estop event (of a run, or while idle)."""
+    return list(service.client.get("/api/events", params={"kind": "estop"}).json())
+
+
+def wait_worker_ready(service: Service, timeout_s: float = 30.0) -> None:
+    """Until the (replacement) worker has reported its first status: it is serving."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        status = service.client.get("/api/status").json()
+        if status["worker_alive"] and status["loop"].get("state") == "idle":
+            return
+        time.sleep(0.05)
+    raise AssertionError("the worker did not report ready")
+
+
+def fill_row(
+    row: dict[str, Any], fault: str, answered_ms: float, body: dict[str, Any], run: dict[str, Any],
+    kept: int, produced: int | str | None, notes: str = "",
+) -> None:  # fmt: skip
+    row.update(
+        {
+            "fault": fault,
+            "e-stop answered (ms)": f"{answered_ms:.1f}",
+            "vent applied (ms)": f"{body['elapsed_ms']:.1f}",
+            "outcome": body["outcome"],
+            "samples kept / produced": f"{kept} / {produced}",
+            "final status": run["status"]
+            + (" (data incomplete)" if run["data_incomplete"] else ""),
+            "notes": notes,
+        }
+    )
+
+
+def assert_vented_alive(answered_ms: float, body: dict[str, Any]) -> None:
+    assert body["vent_confirmed"] is True and body["worker_killed"] is False, body
+    assert body["elapsed_ms"] < ALIVE_BOUND_MS and answered_ms < ALIVE_BOUND_MS, body
+
+
+def assert_vented_hung(answered_ms: float, body: dict[str, Any]) -> None:
+    assert body["vent_confirmed"] is False and body["worker_killed"] is True, body
+    assert body["elapsed_ms"] < HUNG_BOUND_MS and answered_ms < HUNG_BOUND_MS, body
+    assert "killed" in body["message"]
+
+
+def next_run_completes(service: Service) -> None:
+    run = service.start_run(object="none", duration_s=1.0, realtime=False)
+    assert service.wait_run(run["id"], timeout_s=30)["status"] == "completed"
+
+
+def test_database_write_lock_held_by_another_process(
+    service_factory: ServiceFactory, matrix_row: dict[str, Any]
+) -> None:
+    service = service_factory()
+    run = service.start_run(**REALTIME, duration_s=30.0)
+    service.wait_steps(run["id"], 25)
+    locker = subprocess.Popen(
+        [sys.executable, "-c", LOCKER, str(service.db_path), "4"], stdout=subprocess.PIPE
+    )
+    assert locker.stdout is not None and locker.stdout.readline().strip() == b"locked"
+    time.sleep(1.5)  # the writer meets the lock (1 s busy timeout) and journals
+    assert service.client.get("/api/status").json()["writer"]["state"] == "journaling"
+    answered_ms, body = estop(service)
+    assert_vented_alive(answered_ms, body)
+    assert body["aborted_run_id"] == run["id"]
+    locker.wait(10)
+    ended = service.wait_run(run["id"], timeout_s=20)
+    kept, produced = stored_steps(service, run["id"]), produced_steps(service, run["id"])
+    fill_row(matrix_row, "SQLite write lock held 4 s by another process", answered_ms, body,
+             ended, kept, produced, "journaled, replayed after the lock")  # fmt: skip
+    assert ended["status"] == "aborted" and "emergency stop" in ended["reason"]
+    assert kept == produced and not ended["data_incomplete"]
+    assert len(events(service, run["id"], "estop")) == 1
+    next_run_completes(service)
+
+
+@pytest.fixture
+def small_tmpfs() -> Iterator[Path]:
+    if os.geteuid() != 0:
+        pytest.skip("the full-disk fault mounts a tmpfs: needs root")
+    folder = Path(tempfile.mkdtemp(prefix="antrum-full-"))
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=6m", "tmpfs", str(folder)])
+    if mounted.returncode != 0:
+        pytest.skip("mount -t tmpfs is not permitted here")
+    yield folder
+    subprocess.run(["umount", "-l", str(folder)])
+    shutil.rmtree(folder, ignore_errors=True)
+
+
+def fill_disk(folder: Path) -> Path:
+    filler = folder / "filler"
+    with filler.open("wb") as f, contextlib.suppress(OSError):
+        while True:
+            f.write(b"\0" * 65536)
+            f.flush()
+    return filler
+
+
+def test_full_disk(small_tmpfs: Path, matrix_row: dict[str, Any]) -> None:
+    service = Service(small_tmpfs / "antrum.db").start()
+    try:
+        run = service.start_run(**REALTIME, duration_s=30.0)
+        service.wait_steps(run["id"], 25)
+        filler = fill_disk(small_tmpfs)
+        wait_worker_ready(service)  # neither database nor journal keeps a batch: run aborted
+        answered_ms, body = estop(service)  # while the disk is still full
+        assert_vented_alive(answered_ms, body)
+        filler.unlink()  # space again: what waited in memory is stored
+        ended = service.wait_run(run["id"], timeout_s=20)
+        kept, produced = stored_steps(service, run["id"]), produced_steps(service, run["id"])
+        (gap,) = events(service, run["id"], "gap")
+        fill_row(matrix_row, "full disk (6 MB tmpfs filled), e-stop while full", answered_ms,
+                 body, ended, kept, produced, "run aborted by the writer; gap event "
+                 f"'{gap['message'][:24]}...'")  # fmt: skip
+        assert ended["status"] == "aborted" and "could not be stored" in ended["reason"]
+        assert ended["data_incomplete"] and produced is not None and kept < produced
+        assert gap["data"]["first_step"] >= kept - 1 and "journal" in gap["data"]["reason"]
+        assert len(estop_events(service)) == 1
+        next_run_completes(service)
+    finally:
+        service.stop()
+        service.client.close()
+
+
+def chattr(flag: str, paths: list[Path]) -> None:
+    result = subprocess.run(["chattr", flag, *map(str, paths)], capture_output=True, text=True)
+    if result.returncode != 0:
+        pytest.skip(f"chattr {flag} is not supported here: {result.stderr.strip()}")
+
+
+def test_read_only_database_files(
+    service_factory: ServiceFactory, matrix_row: dict[str, Any]
+) -> None:
+    service = service_factory()
+    run = service.start_run(**REALTIME, duration_s=30.0)
+    service.wait_steps(run["id"], 25)
+    files = [service.db_path.with_name(service.db_path.name + s) for s in ("", "-wal")]
+    chattr("+i", files)
+    try:
+        time.sleep(1.5)
+        status = service.client.get("/api/status").json()["writer"]
+        answered_ms, body = estop(service)
+        refused = service.client.post("/api/runs", json={"object": "none", "duration_s": 1.0})
+    finally:
+        chattr("-i", files)
+    assert_vented_alive(answered_ms, body)
+    assert status["state"] == "journaling", status
+    assert refused.status_code == 503 and "refused" in refused.json()["detail"]
+    ended = service.wait_run(run["id"], timeout_s=20)
+    kept, produced = stored_steps(service, run["id"]), produced_steps(service, run["id"])
+    fill_row(matrix_row, "read-only database files (chattr +i, 1.5 s)", answered_ms, body, ended,
+             kept, produced, f"{status['journaled']} records journaled, replayed")  # fmt: skip
+    assert ended["status"] == "aborted" and kept == produced and not ended["data_incomplete"]
+    assert len(events(service, run["id"], "estop")) == 1
+    next_run_completes(service)
+
+
+def test_sixteen_concurrent_sample_reads(
+    service_factory: ServiceFactory, matrix_row: dict[str, Any]
+) -> None:
+    service = service_factory()
+    big = service.start_run(object="gelatin-round", duration_s=120.0, rate_hz=100.0,
+                            realtime=False)  # fmt: skip
+    service.wait_run(big["id"], timeout_s=60)
+    run = service.start_run(**REALTIME, duration_s=30.0)
+    service.wait_steps(run["id"], 25)
+    codes: list[int] = []
+    stop = threading.Event()
+
+    def reader() -> None:
+        with httpx.Client(base_url=service.url, timeout=60.0) as client:
+            while not stop.is_set():
+                codes.append(client.get(f"/api/runs/{big['id']}/samples?every=10").status_code)
+
+    threads = [threading.Thread(target=reader) for _ in range(16)]
+    for th in threads:
+        th.start()
+    time.sleep(1.5)
+    answered_ms, body = estop(service)
+    stop.set()
+    for th in threads:
+        th.join(60)
+    ended = service.wait_run(run["id"], timeout_s=20)
+    kept, produced = stored_steps(service, run["id"]), produced_steps(service, run["id"])
+    fill_row(matrix_row, "16 concurrent sample reads of a 12 000-step run", answered_ms, body,
+             ended, kept, produced, f"{len(codes)} reads, codes {sorted(set(codes))}")  # fmt: skip
+    assert_vented_alive(answered_ms, body)
+    assert codes and set(codes) == {200}
+    assert ended["status"] == "aborted" and kept == produced
+    assert len(events(service, run["id"], "estop")) == 1
+
+
+def stopped_worker_estop(service: Service, row: dict[str, Any], fault: str, gain_puts: int) -> None:
+    run = service.start_run(**REALTIME, duration_s=30.0)
+    service.wait_steps(run["id"], 25)
+    pid = service.client.get("/api/status").json()["worker_pid"]
+    os.kill(pid, signal.SIGSTOP)
+    put_ms: list[float] = []
+    codes: list[int] = []
+    if gain_puts:
+        body = {"mass_kg": 10.0, "damping_n_s_per_m": 140.0, "stiffness_n_per_m": 1000.0}
+
+        def drag(n: int) -> None:
+            with httpx.Client(base_url=service.url, timeout=30.0) as client:
+                for i in range(n):
+                    t0 = time.perf_counter()
+                    r = client.put(f"/api/runs/{run['id']}/admittance",
+                                   json={**body, "stiffness_n_per_m": 500.0 + i})  # fmt: skip
+                    put_ms.append((time.perf_counter() - t0) * 1e3)
+                    codes.append(r.status_code)
+
+        threads = [threading.Thread(target=drag, args=(gain_puts // 8,)) for _ in range(8)]
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join(60)
+    answered_ms, estop_body = estop(service)
+    ended = service.wait_run(run["id"], timeout_s=20)
+    kept = stored_steps(service, run["id"])
+    notes = "worker SIGKILLed after no ack"
+    if gain_puts:
+        notes += f"; {len(codes)} PUTs {sorted(set(codes))}, max {max(put_ms):.0f} ms"
+    fill_row(row, fault, answered_ms, estop_body, ended, kept, "? (worker killed)", notes)
+    assert_vented_hung(answered_ms, estop_body)
+    assert ended["status"] == "aborted" and "killed" in ended["reason"]
+    assert len(events(service, run["id"], "estop")) == 1
+    if gain_puts:
+        assert set(codes) == {200} and max(put_ms) < 2000
+    next_run_completes(service)
+
+
+def test_stopped_worker_and_400_gain_puts(
+    service_factory: ServiceFactory, matrix_row: dict[str, Any]
+) -> None:
+    service = service_factory()
+    stopped_worker_estop(service, matrix_row, "SIGSTOPped worker + 400 gain PUTs", 400)
+
+
+def test_stopped_worker(service_factory: ServiceFactory, matrix_row: dict[str, Any]) -> None:
+    service = service_factory()
+    stopped_worker_estop(service, matrix_row, "SIGSTOPped worker", 0)
+
+
+def test_killed_worker(service_factory: ServiceFactory, matrix_row: dict[str, Any]) -> None:
+    service = service_factory()
+    run = service.start_run(**REALTIME, duration_s=30.0)
+    service.wait_steps(run["id"], 25)
+    os.kill(service.client.get("/api/status").json()["worker_pid"], signal.SIGKILL)
+    ended = service.wait_run(run["id"], timeout_s=10)
+    wait_worker_ready(service)
+    answered_ms, body = estop(service)  # reaches the replacement worker
+    kept = stored_steps(service, run["id"])
+    fill_row(matrix_row, "worker SIGKILLed mid-run, then e-stop", answered_ms, body, ended, kept,
+             ">= 25 (worker gone)", "run failed; the new worker confirms")  # fmt: skip
+    assert body["vent_confirmed"] and body["elapsed_ms"] < ALIVE_BOUND_MS
+    assert ended["status"] == "failed" and kept == ended["n_samples"] >= 25
+    next_run_completes(service)
+
+
+def test_killed_server(service_factory: ServiceFactory, matrix_row: dict[str, Any]) -> None:
+    service = service_factory()
+    run = service.start_run(**REALTIME, duration_s=30.0)
+    service.wait_steps(run["id"], 60)
+    time.sleep(0.2)
+    service.kill()
+    committed = stored_steps(service, run["id"])
+    restarted = service_factory()
+    ended = restarted.client.get(f"/api/runs/{run['id']}").json()
+    wait_worker_ready(restarted)
+    answered_ms, body = estop(restarted)
+    fill_row(matrix_row, "server SIGKILLed mid-run, restarted", answered_ms, body, ended,
+             stored_steps(restarted, run["id"]), f">= {committed} (server gone)",
+             "interrupted, metrics computed at restart")  # fmt: skip
+    assert_vented_alive(answered_ms, body)
+    assert ended["status"] == "interrupted" and ended["n_samples"] == committed
+    assert ended["metrics"] is not None  # computed from the stored samples at the next start
+    next_run_completes(restarted)
