@@ -18,8 +18,9 @@ from fastapi import APIRouter, FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
-from backend.api import errors
+from backend.api import errors, openapi
 from backend.api.guard import GuardConfig, GuardMiddleware
+from backend.api.methods import ApiMethodsMiddleware
 from backend.api.routes import (
     calibrations,
     compare,
@@ -126,10 +127,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app = FastAPI(title="Antrum lab service", version="0.1.0", lifespan=lifespan)
     app.state.settings = settings
     errors.install(app)
+    openapi.install(app)
     api = APIRouter(prefix="/api")
     for module in (status, runs, samples, events, estop, compare, calibrations, stream):
         api.include_router(module.router)
     app.include_router(api)
+    app.add_middleware(ApiMethodsMiddleware, openapi=app.openapi)
     if settings.cors_origins:
         app.add_middleware(
             CORSMiddleware,

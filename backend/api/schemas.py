@@ -7,9 +7,11 @@ typo in a field name is a 422 that names it rather than a silently ignored setti
 
 from __future__ import annotations
 
+import re
+from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
 
 from controller.trajectory import MAX_FREQUENCY_HZ, MAX_STROKE_M
 
@@ -32,6 +34,17 @@ def storable_text(value: str) -> str:
 
 
 Text = Annotated[str, AfterValidator(storable_text)]
+
+
+def iso_only(value: Any) -> Any:
+    """Refuse a bare number where a date-time is documented (pydantic would read it as Unix
+    time, which the OpenAPI `date-time` format does not allow)."""
+    if not isinstance(value, str) or re.fullmatch(r"\s*[-+]?[\d.eE+-]+\s*", value):
+        raise ValueError("an ISO 8601 date-time is needed, e.g. 2026-01-31T12:00:00Z")
+    return value
+
+
+IsoDatetime = Annotated[datetime, BeforeValidator(iso_only)]
 
 
 class AdmittanceIn(BaseModel):

@@ -45,11 +45,38 @@ def delete_calibration(calibration_id: CalibrationId, session: SessionDep) -> Re
     return Response(status_code=204)
 
 
+UPLOAD_FORM = {
+    "type": "object",
+    "properties": {
+        "name": {"type": "string", "minLength": 1, "maxLength": 200},
+        "file": {
+            "type": "string",
+            "format": "binary",
+            "description": "CSV delta_mm|delta_m,force_n",
+        },
+        "contact_m": {
+            "type": "string",
+            "description": "x_c (m): one number or five, comma-separated",
+        },
+    },
+    "required": ["name", "file"],
+}
+BODY_DOC = {
+    "requestBody": {
+        "required": True,
+        "content": {
+            "application/json": {"schema": {"$ref": "#/components/schemas/CalibrationFromRun"}},
+            "multipart/form-data": {"schema": UPLOAD_FORM},
+        },
+    }
+}
+
+
 @router.post(
     "",
     status_code=201,
     response_model=CalibrationPublic,
-    responses={413: {"description": "upload above ANTRUM_UPLOAD_MAX_BYTES"}},
+    openapi_extra=BODY_DOC,
 )
 async def create_calibration(request: Request, engine: EngineDep) -> Calibration:
     """JSON {"name", "run_id", "contact_m"?} or multipart form {name, file (CSV), contact_m?}.

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from datetime import datetime
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Query
 
 from backend.api.deps import SessionDep
+from backend.api.schemas import IsoDatetime
 from backend.db import crud
 from backend.db.models import EventPublic
 
@@ -18,7 +18,7 @@ router = APIRouter(tags=["events"])
 def search_events(
     session: SessionDep,
     kind: Annotated[list[str], Query(description="event kinds, e.g. safety, fault, estop")] = [],  # noqa: B006
-    since: Annotated[datetime | None, Query(description="ISO 8601; events at or after")] = None,
+    since: Annotated[IsoDatetime | None, Query(description="ISO 8601; events at or after")] = None,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
 ) -> list[Any]:
     """Newest first. FastAPI copies list defaults per request, so the empty default is safe."""

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import time
-from datetime import datetime
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query, Response, status
@@ -11,7 +10,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session
 
 from backend.api.deps import LimitsDep, ManagerDep, RunId, SessionDep
-from backend.api.schemas import AdmittanceUpdate, ModeUpdate, RunCreate
+from backend.api.schemas import AdmittanceUpdate, IsoDatetime, ModeUpdate, RunCreate
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES, RUN_STATUSES, EventPublic, Run, RunPublic, RunsPublic
 from backend.services.run_config import check_gains, resolve_run, resolve_trajectory
@@ -53,10 +52,10 @@ def list_runs(
     mode: str | None = Query(None, max_length=32),
     operator: str | None = Query(None, max_length=200),
     created_after: Annotated[
-        datetime | None, Query(description="ISO 8601; runs created at or after")
+        IsoDatetime | None, Query(description="ISO 8601; runs created at or after")
     ] = None,
     created_before: Annotated[
-        datetime | None, Query(description="ISO 8601; runs created before")
+        IsoDatetime | None, Query(description="ISO 8601; runs created before")
     ] = None,
     offset: int = Query(0, ge=0, le=2**31),
     limit: int = Query(100, ge=1, le=1000),

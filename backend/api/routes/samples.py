@@ -68,7 +68,11 @@ def csv_lines(engine: Engine, run_id: int) -> Iterator[str]:
         yield text
 
 
-@router.get("/{run_id}/samples.csv")
+class CsvResponse(StreamingResponse):
+    media_type = "text/csv"
+
+
+@router.get("/{run_id}/samples.csv", response_class=CsvResponse)
 def read_samples_csv(run_id: RunId, engine: EngineDep) -> StreamingResponse:
     """The whole run as CSV, streamed; no pooled session is held while streaming."""
     with Session(engine) as session:
