@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -186,7 +187,7 @@ class RunManager:
 
     def stop_run(self, run_id: int) -> None:
         self.live_run(run_id)
-        self._send(StopRun(run_id))
+        self._send(StopRun(run_id, requested_s=time.monotonic()))
 
     def set_gains(self, command: SetGains) -> LiveRun:
         live = self.live_run(command.run_id)

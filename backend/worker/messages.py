@@ -70,10 +70,13 @@ class StartRun:
 
 @dataclass(frozen=True)
 class StopRun:
-    """End the live run `stopped` (the operator asked)."""
+    """End the live run `stopped` (the operator asked). requested_s: time.monotonic() when the
+    request arrived (CLOCK_MONOTONIC is one clock for every process), so the worker can say how
+    long the stop took to act."""
 
     run_id: int
     reason: str = "stopped by the operator"
+    requested_s: float | None = None
 
 
 @dataclass(frozen=True)

@@ -137,8 +137,8 @@ class Worker:
                 self.send(Ended(spec.run_id, "aborted", why, 0))
             case StartRun(spec=spec):
                 self.start(spec)
-            case StopRun(run_id=run_id, reason=reason) if self._is_live(run_id):
-                self.end("stopped", reason)
+            case StopRun(run_id=run_id, reason=reason, requested_s=asked) if self._is_live(run_id):
+                self.end("stopped", reason, stop_requested_s=asked)
             case AbortRun(run_id=run_id, reason=reason, event_kind=kind) if self._is_live(run_id):
                 self.end("aborted", reason, kind)
             case SetMode() if self._is_live(command.run_id):
@@ -275,7 +275,13 @@ class Worker:
             live.n_batch = 0
         live.last_flush_s = time.perf_counter()
 
-    def end(self, status: str, reason: str, event_kind: str | None = None) -> None:
+    def end(
+        self,
+        status: str,
+        reason: str,
+        event_kind: str | None = None,
+        stop_requested_s: float | None = None,
+    ) -> None:
         live = self.live
         assert live is not None
         self.flush()
@@ -290,6 +296,8 @@ class Worker:
             self.event(run_id, event_kind, reason, t_s)
         self.last_run = {"run_id": run_id, "status": status, "scheduler": self.scheduler}
         self.last_run.update(loop_stats(live))
+        if stop_requested_s is not None:  # from the request to the vent, one clock for both
+            self.last_run["stop_latency_ms"] = (time.monotonic() - stop_requested_s) * 1e3
         if live.spec.realtime:
             self.scheduler = set_scheduler(0)
         self.live = None
