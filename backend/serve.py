@@ -37,11 +37,13 @@ def serve_main(args: argparse.Namespace) -> int:
     import uvicorn
 
     from backend.api.main import create_app
+    from backend.db.engine import StorageNotWritableError, check_writable
 
     try:
         settings = settings_from_args(args)
         check_bind(settings.host, settings.api_token)
-    except ValueError as exc:
+        check_writable(settings.database_url)
+    except (ValueError, StorageNotWritableError) as exc:
         print(f"antrum serve: {exc}", file=sys.stderr)
         return 2
     app = create_app(settings)

@@ -78,6 +78,10 @@ def resolve_trajectory(mode: str, overrides: TrajectoryIn | None) -> Trajectory:
         raise ValueError(f"trajectory: {exc}") from exc
 
 
+#: ρ(Φ) must be below 1 by at least this: an undamped filter's ρ = 1 rounds to either side.
+STABILITY_MARGIN = 1e-9
+
+
 def check_gains(gains: AdmittanceGains, rate_hz: float) -> None:
     """Raise ValueError unless the admittance filter is usable at rate_hz: ω_a below Nyquist
     (AdmittanceGains.validate_for_rate), and its exact ZOH discretisation s_{k+1} = Φ s_k + Γ u_k
@@ -100,7 +104,7 @@ def check_gains(gains: AdmittanceGains, rate_hz: float) -> None:
             f"the admittance filter's discretisation at {rate_hz:g} Hz is not finite with these "
             "gains: choose mass_kg, damping_n_s_per_m and stiffness_n_per_m of ordinary magnitudes"
         )
-    if radius >= 1.0:
+    if radius >= 1.0 - STABILITY_MARGIN:  # |e^{iωdt}| = 1 comes out as 1 ± 1e-16
         raise ValueError(
             f"the admittance filter is not stable at {rate_hz:g} Hz: spectral radius of its "
             f"discretisation {radius:.6g} >= 1 (damping_n_s_per_m must be > 0)"

@@ -7,7 +7,7 @@ from typing import Any
 from fastapi import APIRouter, HTTPException, Query
 
 from backend.api.deps import SessionDep
-from backend.api.schemas import ComparePublic
+from backend.api.schemas import MAX_ID, ComparePublic
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES
 from backend.services.metrics import compare
@@ -16,7 +16,11 @@ router = APIRouter(tags=["compare"])
 
 
 @router.get("/compare", response_model=ComparePublic)
-def compare_runs(session: SessionDep, a: int = Query(...), b: int = Query(...)) -> dict[str, Any]:
+def compare_runs(
+    session: SessionDep,
+    a: int = Query(..., ge=1, le=MAX_ID, description="a run's id"),
+    b: int = Query(..., ge=1, le=MAX_ID, description="the other run's id"),
+) -> dict[str, Any]:
     runs = {}
     for key, run_id in (("a", a), ("b", b)):
         run = crud.get_run(session, run_id=run_id)
