@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import asyncio
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -48,8 +49,14 @@ def _after_kill_note(rig: str) -> str:
     return "; the simulated rig ended with the worker process"
 
 
-async def signal_worker(handle: WorkerHandle | None, rig: str, run_id: int | None) -> EstopResult:
-    """Vent through the worker's e-stop channel; kill it when it does not confirm in time."""
+async def signal_worker(
+    handle: WorkerHandle | None,
+    rig: str,
+    run_id: int | None,
+    before_kill: Callable[[str], None] | None = None,
+) -> EstopResult:
+    """Vent through the worker's e-stop channel; kill it when it does not confirm in time
+    (before_kill(message) is told what will be said first, so the run's end can say it)."""
     t0 = time.perf_counter()
 
     def result(confirmed: bool, killed: bool, outcome: str, message: str) -> EstopResult:
@@ -73,13 +80,17 @@ async def signal_worker(handle: WorkerHandle | None, rig: str, run_id: int | Non
         if outcome == "no_rig":
             text = f"no rig was open, nothing to vent (the worker confirmed in {ms:.1f} ms)"
             return result(True, False, outcome, text)
-        text = "the worker could not vent the rig (see the server log)" + _after_kill_note(rig)
+        text = "the worker could not vent the rig (see the server log)"
+        if rig == "serial":
+            text += f"; {WATCHDOG_NOTE}"
         return result(False, False, outcome, text)
+    why = f"the worker did not confirm within {ACK_TIMEOUT_S * 1e3:.0f} ms and was killed"
+    if before_kill is not None:
+        before_kill(why + _after_kill_note(rig))
     handle.kill()
     kill_deadline = time.perf_counter() + KILL_WAIT_S
     while handle.process.is_alive() and time.perf_counter() < kill_deadline:
         await asyncio.sleep(POLL_S)
-    why = f"the worker did not confirm within {ACK_TIMEOUT_S * 1e3:.0f} ms and was killed"
     if handle.process.is_alive():
         why += " (it has not exited yet)"
     return result(False, True, "killed", why + _after_kill_note(rig))

@@ -62,7 +62,9 @@ class LiveRun:
     rate_hz: float
     steps_received: int = 0
     next_stream_t_s: float = 0.0
-    override: tuple[str, str] | None = None  # (status, reason) the server decided (e-stop)
+    #: (status, reason) the server decided, used if the worker dies before saying (e-stop kill,
+    #: storage abort)
+    override: tuple[str, str] | None = None
     ended: bool = False
     done: threading.Event | None = None
 
@@ -204,18 +206,21 @@ class RunManager:
         self._send(SetMode(run_id, mode, trajectory, admittance_enabled))
 
     async def estop(self) -> estop_service.EstopResult:
-        """Vent now (backend.services.estop); the live run is marked aborted with what
-        happened, and the `estop` event is stored by the writer once the database takes it."""
+        """Vent now (backend.services.estop). A worker that confirms ends the run `aborted`
+        itself and says why; one that is killed leaves the run `aborted` with what the server
+        did. The `estop` event is stored by the writer once the database takes it."""
         live = self.live
-        if live is not None:
-            live.override = ("aborted", "emergency stop")
         run_id = None if live is None else live.run_id
-        result = await estop_service.signal_worker(self.worker, self.worker_config.rig, run_id)
-        if live is not None:
-            live.override = ("aborted", f"emergency stop: {result.message}")
-        self.writer.put(
-            EventOp(run_id, "estop", f"emergency stop: {result.message}", None, result.public())
+
+        def before_kill(message: str) -> None:
+            if live is not None:
+                live.override = ("aborted", f"emergency stop: {message}")
+
+        result = await estop_service.signal_worker(
+            self.worker, self.worker_config.rig, run_id, before_kill
         )
+        text = f"emergency stop: {result.message}"
+        self.writer.put(EventOp(run_id, "estop", text, None, result.public()))
         self.output.publish_event(run_id, "estop", result.message, result.public())
         return result
 
@@ -238,12 +243,15 @@ class RunManager:
 
     # -- ends -----------------------------------------------------------------------------
 
-    def end_live(self, run_id: int, status: str, reason: str, steps: int | None) -> None:
-        """The run ended (worker's Ended, or its death): store the end, then free the slot."""
+    def end_live(
+        self, run_id: int, status: str, reason: str, steps: int | None, *, died: bool = False
+    ) -> None:
+        """The run ended: the worker's Ended (it knows why, so its word stands), or its death
+        (then what the server decided, an e-stop kill or a storage abort, if anything)."""
         live = self.live
         if live is not None and live.run_id == run_id:
             live.ended = True
-            if live.override is not None:
+            if died and live.override is not None:
                 status, reason = live.override
         self.writer.put(EndOp(run_id, status, reason, steps, utc_now()))
         self.writer.call(lambda: self._free(run_id))
@@ -265,7 +273,7 @@ class RunManager:
         live = self.live
         if live is not None and not live.ended:
             self.output.on_event(live.run_id, None, "fault", reason, {"exitcode": exitcode})
-            self.end_live(live.run_id, "failed", reason, None)
+            self.end_live(live.run_id, "failed", reason, None, died=True)
         self.restarts += 1
         self._spawn()
 

@@ -178,18 +178,18 @@ class Worker:
         seq = self.estop.pending()
         live = self.live
         rig = live.rig if live is not None else self.serial_rig
-        outcome = "no_rig"
+        outcome, said = "no_rig", "no rig was open"
         if rig is not None:
             try:
                 rig.vent()
-                outcome = "vented"
-            except Exception:  # the server then says so; a serial rig's watchdog still vents
+                outcome, said = "vented", "the rig was vented"
+            except Exception as exc:  # the server says so; a serial rig's watchdog still vents
                 log.exception("emergency stop: rig.vent() failed")
-                outcome = "vent_failed"
+                outcome, said = "vent_failed", f"venting failed ({type(exc).__name__}: {exc})"
         run_id = None if live is None else live.spec.run_id
         self.estop.acknowledge(seq, outcome=outcome, run_id=run_id)
         if live is not None:
-            self.end("aborted", "emergency stop: the rig was vented by the operator")
+            self.end("aborted", f"emergency stop by the operator: {said}")
 
     def set_gains(self, live: LiveRun, command: SetGains) -> None:
         t_s = live.loop.t_s
