@@ -33,10 +33,11 @@ from service_fixtures import Service, free_port  # noqa: E402
 
 from backend.api.routes.samples import csv_lines  # noqa: E402
 from backend.db import crud  # noqa: E402
-from backend.db.engine import make_engine  # noqa: E402
+from backend.db.engine import make_engine, make_writer_engine  # noqa: E402
 from backend.db.migrate import upgrade_head  # noqa: E402
 from backend.db.models import Run  # noqa: E402
 from backend.db.sample_writer import SampleWriter  # noqa: E402
+from backend.services.run_end import store_end  # noqa: E402
 from backend.worker.messages import BATCH_COLUMNS  # noqa: E402
 
 
@@ -162,13 +163,13 @@ def ingest_and_export(hours: float) -> None:
     batch_steps = 64
     rng = np.random.default_rng(0)
     batch = rng.standard_normal((batch_steps, BATCH_COLUMNS))
-    writer = SampleWriter(engine)
+    writer = SampleWriter(make_writer_engine(url), None, end_run=store_end)
     start = time.perf_counter()
     for first in range(0, steps, batch_steps):
         k = min(batch_steps, steps - first)
         b = batch[:k].copy()
         b[:, 0] = (first + np.arange(k)) * 0.01
-        writer.put(run.id, first, b)
+        writer.put_samples(run.id, first, b)
     writer.flush(timeout_s=600)
     ingest_s = time.perf_counter() - start
     writer.close()
