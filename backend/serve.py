@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import sys
 from typing import Any
 
@@ -46,6 +47,9 @@ def serve_main(args: argparse.Namespace) -> int:
     except (ValueError, StorageNotWritableError) as exc:
         print(f"antrum serve: {exc}", file=sys.stderr)
         return 2
+    # A fatal signal (SIGBUS from a mapped file, SIGSEGV) prints every thread's traceback to
+    # stderr instead of killing the server without a word.
+    faulthandler.enable(all_threads=True)
     app = create_app(settings)
     uvicorn.run(app, host=settings.host, port=settings.http_port, log_level="info")
     return 0

@@ -31,7 +31,7 @@ from backend.api.routes import (
     status,
     stream,
 )
-from backend.db.engine import check_writable, make_engine, make_writer_engine
+from backend.db.engine import check_writable, dispose_safely, make_engine, make_writer_engine
 from backend.db.migrate import REPO_ROOT, upgrade_head
 from backend.services.run_config import Limits
 from backend.services.run_manager import RunManager
@@ -118,8 +118,8 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         await asyncio.to_thread(manager.close)
         if view is not None:
             view.close()
-        engine.dispose()
-        manager.writer.engine.dispose()
+        dispose_safely(engine)
+        dispose_safely(manager.writer.engine)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

@@ -13,10 +13,13 @@ locked database sends samples to the journal quickly rather than stalling the qu
 from __future__ import annotations
 
 import os
+import sqlite3
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 from sqlalchemy import Engine, create_engine, event
+from sqlalchemy.exc import OperationalError
 from sqlalchemy.pool import NullPool
 
 from backend.settings import ensure_database_folder, sqlite_path
@@ -26,6 +29,7 @@ WRITER_BUSY_TIMEOUT_MS = 1_000
 
 
 def _on_connect(busy_timeout_ms: int, dbapi_connection: Any, _record: Any) -> None:
+    check_shm(_database_file(dbapi_connection))
     cursor = dbapi_connection.cursor()
     cursor.execute("PRAGMA journal_mode=WAL")
     cursor.execute("PRAGMA foreign_keys=ON")
@@ -59,6 +63,54 @@ def make_writer_engine(database_url: str) -> Engine:
     )
     event.listen(engine, "connect", partial(_on_connect, WRITER_BUSY_TIMEOUT_MS))
     return engine
+
+
+def _database_file(dbapi_connection: Any) -> Path | None:
+    for _seq, name, file in dbapi_connection.execute("PRAGMA database_list"):
+        if name == "main":
+            return Path(file) if file else None
+    return None
+
+
+def check_shm(db_file: Path | None) -> None:
+    """Raise sqlite3.OperationalError when the database's -shm file exists but cannot be
+    written. SQLite maps -shm and writes into the mapping (readers too, for their read marks):
+    a page of a file that became read-only under it (chattr +i, a remount) kills the whole
+    process with SIGBUS, no exception and no log line. Opening it for writing first costs a
+    few microseconds and turns that into an error the caller handles (a 503, or the journal)."""
+    if db_file is None:
+        return
+    shm = db_file.with_name(db_file.name + "-shm")
+    try:
+        fd = os.open(shm, os.O_RDWR)
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise sqlite3.OperationalError(
+            f"{shm} is not writable ({exc.strerror}); not touching the database"
+        ) from exc
+    os.close(fd)
+
+
+def guard_shm(engine: Engine) -> None:
+    """check_shm for an engine's SQLite file, as SQLAlchemy's OperationalError."""
+    path = sqlite_path(str(engine.url))
+    try:
+        check_shm(path)
+    except sqlite3.OperationalError as exc:
+        raise OperationalError("(-shm check)", None, exc) from exc
+
+
+def dispose_safely(engine: Engine) -> bool:
+    """engine.dispose(), unless the -shm file cannot be written: closing SQLite's last
+    connection checkpoints and writes into the mapped -shm, which is SIGBUS then. The idle
+    connection is kept until the file is writable again. True when disposed."""
+    try:
+        guard_shm(engine)
+    except OperationalError:
+        return False
+    engine.dispose()
+    return True
 
 
 class StorageNotWritableError(RuntimeError):

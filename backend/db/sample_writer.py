@@ -7,7 +7,8 @@ purpose: the worker's pipe must never back up into the control loop.
 
 When a write fails with an operational error (locked, disk full, read-only, I/O error), the
 writer drops its connection (a fresh one recovers from "disk I/O error" after a read-only
-spell) and appends that operation and every later one to the journal (backend.db.journal);
+spell; not while its -shm file is unwritable, see engine.dispose_safely) and appends that
+operation and every later one to the journal (backend.db.journal);
 every `retry_s` it tries to replay the journal, and once that succeeds it writes directly
 again. Operations other than samples that the journal refuses too wait in memory. Samples that
 neither can keep are lost: the writer records a gap (which steps, why) as a `gap` event, marks
@@ -33,6 +34,7 @@ from sqlalchemy import Engine
 from sqlalchemy.exc import DBAPIError, OperationalError
 
 from backend.db import write_ops
+from backend.db.engine import dispose_safely
 from backend.db.journal import Journal
 from backend.db.write_ops import EndOp, EndRun, EventOp, RunUpdateOp, SamplesOp, WriteOp
 
@@ -187,7 +189,7 @@ class SampleWriter:
             log.error("database refused a write (%s): journaling until it accepts", exc.orig)
         self._deferring = True
         self._next_retry_s = time.monotonic() + self.retry_s
-        self.engine.dispose()  # the next attempt opens a fresh connection
+        dispose_safely(self.engine)  # the next attempt opens a fresh connection
 
     def _defer(self, op: WriteOp) -> None:
         if self.journal is not None and not (self._memory and not isinstance(op, SamplesOp)):
@@ -222,7 +224,7 @@ class SampleWriter:
                 self._memory.popleft()
         except OperationalError as exc:
             self.last_error = str(exc.orig)
-            self.engine.dispose()
+            dispose_safely(self.engine)
             return False
         except OSError as exc:  # the journal's bookkeeping file: try again later
             self.last_error = f"journal: {exc}"

@@ -20,6 +20,7 @@ from sqlalchemy import Engine
 from sqlmodel import Session
 
 from backend.db import crud
+from backend.db.engine import guard_shm
 from backend.db.models import utc_now
 
 _DATETIME_COLUMNS = ("started_at", "ended_at")
@@ -66,7 +67,9 @@ EndRun = Callable[[Session, EndOp], None]
 
 
 def apply(engine: Engine, op: WriteOp, end_run: EndRun) -> int:
-    """Store op in one transaction; returns the sample rows inserted (0 for other ops)."""
+    """Store op in one transaction; returns the sample rows inserted (0 for other ops).
+    A -shm file that cannot be written is an OperationalError before SQLite touches it."""
+    guard_shm(engine)
     match op:
         case SamplesOp():
             with engine.begin() as conn:

@@ -6,8 +6,9 @@ or its loss recorded, and what the run's final status says; and adds its row to 
 (conftest.py) printed at the end of the session and written to test-output/fault_matrix.md.
 
 Full disk: a 6 MB tmpfs (we are root in CI and here; without root the test is skipped, and
-says so). Read-only files: `chattr +i` (file modes do not stop root; the immutable flag does,
-even through files already open).
+says so). Read-only files: `chattr +i` on the database, -wal and -shm (file modes do not stop
+root; the immutable flag does, even through files already open; on -shm it used to kill the
+server with SIGBUS when SQLite wrote into its mapping).
 """
 
 from __future__ import annotations
@@ -212,7 +213,7 @@ def test_read_only_database_files(
     service = service_factory()
     run = service.start_run(**REALTIME, duration_s=30.0)
     service.wait_steps(run["id"], 25)
-    files = [service.db_path.with_name(service.db_path.name + s) for s in ("", "-wal")]
+    files = [service.db_path.with_name(service.db_path.name + s) for s in ("", "-wal", "-shm")]
     chattr("+i", files)
     try:
         time.sleep(1.5)
@@ -226,7 +227,7 @@ def test_read_only_database_files(
     assert refused.status_code == 503 and "refused" in refused.json()["detail"]
     ended = service.wait_run(run["id"], timeout_s=20)
     kept, produced = stored_steps(service, run["id"]), produced_steps(service, run["id"])
-    fill_row(matrix_row, "read-only database files (chattr +i, 1.5 s)", answered_ms, body, ended,
+    fill_row(matrix_row, "read-only database, -wal and -shm (chattr +i, 1.5 s)", answered_ms, body, ended,
              kept, produced, f"{status['journaled']} records journaled, replayed")  # fmt: skip
     assert ended["status"] == "aborted" and kept == produced and not ended["data_incomplete"]
     assert len(events(service, run["id"], "estop")) == 1
