@@ -34,7 +34,7 @@ class EstopResult:
     elapsed_ms: float
     run_id: int | None
     rig: str
-    outcome: str  # vented, no_rig, vent_failed, killed, no_worker
+    outcome: str  # vented, no_rig, vent_failed, killed, no_worker, worker_starting
     message: str
 
     def public(self) -> dict[str, Any]:
@@ -67,6 +67,9 @@ async def signal_worker(
         note = f"; {WATCHDOG_NOTE}" if rig == "serial" else ""
         return result(False, False, "no_worker", f"no worker process is running{note}")
     seq = handle.estop.trigger()
+    if not handle.ready.is_set():  # still importing: no rig open yet; it handles the e-stop first
+        text = "the worker is still starting and has no rig open; the e-stop waits for it"
+        return result(False, False, "worker_starting", text)
     deadline = t0 + ACK_TIMEOUT_S
     while not handle.estop.acknowledged(seq) and time.perf_counter() < deadline:
         if handle.exited.is_set():

@@ -145,9 +145,10 @@ def resolve_object(session: Session, name: str) -> dict[str, Any]:
     )
 
 
-#: Stored bytes per control step (5 sample rows and their index entries, measured ~560 B on
-#: SQLite), doubled for the journal, which may hold the same steps while SQLite refuses writes.
-BYTES_PER_STEP = 2 * 600
+#: Disk bytes per control step: 5 sample rows and their index entries (measured 502 B on SQLite
+#: with random values), plus the journal's 36 float64 (288 B) should SQLite refuse writes for a
+#: while; rounded up to leave room.
+BYTES_PER_STEP = 1200
 
 
 def check_run_size(steps: int, limits: Limits) -> None:

@@ -98,6 +98,9 @@ class WorkerHandle:
         self._outbox: queue.Queue[_Outgoing | None] = queue.Queue(maxsize=OUTBOX_SIZE)
         self.stopping = False
         self.exited = threading.Event()
+        #: Set by the worker's first message: it is serving (before that it is still importing,
+        #: and it opens no rig until its first run).
+        self.ready = threading.Event()
         self._reader = threading.Thread(target=self._read, name="worker-reader", daemon=True)
         self._reader.start()
         self._sender = threading.Thread(target=self._send_loop, name="worker-sender", daemon=True)
@@ -153,6 +156,7 @@ class WorkerHandle:
                     message = self._out_recv.recv()
                 except (EOFError, OSError):
                     break
+                self.ready.set()
                 try:
                     self._on_message(message)
                 except Exception:  # one bad message must not stop the watcher

@@ -35,7 +35,7 @@ def test_schemathesis_finds_no_failure(service: Service, tmp_path: Path) -> None
         f"{service.url}/openapi.json", "--checks", "all", "--max-examples", str(MAX_EXAMPLES),
         "--seed", str(SEED), "--generation-database", "none", "--no-color",
     ]  # fmt: skip
-    result = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path)
     out = result.stdout + result.stderr
     assert result.returncode == 0, out[-6000:]
     assert "generated" in out, out[-2000:]  # it really ran cases

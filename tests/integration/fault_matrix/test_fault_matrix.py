@@ -227,8 +227,9 @@ def test_read_only_database_files(
     assert refused.status_code == 503 and "refused" in refused.json()["detail"]
     ended = service.wait_run(run["id"], timeout_s=20)
     kept, produced = stored_steps(service, run["id"]), produced_steps(service, run["id"])
-    fill_row(matrix_row, "read-only database, -wal and -shm (chattr +i, 1.5 s)", answered_ms, body, ended,
-             kept, produced, f"{status['journaled']} records journaled, replayed")  # fmt: skip
+    fill_row(matrix_row, "read-only database, -wal and -shm (chattr +i, 1.5 s)", answered_ms,
+             body, ended, kept, produced,
+             f"{status['journaled']} records journaled, replayed")  # fmt: skip
     assert ended["status"] == "aborted" and kept == produced and not ended["data_incomplete"]
     assert len(events(service, run["id"], "estop")) == 1
     next_run_completes(service)
