@@ -29,8 +29,6 @@ class ApiMethodsMiddleware:
                     "[^/]+" if seg.startswith("{") else re.escape(seg)
                     for seg in template.split("/")
                 )
-                if "GET" in methods:
-                    methods = methods | {"HEAD"}
                 table.append((re.compile(f"^{pattern}$"), methods))
             self._table = table
         return self._table
