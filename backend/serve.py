@@ -50,6 +50,10 @@ def serve_main(args: argparse.Namespace) -> int:
     # A fatal signal (SIGBUS from a mapped file, SIGSEGV) prints every thread's traceback to
     # stderr instead of killing the server without a word.
     faulthandler.enable(all_threads=True)
+    # The event loop answers the e-stop; a thread serialising a large response holds the GIL
+    # for up to the switch interval each time the loop wants it back (5 ms by default, once per
+    # await). 1 ms keeps the e-stop's answer short under read load at a small cost in throughput.
+    sys.setswitchinterval(0.001)
     app = create_app(settings)
     uvicorn.run(app, host=settings.host, port=settings.http_port, log_level="info")
     return 0

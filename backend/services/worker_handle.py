@@ -101,6 +101,8 @@ class WorkerHandle:
         #: Set by the worker's first message: it is serving (before that it is still importing,
         #: and it opens no rig until its first run).
         self.ready = threading.Event()
+        #: Called (in the reader thread) once the process has exited.
+        self.on_exited: list[Callable[[], None]] = []
         self._reader = threading.Thread(target=self._read, name="worker-reader", daemon=True)
         self._reader.start()
         self._sender = threading.Thread(target=self._send_loop, name="worker-sender", daemon=True)
@@ -165,6 +167,11 @@ class WorkerHandle:
             break  # the process ended and its pipe is drained
         self.process.join(5.0)
         self.exited.set()
+        for callback in self.on_exited:
+            try:
+                callback()
+            except Exception:
+                log.exception("an exit callback failed")
         self._fail_outbox()
         self._on_exit(self.process.exitcode, self.stopping)
 

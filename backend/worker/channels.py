@@ -5,9 +5,9 @@ EstopChannel: a shared-memory word the server bumps (request sequence number) pl
 written to a non-blocking wake pipe, so a worker waiting anywhere (idle, pacer wait) wakes at
 once; the worker also reads the word before every step. When it has called rig.vent() the
 worker stores the sequence number it handled (and whether a rig was vented) in a second word,
-which the server polls for a bounded time. No lock is shared with the worker (a stopped or
-killed worker cannot hold one), no queue a client can fill: a full wake pipe already means
-"wake up".
+which the server reads when a byte arrives on the ack pipe, waiting a bounded time. No lock is
+shared with the worker (a stopped or killed worker cannot hold one), no queue a client can
+fill: a full wake pipe already means "wake up".
 
 GainsMailbox: the latest SetGains in shared memory under a sequence lock (odd while the server
 writes, even when done; the worker keeps a copy only if the number did not change while it
@@ -35,14 +35,17 @@ ESTOP_OUTCOMES = ("vented", "vent_failed", "no_rig")
 
 @dataclass
 class WorkerEstop:
-    """The worker's end: read the request word, wait on the wake pipe, acknowledge."""
+    """The worker's end: read the request word, wait on the wake pipe, acknowledge (the ack
+    word, then a byte on the ack pipe so the server wakes at once rather than poll)."""
 
     shared: Any  # multiprocessing RawArray("d", 4)
     wake: Connection
+    ack: Connection
     handled: int = 0
 
     def setup(self) -> None:
         os.set_blocking(self.wake.fileno(), False)
+        os.set_blocking(self.ack.fileno(), False)
 
     def fileno(self) -> int:
         return self.wake.fileno()
@@ -65,6 +68,8 @@ class WorkerEstop:
         self.shared[_ACK] = float(seq)  # last: the server reads the others once it sees this
         self.handled = seq
         self.drain()
+        with contextlib.suppress(BlockingIOError, OSError):  # full: the server is awake anyway
+            os.write(self.ack.fileno(), b"!")
 
 
 class EstopChannel:
@@ -74,13 +79,21 @@ class EstopChannel:
         self.shared = ctx.RawArray("d", 4)
         wake_recv, self._wake_send = ctx.Pipe(duplex=False)
         os.set_blocking(self._wake_send.fileno(), False)
-        self.worker_end = WorkerEstop(self.shared, wake_recv)
+        self.ack_recv, ack_send = ctx.Pipe(duplex=False)
+        os.set_blocking(self.ack_recv.fileno(), False)
+        self.worker_end = WorkerEstop(self.shared, wake_recv, ack_send)
         self._lock = threading.Lock()  # e-stop callers only, held for a memory write
         self._seq = 0
 
     def close_worker_end(self) -> None:
         """After the spawn: the child holds its own copy of the wake pipe's read end."""
         self.worker_end.wake.close()
+        self.worker_end.ack.close()
+
+    def drain_acks(self) -> None:
+        with contextlib.suppress(BlockingIOError, OSError):
+            while os.read(self.ack_recv.fileno(), 4096):
+                pass
 
     def trigger(self) -> int:
         with self._lock:

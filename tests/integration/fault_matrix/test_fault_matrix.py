@@ -235,31 +235,42 @@ def test_read_only_database_files(
     next_run_completes(service)
 
 
+READERS = """
+import sys, threading, time, httpx
+url, run_id, seconds = sys.argv[1], sys.argv[2], float(sys.argv[3])
+codes, stop = [], time.monotonic() + seconds
+def read():
+    with httpx.Client(base_url=url, timeout=60.0) as client:
+        while time.monotonic() < stop:
+            codes.append(client.get(f"/api/runs/{run_id}/samples?every=10").status_code)
+threads = [threading.Thread(target=read) for _ in range(16)]
+print("reading", flush=True)
+for th in threads: th.start()
+for th in threads: th.join()
+print(" ".join(map(str, codes)), flush=True)
+"""
+
+
 def test_sixteen_concurrent_sample_reads(
     service_factory: ServiceFactory, matrix_row: dict[str, Any]
 ) -> None:
+    """The 16 readers run in a process of their own (as other browsers would), so the e-stop's
+    answer time is the server's, not this process's threads parsing 16 large responses."""
     service = service_factory()
     big = service.start_run(object="gelatin-round", duration_s=120.0, rate_hz=100.0,
                             realtime=False)  # fmt: skip
     service.wait_run(big["id"], timeout_s=60)
     run = service.start_run(**REALTIME, duration_s=30.0)
     service.wait_steps(run["id"], 25)
-    codes: list[int] = []
-    stop = threading.Event()
-
-    def reader() -> None:
-        with httpx.Client(base_url=service.url, timeout=60.0) as client:
-            while not stop.is_set():
-                codes.append(client.get(f"/api/runs/{big['id']}/samples?every=10").status_code)
-
-    threads = [threading.Thread(target=reader) for _ in range(16)]
-    for th in threads:
-        th.start()
-    time.sleep(1.5)
+    readers = subprocess.Popen(
+        [sys.executable, "-c", READERS, service.url, str(big["id"]), "4"],
+        stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    assert readers.stdout is not None and readers.stdout.readline().strip() == "reading"
+    time.sleep(1.5)  # all 16 are in flight
     answered_ms, body = estop(service)
-    stop.set()
-    for th in threads:
-        th.join(60)
+    out, _ = readers.communicate(timeout=120)
+    codes = [int(c) for c in out.split()]
     ended = service.wait_run(run["id"], timeout_s=20)
     kept, produced = stored_steps(service, run["id"]), produced_steps(service, run["id"])
     fill_row(matrix_row, "16 concurrent sample reads of a 12 000-step run", answered_ms, body,
