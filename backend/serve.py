@@ -8,6 +8,9 @@ import sys
 from typing import Any
 
 from backend.settings import Settings, check_bind
+from backend.worker.scheduling import raise_priority
+
+SERVER_NICE = -5
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -54,6 +57,9 @@ def serve_main(args: argparse.Namespace) -> int:
     # for up to the switch interval each time the loop wants it back (5 ms by default, once per
     # await). 1 ms keeps the e-stop's answer short under read load at a small cost in throughput.
     sys.setswitchinterval(0.001)
+    # Ahead of the clients and other programs on the machine, behind the worker (nice -10 and
+    # SCHED_FIFO while a run is paced): where permitted (root or CAP_SYS_NICE), else unchanged.
+    raise_priority(SERVER_NICE)
     app = create_app(settings)
     uvicorn.run(app, host=settings.host, port=settings.http_port, log_level="info")
     return 0
