@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import sys
 from typing import Any
 
 from backend.settings import Settings, check_bind
+from backend.worker.scheduling import raise_priority
+
+SERVER_NICE = -5
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -37,13 +41,25 @@ def serve_main(args: argparse.Namespace) -> int:
     import uvicorn
 
     from backend.api.main import create_app
+    from backend.db.engine import StorageNotWritableError, check_writable
 
     try:
         settings = settings_from_args(args)
         check_bind(settings.host, settings.api_token)
-    except ValueError as exc:
+        check_writable(settings.database_url)
+    except (ValueError, StorageNotWritableError) as exc:
         print(f"antrum serve: {exc}", file=sys.stderr)
         return 2
+    # A fatal signal (SIGBUS from a mapped file, SIGSEGV) prints every thread's traceback to
+    # stderr instead of killing the server without a word.
+    faulthandler.enable(all_threads=True)
+    # The event loop answers the e-stop; a thread serialising a large response holds the GIL
+    # for up to the switch interval each time the loop wants it back (5 ms by default, once per
+    # await). 1 ms keeps the e-stop's answer short under read load at a small cost in throughput.
+    sys.setswitchinterval(0.001)
+    # Ahead of the clients and other programs on the machine, behind the worker (nice -10 and
+    # SCHED_FIFO while a run is paced): where permitted (root or CAP_SYS_NICE), else unchanged.
+    raise_priority(SERVER_NICE)
     app = create_app(settings)
     uvicorn.run(app, host=settings.host, port=settings.http_port, log_level="info")
     return 0

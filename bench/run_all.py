@@ -10,8 +10,10 @@ HERE = Path(__file__).resolve().parent
 SCRIPTS = [
     "bench_controller.py",
     "bench_robustness.py",
+    "bench_identification.py",
     "bench_serial.py",
     "bench_service.py",
+    "bench_one_clock.py",
 ]
 
 

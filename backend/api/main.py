@@ -18,7 +18,9 @@ from fastapi import APIRouter, FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
-from backend.api import errors
+from backend.api import errors, openapi
+from backend.api.guard import GuardConfig, GuardMiddleware
+from backend.api.methods import ApiMethodsMiddleware
 from backend.api.routes import (
     calibrations,
     compare,
@@ -29,12 +31,12 @@ from backend.api.routes import (
     status,
     stream,
 )
-from backend.db.engine import make_engine
+from backend.db.engine import check_writable, dispose_safely, make_engine, make_writer_engine
 from backend.db.migrate import REPO_ROOT, upgrade_head
 from backend.services.run_config import Limits
 from backend.services.run_manager import RunManager
 from backend.services.stream_hub import StreamHub
-from backend.settings import Settings
+from backend.settings import Settings, sqlite_path
 from backend.worker.messages import WorkerConfig
 
 log = logging.getLogger(__name__)
@@ -48,12 +50,19 @@ def _start_view(settings: Settings) -> tuple[Any, str | None]:
     try:
         from backend.view.ring_view import RingView
 
-        view = RingView(settings.host, settings.viser_port)
+        # viser serves its own port and cannot check a token: with one set, loopback only.
+        host = "127.0.0.1" if settings.api_token is not None else settings.host
+        view = RingView(host, settings.viser_port)
         view.start()
     except Exception:  # the service runs without its 3D view rather than not at all
         log.exception("3D view could not start on port %s", settings.viser_port)
         return None, None
-    return view, f"http://{settings.host}:{settings.viser_port}"
+    return view, f"http://{host}:{settings.viser_port}"
+
+
+def _journal_path(database_url: str) -> Path | None:
+    path = sqlite_path(database_url)
+    return None if path is None else path.with_name(path.name + ".journal")
 
 
 def _manager(settings: Settings, engine: Any, hub: StreamHub, view: Any) -> RunManager:
@@ -67,6 +76,8 @@ def _manager(settings: Settings, engine: Any, hub: StreamHub, view: Any) -> RunM
     )
     return RunManager(
         engine=engine,
+        writer_engine=make_writer_engine(settings.database_url),
+        journal_path=_journal_path(settings.database_url),
         worker_config=worker_config,
         hub=hub,
         stream_hz=settings.stream_hz,
@@ -78,6 +89,7 @@ def _manager(settings: Settings, engine: Any, hub: StreamHub, view: Any) -> RunM
 @asynccontextmanager
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: Settings = app.state.settings
+    check_writable(settings.database_url)  # before SQLite maps anything (see its docstring)
     await asyncio.to_thread(upgrade_head, settings.database_url)
     engine = make_engine(settings.database_url)
     hub = StreamHub()
@@ -89,6 +101,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         log.warning("runs left live by a previous server marked interrupted: %s", interrupted)
     app.state.engine, app.state.hub, app.state.manager = engine, hub, manager
     app.state.viser_url = viser_url
+    db_path = sqlite_path(settings.database_url)
     app.state.limits = Limits(
         rate_hz=settings.rate_hz,
         force_limit_n=settings.force_limit_n,
@@ -96,6 +109,8 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         pressure_max_pa=settings.pressure_max_pa,
         rig=settings.rig,
         seed=settings.seed,
+        sample_budget_steps=settings.sample_budget_steps,
+        data_folder=None if db_path is None else db_path.parent,
     )
     try:
         yield
@@ -103,7 +118,8 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         await asyncio.to_thread(manager.close)
         if view is not None:
             view.close()
-        engine.dispose()
+        dispose_safely(engine)
+        dispose_safely(manager.writer.engine)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -111,10 +127,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app = FastAPI(title="Antrum lab service", version="0.1.0", lifespan=lifespan)
     app.state.settings = settings
     errors.install(app)
+    openapi.install(app)
     api = APIRouter(prefix="/api")
     for module in (status, runs, samples, events, estop, compare, calibrations, stream):
         api.include_router(module.router)
     app.include_router(api)
+    app.add_middleware(ApiMethodsMiddleware, openapi=app.openapi)
     if settings.cors_origins:
         app.add_middleware(
             CORSMiddleware,
@@ -122,6 +140,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             allow_methods=["*"],
             allow_headers=["*"],
         )
+    app.add_middleware(
+        GuardMiddleware,
+        config=GuardConfig(
+            bind_host=settings.host,
+            allowed_hosts=tuple(settings.allowed_hosts),
+            cors_origins=tuple(settings.cors_origins),
+            api_token=settings.api_token,
+            open_reads_on_loopback=settings.open_reads_on_loopback,
+        ),
+    )
     if (WEB_DIR / "index.html").is_file():
         app.mount("/", StaticFiles(directory=Path(WEB_DIR), html=True), name="web")
     return app

@@ -1,8 +1,9 @@
 """Tables and their public shapes, in the Base / table / Public family of the FastAPI template.
 
-`run` holds one experiment and its resolved configuration; `sample` one row per bellow per
-control step (SI units); `event` what happened during a run (gain and mode changes, safety trips,
-faults, operator actions); `calibration` a stored three-phase fit.
+`run` holds one experiment and its resolved configuration (and whether its data are complete);
+`sample` one row per bellow per control step (SI units); `event` what happened during a run
+(gain and mode changes, safety trips, faults, operator actions, gaps in its data);
+`calibration` a stored three-phase fit.
 """
 
 from __future__ import annotations
@@ -44,9 +45,17 @@ class Run(RunBase, table=True):
     ended_at: datetime | None = None
     n_samples: int = 0
     software_version: str = Field(default="", max_length=64)
+    #: Some samples could not be kept (see the run's `gap` events for which steps and why).
+    data_incomplete: bool = Field(default=False, sa_column_kwargs={"server_default": "0"})
 
 
 class RunPublic(RunBase):
+    # Responses restate the text columns without input limits: a stored value never breaks them.
+    name: str
+    operator: str
+    notes: str
+    object: str
+    mode: str
     id: int
     status: str
     reason: str
@@ -57,6 +66,7 @@ class RunPublic(RunBase):
     ended_at: datetime | None
     n_samples: int
     software_version: str
+    data_incomplete: bool
 
 
 class RunsPublic(SQLModel):
@@ -104,6 +114,8 @@ class Event(EventBase, table=True):
 
 
 class EventPublic(EventBase):
+    kind: str
+    message: str
     id: int
     run_id: int | None
     wall_time: datetime
@@ -127,6 +139,8 @@ class Calibration(CalibrationBase, table=True):
 
 
 class CalibrationPublic(CalibrationBase):
+    name: str
+    source: str
     id: int
     created_at: datetime
     params: dict[str, Any] | None

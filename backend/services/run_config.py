@@ -7,15 +7,18 @@ limit, an FT-SDRE design that is unstable at this rate).
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import dataclass, replace
 from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
 from typing import Any
 
+import numpy as np
 from sqlmodel import Session
 
 from backend.api.schemas import AdmittanceIn, RunCreate, TrajectoryIn
 from backend.db import crud
-from controller.admittance import AdmittanceGains
+from controller.admittance import AdmittanceGains, zoh_matrices
 from controller.loop_check import require_stable
 from controller.params import BellowParams
 from controller.trajectory import MAX_STROKE_M, MODE_ADMITTANCE_DEFAULT, Trajectory, preset
@@ -42,6 +45,8 @@ class Limits:
     pressure_max_pa: float
     rig: str
     seed: int
+    sample_budget_steps: int = 3_600_000
+    data_folder: Path | None = None  # where the database (and its journal) grow
 
 
 @dataclass(frozen=True)
@@ -73,13 +78,46 @@ def resolve_trajectory(mode: str, overrides: TrajectoryIn | None) -> Trajectory:
         raise ValueError(f"trajectory: {exc}") from exc
 
 
+#: ρ(Φ) must be below 1 by at least this: an undamped filter's ρ = 1 rounds to either side.
+STABILITY_MARGIN = 1e-9
+
+
+def check_gains(gains: AdmittanceGains, rate_hz: float) -> None:
+    """Raise ValueError unless the admittance filter is usable at rate_hz: ω_a below Nyquist
+    (AdmittanceGains.validate_for_rate), and its exact ZOH discretisation s_{k+1} = Φ s_k + Γ u_k
+    (controller.admittance.zoh_matrices) finite with spectral radius ρ(Φ) < 1, so a NaN or a
+    growing reference can never come out of it. (The FT-SDRE inner loop and its sampled-loop
+    check do not depend on these gains: it is checked once per run, in resolve_run.)"""
+    gains.validate_for_rate(rate_hz)
+    try:
+        with np.errstate(all="raise"):
+            phi, gamma = zoh_matrices(gains, 1.0 / rate_hz)
+            radius = float(np.max(np.abs(np.linalg.eigvals(phi))))
+    except (ArithmeticError, FloatingPointError, np.linalg.LinAlgError, ValueError) as exc:
+        raise ValueError(
+            f"the admittance filter cannot be discretised at {rate_hz:g} Hz with these gains "
+            f"({type(exc).__name__}): choose mass_kg, damping_n_s_per_m and stiffness_n_per_m "
+            "of ordinary magnitudes"
+        ) from None
+    if not (np.isfinite(phi).all() and np.isfinite(gamma).all() and np.isfinite(radius)):
+        raise ValueError(
+            f"the admittance filter's discretisation at {rate_hz:g} Hz is not finite with these "
+            "gains: choose mass_kg, damping_n_s_per_m and stiffness_n_per_m of ordinary magnitudes"
+        )
+    if radius >= 1.0 - STABILITY_MARGIN:  # |e^{iωdt}| = 1 comes out as 1 ± 1e-16
+        raise ValueError(
+            f"the admittance filter is not stable at {rate_hz:g} Hz: spectral radius of its "
+            f"discretisation {radius:.6g} >= 1 (damping_n_s_per_m must be > 0)"
+        )
+
+
 def resolve_gains(admittance: AdmittanceIn | None, rate_hz: float) -> AdmittanceGains:
     values = {} if admittance is None else admittance.model_dump(exclude_none=True)
     values.pop("enabled", None)
-    gains = AdmittanceGains(**values)
     try:
-        gains.validate_for_rate(rate_hz)
-    except ValueError as exc:
+        gains = AdmittanceGains(**values)
+        check_gains(gains, rate_hz)
+    except (ValueError, ArithmeticError) as exc:
         raise ValueError(f"admittance: {exc}") from exc
     return gains
 
@@ -89,10 +127,11 @@ def resolve_object(session: Session, name: str) -> dict[str, Any]:
         return {"kind": "preset", "name": name}
     if name.startswith(CALIBRATION_PREFIX):
         ident = name[len(CALIBRATION_PREFIX) :]
-        cal = crud.get_calibration(session, calibration_id=int(ident)) if ident.isdigit() else None
+        valid = ident.isascii() and ident.isdigit() and len(ident) <= 18  # SQLite INTEGER range
+        cal = crud.get_calibration(session, calibration_id=int(ident)) if valid else None
         if cal is None or cal.params is None or cal.contact_m is None:
             raise ValueError(
-                f"object: no calibration with id {ident!r} (see GET /api/calibrations)"
+                f"object: no calibration with id {ident[:40]!r} (see GET /api/calibrations)"
             )
         return {
             "kind": "three_phase",
@@ -101,13 +140,41 @@ def resolve_object(session: Session, name: str) -> dict[str, Any]:
             "name": name,
         }
     raise ValueError(
-        f"object: unknown object {name!r}; use one of {', '.join(OBJECT_NAMES)} or "
+        f"object: unknown object {name[:60]!r}; use one of {', '.join(OBJECT_NAMES)} or "
         "'calibration:<id>'"
     )
 
 
+#: Disk bytes per control step: 5 sample rows and their index entries (measured 502 B on SQLite
+#: with random values), plus the journal's 36 float64 (288 B) should SQLite refuse writes for a
+#: while; rounded up to leave room.
+BYTES_PER_STEP = 1200
+
+
+def check_run_size(steps: int, limits: Limits) -> None:
+    """Raise ValueError when a run of `steps` control steps exceeds the sample budget or the
+    free disk space where the database grows."""
+    if steps > limits.sample_budget_steps:
+        raise ValueError(
+            f"duration_s x rate_hz = {steps} steps is above the sample budget of "
+            f"{limits.sample_budget_steps} steps (ANTRUM_SAMPLE_BUDGET_STEPS): shorten the run "
+            "or lower its rate"
+        )
+    if limits.data_folder is None:
+        return
+    free = shutil.disk_usage(limits.data_folder).free
+    need = steps * BYTES_PER_STEP
+    if need > free:
+        raise ValueError(
+            f"duration_s x rate_hz = {steps} steps needs about {need / 1e6:.0f} MB of disk, "
+            f"only {free / 1e6:.0f} MB are free in {limits.data_folder}: free some space or "
+            "shorten the run"
+        )
+
+
 def resolve_run(session: Session, body: RunCreate, limits: Limits) -> ResolvedRun:
     rate_hz = body.rate_hz or limits.rate_hz
+    check_run_size(round(body.duration_s * rate_hz), limits)
     trajectory = resolve_trajectory(body.mode, body.trajectory)
     gains = resolve_gains(body.admittance, rate_hz)
     enabled = body.admittance.enabled if body.admittance is not None else None
