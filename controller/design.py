@@ -141,3 +141,11 @@ def to_effective(u_pa: FloatArray, models: tuple[BellowParams, ...]) -> FloatArr
     gain = np.array([m.regulator_gain for m in models])
     offset = np.array([m.regulator_offset_pa for m in models])
     return np.asarray(gain * u_pa + offset)
+
+
+def check_reading(disp_m: FloatArray, force_n: FloatArray, pressure_pa: FloatArray | None) -> None:
+    """Refuse a reading with a non-finite value (ValueError naming it) before it can reach an
+    estimate or a command: one NaN would poison the observer for good."""
+    for name, values in (("disp_m", disp_m), ("force_n", force_n), ("pressure_pa", pressure_pa)):
+        if values is not None and not np.isfinite(values).all():
+            raise ValueError(f"{name} must be finite, got {np.asarray(values)}")

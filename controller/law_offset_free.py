@@ -27,6 +27,7 @@ from controller.design import (
     ControllerConfig,
     FloatArray,
     Solver,
+    check_reading,
     design_problem,
     saturate,
     to_command,
@@ -126,6 +127,7 @@ class OffsetFreeLaw:
         pressure_pa: FloatArray | None = None,
     ) -> FloatArray:
         """One control step for every bellow; returns the saturated pressure command u (Pa)."""
+        check_reading(disp_m, force_n, pressure_pa)
         observer = self.observer
         observer.update(disp_m, pressure_pa if observer.pressure else None, force_n)
         xi = self._xi = observer.now()

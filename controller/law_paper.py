@@ -23,6 +23,7 @@ from controller.design import (
     ControllerConfig,
     FloatArray,
     Solver,
+    check_reading,
     design_problem,
     saturate,
     to_command,
@@ -104,6 +105,7 @@ class PaperLaw:
         pressure_pa: FloatArray | None = None,
     ) -> FloatArray:
         """One control step for every bellow; returns the saturated pressure command u (Pa)."""
+        check_reading(disp_m, force_n, pressure_pa)
         v_hat, p_hat = self.estimate(disp_m, pressure_pa)
         X, A, z, w = self._X, self._A, self._z, self._w
         X[:, 0, 0], X[:, 1, 0], X[:, 2, 0] = disp_m, v_hat, p_hat

@@ -163,7 +163,7 @@ class ClosedLoop:
         self._measured_pressure = (
             first.pressure_pa is not None if measured_pressure is None else measured_pressure
         )
-        self.delay_s = declared_delay_s(rig, settings.dt_s)
+        self.delay_s = rig.declared_delay_s(settings.dt_s)
         self.controller_config = settings.controller_config(self._measured_pressure, self.delay_s)
         self.controller = make_controller(self.controller_config, check_stability=check_stability)
         n = rig.info.n_bellows
@@ -257,12 +257,6 @@ class ClosedLoop:
                 f"{limit:.3f} N; the rig has been vented",
                 bellow=worst,
             )
-
-
-def declared_delay_s(rig: Rig, dt_s: float) -> float:
-    """The sensing-to-actuation delay a rig declares for control period dt_s (s; 0 if none)."""
-    declare = getattr(rig, "declared_delay_s", None)
-    return float(declare(dt_s)) if callable(declare) else 0.0
 
 
 @dataclass

@@ -71,6 +71,11 @@ class Rig(Protocol):
         """Bring every bellow to atmospheric pressure now."""
         ...
 
+    def declared_delay_s(self, dt_s: float) -> float:
+        """The sensing-to-actuation delay the controller should compensate at control period
+        dt_s (s): how old a reading is when the command computed from it acts."""
+        ...
+
     def close(self) -> None:
         """Vent and release the rig. Safe to call more than once."""
         ...

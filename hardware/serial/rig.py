@@ -26,13 +26,16 @@ from hardware.errors import FrameError, RigConnectionError, RigError, SafetyLimi
 from hardware.pacing import DeadlinePacer
 from hardware.rig import Reading, RigInfo
 from hardware.serial.calibration import Calibration
-from hardware.serial.codec import Command, Fault, FaultCode, Hello, Sensors, Vent
+from hardware.serial.codec import Command, Fault, FaultCode, Hello, Sensors, Vent, encode_message
 from hardware.serial.connection import Connection
 from hardware.serial.link import LinkStats
 
 log = logging.getLogger(__name__)
 
 _STALE_AFTER_S = 0.2  # unserviced this long, the newest buffered reading may be old
+#: The firmware applies a COMMAND in the loop pass that parses it; a pass takes well under a
+#: millisecond on the Mega 2560 (bench/bench_hil.py), so a millisecond bounds it.
+FIRMWARE_APPLY_S = 1e-3
 T = TypeVar("T")
 
 
@@ -87,6 +90,9 @@ class SerialRig:
         self._fault: RigError | None = None
         self._closed = False
         self._latest: Reading | None = None
+        self._latest_rx_s = 0.0  # time.monotonic() when the newest SENSORS arrived
+        self._age = _RunningMean()  # of the readings read() handed out (s)
+        self._baudrate = baudrate
         self._n_readings = 0  # SENSORS accepted so far
         self._returned = 0  # _n_readings when read()/read_next() last returned
         self._pacer: DeadlinePacer | None = None
@@ -119,7 +125,26 @@ class SerialRig:
         if self._latest is None:
             return self._wait_for_reading(0)
         self._returned = self._n_readings
+        self._age.add(time.monotonic() - self._latest_rx_s)
         return self._latest
+
+    def declared_delay_s(self, dt_s: float) -> float:
+        """Sensing-to-actuation delay (s): the measured mean age of the readings read() hands
+        out (half a stream period until some are measured), plus the SENSORS frame's time on
+        the wire (the reading is taken before it is sent), the COMMAND frame's, and the
+        firmware's apply time (it applies a command in the loop pass that parses it)."""
+        stream_s = 1.0 / max(self.hello.stream_hz, 1)
+        age = self._age.mean if self._age.n else 0.5 * stream_s
+        return age + 10.0 * self._cycle_bytes() / self._baudrate + FIRMWARE_APPLY_S
+
+    def _cycle_bytes(self) -> int:
+        """Bytes on the wire of one SENSORS and one COMMAND of this device (with delimiters),
+        the largest the counts can make them (COBS adds a byte per run of non-zero bytes)."""
+        n = self.hello.n_bellows
+        busy = (0x7FFF,) * n
+        pressure = busy if self.hello.has_pressure else None
+        sensors = Sensors(0xFFFFFFFF, 1 if pressure else 0, busy, busy, pressure)
+        return len(encode_message(sensors, 0xFFFF)) + len(encode_message(Command(busy), 0xFFFF))
 
     def read_next(self) -> Reading:
         """The first reading newer than the last one read() or read_next() returned."""
@@ -254,6 +279,7 @@ class SerialRig:
         # Reading.force_n is >= 0 by contract (as in SimulatedRig); the limit saw the raw value.
         contact_n = np.maximum(force_n, 0.0)
         self._latest = Reading(t_s, cal.disp_m(msg.disp_counts), contact_n, pressure)
+        self._latest_rx_s = time.monotonic()
         self._n_readings += 1
         self._conn.got_data()
 
@@ -302,6 +328,18 @@ class SerialRig:
             self._fault = exc
         self._conn.vent_quietly()
         raise exc
+
+
+class _RunningMean:
+    """Count and mean of the values added (Welford's update, no list kept)."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.mean = 0.0
+
+    def add(self, value: float) -> None:
+        self.n += 1
+        self.mean += (value - self.mean) / self.n
 
 
 class _RigClock:

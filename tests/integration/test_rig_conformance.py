@@ -42,6 +42,16 @@ def test_is_a_rig_and_describes_itself(rig: Rig) -> None:
     assert info.n_bellows == 5
 
 
+def test_declares_a_sensing_to_actuation_delay(rig: Rig) -> None:
+    """A delay the controller can compensate: finite, non-negative, and for a line at least
+    the time one SENSORS and one COMMAND frame take on the wire (63 B at 115200 baud)."""
+    settle(rig, np.zeros(5), 0.2)
+    delay = rig.declared_delay_s(1 / 18)
+    assert np.isfinite(delay) and 0.0 <= delay < 1 / 18
+    if rig.info.kind == "serial":
+        assert delay >= 10 * 63 / 115200
+
+
 def test_readings_have_plausible_shapes_types_and_units(rig: Rig) -> None:
     r = rig.read()
     for a in (r.disp_m, r.force_n):

@@ -1,9 +1,8 @@
 """A NaN never leaves the worker: a rig whose force or pressure sensor starts answering NaN
 (fault injected into a real SimulatedRig) makes the run fail, vented, naming the problem, and
 every batch the worker sent is finite (so nothing non-finite can reach the database). A NaN
-force is refused by the controller; a NaN pressure reading is not (the controller uses the
-measured pressure and computes a NaN command), and is caught by the worker's own check of
-every sample."""
+force or pressure is refused by the controller before it reaches an estimate or a command
+(and the worker's own check of every sample would catch anything else)."""
 
 from __future__ import annotations
 
@@ -48,7 +47,7 @@ class NanAfter(SimulatedRig):
 
 @pytest.mark.parametrize(
     ("sensor", "said"),
-    [("force", "force_n must be finite"), ("pressure", "non-finite pressure_cmd_pa (bellow 0)")],
+    [("force", "force_n must be finite"), ("pressure", "pressure_pa must be finite")],
 )
 def test_a_nan_reading_fails_the_run_and_is_never_sent(sensor: str, said: str) -> None:
     ctx = multiprocessing.get_context("spawn")
