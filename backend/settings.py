@@ -13,6 +13,10 @@ from typing import Literal
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from backend.runconfig.model import LOOP_BELLOW, MAX_RATE_HZ
+from controller.design import DEFAULT_RATE_HZ
+from hardware.closed_loop import DEFAULT_FORCE_LIMIT_N
+
 LOOPBACK_NAMES = ("localhost",)
 
 
@@ -34,10 +38,12 @@ class Settings(BaseSettings):
     host: str = "127.0.0.1"
     http_port: int = Field(default=8000, ge=1, le=65535)
     viser_port: int = Field(default=8080, ge=0, le=65535)
-    rate_hz: float = Field(default=18.0, gt=0, le=2000)
-    force_limit_n: float = Field(default=5.0, gt=0)
-    pressure_min_pa: float = Field(default=-80e3, lt=0)
-    pressure_max_pa: float = Field(default=150e3, gt=0)
+    rate_hz: float = Field(default=DEFAULT_RATE_HZ, gt=0, le=MAX_RATE_HZ)
+    force_limit_n: float = Field(default=DEFAULT_FORCE_LIMIT_N, gt=0, le=50)
+    pressure_min_pa: float = Field(default=LOOP_BELLOW.pressure_min_pa, ge=-101_325, lt=0)
+    pressure_max_pa: float = Field(default=LOOP_BELLOW.pressure_max_pa, gt=0, le=1e6)
+    #: The sensing-to-actuation delay the controller assumes (s); unset: what the rig declares.
+    control_delay_s: float | None = Field(default=None, ge=0, le=1.0)
     api_token: str | None = None
     stream_hz: float = Field(default=20.0, ge=10, le=1000)
     sample_batch: int = Field(default=64, ge=1, le=100_000)

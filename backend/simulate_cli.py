@@ -8,21 +8,25 @@ import json
 import math
 import sys
 from collections.abc import Callable
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any, TextIO
 
-from controller.admittance import AdmittanceGains
+from pydantic import ValidationError
+
+from backend.runconfig.build import loop_settings, simulated_rig
+from backend.runconfig.model import RunConfig
+from backend.runconfig.request import RunCreate
+from backend.runconfig.resolve import NoLookups, ServiceDefaults, readable, resolve
 from controller.design import LAWS
 from controller.metrics import METRIC_NAMES
 from controller.paper import PAPER_RESULTS
-from controller.trajectory import custom, preset
-from hardware.closed_loop import SAMPLE_FIELDS, LoopSettings
+from hardware.closed_loop import SAMPLE_FIELDS
 from hardware.experiment import RunResult, change_pct, run_experiment
 from hardware.rig import Rig
 from hardware.simulated.actuator import VALVE_MODELS, ValveOptions
 from hardware.simulated.objects import OBJECT_NAMES
-from hardware.simulated.rig import SimulatedRig, SimulationOptions
+from hardware.simulated.rig import SimulationOptions
 
 #: How each metric is shown in the table: label, SI-to-display factor, unit.
 DISPLAY = {
@@ -130,36 +134,58 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--csv", type=Path, default=None, help="write every sample to this CSV")
 
 
-def build_settings(args: argparse.Namespace) -> LoopSettings:
-    if args.mode == "custom":
-        amp = 20.8e-3 if args.amplitude_mm is None else args.amplitude_mm * 1e-3
-        freq = 0.1 if args.frequency_hz is None else args.frequency_hz
-        trajectory = custom(amplitude_m=amp, frequency_hz=freq)
-    else:
-        trajectory = preset(args.mode)
-    gains = AdmittanceGains()
+def run_request(args: argparse.Namespace) -> RunCreate:
+    """The command line as a run request: the same request the service takes."""
+    trajectory: dict[str, Any] = {}
+    if args.amplitude_mm is not None:
+        trajectory["amplitude_mm"] = args.amplitude_mm
+    if args.frequency_hz is not None:
+        trajectory["frequency_hz"] = args.frequency_hz
+    admittance = {}
     if args.stiffness_n_per_m is not None:
-        gains = replace(gains, stiffness_n_per_m=args.stiffness_n_per_m)
-    assumed = None if args.assumed_delay_steps is None else args.assumed_delay_steps / args.rate_hz
-    return LoopSettings(
-        rate_hz=args.rate_hz,
-        duration_s=args.duration_s,
-        trajectory=trajectory,
-        gains=gains,
-        law=args.law,
-        assumed_delay_s=assumed,
+        admittance["stiffness_n_per_m"] = args.stiffness_n_per_m
+    controller: dict[str, Any] = {"law": args.law}
+    if args.assumed_delay_steps is not None:
+        controller["assumed_delay_s"] = args.assumed_delay_steps / args.rate_hz
+    options = asdict(simulation_options(args))
+    return RunCreate.model_validate(
+        {
+            "object": args.object,
+            "mode": args.mode,
+            "duration_s": args.duration_s,
+            "realtime": False,
+            "rate_hz": args.rate_hz,
+            "trajectory": trajectory or None,
+            "admittance": admittance or None,
+            "controller": controller,
+            "simulation": {"seed": args.seed, "options": options},
+        }
     )
 
 
-def rig_factory(args: argparse.Namespace) -> Callable[[], Rig]:
+def resolved(args: argparse.Namespace) -> RunConfig:
+    """The RunConfig of the command line, by the service's own resolver."""
+    try:
+        request = run_request(args)
+    except ValidationError as exc:
+        raise ValueError(readable(exc)) from None
+    return resolve(request, ServiceDefaults(rig=args.rig, rate_hz=args.rate_hz), NoLookups())
+
+
+def rig_factory(args: argparse.Namespace, config: RunConfig) -> Callable[[], Rig]:
     if args.rig == "serial":
         if not args.port:
             raise ValueError("--rig serial needs --port PORT")
         from hardware.serial.rig import SerialRig
 
-        return lambda: SerialRig(args.port)
-    options = simulation_options(args)
-    return lambda: SimulatedRig(args.object, seed=args.seed, options=options)
+        limits = config.limits
+        return lambda: SerialRig(
+            args.port,
+            force_limit_n=limits.force_limit_n,
+            pressure_min_pa=limits.pressure_min_pa,
+            pressure_max_pa=limits.pressure_max_pa,
+        )
+    return lambda: simulated_rig(config)
 
 
 def simulation_options(args: argparse.Namespace) -> SimulationOptions:
@@ -184,26 +210,27 @@ def simulation_options(args: argparse.Namespace) -> SimulationOptions:
     return options.ideal() if args.ideal else options
 
 
-def _config(args: argparse.Namespace, result: RunResult) -> dict[str, Any]:
-    cfg = result.settings.to_dict()
-    cfg.update(
-        rig=args.rig,
-        object=args.object,
-        mode=args.mode,
-        seed=args.seed,
-        port=args.port,
-        force_threshold_n=result.metrics.force_threshold_n,
-    )
-    if args.rig == "sim":
-        cfg["simulation"] = asdict(simulation_options(args))
-    return cfg
+def _config(args: argparse.Namespace, config: RunConfig, result: RunResult) -> dict[str, Any]:
+    """The run's RunConfig (with its own admittance flag) and the threshold it was scored at."""
+    out = config.model_copy(
+        update={
+            "admittance": config.admittance.model_copy(
+                update={"enabled": result.settings.admittance_enabled}
+            )
+        }
+    ).to_dict()
+    out["port"] = args.port
+    out["force_threshold_n"] = result.metrics.force_threshold_n
+    return out
 
 
 def _clean(x: float | None) -> float | None:
     return None if x is None or not math.isfinite(x) else x
 
 
-def to_json(args: argparse.Namespace, results: dict[str, RunResult]) -> dict[str, Any]:
+def to_json(
+    args: argparse.Namespace, config: RunConfig, results: dict[str, RunResult]
+) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for label, r in results.items():
         entry: dict[str, Any] = {k: _clean(v) for k, v in r.metrics.mean.items()}
@@ -213,12 +240,12 @@ def to_json(args: argparse.Namespace, results: dict[str, RunResult]) -> dict[str
         entry["wall_s"] = r.wall_s
         entry["achieved_rate_hz"] = r.achieved_rate_hz
         entry["dropped_frames"] = r.dropped_frames
-        entry["config"] = _config(args, r)
+        entry["config"] = _config(args, config, r)
         out[label] = entry
     if "off" in results and "on" in results:
         out["change_pct"] = {k: _clean(v) for k, v in change_pct(results).items()}
     first = next(iter(results.values()))
-    out["config"] = _config(args, first)
+    out["config"] = _config(args, config, first)
     return out
 
 
@@ -326,11 +353,11 @@ class TerminalProgress:
 
 
 def run(args: argparse.Namespace) -> int:
-    settings = build_settings(args)
+    config = resolved(args)
     progress = None if args.json else TerminalProgress(sys.stderr)
     results = run_experiment(
-        rig_factory(args),
-        settings,
+        rig_factory(args, config),
+        loop_settings(config),
         args.admittance,
         threshold_n=args.threshold_n,
         progress=progress,
@@ -338,7 +365,7 @@ def run(args: argparse.Namespace) -> int:
     if args.csv is not None:
         write_csv(args.csv, results)
     if args.json:
-        json.dump(to_json(args, results), sys.stdout, indent=2, allow_nan=False)
+        json.dump(to_json(args, config, results), sys.stdout, indent=2, allow_nan=False)
         sys.stdout.write("\n")
     else:
         print_table(args, results, sys.stdout)

@@ -8,6 +8,8 @@ caller's business (the simulated rig does not sleep; a serial rig waits in `adva
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -23,6 +25,9 @@ from controller.tracking import make_controller
 from controller.trajectory import Wave, custom
 from hardware.errors import SafetyLimitError
 from hardware.rig import FloatArray, Rig
+
+#: A reading above this (N) vents the rig and aborts the run, unless a run sets its own.
+DEFAULT_FORCE_LIMIT_N = 5.0
 
 #: Per-bellow fields of a sample, in SI units, in recording order.
 SAMPLE_FIELDS = (
@@ -55,7 +60,7 @@ class LoopSettings:
     weights: SdreWeights = None  # type: ignore[assignment]  # None: the law's default_weights
     bellow: BellowParams = field(default_factory=lambda: BellowParams(travel_max_m=31.2e-3))
     velocity_filter_s: float = 0.02
-    force_limit_n: float = 5.0
+    force_limit_n: float = DEFAULT_FORCE_LIMIT_N
     law: str = "offset-free"
     assumed_delay_s: float | None = None
     model: tuple[BellowParams, ...] | None = None
@@ -163,7 +168,8 @@ class ClosedLoop:
         self._measured_pressure = (
             first.pressure_pa is not None if measured_pressure is None else measured_pressure
         )
-        self.delay_s = rig.declared_delay_s(settings.dt_s)
+        # To 0.1 ms: a measured delay (the serial rig's) then reuses the tables built for it.
+        self.delay_s = round(rig.declared_delay_s(settings.dt_s), 4)
         self.controller_config = settings.controller_config(self._measured_pressure, self.delay_s)
         self.controller = make_controller(self.controller_config, check_stability=check_stability)
         n = rig.info.n_bellows
@@ -261,15 +267,18 @@ class ClosedLoop:
 
 @dataclass
 class Recording:
-    """The samples of a run as arrays: t_s (N,) and each SAMPLE_FIELDS name (N, 5)."""
+    """The samples of a run as arrays: t_s (N,) and each SAMPLE_FIELDS name (N, 5); loop_s:
+    the wall time the steps took (s), without the loop's construction (NaN if not timed)."""
 
     t_s: FloatArray
     fields: dict[str, FloatArray]
+    loop_s: float = math.nan
 
     @classmethod
-    def from_samples(cls, samples: list[Sample]) -> Recording:
+    def from_samples(cls, samples: list[Sample], loop_s: float = math.nan) -> Recording:
         t = np.array([s.t_s for s in samples])
-        return cls(t, {f: np.array([getattr(s, f) for s in samples]) for f in SAMPLE_FIELDS})
+        fields = {f: np.array([getattr(s, f) for s in samples]) for f in SAMPLE_FIELDS}
+        return cls(t, fields, loop_s)
 
     def __getitem__(self, name: str) -> FloatArray:
         return self.t_s if name == "t_s" else self.fields[name]
@@ -294,6 +303,7 @@ def run_closed_loop(
     samples: list[Sample] = []
     n = settings.n_steps
     every = max(1, n // 100)
+    start = time.perf_counter()
     try:
         while not loop.done:
             samples.append(loop.step())
@@ -301,4 +311,4 @@ def run_closed_loop(
                 progress(loop.steps_done, n)
     finally:
         rig.vent()
-    return Recording.from_samples(samples)
+    return Recording.from_samples(samples, time.perf_counter() - start)

@@ -59,13 +59,17 @@ def _dropped(rig: Rig) -> int:
 def run_once(
     rig: Rig, settings: LoopSettings, label: str, progress: Progress | None = None
 ) -> tuple[Recording, float, float, int]:
-    """Run on the rig; returns (recording, wall time (s), achieved rate (Hz), dropped frames)."""
+    """Run on the rig; returns (recording, wall time (s), achieved rate (Hz), dropped frames).
+
+    The achieved rate is steps per second of the loop itself (the controller's construction and
+    pre-run check before the first step are not part of it)."""
     dropped_before = _dropped(rig)
     hook = None if progress is None else (lambda k, n: progress(label, k, n))
     start = time.perf_counter()
     recording = run_closed_loop(rig, settings, hook)
     wall = time.perf_counter() - start
-    return recording, wall, len(recording) / wall, _dropped(rig) - dropped_before
+    rate = len(recording) / recording.loop_s
+    return recording, wall, rate, _dropped(rig) - dropped_before
 
 
 def run_experiment(

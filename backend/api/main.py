@@ -33,7 +33,7 @@ from backend.api.routes import (
 )
 from backend.db.engine import check_writable, dispose_safely, make_engine, make_writer_engine
 from backend.db.migrate import REPO_ROOT, upgrade_head
-from backend.services.run_config import Limits
+from backend.services.run_config import Limits, service_defaults
 from backend.services.run_manager import RunManager
 from backend.services.stream_hub import StreamHub
 from backend.settings import Settings, sqlite_path
@@ -103,12 +103,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     app.state.viser_url = viser_url
     db_path = sqlite_path(settings.database_url)
     app.state.limits = Limits(
-        rate_hz=settings.rate_hz,
-        force_limit_n=settings.force_limit_n,
-        pressure_min_pa=settings.pressure_min_pa,
-        pressure_max_pa=settings.pressure_max_pa,
-        rig=settings.rig,
-        seed=settings.seed,
+        defaults=service_defaults(settings),
         sample_budget_steps=settings.sample_budget_steps,
         data_folder=None if db_path is None else db_path.parent,
     )

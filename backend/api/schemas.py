@@ -9,31 +9,17 @@ from __future__ import annotations
 
 import re
 from datetime import datetime
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
-from controller.trajectory import MAX_FREQUENCY_HZ, MAX_STROKE_M
+from backend.runconfig.model import Mode
+from backend.runconfig.request import GainsIn, Text, TrajectoryIn
 
-Mode = Literal["fasting", "postprandial", "custom"]
 _STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
-#: Largest time accepted in a query (s): longer than any run (duration_s <= 3600).
+#: Largest time accepted in a query (s): longer than any run (RunConfig.MAX_DURATION_S).
 MAX_TIME_S = 1e6
 MAX_ID = 2**63 - 1
-
-
-def storable_text(value: str) -> str:
-    """Refuse text SQLite and JSON cannot carry: lone surrogates ("\\ud800") and NUL."""
-    try:
-        value.encode("utf-8")
-    except UnicodeEncodeError:
-        raise ValueError("text must be valid Unicode (no lone surrogates)") from None
-    if "\x00" in value:
-        raise ValueError("text must not contain NUL characters")
-    return value
-
-
-Text = Annotated[str, AfterValidator(storable_text)]
 
 
 def iso_only(value: Any) -> Any:
@@ -47,58 +33,10 @@ def iso_only(value: Any) -> Any:
 IsoDatetime = Annotated[datetime, BeforeValidator(iso_only)]
 
 
-class AdmittanceIn(BaseModel):
-    """Admittance of a new run; a missing gain keeps its default."""
+class AdmittanceUpdate(GainsIn):  # type: ignore[misc, valid-type]
+    """PUT /api/runs/{id}/admittance: new gains (a missing one takes its default), ramped over
+    ramp_s (default the run's); enabled turns the law on or off (faded over the run's ramp)."""
 
-    model_config = _STRICT
-    enabled: bool | None = None
-    mass_kg: float | None = Field(None, gt=0, le=1e4)
-    damping_n_s_per_m: float | None = Field(None, ge=0, le=1e6)
-    stiffness_n_per_m: float | None = Field(None, gt=0, le=1e7)
-    force_setpoint_n: float | None = Field(None, ge=-100, le=100)
-
-
-class TrajectoryIn(BaseModel):
-    """Overrides of the custom mode's wave (give amplitude_mm or amplitude_m, not both)."""
-
-    model_config = _STRICT
-    amplitude_mm: float | None = Field(None, gt=0, le=MAX_STROKE_M * 1e3)
-    amplitude_m: float | None = Field(None, gt=0, le=MAX_STROKE_M)
-    frequency_hz: float | None = Field(None, gt=0, le=MAX_FREQUENCY_HZ)
-    amplitude_scale: list[Annotated[float, Field(ge=0, le=10)]] | None = Field(
-        None, min_length=5, max_length=5
-    )
-    phase_rad: list[Annotated[float, Field(ge=0, le=7)]] | None = Field(
-        None, min_length=5, max_length=5, description="lags in [0, 2π) rad"
-    )
-    asymmetric_bellow: int | None = Field(None, ge=0, le=4)
-
-
-class RunCreate(BaseModel):
-    """POST /api/runs. object: one of OBJECT_NAMES or "calibration:<id>"."""
-
-    model_config = _STRICT
-    name: Text = Field("", max_length=200)
-    operator: Text = Field("", max_length=200)
-    notes: Text = Field("", max_length=10_000)
-    object: Text = Field("gelatin-round", min_length=1, max_length=200)
-    mode: Mode = "custom"
-    duration_s: float = Field(60.0, gt=0, le=3600)
-    realtime: bool = True
-    rate_hz: float | None = Field(None, gt=0, le=1000, description="default: the service's")
-    seed: int | None = Field(None, ge=0, le=2**31 - 1)
-    admittance: AdmittanceIn | None = None
-    trajectory: TrajectoryIn | None = None
-
-
-class AdmittanceUpdate(BaseModel):
-    """PUT /api/runs/{id}/admittance: new gains, ramped over ramp_s (default the run's)."""
-
-    model_config = _STRICT
-    mass_kg: float = Field(gt=0, le=1e4)
-    damping_n_s_per_m: float = Field(ge=0, le=1e6)
-    stiffness_n_per_m: float = Field(gt=0, le=1e7)
-    force_setpoint_n: float = Field(0.0, ge=-100, le=100)
     enabled: bool | None = None
     ramp_s: float | None = Field(None, ge=0, le=60)
 

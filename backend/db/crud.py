@@ -12,7 +12,17 @@ from numpy.typing import NDArray
 from sqlalchemy import Connection, Engine, delete, func, insert, select, update
 from sqlmodel import Session, col
 
-from backend.db.models import LIVE_STATUSES, Calibration, Event, Run, Sample, utc_now
+from backend.db.models import (
+    LIVE_STATUSES,
+    Calibration,
+    Event,
+    RigProfile,
+    Run,
+    Sample,
+    utc_now,
+)
+from controller.params import BellowParams
+from controller.rig_profile import models_from_dict
 from hardware.closed_loop import SAMPLE_FIELDS
 
 N_BELLOWS = 5
@@ -170,9 +180,47 @@ def list_calibrations(session: Session) -> list[Calibration]:
     return list(session.scalars(select(Calibration).order_by(col(Calibration.id).desc())))
 
 
+def create_profile(session: Session, *, profile: RigProfile) -> RigProfile:
+    session.add(profile)
+    session.commit()
+    session.refresh(profile)
+    return profile
+
+
+def get_profile(session: Session, *, profile_id: int) -> RigProfile | None:
+    return session.get(RigProfile, profile_id)
+
+
+def list_profiles(session: Session) -> list[RigProfile]:
+    return list(session.scalars(select(RigProfile).order_by(col(RigProfile.id).desc())))
+
+
+def delete_profile(session: Session, *, profile_id: int) -> bool:
+    """Delete a stored rig profile. False if unknown."""
+    result = session.execute(delete(RigProfile).where(col(RigProfile.id) == profile_id))
+    session.commit()
+    return bool(result.rowcount)  # type: ignore[attr-defined]
+
+
+def profile_models(
+    session: Session, *, profile_id: int, design: BellowParams
+) -> tuple[BellowParams, ...] | None:
+    """The per-bellow models of a stored profile on the design's limits (None if unknown)."""
+    profile = get_profile(session, profile_id=profile_id)
+    if profile is None or profile.identification is None:
+        return None
+    return models_from_dict(profile.identification, design)
+
+
 def count_rows(conn: Connection, *, table: str) -> int:
     """Rows in one of the four tables (tests check that refused input wrote nothing)."""
-    tables = {"run": Run, "sample": Sample, "event": Event, "calibration": Calibration}
+    tables = {
+        "run": Run,
+        "sample": Sample,
+        "event": Event,
+        "calibration": Calibration,
+        "rig_profile": RigProfile,
+    }
     return int(conn.execute(select(func.count()).select_from(tables[table])).scalar_one())
 
 

@@ -47,6 +47,15 @@ class Run(RunBase, table=True):
     software_version: str = Field(default="", max_length=64)
     #: Some samples could not be kept (see the run's `gap` events for which steps and why).
     data_incomplete: bool = Field(default=False, sa_column_kwargs={"server_default": "0"})
+    #: The run this one replays (None for a run of its own, or when that run was deleted).
+    source_run_id: int | None = Field(
+        default=None,
+        sa_column=Column(
+            Integer,
+            ForeignKey("run.id", ondelete="SET NULL", name="fk_run_source_run_id"),
+            nullable=True,
+        ),
+    )
 
 
 class RunPublic(RunBase):
@@ -67,6 +76,7 @@ class RunPublic(RunBase):
     n_samples: int
     software_version: str
     data_incomplete: bool
+    source_run_id: int | None = None
 
 
 class RunsPublic(SQLModel):
@@ -149,3 +159,40 @@ class CalibrationPublic(CalibrationBase):
     n_points: int
     fit: dict[str, Any] | None
     curve: dict[str, Any] | None
+
+
+class RigProfileBase(SQLModel):
+    name: str = Field(max_length=200)
+    notes: str = Field(default="", max_length=10_000)
+
+
+class RigProfile(RigProfileBase, table=True):
+    """A lab's own bellows as identified from a run (controller.rig_profile): per-bellow
+    parameters with their sources and intervals, the declared delay, and the run it came from."""
+
+    __tablename__ = "rig_profile"
+
+    id: int | None = Field(default=None, primary_key=True)
+    created_at: datetime = Field(default_factory=utc_now)
+    source_run_id: int | None = Field(
+        default=None,
+        sa_column=Column(
+            Integer,
+            ForeignKey("run.id", ondelete="SET NULL", name="fk_rig_profile_source_run_id"),
+            nullable=True,
+        ),
+    )
+    rate_hz: float = 0.0
+    delay_s: float = 0.0
+    identification: dict[str, Any] | None = _json()
+
+
+class RigProfilePublic(RigProfileBase):
+    name: str
+    notes: str
+    id: int
+    created_at: datetime
+    source_run_id: int | None
+    rate_hz: float
+    delay_s: float
+    identification: dict[str, Any] | None

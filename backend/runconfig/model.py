@@ -24,7 +24,7 @@ from __future__ import annotations
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, model_validator
 
 from controller.admittance import AdmittanceGains
 from controller.contact import ThreePhaseParams
@@ -40,6 +40,7 @@ from controller.params import (
     default_weights,
 )
 from controller.trajectory import MODES, Trajectory
+from hardware.closed_loop import DEFAULT_FORCE_LIMIT_N
 from hardware.rig import N_BELLOWS
 from hardware.simulated.objects import OBJECT_NAMES
 from hardware.simulated.rig import SimulationOptions
@@ -56,6 +57,14 @@ _STRICT = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 # The names come from their one source (the Literal is built from it, not restated).
 Mode = Literal[(*MODES, "identify")]  # type: ignore[valid-type]
 Wave = Annotated[Trajectory | Multisine, Field(discriminator="kind")]
+_WAVE = TypeAdapter(Wave)
+
+
+def parse_wave(data: dict[str, Any]) -> Trajectory | Multisine:
+    """A wave from its dict (its `kind` says which; a raised cosine when it has none)."""
+    return _WAVE.validate_python({"kind": "raised_cosine", **data})
+
+
 FiveFloats = tuple[float, float, float, float, float]
 
 
@@ -145,7 +154,7 @@ class LimitsConfig(BaseModel):
     pressure limits (N, Pa)."""
 
     model_config = _STRICT
-    force_limit_n: float = Field(5.0, gt=0, le=50)
+    force_limit_n: float = Field(DEFAULT_FORCE_LIMIT_N, gt=0, le=50)
     pressure_min_pa: float = Field(LOOP_BELLOW.pressure_min_pa, ge=-101_325, lt=0)
     pressure_max_pa: float = Field(LOOP_BELLOW.pressure_max_pa, gt=0, le=1e6)
 

@@ -13,8 +13,9 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from backend.runconfig.build import contact_object
+from backend.runconfig.model import RunConfig
 from backend.worker.messages import unpack_field
-from backend.worker.rigs import make_contact_object
 from hardware.closed_loop import SAMPLE_FIELDS
 
 log = logging.getLogger(__name__)
@@ -65,10 +66,10 @@ def push_view(view: View, batch: NDArray[np.float64]) -> None:
         log.exception("3D view push failed")
 
 
-def reset_view(view: View, object_name: str, object_spec: dict[str, Any]) -> None:
+def reset_view(view: View, object_name: str, config: RunConfig) -> None:
     """Show the run's object at its contact points."""
     try:
-        contact = getattr(make_contact_object(object_spec), "contact_m", None)
+        contact = getattr(contact_object(config), "contact_m", None)
         if contact is not None:
             contact = np.asarray(contact, dtype=float).tolist()
         view.reset_run(object_name, contact)

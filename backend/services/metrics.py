@@ -9,6 +9,7 @@ from typing import Any
 from sqlalchemy import Connection
 
 from backend.db import crud
+from backend.runconfig.model import RunConfig
 from controller.metrics import METRIC_NAMES, RunMetrics, percent_change
 from hardware.closed_loop import Recording
 from hardware.experiment import score
@@ -22,10 +23,15 @@ def load_recording(conn: Connection, *, run_id: int) -> Recording:
 
 
 def period_of(config: dict[str, Any] | None) -> float:
-    """The run's reference period 1/f (s) from its stored configuration."""
+    """The run's reference period (s) from its stored RunConfig."""
     if not config or "trajectory" not in config:
         raise ValueError("the run has no stored trajectory")
-    return 1.0 / float(config["trajectory"]["frequency_hz"])
+    return RunConfig.from_dict(config).trajectory.period_s
+
+
+def admittance_on(config: dict[str, Any] | None) -> bool:
+    """Whether a stored run started with admittance on (a run without a config: on)."""
+    return True if not config else RunConfig.from_dict(config).admittance.enabled
 
 
 def _clean(x: float | None) -> float | None:
@@ -79,8 +85,8 @@ def compare(
     force after the first cycle); if both or neither ran without admittance, run a's.
     """
     (id_a, cfg_a), (id_b, cfg_b) = a, b
-    off_a = not (cfg_a or {}).get("admittance_enabled", True)
-    off_b = not (cfg_b or {}).get("admittance_enabled", True)
+    off_a = not admittance_on(cfg_a)
+    off_b = not admittance_on(cfg_b)
     baseline_id, baseline_cfg = (id_b, cfg_b) if off_b and not off_a else (id_a, cfg_a)
     base = run_metrics(conn, run_id=baseline_id, config=baseline_cfg, threshold_n=None)
     if base is None:

@@ -1,14 +1,15 @@
-"""Resolve a run request into everything the worker needs and everything stored with the run.
+"""A run request checked for the service: the one resolver (backend.runconfig) with the stored
+calibrations and profiles, and what a run must pass before it starts.
 
-Raises ValueError with a message naming the field for every domain check the request models
-cannot express (unknown object or calibration, both amplitudes, gains above the rate's Nyquist
-limit, an FT-SDRE design that is unstable at this rate).
+Raises ValueError with a message naming the field for every check the request models cannot
+express (unknown object or calibration, gains the admittance filter cannot run at this rate, a
+run too large for the budget or the disk, a sampled loop unstable at its delay).
 """
 
 from __future__ import annotations
 
 import shutil
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
@@ -16,16 +17,15 @@ from typing import Any
 import numpy as np
 from sqlmodel import Session
 
-from backend.api.schemas import AdmittanceIn, RunCreate, TrajectoryIn
 from backend.db import crud
+from backend.runconfig.build import loop_settings, simulated_rig
+from backend.runconfig.model import LOOP_BELLOW, RunConfig
+from backend.runconfig.request import RunCreate
+from backend.runconfig.resolve import ServiceDefaults, resolve
+from backend.settings import Settings
 from controller.admittance import AdmittanceGains, zoh_matrices
-from controller.loop_check import require_stable
+from controller.loop_check import check_loop, require_stable
 from controller.params import BellowParams
-from controller.trajectory import MAX_STROKE_M, MODE_ADMITTANCE_DEFAULT, Trajectory, preset
-from hardware.closed_loop import LoopSettings
-from hardware.simulated.objects import OBJECT_NAMES
-
-CALIBRATION_PREFIX = "calibration:"
 
 
 def software_version() -> str:
@@ -37,45 +37,41 @@ def software_version() -> str:
 
 @dataclass(frozen=True)
 class Limits:
-    """Service-wide values every run inherits (from Settings)."""
+    """What the service puts under every run: its settings' defaults (rig, rate, limits, seed,
+    the delay the controller assumes) and the checks on a run's size."""
 
-    rate_hz: float
-    force_limit_n: float
-    pressure_min_pa: float
-    pressure_max_pa: float
-    rig: str
-    seed: int
+    defaults: ServiceDefaults
     sample_budget_steps: int = 3_600_000
     data_folder: Path | None = None  # where the database (and its journal) grow
 
 
-@dataclass(frozen=True)
-class ResolvedRun:
-    settings: LoopSettings
-    object_spec: dict[str, Any]
-    seed: int
-    realtime: bool
-    config: dict[str, Any]
+def service_defaults(settings: Settings) -> ServiceDefaults:
+    """What the service's settings put under every run request."""
+    return ServiceDefaults(
+        rig=settings.rig,
+        rate_hz=settings.rate_hz,
+        force_limit_n=settings.force_limit_n,
+        pressure_min_pa=settings.pressure_min_pa,
+        pressure_max_pa=settings.pressure_max_pa,
+        seed=settings.seed,
+        control_delay_s=settings.control_delay_s,
+    )
 
 
-def resolve_trajectory(mode: str, overrides: TrajectoryIn | None) -> Trajectory:
-    """The mode's preset wave with the custom overrides applied."""
-    base = preset(mode)
-    if overrides is None:
-        return base
-    values = overrides.model_dump(exclude_none=True)
-    if not values:
-        return base
-    if mode != "custom":
-        raise ValueError(f"trajectory: overrides apply to mode 'custom' only, not {mode!r}")
-    if "amplitude_mm" in values and "amplitude_m" in values:
-        raise ValueError("trajectory: give amplitude_mm or amplitude_m, not both")
-    if "amplitude_mm" in values:
-        values["amplitude_m"] = values.pop("amplitude_mm") * 1e-3
-    try:
-        return replace(base, **values)
-    except ValueError as exc:
-        raise ValueError(f"trajectory: {exc}") from exc
+class DatabaseLookups:
+    """Stored calibrations (and rig profiles) a request may name, read from one session."""
+
+    def __init__(self, session: Session) -> None:
+        self.session = session
+
+    def calibration(self, calibration_id: int) -> tuple[dict[str, Any], list[float]] | None:
+        cal = crud.get_calibration(self.session, calibration_id=calibration_id)
+        if cal is None or cal.params is None or cal.contact_m is None:
+            return None
+        return cal.params, list(cal.contact_m)
+
+    def profile(self, profile_id: int) -> tuple[BellowParams, ...] | None:
+        return crud.profile_models(self.session, profile_id=profile_id, design=LOOP_BELLOW)
 
 
 #: ρ(Φ) must be below 1 by at least this: an undamped filter's ρ = 1 rounds to either side.
@@ -111,40 +107,6 @@ def check_gains(gains: AdmittanceGains, rate_hz: float) -> None:
         )
 
 
-def resolve_gains(admittance: AdmittanceIn | None, rate_hz: float) -> AdmittanceGains:
-    values = {} if admittance is None else admittance.model_dump(exclude_none=True)
-    values.pop("enabled", None)
-    try:
-        gains = AdmittanceGains(**values)
-        check_gains(gains, rate_hz)
-    except (ValueError, ArithmeticError) as exc:
-        raise ValueError(f"admittance: {exc}") from exc
-    return gains
-
-
-def resolve_object(session: Session, name: str) -> dict[str, Any]:
-    if name in OBJECT_NAMES:
-        return {"kind": "preset", "name": name}
-    if name.startswith(CALIBRATION_PREFIX):
-        ident = name[len(CALIBRATION_PREFIX) :]
-        valid = ident.isascii() and ident.isdigit() and len(ident) <= 18  # SQLite INTEGER range
-        cal = crud.get_calibration(session, calibration_id=int(ident)) if valid else None
-        if cal is None or cal.params is None or cal.contact_m is None:
-            raise ValueError(
-                f"object: no calibration with id {ident[:40]!r} (see GET /api/calibrations)"
-            )
-        return {
-            "kind": "three_phase",
-            "params": cal.params,
-            "contact_m": cal.contact_m,
-            "name": name,
-        }
-    raise ValueError(
-        f"object: unknown object {name[:60]!r}; use one of {', '.join(OBJECT_NAMES)} or "
-        "'calibration:<id>'"
-    )
-
-
 #: Disk bytes per control step: 5 sample rows and their index entries (measured 502 B on SQLite
 #: with random values), plus the journal's 36 float64 (288 B) should SQLite refuse writes for a
 #: while; rounded up to leave room.
@@ -172,40 +134,34 @@ def check_run_size(steps: int, limits: Limits) -> None:
         )
 
 
-def resolve_run(session: Session, body: RunCreate, limits: Limits) -> ResolvedRun:
-    rate_hz = body.rate_hz or limits.rate_hz
-    check_run_size(round(body.duration_s * rate_hz), limits)
-    trajectory = resolve_trajectory(body.mode, body.trajectory)
-    gains = resolve_gains(body.admittance, rate_hz)
-    enabled = body.admittance.enabled if body.admittance is not None else None
-    if enabled is None:
-        enabled = MODE_ADMITTANCE_DEFAULT.get(body.mode, True)
-    bellow = BellowParams(
-        travel_max_m=MAX_STROKE_M,
-        pressure_min_pa=limits.pressure_min_pa,
-        pressure_max_pa=limits.pressure_max_pa,
-    )
-    settings = LoopSettings(
-        rate_hz=rate_hz,
-        duration_s=body.duration_s,
-        trajectory=trajectory,
-        admittance_enabled=enabled,
-        gains=gains,
-        bellow=bellow,
-        force_limit_n=limits.force_limit_n,
-    )
-    # Check the sampled loop here so an unstable design is a 422 now, not a failed run later.
-    require_stable(settings.controller_config(measured_pressure=False))
-    object_spec = resolve_object(session, body.object)
-    seed = limits.seed if body.seed is None else body.seed
-    config = settings.to_dict()
-    config.update(
-        rig=limits.rig,
-        object=body.object,
-        object_spec=object_spec,
-        mode=body.mode,
-        seed=seed,
-        realtime=body.realtime,
-        software_version=software_version(),
-    )
-    return ResolvedRun(settings, object_spec, seed, body.realtime, config)
+def pre_run_delay_s(config: RunConfig) -> tuple[bool, float]:
+    """(pressure measured, declared delay in s) as the worker's rig will have them: the simulated
+    rig's own declaration; for the serial rig the assumed delay (it declares its own when it
+    connects, and the worker checks the loop again then)."""
+    if config.rig == "sim":
+        rig = simulated_rig(config)
+        return rig.read().pressure_pa is not None, rig.declared_delay_s(1.0 / config.rate_hz)
+    return False, config.controller.assumed_delay_s or 0.0
+
+
+def resolve_run(session: Session, body: RunCreate, limits: Limits) -> RunConfig:
+    """The RunConfig of a request, with every check a run must pass before it starts: the run's
+    size against the budget and the disk, the admittance filter at the rate, and the sampled
+    loop's stability at the delay it will have (a 422 now, not a failed run later)."""
+    config = resolve(body, limits.defaults, DatabaseLookups(session))
+    check_run_size(config.n_steps, limits)
+    try:
+        check_gains(config.admittance.gains, config.rate_hz)
+    except ValueError as exc:
+        raise ValueError(f"admittance: {exc}") from exc
+    measured, delay_s = pre_run_delay_s(config)
+    require_stable(loop_settings(config).controller_config(measured, delay_s))
+    return config
+
+
+def pre_run_check(config: RunConfig) -> dict[str, Any]:
+    """The full pre-run check (spectral radius, delay and parameter margins) as stored with the
+    run's `check` event."""
+    measured, delay_s = pre_run_delay_s(config)
+    report = check_loop(loop_settings(config).controller_config(measured, delay_s))
+    return report.to_dict()

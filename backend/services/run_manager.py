@@ -29,9 +29,10 @@ from backend.db.journal import Journal
 from backend.db.models import Run, utc_now
 from backend.db.sample_writer import SampleWriter
 from backend.db.write_ops import EndOp, EventOp
+from backend.runconfig.model import RunConfig
 from backend.services import estop as estop_service
 from backend.services.live_output import View, reset_view
-from backend.services.run_config import ResolvedRun, software_version
+from backend.services.run_config import software_version
 from backend.services.run_end import store_end
 from backend.services.stream_hub import StreamHub
 from backend.services.worker_handle import WorkerBusyError, WorkerGoneError, WorkerHandle
@@ -44,6 +45,7 @@ from backend.worker.messages import (
     SetMode,
     StartRun,
     StopRun,
+    TimelineChange,
     WorkerConfig,
 )
 
@@ -126,8 +128,19 @@ class RunManager:
 
     # -- operations (request handlers) ----------------------------------------------------
 
-    def start_run(self, *, meta: dict[str, Any], resolved: ResolvedRun) -> Run:
-        """Create the run row and start it in the worker; RunConflictError if one is live."""
+    def start_run(
+        self,
+        *,
+        meta: dict[str, Any],
+        config: RunConfig,
+        check: dict[str, Any] | None = None,
+        source_run_id: int | None = None,
+        timeline: tuple[TimelineChange, ...] = (),
+    ) -> Run:
+        """Create the run row (its RunConfig stored as JSON, a replay linked to its source) and
+        start it in the worker; RunConflictError if one is live. check: the pre-run check's
+        report, stored as the run's `check` event; timeline: live changes to apply at their
+        control steps (a replay)."""
         with self._lock:
             self._check_free()
             self._starting = True
@@ -135,28 +148,26 @@ class RunManager:
             row = Run(
                 **meta,
                 status="pending",
-                config=resolved.config,
+                config=config.to_dict(),
                 software_version=software_version(),
+                source_run_id=source_run_id,
             )
             with Session(self.engine) as session:
                 run = crud.create_run(session, run=row)
                 session.expunge(run)
             assert run.id is not None
-            live = LiveRun(run.id, resolved.settings.rate_hz, done=threading.Event())
+            live = LiveRun(run.id, config.rate_hz, done=threading.Event())
             with self._lock:
                 self.live = live
         finally:
             self._starting = False
-        spec = RunSpec(
-            run.id,
-            resolved.settings,
-            resolved.object_spec,
-            seed=resolved.seed,
-            realtime=resolved.realtime,
-            batch_steps=self.batch_steps,
-        )
+        if check is not None:
+            verdict = "stable" if check.get("stable") else "unstable"
+            message = f"pre-run check: the sampled loop is {verdict}"
+            self.writer.put(EventOp(run.id, "check", message, 0.0, check))
+        spec = RunSpec(run.id, config, batch_steps=self.batch_steps, timeline=timeline)
         if self.view is not None:
-            reset_view(self.view, meta["object"], resolved.object_spec)
+            reset_view(self.view, meta["object"], config)
         handle = self.worker
         try:
             if handle is None:

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from backend.runconfig.build import loop_settings
 from backend.worker.messages import BATCH_COLUMNS, N_BELLOWS, RunSpec
 from hardware.closed_loop import SAMPLE_FIELDS, ClosedLoop
 from hardware.pacing import DeadlinePacer
@@ -22,9 +23,10 @@ class LiveRun:
         self.spec = spec
         self.rig = rig
         self.line = line_service(rig)
-        self.loop = ClosedLoop(rig, spec.settings)
+        self.loop = ClosedLoop(rig, loop_settings(spec.config))
         paced = spec.realtime or self.line is not None
-        self.pacer = DeadlinePacer(spec.settings.dt_s) if paced else None
+        self.pacer = DeadlinePacer(self.loop.settings.dt_s) if paced else None
+        self.timeline = {change.step: change for change in spec.timeline}
         self.batch = np.empty((spec.batch_steps, BATCH_COLUMNS))
         self.n_batch = 0
         self.batch_start = 0

@@ -12,34 +12,47 @@ pickle carries k steps instead of k pickles of 35 floats.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from hardware.closed_loop import SAMPLE_FIELDS, LoopSettings, Sample
+from backend.runconfig.model import RunConfig
+from hardware.closed_loop import SAMPLE_FIELDS, Sample
 
 N_BELLOWS = 5
 BATCH_COLUMNS = 1 + len(SAMPLE_FIELDS) * N_BELLOWS
 
 
 @dataclass(frozen=True)
-class RunSpec:
-    """A run as the worker needs it: the loop settings and how to build the rig's object.
+class TimelineChange:
+    """A live change to apply just before control step `step` (a replay's timeline): gains
+    (with their ramp and on/off), or a mode with its wave and admittance default."""
 
-    object_spec: {"kind": "preset", "name": <OBJECT_NAMES entry>} or {"kind": "three_phase",
-    "params": ThreePhaseParams.to_dict(), "contact_m": [5 floats]}.
-    """
+    step: int
+    gains: dict[str, float] | None = None
+    ramp_s: float | None = None
+    enabled: bool | None = None
+    mode: str | None = None
+    trajectory: dict[str, Any] | None = None
+    admittance_enabled: bool | None = None
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """A run as the worker needs it: its RunConfig, how to batch its samples, and the live
+    changes to replay at their steps (none for a run of its own)."""
 
     run_id: int
-    settings: LoopSettings
-    object_spec: dict[str, Any]
-    seed: int = 1
-    realtime: bool = True
+    config: RunConfig
     batch_steps: int = 64
     flush_s: float = 0.05
-    extra: dict[str, Any] = field(default_factory=dict)
+    timeline: tuple[TimelineChange, ...] = ()
+
+    @property
+    def realtime(self) -> bool:
+        return self.config.realtime
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from backend.runconfig.model import parse_wave
 from backend.worker.channels import GainsMailbox, WorkerEstop
 from backend.worker.loop_state import LiveRun, first_bad_field, loop_stats
 from backend.worker.messages import (
@@ -38,13 +39,13 @@ from backend.worker.messages import (
     StartRun,
     Status,
     StopRun,
+    TimelineChange,
     WorkerConfig,
     pack_row,
 )
 from backend.worker.rigs import make_serial_rig, make_sim_rig
 from backend.worker.scheduling import raise_priority, set_scheduler
 from controller.admittance import AdmittanceGains
-from controller.trajectory import Trajectory
 from hardware.errors import RigError, SafetyLimitError
 from hardware.rig import Rig
 
@@ -209,7 +210,7 @@ class Worker:
         live = self.live
         assert live is not None
         t_s = live.loop.t_s
-        live.loop.set_trajectory(Trajectory.from_dict(command.trajectory))
+        live.loop.set_trajectory(parse_wave(command.trajectory))
         live.loop.set_admittance_enabled(command.admittance_enabled)
         data = {
             "mode": command.mode,
@@ -219,6 +220,16 @@ class Worker:
             "trajectory_origin_s": live.loop.trajectory_origin_s,
         }
         self.event(live.spec.run_id, "mode", f"mode changed to {command.mode}", t_s, data)
+
+    def replay_change(self, live: LiveRun, change: TimelineChange) -> None:
+        """A replayed live change, through the same calls (and events) as the original."""
+        run_id = live.spec.run_id
+        if change.gains is not None:
+            command = SetGains(run_id, **change.gains, ramp_s=change.ramp_s, enabled=change.enabled)
+            self.set_gains(live, command)
+        if change.mode is not None and change.trajectory is not None:
+            enabled = bool(change.admittance_enabled)
+            self.set_mode(SetMode(run_id, change.mode, change.trajectory, enabled))
 
     # -- the loop -------------------------------------------------------------------------
 
@@ -231,6 +242,9 @@ class Worker:
         gains = self.gains.take()
         if gains is not None and gains.run_id == live.spec.run_id:
             self.set_gains(live, gains)
+        change = live.timeline.get(live.loop.steps_done)
+        if change is not None:
+            self.replay_change(live, change)
         try:
             sample = live.loop.step()
         except (RigError, ValueError, ArithmeticError) as exc:
@@ -308,7 +322,7 @@ class Worker:
 
     def _rig_for(self, spec: RunSpec) -> Rig:
         if self.config.rig == "sim":
-            return make_sim_rig(spec.object_spec, spec.seed)
+            return make_sim_rig(spec.config)
         if self.serial_rig is None:
             if not self.config.serial_port:
                 raise ValueError("serial_port: the serial rig needs a port")
@@ -338,7 +352,7 @@ class Worker:
             status["rig"] = asdict(live.rig.info)
             status["t_s"] = live.loop.t_s
             status["realtime"] = live.spec.realtime
-            status["rate_hz"] = live.spec.settings.rate_hz
+            status["rate_hz"] = live.spec.config.rate_hz
             status.update(loop_stats(live))
         elif self.serial_rig is not None:
             status["rig"] = asdict(self.serial_rig.info)

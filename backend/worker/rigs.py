@@ -2,29 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any
-
-import numpy as np
-
-from controller.contact import ThreePhaseParams
+from backend.runconfig.build import simulated_rig
+from backend.runconfig.model import RunConfig
 from hardware.rig import Rig
-from hardware.simulated.objects import ContactObject, ThreePhaseObject, make_object
-from hardware.simulated.rig import SimulatedRig
 
 
-def make_contact_object(spec: dict[str, Any]) -> ContactObject:
-    """The object of a run: a preset by name, or a stored three-phase fit at its contact points."""
-    if spec["kind"] == "preset":
-        return make_object(spec["name"])
-    if spec["kind"] == "three_phase":
-        params = ThreePhaseParams.from_dict(spec["params"])
-        contact_m = np.asarray(spec["contact_m"], dtype=float)
-        return ThreePhaseObject(params, contact_m, name=spec.get("name", "calibration"))
-    raise ValueError(f"object_spec.kind must be 'preset' or 'three_phase', got {spec['kind']!r}")
-
-
-def make_sim_rig(spec: dict[str, Any], seed: int) -> Rig:
-    return SimulatedRig(make_contact_object(spec), seed=seed)
+def make_sim_rig(config: RunConfig) -> Rig:
+    """The run's simulated rig: its seed, options, object, limits and profile (RunConfig)."""
+    return simulated_rig(config)
 
 
 def make_serial_rig(

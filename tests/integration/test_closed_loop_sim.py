@@ -105,7 +105,7 @@ def test_cli_json_compare(tmp_path):
     expected = 100 * (data["on"]["mean_force_n"] / data["off"]["mean_force_n"] - 1)
     assert change == pytest.approx(expected)
     assert data["config"]["trajectory"]["amplitude_m"] == pytest.approx(20.8e-3)
-    assert data["off"]["config"]["admittance_enabled"] is False
+    assert data["off"]["config"]["admittance"]["enabled"] is False
     lines = csv_path.read_text().splitlines()
     assert len(lines) == 1 + 2 * 20 * 18
     assert "progress" not in out.stderr and "[#" not in out.stderr

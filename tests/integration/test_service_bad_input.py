@@ -11,6 +11,8 @@ from typing import TYPE_CHECKING, Any
 
 import pytest
 
+from backend.runconfig.model import MAX_DURATION_S
+
 if TYPE_CHECKING:
     from service_fixtures import Service, ServiceFactory
 
@@ -28,7 +30,7 @@ BAD_RUNS: list[tuple[dict[str, Any], str]] = [
     ({"mode": "sleepy"}, "mode"),
     ({"duration_s": 0}, "duration_s"),
     ({"duration_s": -5}, "duration_s"),
-    ({"duration_s": 3601}, "duration_s"),
+    ({"duration_s": MAX_DURATION_S + 1}, "duration_s"),
     ({"object": "brick"}, "object"),
     ({"object": "calibration:999"}, "calibration"),
     ({"object": ""}, "object"),

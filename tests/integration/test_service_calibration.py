@@ -101,7 +101,7 @@ def test_fit_to_an_uploaded_csv_and_run_on_it(service: Service) -> None:
     on_fit = service.wait_run(service.start_run(object=f"calibration:{cal['id']}", **common)["id"])
     on_gel = service.wait_run(service.start_run(object="gelatin-round", **common)["id"])
     assert on_fit["status"] == on_gel["status"] == "completed"
-    assert on_fit["config"]["object_spec"]["kind"] == "three_phase"
+    assert on_fit["config"]["object"]["kind"] == "calibration"
     assert on_fit["metrics"]["mean_force_n"] == pytest.approx(
         on_gel["metrics"]["mean_force_n"], rel=0.1
     )

@@ -84,7 +84,7 @@ def test_force_above_the_limit_aborts_the_run_and_vents(service_factory: Service
     ended = service.wait_run(run["id"])
     assert ended["status"] == "aborted"
     assert "above the safety limit" in ended["reason"] and "vented" in ended["reason"]
-    assert ended["config"]["force_limit_n"] == limit_n
+    assert ended["config"]["limits"]["force_limit_n"] == limit_n
     assert 0 < ended["n_samples"] < 30 * 18
     safety = [
         e

@@ -59,7 +59,7 @@ def test_disabling_admittance_live_makes_admit_ref_equal_ref(service: Service) -
     gap = np.abs(admit_ref - np.array(s["ref_m"])).max(axis=1)
     assert gap[t < event["t_s"]].max() > 1e-4  # the admittance was yielding before ...
     # ... fades out over the run's gain ramp (1 s) whatever ramp_s the gains asked for ...
-    assert gap[t >= event["t_s"] + ended["config"]["gain_ramp_s"]].max() == 0.0
+    assert gap[t >= event["t_s"] + ended["config"]["admittance"]["ramp_s"]].max() == 0.0
     # ... and x_r never stepped: no move beyond the wave's own per-step travel and a share.
     own = np.pi * LIVE["trajectory"]["frequency_hz"] * 20.8e-3 / RATE_HZ
     assert np.abs(np.diff(admit_ref, axis=0)).max() <= 1.5 * own
@@ -112,7 +112,7 @@ def test_mode_change_switches_the_reference_live(service: Service) -> None:
     max_speed = np.pi * LIVE["trajectory"]["frequency_hz"] * fasting().amplitude_m
     assert np.abs(ref[k] - ref[k - 1]).max() <= 1.5 * max_speed / RATE_HZ
     # Fasting turns admittance off: its offset fades out over the gain ramp, then x_r = x_d.
-    faded = t >= event["t_s"] + ended["config"]["gain_ramp_s"]
+    faded = t >= event["t_s"] + ended["config"]["admittance"]["ramp_s"]
     np.testing.assert_array_equal(np.array(s["admit_ref_m"])[faded], ref[faded])
 
 

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pytest
 
+from backend.runconfig.model import RunConfig
 from controller.admittance import AdmittanceGains
 from controller.metrics import METRIC_NAMES
 from controller.params import BellowParams
@@ -66,10 +67,14 @@ def test_run_completes_with_every_sample_and_its_metrics(service: Service, compl
             ref.metrics.mean[name], rel=1e-9, abs=1e-12
         )
     cfg = completed["config"]
-    assert cfg["object"] == "gelatin-round" and cfg["seed"] == 1 and cfg["admittance_enabled"]
+    assert cfg["object"] == {"kind": "preset", "name": "gelatin-round"}
+    assert cfg["simulation"]["seed"] == 1 and cfg["admittance"]["enabled"]
+    assert RunConfig.from_dict(cfg).to_dict() == cfg
     assert completed["started_at"] and completed["ended_at"]
-    kinds = [e["kind"] for e in service.client.get(f"/api/runs/{completed['id']}/events").json()]
-    assert kinds[0] == "start"
+    events = service.client.get(f"/api/runs/{completed['id']}/events").json()
+    assert [e["kind"] for e in events][:2] == ["check", "start"]
+    check = events[0]["data"]  # the pre-run check, stored with the run
+    assert check["stable"] and check["spectral_radius"] < 1 and check["parameter_margin"] >= 0.3
     metrics = service.client.get(f"/api/runs/{completed['id']}/metrics").json()
     assert metrics["mean_force_n"] == completed["metrics"]["mean_force_n"]
 

@@ -11,11 +11,11 @@ import multiprocessing
 import numpy as np
 import pytest
 
+from backend.runconfig.model import RunConfig
 from backend.worker.channels import EstopChannel, GainsMailbox
 from backend.worker.loop_state import LiveRun
 from backend.worker.messages import Ended, RunSpec, Samples, WorkerConfig
 from backend.worker.process import Worker
-from hardware.closed_loop import LoopSettings
 from hardware.rig import Reading
 from hardware.simulated.rig import SimulatedRig
 
@@ -57,7 +57,8 @@ def test_a_nan_reading_fails_the_run_and_is_never_sent(sensor: str, said: str) -
     worker = Worker(cmd_recv, out_send, WorkerConfig(), estop.worker_end, GainsMailbox(ctx))
     worker.estop.setup()
     rig = NanAfter(good=40, sensor=sensor)
-    spec = RunSpec(1, LoopSettings(rate_hz=50.0, duration_s=10.0), {}, realtime=False)
+    config = RunConfig(rate_hz=50.0, duration_s=10.0, realtime=False)
+    spec = RunSpec(1, config)
     worker.live = LiveRun(spec, rig)
     while worker.live is not None:
         worker.step()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Annotated, Any
 
@@ -10,15 +11,21 @@ from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session
 
 from backend.api.deps import LimitsDep, ManagerDep, RunId, SessionDep
-from backend.api.schemas import AdmittanceUpdate, IsoDatetime, ModeUpdate, RunCreate
+from backend.api.schemas import AdmittanceUpdate, IsoDatetime, ModeUpdate
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES, RUN_STATUSES, EventPublic, Run, RunPublic, RunsPublic
-from backend.services.run_config import check_gains, resolve_run, resolve_trajectory
+from backend.runconfig.request import RunCreate, given
+from backend.runconfig.resolve import wave_of
+from backend.services.run_config import check_gains, pre_run_check, resolve_run
 from backend.worker.messages import SetGains
 from controller.admittance import AdmittanceGains
 from controller.trajectory import MODE_ADMITTANCE_DEFAULT
 
 router = APIRouter(prefix="/runs", tags=["runs"])
+#: The gains a live change carries: SetGains' fields that are AdmittanceGains' too.
+SET_GAINS_FIELDS = [
+    f.name for f in dataclasses.fields(SetGains) if f.name in AdmittanceGains.__dataclass_fields__
+]
 
 
 def _get(session: Session, run_id: int) -> Run:
@@ -31,17 +38,17 @@ def _get(session: Session, run_id: int) -> Run:
 @router.post("", status_code=201, response_model=RunPublic)
 def create_run(body: RunCreate, session: SessionDep, manager: ManagerDep, limits: LimitsDep) -> Run:
     try:
-        resolved = resolve_run(session, body, limits)
+        config = resolve_run(session, body, limits)
     except ValueError as exc:
         raise HTTPException(422, detail=str(exc)) from exc
     meta = {
         "name": body.name,
         "operator": body.operator,
         "notes": body.notes,
-        "object": body.object,
+        "object": config.object_name,
         "mode": body.mode,
     }
-    return manager.start_run(meta=meta, resolved=resolved)
+    return manager.start_run(meta=meta, config=config, check=pre_run_check(config))
 
 
 @router.get("", response_model=RunsPublic)
@@ -104,11 +111,13 @@ def set_admittance(
 ) -> dict[str, Any]:
     _get(session, run_id)
     live = manager.live_run(run_id)
-    gains = body.model_dump(exclude={"enabled", "ramp_s"})
+    overrides = body.model_dump(exclude={"enabled", "ramp_s"}, exclude_none=True)
     try:
-        check_gains(AdmittanceGains(**gains), live.rate_hz)
-    except ValueError as exc:
+        new = AdmittanceGains(**overrides)
+        check_gains(new, live.rate_hz)
+    except (ValueError, TypeError) as exc:
         raise HTTPException(422, detail=f"admittance: {exc}") from exc
+    gains = {k: getattr(new, k) for k in SET_GAINS_FIELDS}
     manager.set_gains(SetGains(run_id, **gains, ramp_s=body.ramp_s, enabled=body.enabled))
     return {"run_id": run_id, "gains": gains, "ramp_s": body.ramp_s, "enabled": body.enabled}
 
@@ -119,13 +128,14 @@ def set_mode(
 ) -> dict[str, Any]:
     _get(session, run_id)
     manager.live_run(run_id)
+    live = manager.live_run(run_id)
     try:
-        trajectory = resolve_trajectory(body.mode, body.trajectory)
+        trajectory = wave_of(body.mode, given(body.trajectory), live.rate_hz)
     except ValueError as exc:
         raise HTTPException(422, detail=str(exc)) from exc
     enabled = body.admittance_enabled
     if enabled is None:
-        enabled = MODE_ADMITTANCE_DEFAULT.get(body.mode, True)
+        enabled = MODE_ADMITTANCE_DEFAULT.get(body.mode, body.mode == "custom")
     manager.set_mode(
         run_id, mode=body.mode, trajectory=trajectory.to_dict(), admittance_enabled=enabled
     )

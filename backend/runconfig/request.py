@@ -1,0 +1,131 @@
+"""What a client asks for: the run request, derived from the loop's own definitions.
+
+Every section of a request is *partial*: a model whose fields are those of the dataclass the
+loop runs on (AdmittanceGains, Trajectory, SimulationOptions, ValveOptions) or of RunConfig's
+sections, each optional, so a missing field keeps its default and the names, types and defaults
+cannot drift from the loop's. Values are checked when the resolver builds the RunConfig (by the
+dataclasses' own validation), and a refusal names the field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from typing import Annotated, Any
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, create_model
+
+from backend.runconfig.model import MAX_DURATION_S, MAX_RATE_HZ, Mode, WeightsConfig
+from controller.admittance import AdmittanceGains
+from controller.trajectory import MAX_STROKE_M, Trajectory
+from hardware.simulated.actuator import ValveOptions
+from hardware.simulated.rig import SimulationOptions
+
+_STRICT = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+MAX_ID = 2**53
+
+
+def storable_text(value: str) -> str:
+    """Refuse text SQLite and JSON cannot carry: lone surrogates ("\\ud800") and NUL."""
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError:
+        raise ValueError("text must be valid Unicode (no lone surrogates)") from None
+    if "\x00" in value:
+        raise ValueError("text must not contain NUL characters")
+    return value
+
+
+Text = Annotated[str, AfterValidator(storable_text)]
+
+
+def partial(
+    source: type[Any],
+    name: str,
+    *,
+    skip: tuple[str, ...] = (),
+    nested: dict[str, Any] | None = None,
+) -> type[BaseModel]:
+    """A pydantic model with every field of `source` (a dataclass or a pydantic model) optional
+    and None by default; `nested` replaces a field's type (a partial of its own)."""
+    nested = nested or {}
+    if dataclasses.is_dataclass(source):
+        hints = typing.get_type_hints(source)
+        names = [f.name for f in dataclasses.fields(source) if f.init]
+    else:
+        hints = {k: f.annotation for k, f in source.model_fields.items()}
+        names = list(source.model_fields)
+    fields: dict[str, Any] = {}
+    for field_name in names:
+        if field_name in skip:
+            continue
+        kind = nested.get(field_name, hints[field_name])
+        fields[field_name] = (kind | None, None)
+    doc = f"Overrides of {source.__name__}: every field optional (missing keeps its default)."
+    return create_model(name, __config__=_STRICT, __doc__=doc, **fields)
+
+
+GainsIn = partial(AdmittanceGains, "GainsIn")
+ValveIn = partial(ValveOptions, "ValveIn")
+OptionsIn = partial(SimulationOptions, "SimulationOptionsIn", nested={"valve": ValveIn})
+WeightsIn = partial(WeightsConfig, "WeightsIn")
+TrajectoryOverrides = partial(Trajectory, "TrajectoryOverrides", skip=("name", "kind"))
+
+
+class AdmittanceIn(GainsIn):  # type: ignore[misc, valid-type]
+    """Admittance of a new run: on or off (None: the mode's default) and gain overrides."""
+
+    enabled: bool | None = None
+
+
+class TrajectoryIn(TrajectoryOverrides):  # type: ignore[misc, valid-type]
+    """Overrides of the custom mode's wave; amplitude_mm is amplitude_m in millimetres (give
+    one of them, not both)."""
+
+    amplitude_mm: float | None = Field(None, gt=0, le=MAX_STROKE_M * 1e3)
+
+
+class ControllerIn(BaseModel):
+    """The inner loop: law, weight overrides, the delay it assumes (s; default: what the rig
+    declares, or the service's ANTRUM_CONTROL_DELAY_S), and a rig profile as its model."""
+
+    model_config = _STRICT
+    law: str | None = None
+    weights: WeightsIn | None = None  # type: ignore[valid-type]
+    assumed_delay_s: float | None = Field(None, ge=0, le=1.0)
+    velocity_filter_s: float | None = Field(None, ge=0, le=1.0)
+    profile_id: int | None = Field(None, ge=1, le=MAX_ID)
+
+
+class SimulationIn(BaseModel):
+    """The simulated rig: seed, option overrides, and a rig profile for it to play."""
+
+    model_config = _STRICT
+    seed: int | None = Field(None, ge=0, le=2**31 - 1)
+    options: OptionsIn | None = None  # type: ignore[valid-type]
+    profile_id: int | None = Field(None, ge=1, le=MAX_ID)
+
+
+class RunCreate(BaseModel):
+    """POST /api/runs. object: a preset name or "calibration:<id>"; seed: the simulated rig's
+    (the same as simulation.seed); every section optional."""
+
+    model_config = _STRICT
+    name: Text = Field("", max_length=200)
+    operator: Text = Field("", max_length=200)
+    notes: Text = Field("", max_length=10_000)
+    object: Text = Field("gelatin-round", min_length=1, max_length=200)
+    mode: Mode = "custom"
+    duration_s: float = Field(60.0, gt=0, le=MAX_DURATION_S)
+    realtime: bool = True
+    rate_hz: float | None = Field(None, gt=0, le=MAX_RATE_HZ, description="default: the service's")
+    seed: int | None = Field(None, ge=0, le=2**31 - 1)
+    admittance: AdmittanceIn | None = None
+    trajectory: TrajectoryIn | None = None
+    controller: ControllerIn | None = None
+    simulation: SimulationIn | None = None
+
+
+def given(model: BaseModel | None) -> dict[str, Any]:
+    """The fields a partial section sets (nested sections too), as plain values."""
+    return {} if model is None else model.model_dump(exclude_none=True)

@@ -1,0 +1,191 @@
+"""The one resolver: defaults + the service's settings + a request → RunConfig.
+
+Used by the service (POST /api/runs) and the CLI (`antrum simulate`) alike. Order, each layer
+over the one before: RunConfig's defaults (the loop's own), the service's settings (rig, rate,
+limits, seed, the delay the controller assumes), the mode's preset (its wave, whether admittance
+is on), then the request. Stored calibrations and rig profiles are looked up and *copied in*, so
+the stored RunConfig alone rebuilds the run. Raises ValueError with the field's path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from pydantic import ValidationError
+
+from backend.runconfig.model import LOOP_BELLOW, RunConfig
+from backend.runconfig.request import RunCreate, given
+from controller.admittance import AdmittanceGains
+from controller.contact import ThreePhaseParams
+from controller.design import DEFAULT_RATE_HZ
+from controller.excitation import identification_wave
+from controller.params import BellowParams
+from controller.trajectory import MODE_ADMITTANCE_DEFAULT, Wave, preset
+from hardware.closed_loop import DEFAULT_FORCE_LIMIT_N
+from hardware.simulated.actuator import ValveOptions
+from hardware.simulated.objects import OBJECT_NAMES
+from hardware.simulated.rig import SimulationOptions
+
+CALIBRATION_PREFIX = "calibration:"
+
+
+@dataclass(frozen=True)
+class ServiceDefaults:
+    """What the service's settings put under every request (SI units)."""
+
+    rig: str = "sim"
+    rate_hz: float = DEFAULT_RATE_HZ
+    force_limit_n: float = DEFAULT_FORCE_LIMIT_N
+    pressure_min_pa: float = LOOP_BELLOW.pressure_min_pa
+    pressure_max_pa: float = LOOP_BELLOW.pressure_max_pa
+    seed: int = 1
+    control_delay_s: float | None = None
+
+
+class Lookups(Protocol):
+    """Stored things a request may name (the service reads the database; the CLI has none)."""
+
+    def calibration(self, calibration_id: int) -> tuple[dict[str, Any], list[float]] | None: ...
+
+    def profile(self, profile_id: int) -> tuple[BellowParams, ...] | None: ...
+
+
+class NoLookups:
+    """Nothing stored: a calibration or profile id is refused with that reason."""
+
+    def calibration(self, calibration_id: int) -> tuple[dict[str, Any], list[float]] | None:
+        return None
+
+    def profile(self, profile_id: int) -> tuple[BellowParams, ...] | None:
+        return None
+
+
+def wave_of(mode: str, overrides: dict[str, Any], rate_hz: float) -> Wave:
+    """The mode's wave with the custom overrides applied (custom only)."""
+    if mode == "identify":
+        if overrides:
+            raise ValueError("trajectory: the identification wave takes no overrides")
+        return identification_wave(LOOP_BELLOW, rate_hz)
+    base = preset(mode)
+    if not overrides:
+        return base
+    if mode != "custom":
+        raise ValueError(f"trajectory: overrides apply to mode 'custom' only, not {mode!r}")
+    if "amplitude_mm" in overrides and "amplitude_m" in overrides:
+        raise ValueError("trajectory: give amplitude_mm or amplitude_m, not both")
+    values = dict(overrides)
+    if "amplitude_mm" in values:
+        values["amplitude_m"] = values.pop("amplitude_mm") * 1e-3
+    try:
+        return dataclasses.replace(base, **values)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"trajectory: {exc}") from exc
+
+
+def object_of(name: str, lookups: Lookups) -> dict[str, Any]:
+    if name in OBJECT_NAMES:
+        return {"kind": "preset", "name": name}
+    if name.startswith(CALIBRATION_PREFIX):
+        ident = name[len(CALIBRATION_PREFIX) :]
+        valid = ident.isascii() and ident.isdigit() and len(ident) <= 15
+        found = lookups.calibration(int(ident)) if valid else None
+        if found is None:
+            raise ValueError(
+                f"object: no calibration with id {ident[:40]!r} (see GET /api/calibrations)"
+            )
+        params, contact = found
+        return {
+            "kind": "calibration",
+            "calibration_id": int(ident),
+            "params": ThreePhaseParams.from_dict(params),
+            "contact_m": tuple(contact),
+        }
+    raise ValueError(
+        f"object: unknown object {name[:60]!r}; use one of {', '.join(OBJECT_NAMES)} or "
+        "'calibration:<id>'"
+    )
+
+
+def _profile(
+    profile_id: int | None, lookups: Lookups, where: str
+) -> tuple[BellowParams, ...] | None:
+    if profile_id is None:
+        return None
+    models = lookups.profile(profile_id)
+    if models is None:
+        raise ValueError(f"{where}.profile_id: no rig profile with id {profile_id}")
+    return models
+
+
+def _options(overrides: dict[str, Any]) -> SimulationOptions:
+    values = dict(overrides)
+    valve = values.pop("valve", None)
+    if valve is not None:
+        values["valve"] = ValveOptions(**{**dataclasses.asdict(ValveOptions()), **valve})
+    try:
+        return dataclasses.replace(SimulationOptions(), **values)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"simulation.options: {exc}") from exc
+
+
+def _gains(overrides: dict[str, Any]) -> AdmittanceGains:
+    try:
+        return AdmittanceGains(**overrides)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"admittance: {exc}") from exc
+
+
+def resolve(request: RunCreate, defaults: ServiceDefaults, lookups: Lookups) -> RunConfig:
+    """The RunConfig of a request (module docstring)."""
+    rate = request.rate_hz or defaults.rate_hz
+    admittance = given(request.admittance)
+    enabled = admittance.pop("enabled", None)
+    if enabled is None:
+        enabled = MODE_ADMITTANCE_DEFAULT.get(request.mode, request.mode == "custom")
+    controller = given(request.controller)
+    simulation = given(request.simulation)
+    seed = simulation.get("seed", request.seed if request.seed is not None else defaults.seed)
+    assumed = controller.get("assumed_delay_s", defaults.control_delay_s)
+    controller_profile = controller.get("profile_id")
+    sim_profile = simulation.get("profile_id")
+    data = {
+        "mode": request.mode,
+        "trajectory": wave_of(request.mode, given(request.trajectory), rate),
+        "admittance": {"enabled": enabled, "gains": _gains(admittance)},
+        "controller": {
+            **{k: v for k, v in controller.items() if k != "assumed_delay_s"},
+            "assumed_delay_s": assumed,
+            "model": _profile(controller_profile, lookups, "controller"),
+        },
+        "rate_hz": rate,
+        "duration_s": request.duration_s,
+        "realtime": request.realtime,
+        "object": object_of(request.object, lookups),
+        "limits": {
+            "force_limit_n": defaults.force_limit_n,
+            "pressure_min_pa": defaults.pressure_min_pa,
+            "pressure_max_pa": defaults.pressure_max_pa,
+        },
+        "rig": defaults.rig,
+        "simulation": {
+            "seed": seed,
+            "options": _options(simulation.get("options", {})),
+            "profile_id": sim_profile,
+            "models": _profile(sim_profile, lookups, "simulation"),
+        },
+    }
+    try:
+        return RunConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ValueError(readable(exc)) from None
+
+
+def readable(exc: ValidationError) -> str:
+    """A pydantic error as one line per problem: `a.b.c: message`."""
+    lines = []
+    for err in exc.errors(include_url=False):
+        where = ".".join(str(p) for p in err["loc"])
+        lines.append(f"{where}: {err['msg']}" if where else err["msg"])
+    return "; ".join(lines)
