@@ -10,6 +10,8 @@
 # Our files (core/, antrum/) build with -Wall -Wextra -Werror; the Arduino sources with the
 # IDE's default (none). Their headers are on -I, not -isystem: avr-gcc wraps -isystem headers in
 # an implicit extern "C", which breaks Arduino.h's C++ overloads.
+# ANTRUM_DEFINES adds -D flags to our files only, for a debug build in another OUT_DIR (the HIL
+# harness's timing marks: ANTRUM_DEFINES=-DANTRUM_HIL_PROBES); make firmware-avr sets none.
 # Exit status: 0 built, 1 compile/link error, 2 toolchain or Arduino core missing.
 set -euo pipefail
 
@@ -45,6 +47,7 @@ CFLAGS=("${COMMON[@]}" -std=gnu11)
 CXXFLAGS=("${COMMON[@]}" -std=gnu++11 -fno-exceptions -fno-threadsafe-statics)
 ARDUINO_INC=(-I "$CORE" -I "$VARIANT" -I "$WIRE" -I "$WIRE/utility")
 OURS_WARN=(-Wall -Wextra -Werror)
+read -r -a OURS_DEFINES <<<"${ANTRUM_DEFINES:-}"
 
 rm -rf "$OUT"
 mkdir -p "$OUT/arduino" "$OUT/antrum"
@@ -95,7 +98,7 @@ SKETCH="$HERE/antrum/antrum.ino"
 OURS_INC=(-I "$HERE/antrum" -I "$HERE/core" "${ARDUINO_INC[@]}")
 for src in "$HERE"/core/*.cpp "$OUT/antrum/antrum.ino.cpp"; do
     compile "$OUT/antrum/$(basename "$src").o" \
-        avr-g++ "${CXXFLAGS[@]}" "${OURS_WARN[@]}" "${OURS_INC[@]}" "$src"
+        avr-g++ "${CXXFLAGS[@]}" "${OURS_WARN[@]}" "${OURS_DEFINES[@]}" "${OURS_INC[@]}" "$src"
 done
 wait_jobs
 

@@ -13,14 +13,23 @@
 //                       hardware/firmware/antrum
 #include "board.h"
 
+// Straight after any reset (power-on, the hardware watchdog, brown-out), before the C runtime
+// initialises RAM and constructs the board's objects: vent, rather than leave the valve pins
+// floating through start-up. A watchdog reset leaves the watchdog running at its shortest
+// period (16 ms) until MCUSR's WDRF is cleared, so clear it and stop the watchdog first: setup()
+// restarts it. (The pattern of avr-libc's <avr/wdt.h> documentation.)
+void vent_at_reset() __attribute__((naked, used, section(".init3")));
+void vent_at_reset() {
+  MCUSR = 0;
+  wdt_disable();
+  board::vent_pins();
+}
+
 void setup() {
   using namespace board;
-  for (uint8_t i = 0; i < kBellows; ++i) {
-    pinMode(kInflatePin[i], OUTPUT);
-    pinMode(kVacuumPin[i], OUTPUT);
-    pinMode(kExhaustPin[i], OUTPUT);
-  }
+  vent_pins();
   device.begin();  // vented before anything else
+  wdt_enable(kHardwareWatchdog);
   Serial.begin(115200);
   Wire.begin();
   Wire.setClock(400000);
@@ -30,8 +39,11 @@ void setup() {
 
 void loop() {
   using namespace board;
+  ANTRUM_PROBE(kProbeLoop);
+  wdt_reset();
   while (Serial.available() > 0) {
     const uint8_t b = static_cast<uint8_t>(Serial.read());
+    if (b == 0x00) ANTRUM_PROBE(kProbeFrameEnd);
     device.on_bytes(&b, 1);
   }
   device.tick();

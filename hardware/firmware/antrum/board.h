@@ -3,7 +3,19 @@
 #pragma once
 #include <Arduino.h>
 #include <Wire.h>
+#include <avr/wdt.h>
 #include <device.h>
+#include <string.h>
+
+#include "hil_probes.h"
+
+// Debug build only (ANTRUM_DEFINES=-DANTRUM_HIL_PROBES bash build_avr.sh DIR): a timing mark
+// for the HIL harness. The production build compiles every mark away.
+#ifdef ANTRUM_HIL_PROBES
+#define ANTRUM_PROBE(id) (GPIOR0 = (id))
+#else
+#define ANTRUM_PROBE(id) ((void)0)
+#endif
 
 namespace board {
 
@@ -17,9 +29,39 @@ constexpr uint8_t kForceConvReg = 0x00;    // conversion result, big-endian
 constexpr uint8_t kForceConfigReg = 0x01;  // AIN0-AIN1, +-4.096 V, continuous, 860 SPS
 constexpr uint16_t kForceConfig = 0x02E3;
 
-const uint8_t kInflatePin[kBellows] = {2, 3, 4, 5, 6};
-const uint8_t kVacuumPin[kBellows] = {7, 8, 9, 10, 11};
-const uint8_t kExhaustPin[kBellows] = {22, 24, 26, 28, 30};  // HIGH: open to atmosphere
+constexpr uint8_t kInflatePin[kBellows] = {2, 3, 4, 5, 6};
+constexpr uint8_t kVacuumPin[kBellows] = {7, 8, 9, 10, 11};
+constexpr uint8_t kExhaustPin[kBellows] = {22, 24, 26, 28, 30};  // HIGH: open to atmosphere
+
+// The AVR's hardware watchdog resets the board when loop() stops coming round (a hang the
+// firmware's own 250 ms host watchdog, which runs in loop(), cannot see). 120 ms nominal
+// (16K cycles of the 128 kHz watchdog oscillator): the worst loop() pass measured on the
+// simulated board is under 6 ms (hardware/firmware/README.md). A reset vents (vent_pins).
+constexpr uint8_t kHardwareWatchdog = WDTO_120MS;
+
+// One bellow's valves to vent: exhaust open (pull-up first, so it never drives low), inflate
+// and vacuum shut. The pin numbers are template constants, not loads from the arrays above:
+// from .init3 (vent_at_reset) nothing in RAM is initialised yet, not even those arrays.
+template <uint8_t I>
+inline void vent_bellow_pins() {
+  constexpr uint8_t exhaust = kExhaustPin[I], inflate = kInflatePin[I], vacuum = kVacuumPin[I];
+  digitalWrite(exhaust, HIGH);
+  pinMode(exhaust, OUTPUT);
+  digitalWrite(inflate, LOW);
+  pinMode(inflate, OUTPUT);
+  digitalWrite(vacuum, LOW);
+  pinMode(vacuum, OUTPUT);
+}
+
+// Every valve pin an output and vented; digitalWrite/pinMode read only their tables in flash.
+inline void vent_pins() {
+  static_assert(kBellows == 5, "vent_pins() names each bellow");
+  vent_bellow_pins<0>();
+  vent_bellow_pins<1>();
+  vent_bellow_pins<2>();
+  vent_bellow_pins<3>();
+  vent_bellow_pins<4>();
+}
 
 // From the lab's calibration session (the host may override it with a calibration file).
 // disp: a linear fit over the stroke; the VCNL4040 is not linear over 31 mm, so refit it for
@@ -43,7 +85,11 @@ class BoardClock final : public antrum::Clock {
 class UsbSerial final : public antrum::SerialPort {
  public:
   size_t writable() override { return static_cast<size_t>(Serial.availableForWrite()); }
-  void write(const uint8_t* data, size_t len) override { Serial.write(data, len); }
+  void write(const uint8_t* data, size_t len) override {
+    ANTRUM_PROBE(kProbeWriteBegin);
+    Serial.write(data, len);
+    ANTRUM_PROBE(kProbeWriteEnd);
+  }
 };
 
 inline bool select_channel(uint8_t ch) {
@@ -84,6 +130,14 @@ class MuxSensors final : public antrum::SensorBus {
   }
 
   int read(antrum::SensorSample* out) override {
+    ANTRUM_PROBE(kProbeSweepBegin);
+    const int failed = sweep(out);
+    ANTRUM_PROBE(kProbeSweepEnd);
+    return failed;
+  }
+
+ private:
+  static int sweep(antrum::SensorSample* out) {
     for (uint8_t i = 0; i < kBellows; ++i) {
       uint16_t prox = 0;
       uint16_t force = 0;
@@ -126,12 +180,26 @@ class PwmValves final : public antrum::Valves {
   const antrum::DeviceConfig& cfg_;
 };
 
+#ifdef ANTRUM_HIL_PROBES
+// Marks when the core has applied a COMMAND: the end of its decoding, for the HIL budget.
+class ProbeEvents final : public antrum::EventSink {
+ public:
+  void on_event(const char* name, uint8_t, int32_t) override {
+    if (strcmp(name, "command") == 0) ANTRUM_PROBE(kProbeCommandDone);
+  }
+};
+ProbeEvents probe_events;
+#define ANTRUM_EVENTS (&probe_events)
+#else
+#define ANTRUM_EVENTS nullptr
+#endif
+
 // The board's single instances (this header is included by antrum.ino only).
 const antrum::DeviceConfig kConfig = make_config();
 BoardClock board_clock;
 UsbSerial usb_serial;
 MuxSensors sensors;
 PwmValves valves(kConfig);
-antrum::Device device(kConfig, board_clock, usb_serial, sensors, valves);
+antrum::Device device(kConfig, board_clock, usb_serial, sensors, valves, ANTRUM_EVENTS);
 
 }  // namespace board
