@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run compare test bench lint install emulator firmware-avr clean system-tools
+.PHONY: run compare test bench lint install emulator firmware-avr hil clean system-tools
 
 $(BIN)/python:
 	@command -v $(PY) >/dev/null 2>&1 || { echo "need $(PY) on PATH"; exit 1; }
@@ -31,11 +31,14 @@ lint: $(STAMP)
 	$(BIN)/mypy controller hardware
 
 # The browser tests need Debian's Chromium, the deployment test docker-compose (no engine), the
-# firmware test the AVR toolchain and Arduino core: installed with apt when we are root,
-# otherwise a message that says how. Each entry is file:package.
+# firmware test the AVR toolchain and Arduino core, the hardware-in-the-loop tests simavr (its
+# library and headers; the simavr command runs an .elf by hand): installed with apt when we
+# are root, otherwise a message that says how. Each entry is file:package.
+SIMAVR_PARTS := $(firstword $(wildcard /usr/lib/*/libsimavrparts.so.1) /usr/lib/x86_64-linux-gnu/libsimavrparts.so.1)
 SYSTEM_TOOLS := /usr/bin/chromium:chromium /usr/bin/docker-compose:docker-compose \
 	/usr/bin/avr-g++:gcc-avr /usr/lib/avr/include/avr/io.h:avr-libc \
-	/usr/share/arduino/hardware/arduino/avr/cores/arduino/Arduino.h:arduino-core-avr
+	/usr/share/arduino/hardware/arduino/avr/cores/arduino/Arduino.h:arduino-core-avr \
+	/usr/bin/simavr:simavr /usr/include/simavr/sim_avr.h:libsimavr-dev $(SIMAVR_PARTS):libsimavrparts1
 system-tools:
 	@missing=""; for pair in $(SYSTEM_TOOLS); do \
 		test -e "$${pair%%:*}" || missing="$$missing $${pair##*:}"; done; \
@@ -69,3 +72,8 @@ $(EMULATOR): $(wildcard hardware/firmware/core/*.cpp hardware/firmware/core/*.h 
 	mkdir -p $(dir $@)
 	g++ -std=c++17 -O2 -Wall -Wextra -Werror -Ihardware/firmware/core \
 		hardware/firmware/core/*.cpp hardware/firmware/emulator/*.cpp -o $@ -lutil -lm
+
+# The Mega 2560 build run on simavr with the board's sensors, valves and the bellow plant (the
+# hardware-in-the-loop harness, hardware/firmware/hil): builds it and the .elf it loads.
+hil: $(STAMP) system-tools
+	$(BIN)/python -m hardware.serial.hil --build

@@ -1,4 +1,4 @@
-"""The `antrum` command: simulate, emulator, serve."""
+"""The `antrum` command: simulate, emulator, hil, serve."""
 
 from __future__ import annotations
 
@@ -16,6 +16,9 @@ def _parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("simulate", help="closed-loop run(s) on the simulated or serial rig")
     simulate_cli.add_arguments(sim)
     sub.add_parser("emulator", help="start the firmware emulator on a pty; prints its path")
+    sub.add_parser(
+        "hil", help="start the Mega 2560 build on simavr (hardware in the loop); prints its pty"
+    )
     serve = sub.add_parser("serve", help="start the lab service (REST API, stream, 3D view)")
     serve_cli.add_arguments(serve)
     return parser
@@ -32,6 +35,10 @@ def main(argv: list[str] | None = None) -> int:
             from hardware.serial.emulator import emulator_main
 
             return emulator_main(rest)
+        if args.command == "hil":
+            from hardware.serial.hil import hil_main
+
+            return hil_main(rest)
         if args.command == "serve":
             if rest:
                 raise SystemExit(f"antrum serve: unrecognised arguments: {' '.join(rest)}")

@@ -2,7 +2,8 @@
 
 `build_emulator()` compiles hardware/firmware/{core,emulator}/*.cpp with the Makefile's g++ line
 when the binary is missing or older than a source; `EmulatorProcess` runs it and reads the pty
-path from its first stdout line; `emulator_main` is the `antrum emulator` command.
+path from its first stdout line; `emulator_main` is the `antrum emulator` command. The
+hardware-in-the-loop harness (hardware/serial/hil.py) builds and runs the same way.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ def _sources() -> list[Path]:
     )
 
 
-def _build_dir() -> Path:
+def build_dir() -> Path:
     """hardware/firmware/build, or a temp dir where the package is installed read-only."""
     preferred = FIRMWARE_DIR / "build"
     try:
@@ -52,35 +53,46 @@ def _build_dir() -> Path:
     return fallback
 
 
-def _is_fresh(binary: Path) -> bool:
-    if not binary.exists():
+def is_fresh(target: Path, sources: list[Path]) -> bool:
+    """Whether `target` exists and is at least as new as every source."""
+    if not target.exists():
         return False
-    built = binary.stat().st_mtime
-    return all(src.stat().st_mtime <= built for src in _sources())
+    built = target.stat().st_mtime
+    return all(src.stat().st_mtime <= built for src in sources)
 
 
-def build_emulator(*, force: bool = False) -> Path:
-    """Path of an up-to-date emulator binary, compiling it first if needed (~5 s)."""
-    out_dir = _build_dir()
-    binary = out_dir / BINARY_NAME
-    if not force and _is_fresh(binary):
+def build_native(
+    name: str, sources: list[Path], flags: list[str], *, force: bool = False, what: str = "emulator"
+) -> Path:
+    """build_dir()/name from the .cpp among `sources` with g++ and `flags` (include paths,
+    libraries), unless it is already newer than every source. One build at a time across
+    processes (a lock file): parallel test sessions compile once."""
+    out_dir = build_dir()
+    binary = out_dir / name
+    if not force and is_fresh(binary, sources):
         return binary
     compiler = shutil.which("g++")
     if compiler is None:
         raise EmulatorError("g++ not found: install a C++17 compiler (Debian: build-essential)")
     with open(out_dir / ".build.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)  # parallel test processes build once
-        if not force and _is_fresh(binary):
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not force and is_fresh(binary, sources):
             return binary
-        tmp = out_dir / f".{BINARY_NAME}.{os.getpid()}"
-        cpp = [str(p) for p in _sources() if p.suffix == ".cpp"]
-        cmd = [compiler, "-std=c++17", "-O2", "-Wall", "-Wextra", "-Werror",
-               f"-I{FIRMWARE_DIR / 'core'}", *cpp, "-o", str(tmp), "-lutil", "-lm"]  # fmt: skip
+        tmp = out_dir / f".{name}.{os.getpid()}"
+        cpp = [str(p) for p in sources if p.suffix == ".cpp"]
+        cmd = [compiler, "-std=c++17", "-O2", "-Wall", "-Wextra", "-Werror", *cpp, "-o", str(tmp),
+               *flags]  # fmt: skip
         result = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if result.returncode != 0:
-            raise EmulatorError(f"building the emulator failed:\n{result.stderr[-4000:]}")
+            raise EmulatorError(f"building the {what} failed:\n{result.stderr[-4000:]}")
         os.replace(tmp, binary)
     return binary
+
+
+def build_emulator(*, force: bool = False) -> Path:
+    """Path of an up-to-date emulator binary, compiling it first if needed (~5 s)."""
+    flags = [f"-I{FIRMWARE_DIR / 'core'}", "-lutil", "-lm"]
+    return build_native(BINARY_NAME, _sources(), flags, force=force)
 
 
 class EmulatorProcess:
@@ -90,6 +102,8 @@ class EmulatorProcess:
     (and echoed to `echo` if given).
     """
 
+    what = "emulator"
+
     def __init__(self, binary: Path | None = None, *, echo: IO[str] | None = None) -> None:
         self._binary = binary
         self._echo = echo
@@ -97,28 +111,34 @@ class EmulatorProcess:
         self._port: str | None = None
         self._lines: list[str] = []
         self._cond = threading.Condition()
+        self._reader: threading.Thread | None = None
+
+    def _command(self, flags: tuple[str, ...]) -> list[str]:
+        return [str(self._binary or build_emulator()), *flags]
 
     def start(self, *flags: str, timeout_s: float = 10.0) -> EmulatorProcess:
         if self._proc is not None:
-            raise EmulatorError("this EmulatorProcess was already started")
-        binary = self._binary or build_emulator()
+            raise EmulatorError(f"this {type(self).__name__} was already started")
         self._proc = proc = subprocess.Popen(
-            [str(binary), *flags],
+            self._command(flags),
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
         )
         assert proc.stdout is not None and proc.stderr is not None
-        threading.Thread(target=self._collect, args=(proc.stderr,), daemon=True).start()
+        self._reader = threading.Thread(target=self._collect, args=(proc.stderr,), daemon=True)
+        self._reader.start()
         ready, _, _ = select.select([proc.stdout], [], [], timeout_s)
         line = proc.stdout.readline().strip() if ready else ""
         if not line.startswith("/"):
             self.kill()
+            if self._reader is not None:
+                self._reader.join(2.0)
             with self._cond:
                 said = "".join(self._lines[-20:])
             raise EmulatorError(
-                f"emulator {flags} gave no pty path (got {line!r}); it said:\n{said}"
+                f"{self.what} {flags} gave no pty path (got {line!r}); it said:\n{said}"
             )
         self._port = line
         return self
@@ -135,7 +155,7 @@ class EmulatorProcess:
     @property
     def port(self) -> str:
         if self._port is None:
-            raise EmulatorError("emulator not started")
+            raise EmulatorError(f"{self.what} not started")
         return self._port
 
     @property
@@ -174,7 +194,8 @@ class EmulatorProcess:
             self._proc.wait()
 
     def stop(self, timeout_s: float = 3.0) -> int | None:
-        """SIGTERM and wait (SIGKILL if it will not go); returns the exit code."""
+        """SIGTERM and wait (SIGKILL if it will not go); returns the exit code. The lines it
+        wrote on its way out (final figures) are in `event_lines()` afterwards."""
         proc = self._proc
         if proc is None:
             return None
@@ -184,6 +205,8 @@ class EmulatorProcess:
                 proc.wait(timeout_s)
             except subprocess.TimeoutExpired:
                 self.kill()
+        if self._reader is not None:
+            self._reader.join(timeout_s)
         if proc.stdout is not None:
             proc.stdout.close()
         return proc.returncode
@@ -208,14 +231,20 @@ def emulator_main(argv: list[str] | None = None) -> int:
         return 1
     if "--help" in args or "-h" in args or "--self-test" in args:
         return subprocess.run([str(binary), *args], check=False).returncode
-    emu = EmulatorProcess(binary, echo=sys.stderr)
+    return serve_until_interrupted(EmulatorProcess(binary, echo=sys.stderr), args, "emulator")
+
+
+def serve_until_interrupted(proc: EmulatorProcess, args: list[str], command: str) -> int:
+    """Starts `proc`, prints its pty path as the first stdout line, runs until Ctrl-C or until
+    it exits; returns 0 on Ctrl-C, else its exit status (2 if it would not start)."""
+    emu = proc
     try:
         emu.start(*args)
     except EmulatorError as exc:
         print(exc, file=sys.stderr)
         return 2
     print(emu.port, flush=True)
-    print(f"antrum emulator on {emu.port}; Ctrl-C stops it", file=sys.stderr, flush=True)
+    print(f"antrum {command} on {emu.port}; Ctrl-C stops it", file=sys.stderr, flush=True)
     interrupted = False
     code: int | None = None
     try:
