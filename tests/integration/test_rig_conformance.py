@@ -1,4 +1,6 @@
-"""One conformance test of the `Rig` interface, run against every rig body we have."""
+"""One conformance test of the `Rig` interface, run against every rig body we have: the
+simulated rig, SerialRig on the firmware emulator, and SerialRig on the real firmware binary
+(hardware in the loop: the Mega 2560 .elf on simavr, hil_fixtures.py)."""
 
 from __future__ import annotations
 
@@ -12,9 +14,11 @@ from hardware.serial.emulator import EmulatorProcess
 
 StartEmulator = Callable[..., EmulatorProcess]
 
+pytest_plugins = ["hil_fixtures"]
 
-@pytest.fixture(params=["simulated", "serial"])
-def rig(request: pytest.FixtureRequest, start_emulator: StartEmulator) -> Iterator[Rig]:
+
+@pytest.fixture(params=["simulated", "serial", "hil"])
+def rig(request: pytest.FixtureRequest) -> Iterator[Rig]:
     if request.param == "simulated":
         from hardware.simulated.rig import SimulatedRig
 
@@ -22,7 +26,8 @@ def rig(request: pytest.FixtureRequest, start_emulator: StartEmulator) -> Iterat
     else:
         from hardware.serial.rig import SerialRig
 
-        body = SerialRig(start_emulator().port)
+        start = "start_emulator" if request.param == "serial" else "start_hil"
+        body = SerialRig(request.getfixturevalue(start)().port)
     yield body
     body.close()
 

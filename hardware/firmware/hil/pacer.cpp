@@ -6,9 +6,8 @@ namespace hil {
 
 namespace {
 
-constexpr double kAheadS = 0.5e-3;     // sleep once the AVR is this far ahead of the wall clock
-constexpr double kBehindS = 0.020;     // report a lag beyond one stream period and more
-constexpr double kReanchorS = 1.0;     // the process was stopped: do not race to catch up
+constexpr double kAheadS = 0.5e-3;   // sleep once the AVR is this far ahead of the wall clock
+constexpr double kReanchorS = 0.050;  // a longer lag is dropped, not raced through
 constexpr double kReportEveryS = 5.0;
 
 }  // namespace
@@ -32,14 +31,13 @@ void Pacer::pace(double sim_s) {
   } else if (-ahead_s > kReanchorS) {
     offset_s_ += -ahead_s;
     ++reanchors_;
-    events_.emitf("pace_reanchor", kNoBellow, lround(-ahead_s * 1e3), "lag_ms=%.1f",
-                  -ahead_s * 1e3);
-  } else if (-ahead_s > kBehindS && sim_s >= next_behind_s_) {
-    events_.emitf("pace_behind", kNoBellow, lround(-ahead_s * 1e3), "lag_ms=%.1f ratio=%.4f",
-                  -ahead_s * 1e3, ratio());
-    next_behind_s_ = sim_s + 1.0;
+    if (sim_s >= next_behind_s_) {  // at most once a second; the totals go in "pace"
+      events_.emitf("pace_dropped", kNoBellow, lround(-ahead_s * 1e3),
+                    "lag_ms=%.1f dropped_ms=%.1f", -ahead_s * 1e3, offset_s_ * 1e3);
+      next_behind_s_ = sim_s + 1.0;
+    }
   }
-  if (-ahead_s > max_lag_s_ && -ahead_s <= kReanchorS) max_lag_s_ = -ahead_s;
+  if (-ahead_s > max_lag_s_) max_lag_s_ = -ahead_s;
   if (sim_s >= next_report_s_) {
     if (next_report_s_ > 0.0) report();
     next_report_s_ = sim_s + kReportEveryS;
@@ -47,13 +45,14 @@ void Pacer::pace(double sim_s) {
 }
 
 double Pacer::ratio() const {
-  const double wall = wall_s();
+  const double wall = wall_s() + offset_s_;  // the dropped time counts against the ratio
   return wall > 0.0 ? (last_sim_s_ - sim_start_s_) / wall : 1.0;
 }
 
 void Pacer::report() const {
   events_.emitf("pace", kNoBellow, lround(1000.0 * ratio()),
-                "ratio=%.4f max_lag_ms=%.2f reanchors=%ld", ratio(), max_lag_s_ * 1e3, reanchors_);
+                "ratio=%.4f max_lag_ms=%.2f dropped_ms=%.1f reanchors=%ld", ratio(),
+                max_lag_s_ * 1e3, offset_s_ * 1e3, reanchors_);
 }
 
 }  // namespace hil

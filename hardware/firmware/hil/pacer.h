@@ -1,8 +1,12 @@
 // Keeps simulated time in step with wall time: simavr runs as fast as the host allows (about
 // 3x real time for this firmware on a quiet machine), so the pacer sleeps whenever the AVR is
-// ahead. When the host cannot keep up (a loaded machine) simulated time falls behind; the lag
-// and the ratio of simulated to wall time are reported, and after a lag of a second (the
-// process was stopped) the reference is moved rather than the lost time raced through.
+// ahead. When the process is not scheduled for a while (a loaded machine) simulated time falls
+// behind. A lag of up to 50 ms is caught up by running flat out; a longer one is dropped (the
+// reference moves, the AVR simply did not see that time pass), because racing through it
+// would stretch the host's gaps as the firmware sees them: a 100 ms pause of the harness,
+// caught up at 3x, turns a 55 ms gap between two COMMANDs into 255 ms of simulated time, and
+// the firmware's 250 ms watchdog vents. The ratio of simulated to wall time, the longest lag,
+// and the time dropped are reported.
 #pragma once
 
 #include <time.h>
@@ -25,7 +29,7 @@ class Pacer {
 
   const Events& events_;
   timespec start_;
-  double offset_s_ = 0.0;     // wall time skipped by re-anchoring
+  double offset_s_ = 0.0;     // wall time dropped by re-anchoring
   double sim_start_s_ = -1.0;
   double last_sim_s_ = 0.0;
   double max_lag_s_ = 0.0;
