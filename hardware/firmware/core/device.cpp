@@ -207,11 +207,11 @@ void Device::stream(uint32_t now) {
   SensorSample s;
   const int failed = sensors_.read(&s);
   if (failed >= 0) {
-    if (sensor_failed_ != failed) {
-      if (active_) vent("vent_sensor");
-      fault_latched_ = true;
-      send_fault(kFaultSensor, static_cast<uint8_t>(failed), 0);
-    }
+    // Every failed sweep vents, as every sample over the force limit does: a host that keeps
+    // commanding cannot drive the valves blind for longer than one period. One FAULT a failure.
+    if (active_) vent("vent_sensor");
+    fault_latched_ = true;
+    if (sensor_failed_ != failed) send_fault(kFaultSensor, static_cast<uint8_t>(failed), 0);
     sensor_failed_ = failed;
     next_sample_us_ += period_us_;
     return;

@@ -113,9 +113,10 @@ struct FakePort final : antrum::SerialPort {
 
 struct FakeSensors final : antrum::SensorBus {
   antrum::SensorSample s = {};
+  int failing = -1;  // the bellow whose sensor does not answer, -1: none
   int read(antrum::SensorSample* out) override {
     *out = s;
-    return -1;
+    return failing;
   }
 };
 
@@ -213,6 +214,22 @@ void test_device() {
   bool force_fault = false;
   for (const Bytes& m : f) force_fault |= m[0] == antrum::kFault && m[1] == 2 && m[2] == 3;
   check(force_fault && dev.vented(), "force above the limit vents and names bellow 3");
+
+  sensors.s.force[3] = 0;
+  sensors.failing = 2;
+  host_send(&dev, v, antrum::kCommand, command_payload({100, 100, 100, 100, 100}));
+  advance(&dev, &clock, 5);
+  f = port.frames();
+  check(dev.vented() && count_type(f, antrum::kFault) == 1 && f.back()[1] == 5 && f.back()[2] == 2,
+        "a sensor that stops answering vents and names bellow 2 once");
+  host_send(&dev, v, antrum::kCommand, command_payload({100, 100, 100, 100, 100}));
+  advance(&dev, &clock, 5);
+  check(dev.vented() && count_type(port.frames(), antrum::kFault) == 0,
+        "a COMMAND while it still fails is vented again at the next sweep, no second FAULT");
+  sensors.failing = -1;
+  host_send(&dev, v, antrum::kCommand, command_payload({100, 100, 100, 100, 100}));
+  advance(&dev, &clock, 10);
+  check(!dev.vented() && valves.set[0] == 100, "once it answers again a COMMAND holds");
 
   const uint8_t junk[] = {0x05, 0x11, 0x00};
   const uint32_t before = dev.bad_frames();
