@@ -31,6 +31,9 @@ void setup() {
   device.begin();  // vented before anything else
   wdt_enable(kHardwareWatchdog);
   Serial.begin(115200);
+  // A frame the host was receiving when the board reset ends here, instead of swallowing the
+  // first frame after the reset (the host skips the empty chunk, as the firmware does).
+  Serial.write(static_cast<uint8_t>(0x00));
   Wire.begin();
   Wire.setClock(400000);
   Wire.setWireTimeout(3000, true);  // a stuck bus fails a read (FAULT SENSOR), never hangs
