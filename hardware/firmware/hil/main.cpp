@@ -127,7 +127,7 @@ int main(int argc, char** argv) {
   hil::UartBridge uart(avr, reinterpret_cast<avr_uart_t*>(mcu.uart('0')), events, &up, &down,
                        o.host_baud, o.seed);
   hil::ValvePins valves(avr, events, o.log_pins);
-  hil::Probes probes(avr, events);
+  hil::Probes probes(avr, events, &first_hello_s, o.budget_after_s);
   hil::Bench bench(o, cal, &valves, &bus);
   if (!uart.open(&path, &err)) {
     fprintf(stderr, "antrum-hil: %s\n", err.c_str());

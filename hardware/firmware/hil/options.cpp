@@ -64,6 +64,7 @@ bool apply(Options* o, const char* name, const char* value) {
   else if (strcmp(name, "--contact-stiffness-n-per-m") == 0) o->contact_stiffness_n_per_m = v;
   else if (strcmp(name, "--host-baud") == 0) o->host_baud = v;
   else if (strcmp(name, "--hang-after-s") == 0) o->hang_after_s = v;
+  else if (strcmp(name, "--budget-after-s") == 0) o->budget_after_s = v;
   else if (strcmp(name, "--seed") == 0) o->seed = static_cast<uint32_t>(v);
   else return false;
   return true;
@@ -93,7 +94,8 @@ void print_usage() {
           "  --contact-at-mm X[,X,X,X,X] --contact-stiffness-n-per-m K  --log-pins  --seed S\n"
           "  --sensor-fault PART:CH:KIND[:AFTER_S[:FOR_S]]  (PART mux|prox|force, KIND\n"
           "      nack|sda-low, times from the first HELLO; repeatable)\n"
-          "  --hang-after-s T  (the CPU hangs with interrupts off T s after the first HELLO)\n");
+          "  --hang-after-s T  (the CPU hangs with interrupts off T s after the first HELLO)\n"
+          "  --budget-after-s T  (debug build's cycle budget: from T s after the first HELLO)\n");
 }
 
 bool parse_options(int argc, char** argv, Options* opts) {

@@ -20,6 +20,7 @@ struct Options {
   SensorFault faults[I2cBus::kMaxFaults];
   int n_faults = 0;
   double hang_after_s = -1.0;        // CPU stuck (cli; rjmp .) this long after the first HELLO
+  double budget_after_s = -1.0;      // cycle budget counted from this long after the first HELLO
   uint32_t seed = 1;                 // character phases on the line
 };
 

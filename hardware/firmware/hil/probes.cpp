@@ -14,8 +14,14 @@ void CycleStats::add(uint64_t cycles) {
   ++count;
 }
 
-Probes::Probes(avr_t* avr, const Events& events) : events_(events) {
+Probes::Probes(avr_t* avr, const Events& events, const double* first_hello_s, double after_s)
+    : events_(events), first_hello_s_(first_hello_s), after_s_(after_s) {
   avr_register_io_write(avr, GPIOR0, on_mark, this);
+}
+
+bool Probes::counting() const {
+  if (after_s_ < 0.0) return true;
+  return *first_hello_s_ >= 0.0 && events_.clock().t_s() >= *first_hello_s_ + after_s_;
 }
 
 void Probes::on_mark(avr_t* avr, avr_io_addr_t addr, uint8_t v, void* param) {
@@ -29,6 +35,12 @@ void Probes::on_mark(avr_t* avr, avr_io_addr_t addr, uint8_t v, void* param) {
 // copying the frame into Serial's transmit buffer (it waits only when the buffer is full).
 void Probes::mark(uint8_t id, uint64_t now) {
   ++marks_;
+  if (!counting()) {  // follow the marks, collect nothing yet
+    last_id_ = id;
+    last_at_ = now;
+    loop_at_ = sweep_at_ = frame_at_ = write_at_ = 0;
+    return;
+  }
   switch (id) {
     case kProbeLoop:
       if (loop_at_ != 0) loop_.add(now - loop_at_);

@@ -20,7 +20,8 @@ struct CycleStats {
 
 class Probes {
  public:
-  Probes(avr_t* avr, const Events& events);
+  // Intervals are counted from `after_s` past the first HELLO (a negative after_s: from boot).
+  Probes(avr_t* avr, const Events& events, const double* first_hello_s, double after_s);
   void report() const;  // one "budget" event per interval kind that was seen
   long marks() const { return marks_; }
 
@@ -28,7 +29,11 @@ class Probes {
   static void on_mark(avr_t* avr, avr_io_addr_t addr, uint8_t v, void* param);
   void mark(uint8_t id, uint64_t now);
 
+  bool counting() const;
+
   const Events& events_;
+  const double* first_hello_s_;
+  double after_s_;
   long marks_ = 0;
   uint8_t last_id_ = 0;
   uint64_t last_at_ = 0;
