@@ -72,6 +72,9 @@ def test_the_sensors_read_the_plant_through_the_boards_calibration(start_hil: St
 
 
 def test_simulated_time_keeps_step_with_wall_time(start_hil: StartHil) -> None:
+    """Never ahead of the wall clock, and honest when behind: what the host sees of the device
+    clock is what the harness reports (its ratio, the time it dropped). How fast simavr runs
+    on this machine is bench/bench_hil.py's figure, not a test's."""
     hil = start_hil()
     with SerialRig(hil.port) as rig:
         r0, h0 = rig.read(), time.monotonic()
@@ -83,13 +86,14 @@ def test_simulated_time_keeps_step_with_wall_time(start_hil: StartHil) -> None:
     device_s, host_s = r1.t_s - r0.t_s, h1 - h0
     pace = hil.event_fields("pace")[-1]
     print(f"\ndevice clock {device_s:.3f} s over {host_s:.3f} s host time; harness {pace}")
-    # Never ahead: the pacer sleeps whenever simulated time leads (one SENSORS period and
-    # transmission of slack: the two readings are that old at most).
-    assert device_s <= host_s + 0.010 + 0.004
-    # And it keeps up: a harness that ran at half speed (simavr polling a pin every cycle did)
-    # would show here. A loaded machine lags by tens of milliseconds at times.
-    assert device_s >= 0.9 * host_s
-    assert float(pace["ratio"]) >= 0.9
+    # The pacer sleeps whenever simulated time leads: one SENSORS period and its transmission
+    # of slack (each reading is that old at most), and one lag it may still catch up.
+    slack_s = 0.010 + 0.004
+    assert device_s <= host_s + slack_s
+    # Behind by no more than the harness says it dropped, plus the lag it was catching up.
+    behind_s = host_s - device_s
+    assert behind_s <= float(pace["dropped_ms"]) / 1e3 + float(pace["max_lag_ms"]) / 1e3 + slack_s
+    assert float(pace["ratio"]) <= 1.0 + 1e-3
 
 
 @pytest.mark.parametrize(

@@ -10,7 +10,15 @@ from __future__ import annotations
 import pytest
 from hil_support import RawHost, StartHil, first_after, times
 
-from hardware.serial.codec import Command, Fault, FaultCode, Hello, HelloRequest, Sensors
+from hardware.serial.codec import (
+    FLAG_VENTED,
+    Command,
+    Fault,
+    FaultCode,
+    Hello,
+    HelloRequest,
+    Sensors,
+)
 from hardware.serial.hil import HilProcess
 
 pytest_plugins = ["hil_fixtures"]
@@ -133,7 +141,9 @@ def test_a_sensor_holding_sda_low_vents_and_the_bus_recovers(start_hil: StartHil
     messages = [m for _, m in host.frames]
     second_hello = [i for i, m in enumerate(messages) if isinstance(m, Hello)][1]
     assert any(isinstance(m, Sensors) for m in messages[second_hello:])
-    assert max(times(hil, "valves_driven")) > max(times(hil, "valves_vented")) > end_s
+    driven_s, vented_s = times(hil, "valves_driven"), times(hil, "valves_vented")
+    assert max(driven_s) > max(vented_s)  # it ends driven: no failed sweep after the release
+    assert max(vented_s) < end_s + FRAME_S + SWEEP_S + WIRE_TIMEOUT_S
 
 
 def test_the_hardware_watchdog_resets_a_hung_cpu_into_the_vented_state(
@@ -160,3 +170,23 @@ def test_the_hardware_watchdog_resets_a_hung_cpu_into_the_vented_state(
     # .init3 runs some hundred cycles after the reset vector; the pins are sampled each step.
     assert first_after(vented, reset_s) - reset_s <= 0.001
     assert len(times(hil, "device_hello")) == 2  # rebooted and answering
+
+
+def test_a_force_above_the_firmware_limit_vents_on_its_own(start_hil: StartHil) -> None:
+    """Bellow 2 presses on a stiff spring (5000 N/m from 2 mm) at 150 kPa: about 4.8 N, beyond
+    the 4.096 N the ADS1115 reports at this calibration before it saturates. The board's limit
+    (4 N, under that full scale) trips: FAULT(FORCE_LIMIT, bellow 2) and a vent, with no help
+    from the host, which here keeps commanding and gets each COMMAND vented at the next sample.
+    (With the core's 6 N default the reading stopped at 4.096 N and nothing tripped.)"""
+    hil = start_hil("--log-pins", "--contact-at-mm", "2", "--contact-stiffness-n-per-m", "5000")
+    with RawHost(hil.port) as host:
+        host.send(HelloRequest())
+        host.pump(1.0, every_s=0.02, msg=Command((0, 0, 15000, 0, 0)))
+    faults = [f for f in host.of_type(Fault) if f.code == FaultCode.FORCE_LIMIT]
+    assert faults and {f.bellow for f in faults} == {2}
+    assert 32000 < faults[0].value <= 32767  # raw counts: above 4 N, at most the full scale
+    # Every reading above the limit was already vented when it was sent (the check comes
+    # first); once vented the force falls, and the next COMMAND may press again.
+    over = [m for m in host.of_type(Sensors) if m.force_counts[2] > 32000]
+    assert over and all(m.flags & FLAG_VENTED for m in over)
+    assert len(times(hil, "valves_vented")) > 2  # the boot vent, then one per excursion at least

@@ -70,7 +70,11 @@ inline antrum::DeviceConfig make_config() {
   antrum::DeviceConfig cfg;
   cfg.n_bellows = kBellows;
   cfg.has_pressure = false;  // set-points only: no per-bellow pressure sensor on this rig
-  cfg.stream_hz = 100;       // 5 x (mux + 2 sensors) at 400 kHz I2C take about 2 ms
+  cfg.stream_hz = 100;       // 5 x (mux + 2 sensors) at 400 kHz I2C take 2.9 ms (HIL)
+  // Below the force the ADS1115 can report at this calibration: 32767 x 1.25e-4 N = 4.096 N
+  // at +-4.096 V. The core's 6 N default could never trip here (a saturated reading is 4.096 N;
+  // found on the simulated board).
+  cfg.force_limit_n = 4.0f;
   for (uint8_t i = 0; i < kBellows; ++i) {
     cfg.cal[i] = {2.0e-6f, 1200, 1.25e-4f, 0, 10.0f, 0};
   }

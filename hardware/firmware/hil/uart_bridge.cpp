@@ -100,7 +100,15 @@ UartBridge::~UartBridge() {
 }
 
 bool UartBridge::open(std::string* slave_path, std::string* err) {
+  // Not the lowest free pty number but the fourth: Linux hands out the lowest, so a pty another
+  // process has just closed comes back at once, and a host still reconnecting to that path (a
+  // SerialRig whose emulator died) would join this line. Three taken and given back first.
+  int spare[3];
+  for (int& fd : spare) fd = posix_openpt(O_RDWR | O_NOCTTY);
   master_ = posix_openpt(O_RDWR | O_NOCTTY);
+  for (int fd : spare) {
+    if (fd >= 0) close(fd);
+  }
   if (master_ < 0 || grantpt(master_) != 0 || unlockpt(master_) != 0) {
     *err = "posix_openpt/grantpt/unlockpt failed";
     return false;
