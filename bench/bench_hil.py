@@ -123,7 +123,8 @@ def show_uart(hil: HilProcess) -> None:
         ds_lo, ds_hi = datasheet_window(samples)
         margin = min(ratio - lo, hi - ratio) * 100
         print(f"  {side:30s} incoming/own {ratio:.4f}; bit-level model takes {lo:.4f}..{hi:.4f}"
-              f" (margin {margin:.1f} points), datasheet {ds_lo:.4f}..{ds_hi:.4f}")  # fmt: skip
+              f" (margin {margin:.1f} points), datasheet formula "
+              f"{ds_lo:.4f}..{ds_hi:.4f}")  # fmt: skip
     s = hil.event_fields("summary")[-1]
     print(f"  characters garbled: {s['garbled_to_host']} of {s['bytes_to_host']} to the host, "
           f"{s['garbled_to_avr']} of {s['bytes_to_avr']} to the AVR")  # fmt: skip
