@@ -15,9 +15,14 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("simulate", help="closed-loop run(s) on the simulated or serial rig")
     simulate_cli.add_arguments(sim)
-    sub.add_parser("emulator", help="start the firmware emulator on a pty; prints its path")
+    # No argparse help of their own: --help goes to the binary, which lists its flags.
     sub.add_parser(
-        "hil", help="start the Mega 2560 build on simavr (hardware in the loop); prints its pty"
+        "emulator", help="start the firmware emulator on a pty; prints its path", add_help=False
+    )
+    sub.add_parser(
+        "hil",
+        help="start the Mega 2560 build on simavr (hardware in the loop); prints its pty",
+        add_help=False,
     )
     serve = sub.add_parser("serve", help="start the lab service (REST API, stream, 3D view)")
     serve_cli.add_arguments(serve)

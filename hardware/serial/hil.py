@@ -154,6 +154,9 @@ def hil_main(argv: list[str] | None = None) -> int:
     try:
         binary = build_hil()
         if "--help" in args or "-h" in args:
+            print("antrum hil [--probes] [flags]: --probes runs the debug build with the timing "
+                  "marks (bench/bench_hil.py); without --elf, the .elf of make firmware-avr",
+                  file=sys.stderr)  # fmt: skip
             return subprocess.run([str(binary), *args], check=False).returncode
         elf = None if "--elf" in args else firmware_elf(probes="--probes" in args)
     except HilError as exc:
