@@ -100,6 +100,38 @@ void report(const hil::Mcu& mcu, const hil::FrameSnooper& up, const hil::FrameSn
   if (probes.marks() > 0) probes.report();
 }
 
+// The board around the loaded MCU, its pty announced on stdout, run until a signal.
+int serve(const hil::Options& o, hil::Mcu* mcu, hil::BoardCalibration* cal) {
+  avr_t* avr = mcu->avr();
+  const hil::Events events(mcu->clock());
+  mcu->attach_events(&events);
+  double first_hello_s = -1.0;
+  hil::FrameSnooper up(hil::FrameSnooper::Side::kFromDevice, events, cal, &first_hello_s);
+  hil::FrameSnooper down(hil::FrameSnooper::Side::kFromHost, events, cal, &first_hello_s);
+  hil::I2cBus bus(avr, events, &first_hello_s);
+  for (int i = 0; i < o.n_faults; ++i) bus.add_fault(o.faults[i]);
+  hil::TwiTiming twi(avr, reinterpret_cast<avr_twi_t*>(mcu->io_module("twi")), events, bus);
+  hil::UartBridge uart(avr, reinterpret_cast<avr_uart_t*>(mcu->uart('0')), events, &up, &down,
+                       o.host_baud, o.seed);
+  hil::ValvePins valves(avr, events, o.log_pins);
+  hil::Probes probes(avr, events, &first_hello_s, o.budget_after_s);
+  hil::Bench bench(o, *cal, &valves, &bus);
+  std::string path, err;
+  if (!uart.open(&path, &err)) {
+    fprintf(stderr, "antrum-hil: %s\n", err.c_str());
+    return 1;
+  }
+  printf("%s\n", path.c_str());
+  fflush(stdout);
+  events.emitf("boot", hil::kNoBellow, static_cast<long>(avr->frequency), "elf=%s stream_hz=%d",
+               o.elf.c_str(), cal->stream_hz);
+  hil::Pacer pacer(events);
+  const int status = run(o, Board{mcu, &bench, &uart, &pacer, &first_hello_s}, events);
+  report(*mcu, up, down, uart, twi, pacer, probes, events);
+  events.emit("exit", hil::kNoBellow, status);
+  return status;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -107,7 +139,7 @@ int main(int argc, char** argv) {
   if (!hil::parse_options(argc, argv, &o)) return 2;
   install_signals();
   const uint32_t f_hz = static_cast<uint32_t>(o.f_cpu_hz);
-  std::string err, path;
+  std::string err;
   hil::BoardCalibration cal;
   hil::Mcu mcu;
   if (!hil::read_board_calibration(o.elf.c_str(), f_hz, &cal, &err) ||
@@ -115,31 +147,5 @@ int main(int argc, char** argv) {
     fprintf(stderr, "antrum-hil: %s\n", err.c_str());
     return 1;
   }
-  avr_t* avr = mcu.avr();
-  const hil::Events events(mcu.clock());
-  mcu.attach_events(&events);
-  double first_hello_s = -1.0;
-  hil::FrameSnooper up(hil::FrameSnooper::Side::kFromDevice, events, &cal, &first_hello_s);
-  hil::FrameSnooper down(hil::FrameSnooper::Side::kFromHost, events, &cal, &first_hello_s);
-  hil::I2cBus bus(avr, events, &first_hello_s);
-  for (int i = 0; i < o.n_faults; ++i) bus.add_fault(o.faults[i]);
-  hil::TwiTiming twi(avr, reinterpret_cast<avr_twi_t*>(mcu.io_module("twi")), events, bus);
-  hil::UartBridge uart(avr, reinterpret_cast<avr_uart_t*>(mcu.uart('0')), events, &up, &down,
-                       o.host_baud, o.seed);
-  hil::ValvePins valves(avr, events, o.log_pins);
-  hil::Probes probes(avr, events, &first_hello_s, o.budget_after_s);
-  hil::Bench bench(o, cal, &valves, &bus);
-  if (!uart.open(&path, &err)) {
-    fprintf(stderr, "antrum-hil: %s\n", err.c_str());
-    return 1;
-  }
-  printf("%s\n", path.c_str());
-  fflush(stdout);
-  events.emitf("boot", hil::kNoBellow, static_cast<long>(f_hz), "elf=%s stream_hz=%d",
-               o.elf.c_str(), cal.stream_hz);
-  hil::Pacer pacer(events);
-  const int status = run(o, Board{&mcu, &bench, &uart, &pacer, &first_hello_s}, events);
-  report(mcu, up, down, uart, twi, pacer, probes, events);
-  events.emit("exit", hil::kNoBellow, status);
-  return status;
+  return serve(o, &mcu, &cal);
 }
