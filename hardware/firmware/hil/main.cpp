@@ -88,9 +88,11 @@ void report(const hil::Mcu& mcu, const hil::FrameSnooper& up, const hil::FrameSn
   events.emitf("summary", hil::kNoBellow, u.sensors,
                "device_frames=%ld device_bad=%ld sensors=%ld faults=%ld hellos=%ld "
                "host_frames=%ld host_bad=%ld bytes_to_host=%ld bytes_to_avr=%ld "
-               "garbled_to_host=%ld garbled_to_avr=%ld twi_stalled_starts=%llu resets=%d",
+               "bytes_before_host=%ld garbled_to_host=%ld garbled_to_avr=%ld "
+               "twi_stalled_starts=%llu resets=%d",
                u.ok, u.bad, u.sensors, u.faults, u.hellos, d.ok, d.bad, uart.bytes_to_host(),
-               uart.bytes_to_avr(), uart.garbled_to_host(), uart.garbled_to_avr(),
+               uart.bytes_to_avr(), uart.bytes_before_host(), uart.garbled_to_host(),
+               uart.garbled_to_avr(),
                static_cast<unsigned long long>(twi.stalled_starts()), mcu.resets());
   pacer.report();
   const hil::StackReport s = mcu.stack_report();

@@ -129,6 +129,8 @@ bool UartBridge::open(std::string* slave_path, std::string* err) {
   cfmakeraw(&tio);  // raw before any byte: a cooked pty would echo frames back
   tcsetattr(slave_, TCSANOW, &tio);
   fcntl(master_, F_SETFL, fcntl(master_, F_GETFL) | O_NONBLOCK);
+  pty_default_baud_ = termios_baud(cfgetospeed(&tio));
+  host_present_ = host_baud_override_ > 0.0;
   read_host_baud();
   return true;
 }
@@ -185,6 +187,7 @@ void UartBridge::read_host_baud() {
   }
   if (baud <= 0.0 || baud == host_baud_) return;
   host_baud_ = baud;
+  if (baud != pty_default_baud_) host_present_ = true;
   const UartLine& l = line_;
   if (l.avr_baud <= 0.0) return;  // Serial.begin() has not run yet: logged once it has
   const bool up_ok = l.avr_baud / baud >= l.host_rx_lo && l.avr_baud / baud <= l.host_rx_hi;
@@ -224,6 +227,12 @@ void UartBridge::on_output(avr_irq_t*, uint32_t value, void* param) {
   auto* self = static_cast<UartBridge*>(param);
   const uint8_t sent = static_cast<uint8_t>(value);
   self->from_device_->feed(sent);
+  const uint64_t due = self->avr_->cycle + self->uart_->cycles_per_byte;
+  if (!self->host_present_) {
+    ++self->bytes_before_host_;
+    self->to_host_queue_.emplace_back(due, sent);
+    return;
+  }
   std::uniform_real_distribution<double> phase(0.0, 1.0);
   const Received r = receive(sent, self->line_.format, self->line_.avr_baud, self->host_baud_, 16,
                              phase(self->rng_));
@@ -231,7 +240,7 @@ void UartBridge::on_output(avr_irq_t*, uint32_t value, void* param) {
   if (!r.intact(sent)) ++self->garbled_to_host_;
   // A Linux tty hands over a character with a framing error as 0x00.
   const uint8_t got = r.framing_error ? 0x00 : static_cast<uint8_t>(r.value);
-  self->to_host_queue_.emplace_back(self->avr_->cycle + self->uart_->cycles_per_byte, got);
+  self->to_host_queue_.emplace_back(due, got);
 }
 
 void UartBridge::read_host() {
@@ -243,6 +252,7 @@ void UartBridge::read_host() {
     any = true;
   }
   if (!any) return;
+  host_present_ = true;
   read_host_baud();  // the host configured the port before writing to it
   if (avr_cycle_timer_status(avr_, deliver, this) == 0) {
     const uint64_t now = avr_->cycle;

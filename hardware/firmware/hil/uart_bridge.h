@@ -5,7 +5,9 @@
 //   - host bytes enter the AVR one per host character time; AVR bytes reach the host one
 //     character time after the firmware writes UDR0;
 //   - every character in either direction goes through the bit-level receiver model
-//     (uart_bits.h) at the two ends' baud rates, so a mismatch beyond tolerance garbles it.
+//     (uart_bits.h) at the two ends' baud rates, so a mismatch beyond tolerance garbles it;
+//     until a host is there (it has written, or set the pty's speed) the AVR's characters
+//     have no receiver to be garbled by: they wait in the pty as sent, counted apart.
 #pragma once
 #include <stdint.h>
 
@@ -51,6 +53,7 @@ class UartBridge {
   long garbled_to_host() const { return garbled_to_host_; }
   long bytes_to_avr() const { return bytes_to_avr_; }
   long bytes_to_host() const { return bytes_to_host_; }
+  long bytes_before_host() const { return bytes_before_host_; }
 
  private:
   static void on_output(avr_irq_t* irq, uint32_t value, void* param);
@@ -83,6 +86,9 @@ class UartBridge {
   std::mt19937 rng_;
   long garbled_to_avr_ = 0, garbled_to_host_ = 0, bytes_to_avr_ = 0, bytes_to_host_ = 0;
   long lost_to_host_ = 0;
+  long bytes_before_host_ = 0;
+  bool host_present_ = false;
+  double pty_default_baud_ = 0.0;  // the speed a new pty has: no host has configured it yet
 };
 
 }  // namespace hil
