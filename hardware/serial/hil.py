@@ -53,6 +53,7 @@ def _hil_sources() -> list[Path]:
             *(core / name for name in ("protocol.cpp", "cobs.cpp", "crc16.cpp")),
             *core.glob("*.h"),
             FIRMWARE_DIR / "antrum" / "hil_probes.h",
+            FIRMWARE_DIR / "antrum" / "valve_pins.h",
         ]
     )
 

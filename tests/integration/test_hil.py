@@ -51,9 +51,10 @@ def test_boots_the_production_elf_and_handshakes(start_hil: StartHil, production
 
 
 def test_the_sensors_read_the_plant_through_the_boards_calibration(start_hil: StartHil) -> None:
-    """50 kPa set-points reach the pins as PWM duty; the plant settles where the model says for
-    the pressure that duty maps to, and the VCNL4040 reading says the same through HELLO's
-    calibration (2 um a count), however each pin's timer makes the duty."""
+    """50 kPa set-points reach the pins as PWM duty (1333 of the 4000 steps of valve_pins.h,
+    in fast PWM on the 16-bit timers); the plant settles where the model says for the pressure
+    that duty maps to, and the VCNL4040 reading says the same through HELLO's calibration
+    (2 um a count)."""
     hil = start_hil("--log-pins")
     with SerialRig(hil.port) as rig:
         for _ in range(100):  # 2 s: 10 pressure time constants
@@ -64,11 +65,9 @@ def test_the_sensors_read_the_plant_through_the_boards_calibration(start_hil: St
     pins = {int(f["bellow"]): f for f in hil.event_fields("pin") if f["valve"] == "inflate"}
     for i in range(5):
         duty = float(pins[i]["duty"])
-        assert pins[i]["ocr"] == "85"  # analogWrite(pin, 255 x 50/150 + 0.5)
-        expected = (85 + 1) / 256 if pins[i]["drive"] == "fast" else 85 / 255  # Timer0 / others
-        assert duty == pytest.approx(expected, abs=1e-6)
+        assert (pins[i]["drive"], pins[i]["ocr"], pins[i]["top"]) == ("fast", "1332", "3999")
+        assert duty == pytest.approx(1333 / 4000, abs=1e-6)  # OCR + 1 of TOP + 1
         assert r.disp_m[i] == pytest.approx(static_disp_m(duty * 150e3), abs=6e-6)
-    assert pins[2]["drive"] == "fast" and pins[0]["drive"] == "phase"  # pin 4 is on Timer0
 
 
 def test_simulated_time_keeps_step_with_wall_time(start_hil: StartHil) -> None:

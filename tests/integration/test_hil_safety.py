@@ -65,8 +65,8 @@ def test_a_silent_host_vents_every_valve_within_250_ms_plus_a_frame(start_hil: S
 def test_set_points_beyond_the_limits_are_clamped_at_the_pins(start_hil: StartHil) -> None:
     """The firmware clamps to -80..150 kPa: far beyond the top is the top (inflate fully on,
     as the limit itself), just beyond the bottom the bottom; what is inside maps to its duty
-    (analogWrite(255 x p / limit + 0.5), on pin 4's Timer0 fast PWM or the others' phase
-    correct). The first clamped bellow is reported with what was asked."""
+    (p / limit of the 4000 steps of valve_pins.h, fast PWM: OCR + 1 of TOP + 1). The first
+    clamped bellow is reported with what was asked."""
     hil = start_hil("--log-pins")
     with RawHost(hil.port) as host:
         host.send(HelloRequest())
@@ -76,11 +76,11 @@ def test_set_points_beyond_the_limits_are_clamped_at_the_pins(start_hil: StartHi
     pins = last_pins(hil)
     assert pins[("inflate", 0)]["duty"] == "1.000000"  # 300 kPa asked: 150 kPa
     assert pins[("vacuum", 1)]["duty"] == "1.000000"  # -80.01 kPa asked: -80 kPa
-    assert pins[("inflate", 2)]["ocr"] == "128" and pins[("inflate", 2)]["drive"] == "fast"
-    assert float(pins[("inflate", 2)]["duty"]) == pytest.approx(129 / 256)  # 75 kPa
+    assert pins[("inflate", 2)]["ocr"] == "1999"  # 75 kPa: 2000 steps
+    assert float(pins[("inflate", 2)]["duty"]) == pytest.approx(0.5)
     assert pins[("inflate", 3)]["duty"] == "1.000000"  # exactly the limit: not clamped
-    assert pins[("vacuum", 4)]["ocr"] == "128" and pins[("vacuum", 4)]["drive"] == "phase"
-    assert float(pins[("vacuum", 4)]["duty"]) == pytest.approx(128 / 255)  # -40 kPa
+    assert pins[("vacuum", 4)]["ocr"] == "1999"  # -40 kPa: 2000 steps
+    assert float(pins[("vacuum", 4)]["duty"]) == pytest.approx(0.5)
     for i, other in ((0, "vacuum"), (1, "inflate"), (2, "vacuum"), (3, "vacuum"), (4, "inflate")):
         assert pins[(other, i)]["duty"] == "0.000000"
         assert pins[("exhaust", i)]["duty"] == "0.000000"

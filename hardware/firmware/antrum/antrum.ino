@@ -28,6 +28,8 @@ void vent_at_reset() {
 void setup() {
   using namespace board;
   vent_pins();
+  start_valve_pwm();
+  valves.begin();
   device.begin();  // vented before anything else
   wdt_enable(kHardwareWatchdog);
   Serial.begin(115200);

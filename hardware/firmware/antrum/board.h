@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "hil_probes.h"
+#include "valve_pins.h"
 
 // Debug build only (ANTRUM_DEFINES=-DANTRUM_HIL_PROBES bash build_avr.sh DIR): a timing mark
 // for the HIL harness. The production build compiles every mark away.
@@ -19,7 +20,6 @@
 
 namespace board {
 
-constexpr uint8_t kBellows = 5;
 constexpr uint8_t kMuxAddress = 0x70;  // TCA9548A, A0..A2 low
 constexpr uint8_t kProxAddress = 0x60;
 constexpr uint8_t kProxConfReg = 0x03;  // PS_CONF1/2
@@ -28,10 +28,6 @@ constexpr uint8_t kForceAddress = 0x48;
 constexpr uint8_t kForceConvReg = 0x00;    // conversion result, big-endian
 constexpr uint8_t kForceConfigReg = 0x01;  // AIN0-AIN1, +-4.096 V, continuous, 860 SPS
 constexpr uint16_t kForceConfig = 0x02E3;
-
-constexpr uint8_t kInflatePin[kBellows] = {2, 3, 4, 5, 6};
-constexpr uint8_t kVacuumPin[kBellows] = {7, 8, 9, 10, 11};
-constexpr uint8_t kExhaustPin[kBellows] = {22, 24, 26, 28, 30};  // HIGH: open to atmosphere
 
 // The AVR's hardware watchdog resets the board when loop() stops coming round (a hang the
 // firmware's own 250 ms host watchdog, which runs in loop(), cannot see). 120 ms nominal
@@ -157,31 +153,96 @@ class MuxSensors final : public antrum::SensorBus {
   }
 };
 
+// The 16-bit timers' compare outputs of valve_pins.h in fast PWM, TOP = ICRn (mode 14), clk/8.
+// A duty of d steps out of kValvePwmSteps is OCRnx = d - 1 with the output connected
+// (non-inverting, COMnx1); zero disconnects it, so the pin is its PORT bit, low: fast PWM
+// at OCRnx = 0 would still pulse once a period.
+struct PwmOut {
+  volatile uint16_t* ocr;
+  volatile uint8_t* tccra;
+  uint8_t com;
+
+  void write(uint16_t steps) const {
+    if (ocr == nullptr) return;  // not a valve pin of valve_pins.h
+    if (steps == 0) {
+      *tccra &= static_cast<uint8_t>(~com);
+      return;
+    }
+    *ocr = steps - 1;
+    *tccra |= com;
+  }
+};
+
+inline PwmOut pwm_out(uint8_t pin) {
+  switch (pin) {
+    case 2: return {&OCR3B, &TCCR3A, _BV(COM3B1)};
+    case 3: return {&OCR3C, &TCCR3A, _BV(COM3C1)};
+    case 5: return {&OCR3A, &TCCR3A, _BV(COM3A1)};
+    case 6: return {&OCR4A, &TCCR4A, _BV(COM4A1)};
+    case 7: return {&OCR4B, &TCCR4A, _BV(COM4B1)};
+    case 8: return {&OCR4C, &TCCR4A, _BV(COM4C1)};
+    case 11: return {&OCR1A, &TCCR1A, _BV(COM1A1)};
+    case 12: return {&OCR1B, &TCCR1A, _BV(COM1B1)};
+    case 44: return {&OCR5C, &TCCR5A, _BV(COM5C1)};
+    case 45: return {&OCR5B, &TCCR5A, _BV(COM5B1)};
+    default: return {nullptr, nullptr, 0};
+  }
+}
+
+// Timers 1, 3, 4 and 5 for the valves, every output disconnected (init() set them up for
+// analogWrite's 8-bit PWM; nothing else in the sketch uses them).
+inline void start_valve_pwm() {
+  TCCR1A = _BV(WGM11);
+  TCCR3A = _BV(WGM31);
+  TCCR4A = _BV(WGM41);
+  TCCR5A = _BV(WGM51);
+  ICR1 = ICR3 = ICR4 = ICR5 = kValvePwmSteps - 1;
+  TCCR1B = _BV(WGM13) | _BV(WGM12) | _BV(CS11);
+  TCCR3B = _BV(WGM33) | _BV(WGM32) | _BV(CS31);
+  TCCR4B = _BV(WGM43) | _BV(WGM42) | _BV(CS41);
+  TCCR5B = _BV(WGM53) | _BV(WGM52) | _BV(CS51);
+}
+
 // Proportional valve duty from the set-point; the duty-to-pressure map is part of the lab
-// calibration (command_pa_per_count). Zero opens the exhaust.
+// calibration (command_pa_per_count): inflate duty = p / pressure_max, vacuum duty = p /
+// pressure_min. Zero opens the exhaust.
 class PwmValves final : public antrum::Valves {
  public:
   explicit PwmValves(const antrum::DeviceConfig& cfg) : cfg_(cfg) {}
+
+  // After start_valve_pwm(): the compare registers of each bellow's valves.
+  void begin() {
+    for (uint8_t i = 0; i < kBellows; ++i) {
+      inflate_[i] = pwm_out(kInflatePin[i]);
+      vacuum_[i] = pwm_out(kVacuumPin[i]);
+    }
+  }
 
   void set_pressure(uint8_t i, int16_t counts) override {
     const float pa = static_cast<float>(counts) * cfg_.command_pa_per_count;
     const float up = pa > 0 ? pa / static_cast<float>(cfg_.pressure_max_pa) : 0.0f;
     const float down = pa < 0 ? pa / static_cast<float>(cfg_.pressure_min_pa) : 0.0f;
     digitalWrite(kExhaustPin[i], counts == 0 ? HIGH : LOW);
-    analogWrite(kInflatePin[i], static_cast<int>(255.0f * up + 0.5f));
-    analogWrite(kVacuumPin[i], static_cast<int>(255.0f * down + 0.5f));
+    inflate_[i].write(steps(up));
+    vacuum_[i].write(steps(down));
   }
 
   void vent_all() override {
     for (uint8_t i = 0; i < kBellows; ++i) {
-      analogWrite(kInflatePin[i], 0);
-      analogWrite(kVacuumPin[i], 0);
+      inflate_[i].write(0);
+      vacuum_[i].write(0);
       digitalWrite(kExhaustPin[i], HIGH);
     }
   }
 
  private:
+  static uint16_t steps(float fraction) {  // already within 0..1: the core clamps set-points
+    return static_cast<uint16_t>(static_cast<float>(kValvePwmSteps) * fraction + 0.5f);
+  }
+
   const antrum::DeviceConfig& cfg_;
+  PwmOut inflate_[kBellows] = {};
+  PwmOut vacuum_[kBellows] = {};
 };
 
 #ifdef ANTRUM_HIL_PROBES

@@ -5,14 +5,16 @@
 #include <sim_avr.h>
 
 #include "m2560.h"
+#include "valve_pins.h"
 
 namespace hil {
 
 namespace {
 
-constexpr int kInflatePin[kBellows] = {2, 3, 4, 5, 6};
-constexpr int kVacuumPin[kBellows] = {7, 8, 9, 10, 11};
-constexpr int kExhaustPin[kBellows] = {22, 24, 26, 28, 30};
+static_assert(board::kBellows == kBellows, "valve_pins.h and the harness agree on the bellows");
+using board::kExhaustPin;
+using board::kInflatePin;
+using board::kVacuumPin;
 
 struct PinMap {
   int arduino;
@@ -22,13 +24,16 @@ struct PinMap {
   int channel;  // 0 A, 1 B, 2 C
 };
 
-// Arduino's variants/mega/pins_arduino.h, for the pins board.h uses.
+// Arduino's variants/mega/pins_arduino.h (port, bit, timer compare output) for the Mega's PWM
+// pins and the exhaust pins of valve_pins.h.
 constexpr PinMap kPins[] = {
-    {2, PORTE, DDRE, 4, 3, 1},  {3, PORTE, DDRE, 5, 3, 2},  {4, PORTG, DDRG, 5, 0, 1},
-    {5, PORTE, DDRE, 3, 3, 0},  {6, PORTH, DDRH, 3, 4, 0},  {7, PORTH, DDRH, 4, 4, 1},
-    {8, PORTH, DDRH, 5, 4, 2},  {9, PORTH, DDRH, 6, 2, 1},  {10, PORTB, DDRB, 4, 2, 0},
-    {11, PORTB, DDRB, 5, 1, 0}, {22, PORTA, DDRA, 0, -1, 0}, {24, PORTA, DDRA, 2, -1, 0},
-    {26, PORTA, DDRA, 4, -1, 0}, {28, PORTA, DDRA, 6, -1, 0}, {30, PORTC, DDRC, 7, -1, 0},
+    {2, PORTE, DDRE, 4, 3, 1},   {3, PORTE, DDRE, 5, 3, 2},   {4, PORTG, DDRG, 5, 0, 1},
+    {5, PORTE, DDRE, 3, 3, 0},   {6, PORTH, DDRH, 3, 4, 0},   {7, PORTH, DDRH, 4, 4, 1},
+    {8, PORTH, DDRH, 5, 4, 2},   {9, PORTH, DDRH, 6, 2, 1},   {10, PORTB, DDRB, 4, 2, 0},
+    {11, PORTB, DDRB, 5, 1, 0},  {12, PORTB, DDRB, 6, 1, 1},  {13, PORTB, DDRB, 7, 0, 0},
+    {44, PORTL, DDRL, 5, 5, 2},  {45, PORTL, DDRL, 4, 5, 1},  {46, PORTL, DDRL, 3, 5, 0},
+    {22, PORTA, DDRA, 0, -1, 0}, {24, PORTA, DDRA, 2, -1, 0}, {26, PORTA, DDRA, 4, -1, 0},
+    {28, PORTA, DDRA, 6, -1, 0}, {30, PORTC, DDRC, 7, -1, 0},
 };
 
 struct TimerRegs {

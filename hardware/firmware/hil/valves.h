@@ -3,8 +3,7 @@
 // (COMnx bits), the PWM duty from the waveform mode, TOP and OCRnx. An input pin (after a
 // reset, before setup()) drives nothing: the driver's gate pull-down keeps that valve shut.
 //
-// Pins (board.h, Arduino Mega numbering): inflate 2..6, vacuum 7..11 (PWM), exhaust 22, 24,
-// 26, 28, 30 (HIGH: open to atmosphere).
+// Pins: antrum/valve_pins.h, the sketch's own definition (Arduino Mega numbering).
 #pragma once
 #include <stdint.h>
 
