@@ -32,7 +32,7 @@ constexpr uint16_t kForceConfig = 0x02E3;
 // The AVR's hardware watchdog resets the board when loop() stops coming round (a hang the
 // firmware's own 250 ms host watchdog, which runs in loop(), cannot see). 120 ms nominal
 // (16K cycles of the 128 kHz watchdog oscillator): the worst loop() pass measured on the
-// simulated board is 10.8 ms, the one that sends HELLO (bench/bench_hil.py). A reset vents.
+// simulated board is 10.7 ms, the one that sends HELLO (bench/bench_hil.py). A reset vents.
 constexpr uint8_t kHardwareWatchdog = WDTO_120MS;
 
 // One bellow's valves to vent: exhaust open (pull-up first, so it never drives low), inflate
