@@ -1,4 +1,4 @@
-"""The `antrum` command: simulate, check, emulator, serve."""
+"""The `antrum` command: simulate, check, emulator, hil, serve."""
 
 from __future__ import annotations
 
@@ -19,7 +19,15 @@ def _parser() -> argparse.ArgumentParser:
         "check", help="the pre-run check of the sampled loop (stability, margins)"
     )
     check_cli.add_arguments(check)
-    sub.add_parser("emulator", help="start the firmware emulator on a pty; prints its path")
+    # No argparse help of their own: --help goes to the binary, which lists its flags.
+    sub.add_parser(
+        "emulator", help="start the firmware emulator on a pty; prints its path", add_help=False
+    )
+    sub.add_parser(
+        "hil",
+        help="start the Mega 2560 build on simavr (hardware in the loop); prints its pty",
+        add_help=False,
+    )
     serve = sub.add_parser("serve", help="start the lab service (REST API, stream, 3D view)")
     serve_cli.add_arguments(serve)
     return parser
@@ -40,6 +48,10 @@ def main(argv: list[str] | None = None) -> int:
             from hardware.serial.emulator import emulator_main
 
             return emulator_main(rest)
+        if args.command == "hil":
+            from hardware.serial.hil import hil_main
+
+            return hil_main(rest)
         if args.command == "serve":
             if rest:
                 raise SystemExit(f"antrum serve: unrecognised arguments: {' '.join(rest)}")

@@ -12,6 +12,7 @@ SCRIPTS = [
     "bench_robustness.py",
     "bench_identification.py",
     "bench_serial.py",
+    "bench_hil.py",
     "bench_service.py",
     "bench_one_clock.py",
 ]
