@@ -1,0 +1,202 @@
+"""One signal of one block of contiguous steps <-> one compact blob.
+
+A block's signal is an (n, c) float64 array (c = 1 for t_s, 5 for a bellow field) of the steps
+start_step .. start_step + n − 1. Each column is kept as one of (see `sample_layout` for the
+precision this gives):
+
+- TIME_GRID: t = step · dt bit for bit (the loop's clock); only dt is stored;
+- DECIMAL: integers k with value = k · 10^e; e is the coarsest exact grid the signal allows, or
+  its floor grid, where |k · 10^e − value| <= 10^e / 2;
+- RAW: the float64 bits (a non-finite value, or one too large for the grid's integers).
+
+The integers of every stored column are then delta coded: kept as they are (order 0), as
+x[i] − x[i−1] (order 1) or as its second difference (order 2), whichever has the smallest sum of
+|residual| (a smooth reference becomes near zero, sensor noise stays small); zig-zag mapped
+(0, −1, 1, −2 -> 0, 1, 2, 3); cut to the narrowest of 1, 2, 4, 8 bytes that holds the largest;
+split into byte planes (every low byte, then every next byte ...) so the mostly-zero high bytes
+form long runs; and compressed with zlib. The arithmetic runs on (column, step) arrays so each
+column's steps are contiguous.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from functools import cache
+from typing import Final
+
+import numpy as np
+from numpy.typing import NDArray
+
+from backend.db.sample_layout import Precision, quantum
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+VERSION: Final = 1
+RAW, DECIMAL, TIME_GRID = 0, 1, 2
+ZLIB_LEVEL: Final = 6
+_HEAD = struct.Struct("<BBIB")  # version, columns, rows, bytes per residual
+_COLUMN = struct.Struct("<BbBqqd")  # mode, exponent, order, x[0], x[1] − x[0], dt
+_GRID_LIMIT = 2.0**52  # |k| below this: k and its float product are exact integers
+_WIDTHS = (1, 2, 4, 8)
+
+
+class BlobError(ValueError):
+    """A stored blob that this version cannot read (corrupt, or written by a newer version)."""
+
+
+@cache
+def _quantum(exponent: int) -> float:
+    return quantum(exponent)
+
+
+def _time_grid_dt(t: FloatArray, start_step: int) -> float | None:
+    """dt with (start_step + i) · dt == t[i] for every i, bit for bit, or None."""
+    steps = np.arange(start_step, start_step + t.size, dtype=np.float64)
+    if steps[-1] == 0:
+        return 0.0 if t[-1] == 0 else None
+    guess = float(t[-1] / steps[-1])
+    for dt in (guess, np.nextafter(guess, np.inf), np.nextafter(guess, -np.inf)):
+        if np.array_equal(steps * dt, t):
+            return float(dt)
+    return None
+
+
+def _integers(x: FloatArray, precision: Precision) -> tuple[IntArray, list[tuple[int, int]]]:
+    """The stored integers (c, n) of columns x (c, n) and each column's (mode, exponent): the
+    coarsest exact grid, else the floor grid, else RAW (the float64 bits)."""
+    n_cols = x.shape[0]
+    k = np.empty(x.shape, dtype=np.int64)
+    kinds: list[tuple[int, int] | None] = [None] * n_cols
+    todo = list(range(n_cols))
+    for exponent in precision.exact_exponents:
+        q = _quantum(exponent)
+        grid = np.rint(x[todo] / q)
+        exact = ((grid * q == x[todo]) & (np.abs(grid) < _GRID_LIMIT)).all(axis=1)
+        for row, j in enumerate(todo):
+            if exact[row]:
+                k[j] = grid[row]
+                kinds[j] = (DECIMAL, exponent)
+        todo = [j for j in todo if kinds[j] is None]
+        if not todo:
+            break
+    for j in todo:
+        grid = np.rint(x[j] / _quantum(precision.floor_exponent))
+        if (np.abs(grid) < _GRID_LIMIT).all():  # False for nan and inf too
+            k[j] = grid
+            kinds[j] = (DECIMAL, precision.floor_exponent)
+        else:
+            k[j] = x[j].view(np.int64)
+            kinds[j] = (RAW, 0)
+    return k, [kind for kind in kinds if kind is not None]
+
+
+def _residuals(k: IntArray, raw: NDArray[np.bool_]) -> tuple[IntArray, IntArray]:
+    """Delta residuals (c, n) with their first `order` steps zero, and each column's order."""
+    n = k.shape[1]
+    r1 = np.zeros_like(k)
+    r1[:, 1:] = np.diff(k, axis=1)
+    r2 = np.zeros_like(k)
+    r2[:, 2:] = np.diff(r1[:, 1:], axis=1)
+    if n <= 2:
+        order = np.full(k.shape[0], n - 1)
+    else:
+        cost = [np.abs(r.astype(np.float64)).sum(axis=1) for r in (k, r1, r2)]
+        order = np.argmin(np.stack(cost), axis=0)
+    order[raw] = 0  # bit patterns are not numbers to difference
+    residual = np.where((order == 0)[:, None], k, np.where((order == 1)[:, None], r1, r2))
+    return residual, order
+
+
+def encode_signal(
+    values: FloatArray, start_step: int, precision: Precision
+) -> tuple[bytes, FloatArray]:
+    """The blob of a block's signal `values` (n, c) for steps start_step .. start_step + n − 1,
+    and the (n, c) values it decodes to (what is stored, computed as the decoder will)."""
+    x = np.ascontiguousarray(np.asarray(values, dtype=np.float64).reshape(len(values), -1).T)
+    n_cols, n = x.shape
+    if n == 0:
+        raise ValueError("encode_signal: a block needs at least one step")
+    dt = _time_grid_dt(x[0], start_step) if precision.time_grid and n_cols == 1 else None
+    if dt is not None:
+        blob = _HEAD.pack(VERSION, n_cols, n, 0) + _COLUMN.pack(TIME_GRID, 0, 0, 0, 0, dt)
+        return blob, x.T
+    k, kinds = _integers(x, precision)
+    raw = np.array([mode == RAW for mode, _ in kinds])
+    residual, order = _residuals(k, raw)
+    first = k[:, 0]
+    second = k[:, 1] - first if n > 1 else np.zeros(n_cols, dtype=np.int64)
+    table = b"".join(
+        _COLUMN.pack(mode, e, int(o), int(a), int(b), 0.0)
+        for (mode, e), o, a, b in zip(kinds, order, first, second, strict=True)
+    )
+    zigzag = ((residual << 1) ^ (residual >> 63)).view(np.uint64)
+    top = int(zigzag.max())
+    width = next(w for w in _WIDTHS if w == 8 or top < 1 << (8 * w))
+    planes = zigzag.astype(f"<u{width}").view(np.uint8).reshape(n_cols * n, width).T
+    payload = zlib.compress(planes.tobytes(), ZLIB_LEVEL)
+    return _HEAD.pack(VERSION, n_cols, n, width) + table + payload, _as_floats(k, kinds).T
+
+
+def _parse(blob: bytes) -> tuple[int, int, int, list[tuple[int, int, int, int, int, float]]]:
+    """(steps, columns, width, column table) of a blob; BlobError if it cannot be read."""
+    if len(blob) < _HEAD.size:
+        raise BlobError(f"sample blob of {len(blob)} bytes is shorter than its header")
+    version, n_cols, n, width = _HEAD.unpack_from(blob)
+    if version != VERSION:
+        raise BlobError(f"sample blob version {version}; this build reads version {VERSION}")
+    if len(blob) < _HEAD.size + n_cols * _COLUMN.size:
+        raise BlobError("sample blob is truncated in its column table")
+    table = [_COLUMN.unpack_from(blob, _HEAD.size + j * _COLUMN.size) for j in range(n_cols)]
+    return n, n_cols, width, table
+
+
+def _integrate(residual: IntArray, order: list[int], first: IntArray, second: IntArray) -> None:
+    """Undo the delta coding in place, column by order group (the inverse of `_residuals`)."""
+    for o in set(order):
+        if o == 0:
+            continue
+        rows = [j for j, oj in enumerate(order) if oj == o]
+        whole = len(rows) == len(order)
+        r = residual if whole else residual[rows]
+        c1 = np.cumsum(r, axis=1)
+        if o == 1:
+            k = c1 + first[rows, None]
+        else:
+            c1 += second[rows, None]
+            c1[:, 0] = 0
+            k = np.cumsum(c1, axis=1) + first[rows, None]
+        if whole:
+            residual[:] = k
+        else:
+            residual[rows] = k
+
+
+def decode_signal(blob: bytes, start_step: int) -> FloatArray:
+    """The (n, c) float64 values of a blob written by `encode_signal` for start_step."""
+    n, n_cols, width, table = _parse(blob)
+    if table and table[0][0] == TIME_GRID:
+        steps = np.arange(start_step, start_step + n, dtype=np.float64)
+        return (steps * table[0][5]).reshape(n, 1)
+    payload = zlib.decompress(blob[_HEAD.size + n_cols * _COLUMN.size :])
+    if len(payload) != n * n_cols * width:
+        raise BlobError(f"sample blob payload: {len(payload)} bytes for {n} x {n_cols} x {width}")
+    planes = np.frombuffer(payload, np.uint8).reshape(width, n_cols * n)
+    z = planes[0] if width == 1 else np.ascontiguousarray(planes.T).view(f"<u{width}")[:, 0]
+    one = z.dtype.type(1)
+    signed = ((z >> one) ^ (z.dtype.type(0) - (z & one))).view(f"<i{width}")
+    k = signed.astype(np.int64).reshape(n_cols, n)
+    first = np.array([c[3] for c in table], dtype=np.int64)
+    second = np.array([c[4] for c in table], dtype=np.int64)
+    _integrate(k, [c[2] for c in table], first, second)
+    return _as_floats(k, [(c[0], c[1]) for c in table]).T
+
+
+def _as_floats(k: IntArray, kinds: list[tuple[int, int]]) -> FloatArray:
+    """The values (c, n) of stored integers: k · 10^e, or the float64 bits of a RAW column."""
+    out = k * np.array([_quantum(e) for _, e in kinds])[:, None]
+    for j, (mode, _) in enumerate(kinds):
+        if mode == RAW:
+            out[j] = k[j].view(np.float64)
+    return out
