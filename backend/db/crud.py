@@ -2,24 +2,30 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+import logging
+from collections.abc import Sequence
 from datetime import UTC, datetime
-from itertools import chain
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from sqlalchemy import Connection, Engine, delete, func, insert, select, update
+from sqlalchemy import Connection, Engine, delete, func, select, update
 from sqlmodel import Session, col
 
-from backend.db.models import LIVE_STATUSES, Calibration, Event, Run, Sample, utc_now
+from backend.db import sample_blocks, sample_reads
+from backend.db.models import (
+    LIVE_STATUSES,
+    Calibration,
+    Event,
+    Run,
+    SampleBlock,
+    SampleEnvelope,
+    utc_now,
+)
+from backend.db.sample_layout import N_BELLOWS, SIGNALS
 from hardware.closed_loop import SAMPLE_FIELDS
 
-N_BELLOWS = 5
-#: Columns of a packed batch: t_s, then each SAMPLE_FIELDS name for bellows 0..4 (field-major).
-BATCH_COLUMNS = 1 + len(SAMPLE_FIELDS) * N_BELLOWS
-_SAMPLE = Sample.__table__  # type: ignore[attr-defined]
-_ROW_KEYS = ("run_id", "step", "bellow", "t_s", *SAMPLE_FIELDS)
+log = logging.getLogger(__name__)
 
 
 def create_run(session: Session, *, run: Run) -> Run:
@@ -89,6 +95,7 @@ def interrupt_live_runs(session: Session, *, reason: str) -> list[int]:
     query = select(col(Run.id)).where(col(Run.status).in_(LIVE_STATUSES))
     ids = [int(i) for i in session.scalars(query) if i is not None]
     for run_id in ids:
+        seal_samples(session.get_bind(), run_id=run_id)  # type: ignore[arg-type]
         n = count_samples(session.connection(), run_id=run_id)
         update_run(
             session,
@@ -155,107 +162,58 @@ def list_calibrations(session: Session) -> list[Calibration]:
 
 
 def count_rows(conn: Connection, *, table: str) -> int:
-    """Rows in one of the four tables (tests check that refused input wrote nothing)."""
-    tables = {"run": Run, "sample": Sample, "event": Event, "calibration": Calibration}
+    """Rows in one of the tables (tests check that refused input wrote nothing)."""
+    tables = {
+        "run": Run,
+        "sample_block": SampleBlock,
+        "sample_envelope": SampleEnvelope,
+        "event": Event,
+        "calibration": Calibration,
+    }
     return int(conn.execute(select(func.count()).select_from(tables[table])).scalar_one())
 
 
 def count_samples(conn: Connection, *, run_id: int) -> int:
-    """Stored bellow-samples of a run (rows, i.e. 5 per control step)."""
-    query = select(func.count()).select_from(_SAMPLE).where(_SAMPLE.c.run_id == run_id)
-    return int(conn.execute(query).scalar_one())
+    """Stored bellow-samples of a run (5 per control step)."""
+    return sample_reads.count_steps(conn, run_id=run_id) * N_BELLOWS
 
 
 def insert_samples(
     conn: Connection, *, run_id: int, start_step: int, batch: NDArray[np.float64]
 ) -> int:
-    """Insert a packed batch (k, BATCH_COLUMNS) of steps start_step.. as 5 rows each, in one
-    executemany; returns the rows inserted (the caller commits).
-
-    The statement is SQLAlchemy Core's `insert(sample)` compiled once for this dialect, and the
-    rows go to the driver as tuples: building one dict per row for `conn.execute(insert, dicts)`
-    costs 3-4x more CPU than the insert itself (see bench/bench_service.py).
-    """
-    k = batch.shape[0]
-    if k == 0:
-        return 0
-    n_fields = len(SAMPLE_FIELDS)
-    table = np.empty((k * N_BELLOWS, 3 + n_fields))
-    table[:, 0] = np.repeat(np.arange(start_step, start_step + k), N_BELLOWS)
-    table[:, 1] = np.tile(np.arange(N_BELLOWS), k)
-    table[:, 2] = np.repeat(batch[:, 0], N_BELLOWS)
-    table[:, 3:] = (
-        batch[:, 1:].reshape(k, n_fields, N_BELLOWS).transpose(0, 2, 1).reshape(-1, n_fields)
-    )
-    rows = [(run_id, int(r[0]), int(r[1]), *r[2:]) for r in table.tolist()]
-    conn.exec_driver_sql(_insert_sql(conn), rows)
-    return len(rows)
+    """Store a packed batch (k, BATCH_COLUMNS) of steps start_step.. (t_s, then each
+    SAMPLE_FIELDS name for bellows 0..4, field-major); returns the bellow-samples added. The
+    caller commits. Blocks, summaries and envelope: backend/db/sample_blocks.py."""
+    return sample_blocks.insert_samples(conn, run_id=run_id, start_step=start_step, batch=batch)
 
 
-_INSERT_SQL: dict[str, str] = {}
-
-
-def _insert_sql(conn: Connection) -> str:
-    dialect = conn.dialect
-    if dialect.name not in _INSERT_SQL:
-        compiled = insert(_SAMPLE).compile(dialect=dialect, column_keys=list(_ROW_KEYS))
-        _INSERT_SQL[dialect.name] = str(compiled)
-    return _INSERT_SQL[dialect.name]
-
-
-def _sample_query(run_id: int, t0: float | None, t1: float | None, every: int) -> Any:
-    fields = [_SAMPLE.c[name] for name in SAMPLE_FIELDS]
-    query = select(_SAMPLE.c.step, _SAMPLE.c.t_s, *fields).where(_SAMPLE.c.run_id == run_id)
-    if t0 is not None:
-        query = query.where(_SAMPLE.c.t_s >= t0)
-    if t1 is not None:
-        query = query.where(_SAMPLE.c.t_s <= t1)
-    if every > 1:
-        query = query.where(_SAMPLE.c.step % every == 0)
-    return query.order_by(_SAMPLE.c.step, _SAMPLE.c.bellow)
-
-
-def _to_steps(rows: Sequence[Any]) -> NDArray[np.float64]:
-    """Rows (step, t_s, fields...) of whole steps -> (n, 5, 2 + fields) array."""
-    width = 2 + len(SAMPLE_FIELDS)
-    # fromiter over the flattened rows: np.asarray on a list of Row objects is 30x slower.
-    flat = np.fromiter(chain.from_iterable(rows), np.float64, count=len(rows) * width)
-    return flat.reshape(-1, N_BELLOWS, width)
+def seal_samples(engine: Engine, *, run_id: int) -> bool:
+    """Pack the run's open tail into blocks (its samples are complete), in a transaction of its
+    own. Reads are the same before and after; sealing makes them cheaper and the run smaller, so
+    a failure is logged and returns False: the open rows stay as they are, readable."""
+    try:
+        with engine.begin() as conn:
+            sample_blocks.seal_open_blocks(conn, run_id=run_id)
+    except Exception:  # a failure here must not stop a run from ending or the server starting
+        log.exception("sealing the samples of run %s", run_id)
+        return False
+    return True
 
 
 def read_samples(
-    conn: Connection,
-    *,
-    run_id: int,
-    t0: float | None = None,
-    t1: float | None = None,
-    every: int = 1,
+    conn: Connection, *, run_id: int, t0: float | None = None, t1: float | None = None
 ) -> tuple[NDArray[np.int64], NDArray[np.float64], dict[str, NDArray[np.float64]]]:
-    """(steps (n,), t_s (n,), {field: (n, 5)}) of the run's samples with t0 <= t_s <= t1 and
-    step % every == 0, in step order."""
-    arr = _to_steps(conn.execute(_sample_query(run_id, t0, t1, every)).all())
-    steps = arr[:, 0, 0].astype(np.int64)
-    fields = {name: arr[:, :, 2 + i].copy() for i, name in enumerate(SAMPLE_FIELDS)}
-    return steps, arr[:, 0, 1].copy(), fields
-
-
-def iter_sample_chunks(
-    engine: Engine, *, run_id: int, chunk_steps: int = 2000
-) -> Iterator[NDArray[np.float64]]:
-    """The run's samples in step order as (k, 2 + 35) arrays: step, t_s, then `<field>_<bellow>`
-    field-major, reading chunk_steps steps per query so memory stays bounded."""
-    start = -1
-    while True:
-        with engine.connect() as conn:
-            query = _sample_query(run_id, None, None, 1).where(_SAMPLE.c.step > start)
-            rows = conn.execute(query.limit(chunk_steps * N_BELLOWS)).all()
-        if not rows:
-            return
-        arr = _to_steps(rows)
-        k = arr.shape[0]
-        out = np.empty((k, 2 + len(SAMPLE_FIELDS) * N_BELLOWS))
-        out[:, 0] = arr[:, 0, 0]
-        out[:, 1] = arr[:, 0, 1]
-        out[:, 2:] = arr[:, :, 2:].transpose(0, 2, 1).reshape(k, -1)
-        yield out
-        start = int(arr[-1, 0, 0])
+    """(steps (n,), t_s (n,), {field: (n, 5)}) of the run's samples with t0 <= t_s <= t1, in
+    step order. Decodes the whole range: for bounded reads use backend/db/sample_reads.py."""
+    step_from = 0
+    step_to = None
+    if t0 is not None:
+        first = sample_reads.step_at_time(conn, run_id=run_id, t_s=t0, after=True)
+        step_from = first if first is not None else np.iinfo(np.int64).max
+    if t1 is not None:
+        last = sample_reads.step_at_time(conn, run_id=run_id, t_s=t1, after=False)
+        step_to = last + 1 if last is not None else -1
+    steps, values = sample_reads.read_range(
+        conn, run_id=run_id, signals=SIGNALS, step_from=step_from, step_to=step_to
+    )
+    return steps, values["t_s"][:, 0].copy(), {name: values[name] for name in SAMPLE_FIELDS}

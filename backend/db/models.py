@@ -1,7 +1,8 @@
 """Tables and their public shapes, in the Base / table / Public family of the FastAPI template.
 
-`run` holds one experiment and its resolved configuration; `sample` one row per bellow per
-control step (SI units); `event` what happened during a run (gain and mode changes, safety trips,
+`run` holds one experiment and its resolved configuration; `sample_block` its samples, a block of
+control steps a row with one packed array per signal (SI units), and `sample_envelope` their
+multi-resolution min/max; `event` what happened during a run (gain and mode changes, safety trips,
 faults, operator actions); `calibration` a stored three-phase fit.
 """
 
@@ -10,7 +11,7 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Any
 
-from sqlalchemy import JSON, Column, ForeignKey, Index, Integer
+from sqlalchemy import JSON, Column, ForeignKey, Integer, LargeBinary
 from sqlmodel import Field, SQLModel
 
 RUN_STATUSES = ("pending", "running", "completed", "stopped", "aborted", "failed", "interrupted")
@@ -64,25 +65,55 @@ class RunsPublic(SQLModel):
     count: int
 
 
-class Sample(SQLModel, table=True):
-    """One bellow at one control step; `step` counts control periods from the run's start."""
+def _blob() -> Any:
+    return Field(sa_column=Column(LargeBinary, nullable=False))
 
-    __table_args__ = (Index("ix_sample_run_id_step", "run_id", "step"),)
 
-    id: int | None = Field(default=None, primary_key=True)
+class SampleBlock(SQLModel, table=True):
+    """Up to BLOCK_STEPS contiguous control steps of one run, one packed blob per signal.
+
+    Each blob is `backend.db.sample_codec`'s encoding of that signal over the block's steps
+    start_step .. start_step + n_steps − 1 (t_s (n, 1), each field (n, 5), SI units); `summary`
+    holds the block's metric sums (`backend.db.block_summary`). t_first_s / t_last_s are the
+    block's first and last sample times, so time windows select blocks without decoding.
+    """
+
+    __tablename__ = "sample_block"
+
     run_id: int = Field(
-        sa_column=Column(Integer, ForeignKey("run.id", ondelete="CASCADE"), nullable=False)
+        sa_column=Column(
+            Integer, ForeignKey("run.id", ondelete="CASCADE"), primary_key=True, nullable=False
+        )
     )
-    step: int
-    bellow: int
-    t_s: float
-    ref_m: float
-    admit_ref_m: float
-    disp_m: float
-    vel_m_s: float
-    force_n: float
-    pressure_cmd_pa: float
-    pressure_pa: float
+    start_step: int = Field(primary_key=True)
+    n_steps: int
+    t_first_s: float
+    t_last_s: float
+    t_s: bytes = _blob()
+    ref_m: bytes = _blob()
+    admit_ref_m: bytes = _blob()
+    disp_m: bytes = _blob()
+    vel_m_s: bytes = _blob()
+    force_n: bytes = _blob()
+    pressure_cmd_pa: bytes = _blob()
+    pressure_pa: bytes = _blob()
+    summary: bytes = _blob()
+
+
+class SampleEnvelope(SQLModel, table=True):
+    """Min/max of every batch column over buckets of 64·4^level steps, ENVELOPE_CHUNK buckets a
+    row (`backend.db.envelope`): bucket b of a level covers steps b·size .. (b + 1)·size − 1."""
+
+    __tablename__ = "sample_envelope"
+
+    run_id: int = Field(
+        sa_column=Column(
+            Integer, ForeignKey("run.id", ondelete="CASCADE"), primary_key=True, nullable=False
+        )
+    )
+    level: int = Field(primary_key=True)
+    chunk: int = Field(primary_key=True)
+    data: bytes = _blob()
 
 
 class EventBase(SQLModel):

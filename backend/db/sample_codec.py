@@ -9,6 +9,9 @@ precision this gives):
   its floor grid, where |k · 10^e − value| <= 10^e / 2;
 - RAW: the float64 bits (a non-finite value, or one too large for the grid's integers).
 
+That is a PACKED blob, what a sealed block holds. A batch not yet sealed into a block is kept
+PLAIN: its float64 values row after row, exactly as they came (backend/db/sample_blocks.py).
+
 The integers of every stored column are then delta coded: kept as they are (order 0), as
 x[i] − x[i−1] (order 1) or as its second difference (order 2), whichever has the smallest sum of
 |residual| (a smooth reference becomes near zero, sensor noise stays small); zig-zag mapped
@@ -33,10 +36,10 @@ from backend.db.sample_layout import Precision, quantum
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-VERSION: Final = 1
+PACKED, PLAIN = 1, 2  # the blob's first byte: its format
 RAW, DECIMAL, TIME_GRID = 0, 1, 2
-ZLIB_LEVEL: Final = 6
-_HEAD = struct.Struct("<BBIB")  # version, columns, rows, bytes per residual
+ZLIB_LEVEL: Final = 6  # a block is packed once, so the slower, denser level is worth it
+_HEAD = struct.Struct("<BBIB")  # format, columns, rows, bytes per residual (PLAIN: 8)
 _COLUMN = struct.Struct("<BbBqqd")  # mode, exponent, order, x[0], x[1] − x[0], dt
 _GRID_LIMIT = 2.0**52  # |k| below this: k and its float product are exact integers
 _WIDTHS = (1, 2, 4, 8)
@@ -66,61 +69,58 @@ def _time_grid_dt(t: FloatArray, start_step: int) -> float | None:
 def _integers(x: FloatArray, precision: Precision) -> tuple[IntArray, list[tuple[int, int]]]:
     """The stored integers (c, n) of columns x (c, n) and each column's (mode, exponent): the
     coarsest exact grid, else the floor grid, else RAW (the float64 bits)."""
-    n_cols = x.shape[0]
     k = np.empty(x.shape, dtype=np.int64)
-    kinds: list[tuple[int, int] | None] = [None] * n_cols
-    todo = list(range(n_cols))
-    for exponent in precision.exact_exponents:
+    kinds: list[tuple[int, int]] = [(RAW, 0)] * x.shape[0]
+    todo = np.arange(x.shape[0])
+    for exponent in (*precision.exact_exponents, precision.floor_exponent):
         q = _quantum(exponent)
         grid = np.rint(x[todo] / q)
-        exact = ((grid * q == x[todo]) & (np.abs(grid) < _GRID_LIMIT)).all(axis=1)
-        for row, j in enumerate(todo):
-            if exact[row]:
-                k[j] = grid[row]
-                kinds[j] = (DECIMAL, exponent)
-        todo = [j for j in todo if kinds[j] is None]
-        if not todo:
-            break
-    for j in todo:
-        grid = np.rint(x[j] / _quantum(precision.floor_exponent))
-        if (np.abs(grid) < _GRID_LIMIT).all():  # False for nan and inf too
-            k[j] = grid
-            kinds[j] = (DECIMAL, precision.floor_exponent)
-        else:
-            k[j] = x[j].view(np.int64)
-            kinds[j] = (RAW, 0)
-    return k, [kind for kind in kinds if kind is not None]
+        ok = (np.abs(grid) < _GRID_LIMIT).all(axis=1)  # False for nan and inf too
+        if exponent != precision.floor_exponent:
+            ok &= (grid * q == x[todo]).all(axis=1)
+        k[todo[ok]] = grid[ok]
+        for j in todo[ok].tolist():
+            kinds[j] = (DECIMAL, exponent)
+        todo = todo[~ok]
+        if todo.size == 0:
+            return k, kinds
+    k[todo] = x[todo].view(np.int64)
+    return k, kinds
 
 
 def _residuals(k: IntArray, raw: NDArray[np.bool_]) -> tuple[IntArray, IntArray]:
     """Delta residuals (c, n) with their first `order` steps zero, and each column's order."""
-    n = k.shape[1]
-    r1 = np.zeros_like(k)
-    r1[:, 1:] = np.diff(k, axis=1)
-    r2 = np.zeros_like(k)
-    r2[:, 2:] = np.diff(r1[:, 1:], axis=1)
+    n_cols, n = k.shape
+    orders = np.zeros((3, n_cols, n), dtype=np.int64)
+    orders[0] = k
+    np.subtract(k[:, 1:], k[:, :-1], out=orders[1, :, 1:])
+    np.subtract(orders[1, :, 2:], orders[1, :, 1:-1], out=orders[2, :, 2:])
     if n <= 2:
-        order = np.full(k.shape[0], n - 1)
-    else:
-        cost = [np.abs(r.astype(np.float64)).sum(axis=1) for r in (k, r1, r2)]
-        order = np.argmin(np.stack(cost), axis=0)
+        order = np.full(n_cols, n - 1)
+    else:  # a float accumulator: integer sums of |residual| could overflow
+        order = np.abs(orders).sum(axis=2, dtype=np.float64).argmin(axis=0)
     order[raw] = 0  # bit patterns are not numbers to difference
-    residual = np.where((order == 0)[:, None], k, np.where((order == 1)[:, None], r1, r2))
-    return residual, order
+    return orders[order, np.arange(n_cols)], order
+
+
+def encode_plain(values: FloatArray) -> bytes:
+    """The PLAIN blob of values (n, c): every float64 as it is."""
+    x = np.asarray(values, dtype="<f8").reshape(len(values), -1)
+    return _HEAD.pack(PLAIN, x.shape[1], x.shape[0], 8) + x.tobytes()
 
 
 def encode_signal(
     values: FloatArray, start_step: int, precision: Precision
 ) -> tuple[bytes, FloatArray]:
-    """The blob of a block's signal `values` (n, c) for steps start_step .. start_step + n − 1,
-    and the (n, c) values it decodes to (what is stored, computed as the decoder will)."""
+    """The PACKED blob of a block's signal `values` (n, c) for steps start_step .. start_step +
+    n − 1, and the (n, c) values it decodes to (computed as the decoder will)."""
     x = np.ascontiguousarray(np.asarray(values, dtype=np.float64).reshape(len(values), -1).T)
     n_cols, n = x.shape
     if n == 0:
         raise ValueError("encode_signal: a block needs at least one step")
     dt = _time_grid_dt(x[0], start_step) if precision.time_grid and n_cols == 1 else None
     if dt is not None:
-        blob = _HEAD.pack(VERSION, n_cols, n, 0) + _COLUMN.pack(TIME_GRID, 0, 0, 0, 0, dt)
+        blob = _HEAD.pack(PACKED, n_cols, n, 0) + _COLUMN.pack(TIME_GRID, 0, 0, 0, 0, dt)
         return blob, x.T
     k, kinds = _integers(x, precision)
     raw = np.array([mode == RAW for mode, _ in kinds])
@@ -136,16 +136,16 @@ def encode_signal(
     width = next(w for w in _WIDTHS if w == 8 or top < 1 << (8 * w))
     planes = zigzag.astype(f"<u{width}").view(np.uint8).reshape(n_cols * n, width).T
     payload = zlib.compress(planes.tobytes(), ZLIB_LEVEL)
-    return _HEAD.pack(VERSION, n_cols, n, width) + table + payload, _as_floats(k, kinds).T
+    return _HEAD.pack(PACKED, n_cols, n, width) + table + payload, _as_floats(k, kinds).T
 
 
 def _parse(blob: bytes) -> tuple[int, int, int, list[tuple[int, int, int, int, int, float]]]:
     """(steps, columns, width, column table) of a blob; BlobError if it cannot be read."""
     if len(blob) < _HEAD.size:
         raise BlobError(f"sample blob of {len(blob)} bytes is shorter than its header")
-    version, n_cols, n, width = _HEAD.unpack_from(blob)
-    if version != VERSION:
-        raise BlobError(f"sample blob version {version}; this build reads version {VERSION}")
+    fmt, n_cols, n, width = _HEAD.unpack_from(blob)
+    if fmt != PACKED:
+        raise BlobError(f"sample blob format {fmt}; this build reads {PACKED} and {PLAIN}")
     if len(blob) < _HEAD.size + n_cols * _COLUMN.size:
         raise BlobError("sample blob is truncated in its column table")
     table = [_COLUMN.unpack_from(blob, _HEAD.size + j * _COLUMN.size) for j in range(n_cols)]
@@ -174,7 +174,12 @@ def _integrate(residual: IntArray, order: list[int], first: IntArray, second: In
 
 
 def decode_signal(blob: bytes, start_step: int) -> FloatArray:
-    """The (n, c) float64 values of a blob written by `encode_signal` for start_step."""
+    """The (n, c) float64 values of a PACKED blob written for start_step, or of a PLAIN one."""
+    if blob[:1] == bytes([PLAIN]) and len(blob) >= _HEAD.size:
+        _fmt, n_cols, n, _width = _HEAD.unpack_from(blob)
+        if len(blob) != _HEAD.size + 8 * n * n_cols:
+            raise BlobError(f"plain sample blob of {len(blob)} bytes for {n} x {n_cols} values")
+        return np.frombuffer(blob, "<f8", n * n_cols, _HEAD.size).reshape(n, n_cols)
     n, n_cols, width, table = _parse(blob)
     if table and table[0][0] == TIME_GRID:
         steps = np.arange(start_step, start_step + n, dtype=np.float64)

@@ -25,6 +25,8 @@ from typing import Final
 from hardware.closed_loop import SAMPLE_FIELDS
 
 N_BELLOWS: Final = 5
+#: Steps a block row holds at most (10 s at 100 Hz; see backend/db/sample_blocks.py).
+BLOCK_STEPS: Final = 1024
 #: The stored signals, one blob each per block: t_s, then every SAMPLE_FIELDS name.
 SIGNALS: Final = ("t_s", *SAMPLE_FIELDS)
 #: Columns of a packed batch: t_s, then each SAMPLE_FIELDS name for bellows 0..4 (field-major).

@@ -9,6 +9,7 @@ from typing import Any
 from sqlalchemy import Connection
 
 from backend.db import crud
+from backend.services.block_metrics import NotSummarisableError, stored_metrics
 from controller.metrics import METRIC_NAMES, RunMetrics, percent_change
 from hardware.closed_loop import Recording
 from hardware.experiment import score
@@ -17,8 +18,19 @@ log = logging.getLogger(__name__)
 
 
 def load_recording(conn: Connection, *, run_id: int) -> Recording:
+    """Every sample of a run, decoded (the whole run in memory: for short runs and tests)."""
     _steps, t_s, fields = crud.read_samples(conn, run_id=run_id)
     return Recording(t_s, fields)
+
+
+def recording_metrics(
+    conn: Connection, *, run_id: int, config: dict[str, Any] | None, threshold_n: float | None
+) -> RunMetrics | None:
+    """`score` of the whole decoded recording: the definition `run_metrics` reproduces."""
+    recording = load_recording(conn, run_id=run_id)
+    if len(recording) < 2:
+        return None
+    return score(recording, period_of(config), threshold_n)
 
 
 def period_of(config: dict[str, Any] | None) -> float:
@@ -48,17 +60,26 @@ def metrics_json(metrics: RunMetrics) -> dict[str, Any]:
 def run_metrics(
     conn: Connection, *, run_id: int, config: dict[str, Any] | None, threshold_n: float | None
 ) -> RunMetrics | None:
-    """Metrics of a stored run (None when it has fewer than two steps)."""
-    recording = load_recording(conn, run_id=run_id)
-    if len(recording) < 2:
-        return None
-    return score(recording, period_of(config), threshold_n)
+    """Metrics of a stored run (None when it has fewer than two steps), from its block
+    summaries and one pass over its force (backend/services/block_metrics.py); a run that the
+    summaries cannot serve (non-finite samples, time that does not increase) goes through
+    `score` of the recording, which raises the precise ValueError."""
+    period_s = period_of(config)
+    try:
+        return stored_metrics(conn, run_id=run_id, period_s=period_s, threshold_n=threshold_n)
+    except NotSummarisableError:
+        return recording_metrics(conn, run_id=run_id, config=config, threshold_n=threshold_n)
 
 
 def final_metrics(
     conn: Connection, *, run_id: int, config: dict[str, Any] | None
 ) -> dict[str, Any] | None:
-    """The stored metrics of an ended run (its own default threshold), None if not computable."""
+    """The stored metrics of an ended run (its own default threshold), None if not computable.
+
+    The run's samples are complete, so its open tail is sealed first (`crud.seal_samples`, in
+    a transaction of its own that cannot stop the run from ending).
+    """
+    crud.seal_samples(conn.engine, run_id=run_id)
     try:
         result = run_metrics(conn, run_id=run_id, config=config, threshold_n=None)
     except ValueError as exc:
@@ -86,8 +107,17 @@ def compare(
     if base is None:
         raise ValueError(f"run {baseline_id} has too few samples to compare")
     threshold = base.force_threshold_n
-    ma = run_metrics(conn, run_id=id_a, config=cfg_a, threshold_n=threshold)
-    mb = run_metrics(conn, run_id=id_b, config=cfg_b, threshold_n=threshold)
+    # At its own threshold the baseline's metrics are `base` itself: computed once.
+    ma = (
+        base
+        if id_a == baseline_id
+        else run_metrics(conn, run_id=id_a, config=cfg_a, threshold_n=threshold)
+    )
+    mb = (
+        base
+        if id_b == baseline_id
+        else run_metrics(conn, run_id=id_b, config=cfg_b, threshold_n=threshold)
+    )
     if ma is None or mb is None:
         raise ValueError("both runs need at least two samples to compare")
     change = percent_change(ma.mean, mb.mean)

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from backend.db.sample_codec import BlobError, decode_signal, encode_signal
+from backend.db.sample_codec import BlobError, decode_signal, encode_plain, encode_signal
 from backend.db.sample_layout import PRECISION, SIGNALS, quantum
 
 finite = st.floats(-1e7, 1e7, allow_nan=False, allow_infinity=False)
@@ -102,11 +102,20 @@ def test_a_smooth_reference_and_a_quiet_sensor_pack_into_a_few_bits() -> None:
     assert len(blob) < 200
 
 
-def test_a_blob_from_another_version_or_truncated_is_refused() -> None:
+def test_plain_blobs_keep_every_float_as_it_came() -> None:
+    values = np.random.default_rng(2).normal(size=(37, 5))
+    values[3, 1] = np.nan
+    back = decode_signal(encode_plain(values), 12)
+    np.testing.assert_array_equal(back.view(np.int64), values.view(np.int64))
+
+
+def test_a_blob_of_another_format_or_truncated_is_refused() -> None:
     blob, _ = encode_signal(np.ones((10, 5)) * quantum(-3), 0, PRECISION["force_n"])
-    with pytest.raises(BlobError, match="version"):
+    with pytest.raises(BlobError, match="format"):
         decode_signal(b"\x09" + blob[1:], 0)
     with pytest.raises(BlobError):
         decode_signal(blob[:20], 0)
     with pytest.raises(BlobError):
         decode_signal(b"", 0)
+    with pytest.raises(BlobError):
+        decode_signal(encode_plain(np.ones((4, 5)))[:-8], 0)

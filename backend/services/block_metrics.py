@@ -1,0 +1,208 @@
+"""A stored run's metrics from its blocks: the threshold-free ones from the block summaries, the
+threshold ones from one pass over the decoded force, a few blocks at a time.
+
+The result is `hardware.experiment.score` of the whole recording: the same window (one reference
+period discarded, at most half the run), threshold rule and hysteresis; sums agree to rounding
+(they are added in another order), counts and maxima exactly (tests/integration/
+test_stored_metrics.py compares the two on the same runs). Only the block in which the kept
+window starts is decoded in full; of the later ones only t_s and force_n, and at most
+_CHUNK_BLOCKS of them at once, so time and memory do not depend on what else a run holds.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from sqlalchemy import Connection
+
+from backend.db import sample_reads
+from backend.db.block_summary import SUMMARY_SIGNALS, BlockSummary, segment_sums, summarise
+from backend.db.sample_layout import N_BELLOWS
+from controller.metrics import (
+    DEFAULT_HYSTERESIS_FRACTION,
+    METRIC_NAMES,
+    RunMetrics,
+    _time_above,
+    default_force_threshold,
+)
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+_CHUNK_BLOCKS = 32
+_INTEGRALS = ("force_int", "force_sq", "err_d_sq", "err_r_sq")
+_MAXIMA = ("force_max", "err_d_max", "err_r_max")
+
+
+class NotSummarisableError(ValueError):
+    """A run whose samples are not all finite, whose t_s does not increase, or that keeps fewer
+    than two samples: the full path (`score` of the recording) says exactly what is wrong."""
+
+
+@dataclass(frozen=True)
+class _Index:
+    starts: IntArray
+    counts: IntArray
+    blocks: list[BlockSummary]
+    t_first: FloatArray
+    t_last: FloatArray
+
+
+def _summary(conn: Connection, run_id: int, start_step: int) -> BlockSummary:
+    """The summary of a block that has none stored (one not yet full)."""
+    block = _block(conn, run_id, start_step, SUMMARY_SIGNALS)
+    return summarise(block["t_s"][:, 0], *(block[name] for name in SUMMARY_SIGNALS[1:]))
+
+
+def _index(conn: Connection, run_id: int) -> _Index:
+    starts, counts, stored = sample_reads.summaries(conn, run_id=run_id)
+    blocks = [
+        b if b is not None else _summary(conn, run_id, int(start))
+        for start, b in zip(starts, stored, strict=True)
+    ]
+    t_first = np.array([b.first[0] for b in blocks])
+    t_last = np.array([b.last[0] for b in blocks])
+    if not all(b.valid for b in blocks) or (t_first[1:] <= t_last[:-1]).any():
+        raise NotSummarisableError("samples are not finite or t_s does not strictly increase")
+    return _Index(starts, counts, blocks, t_first, t_last)
+
+
+def _block(
+    conn: Connection, run_id: int, start_step: int, signals: tuple[str, ...]
+) -> dict[str, FloatArray]:
+    blocks = sample_reads.iter_blocks(conn, run_id=run_id, signals=signals, step_from=start_step)
+    return next(blocks)[1]
+
+
+def _peak_mean_force(conn: Connection, run_id: int, index: _Index, from_s: float) -> float:
+    """max over samples with t_s >= from_s of the bellow-averaged force (of all, if none)."""
+    k = int(np.searchsorted(index.t_last, from_s, side="left"))
+    if k == len(index.blocks):
+        return max(b.mean_force_max for b in index.blocks)
+    head = _block(conn, run_id, int(index.starts[k]), ("t_s", "force_n"))
+    force = np.ascontiguousarray(head["force_n"][head["t_s"][:, 0] >= from_s])
+    later = [b.mean_force_max for b in index.blocks[k + 1 :]]
+    return max([float(force.mean(axis=1).max()), *later])
+
+
+def _joins(kept: list[BlockSummary]) -> dict[str, FloatArray]:
+    """The integrals over the segments from each kept block's last sample to the next's first:
+    pairs laid out as rows (last, first, last, first, ...) with Δt = 0 between pairs."""
+    pairs = len(kept) - 1
+    if pairs == 0:
+        return {name: np.zeros(N_BELLOWS) for name in _INTEGRALS}
+    rows = np.empty((2 * pairs, kept[0].first.size))
+    rows[0::2] = [b.last for b in kept[:-1]]
+    rows[1::2] = [b.first for b in kept[1:]]
+    dt = np.zeros(2 * pairs - 1)
+    dt[0::2] = rows[1::2, 0] - rows[0::2, 0]
+    n = N_BELLOWS
+    return segment_sums(dt, rows[:, 1 : 1 + n], rows[:, 1 + n : 1 + 2 * n], rows[:, 1 + 2 * n :])
+
+
+def _force_chunks(
+    conn: Connection, run_id: int, from_step: int
+) -> Iterator[tuple[FloatArray, FloatArray]]:
+    """(t_s (k,), force (k, 5)) of the run from the block at from_step on, a few blocks a time."""
+    ts: list[FloatArray] = []
+    forces: list[FloatArray] = []
+    for _start, values in sample_reads.iter_blocks(
+        conn, run_id=run_id, signals=("t_s", "force_n"), step_from=from_step
+    ):
+        ts.append(values["t_s"][:, 0])
+        forces.append(values["force_n"])
+        if len(ts) == _CHUNK_BLOCKS:
+            yield np.concatenate(ts), np.concatenate(forces)
+            ts, forces = [], []
+    if ts:
+        yield np.concatenate(ts), np.concatenate(forces)
+
+
+def _crossings(
+    force: FloatArray, threshold: float, hysteresis: float, state: NDArray[np.int8]
+) -> FloatArray:
+    """controller.metrics.count_upward_crossings continued across chunks: state holds each
+    column's last low (−1) / high (+1) label so far (0: none yet) and is updated."""
+    label = np.where(force > threshold, 1, np.where(force <= threshold - hysteresis, -1, 0))
+    counts = np.zeros(force.shape[1])
+    for j in range(force.shape[1]):
+        seq = label[:, j][label[:, j] != 0]
+        if state[j] != 0:
+            seq = np.r_[state[j], seq]
+        counts[j] = np.count_nonzero((seq[:-1] == -1) & (seq[1:] == 1))
+        if seq.size:
+            state[j] = seq[-1]
+    return counts
+
+
+def _threshold_pass(
+    conn: Connection, run_id: int, from_step: int, cut_s: float, threshold: float, band: float
+) -> tuple[FloatArray, FloatArray]:
+    """(time above threshold (s), upward crossings) per bellow over samples with t_s >= cut_s."""
+    above = np.zeros(N_BELLOWS)
+    count = np.zeros(N_BELLOWS)
+    state = np.zeros(N_BELLOWS, dtype=np.int8)
+    previous: tuple[FloatArray, FloatArray] | None = None
+    for t, force in _force_chunks(conn, run_id, from_step):
+        keep = t >= cut_s
+        t, force = t[keep], force[keep]
+        count += _crossings(force, threshold, band, state)
+        if previous is not None:  # the segment that joins this chunk to the one before
+            t, force = np.r_[previous[0], t], np.concatenate([previous[1], force])
+        above += _time_above(force, np.diff(t), threshold)
+        previous = t[-1:], force[-1:]
+    return above, count
+
+
+def stored_metrics(
+    conn: Connection, *, run_id: int, period_s: float, threshold_n: float | None
+) -> RunMetrics | None:
+    """`score(recording, period_s, threshold_n)` of a stored run (None below two steps)."""
+    index = _index(conn, run_id)
+    if index.counts.sum() < 2:
+        return None
+    t0, t_end = float(index.t_first[0]), float(index.t_last[-1])
+    if threshold_n is None:  # score(): half the peak mean force of the samples after one period
+        peak = _peak_mean_force(conn, run_id, index, t0 + period_s)
+        threshold_n = default_force_threshold(np.array([[peak]]))
+    if not math.isfinite(threshold_n):
+        raise ValueError(f"force_threshold_n must be finite, got {threshold_n!r}")
+    hysteresis = DEFAULT_HYSTERESIS_FRACTION * abs(threshold_n)
+    start_s = t0 + min(period_s, 0.5 * t_end)
+    cut_s = start_s - 1e-9 * max(1.0, abs(start_s))  # compute_metrics' rounding allowance
+    k0 = int(np.searchsorted(index.t_last, cut_s, side="left"))
+    head = _block(conn, run_id, int(index.starts[k0]), SUMMARY_SIGNALS)
+    keep = head["t_s"][:, 0] >= cut_s
+    if int(keep.sum()) + int(index.counts[k0 + 1 :].sum()) < 2:
+        raise NotSummarisableError("fewer than two samples after the discarded first period")
+    first = summarise(head["t_s"][keep, 0], *(head[name][keep] for name in SUMMARY_SIGNALS[1:]))
+    kept = [first, *index.blocks[k0 + 1 :]]
+    total = _joins(kept)
+    for name in total:
+        total[name] = total[name] + np.sum([b.sums[name] for b in kept], axis=0)
+    length = t_end - float(first.first[0])
+    above, crossings = _threshold_pass(
+        conn, run_id, int(index.starts[k0]), cut_s, threshold_n, hysteresis
+    )
+    peak = {name: np.max([b.sums[name] for b in kept], axis=0) for name in _MAXIMA}
+    per_bellow = {
+        "mean_force_n": total["force_int"] / length,
+        "rms_force_n": np.sqrt(total["force_sq"] / length),
+        "peak_force_n": peak["force_max"],
+        "time_above_s": above,
+        "cycle_freq_hz": crossings / length,
+        "tracking_rms_m": np.sqrt(total["err_d_sq"] / length),
+        "tracking_max_m": peak["err_d_max"],
+        "tracking_rms_xr_m": np.sqrt(total["err_r_sq"] / length),
+        "tracking_max_xr_m": peak["err_r_max"],
+    }
+    return RunMetrics(
+        per_bellow=per_bellow,
+        mean={name: float(np.mean(per_bellow[name])) for name in METRIC_NAMES},
+        force_threshold_n=float(threshold_n),
+        window_s=(float(first.first[0]), t_end),
+        hysteresis_n=float(hysteresis),
+    )
