@@ -116,15 +116,30 @@ class ComparePublic(BaseModel):
 
 
 class SamplesPublic(BaseModel):
+    """A window of a run's samples (GET /api/runs/{id}/samples), SI units.
+
+    kind "raw": one entry per stored step: `step`, `t_s` and each requested field as
+    [n][5] (bellows 0..4); `next_cursor` is the step to ask for next when the window holds more.
+    kind "envelope": one entry per bucket of `bucket_steps` steps: `step` (its first step),
+    `t_s` / `t_end_s` (its first and last sample's time), `count` (samples in it) and `min` /
+    `max` {field: [n][5]}, the extremes of the stored samples in it.
+    """
+
     run_id: int
+    kind: Literal["raw", "envelope"]
     n: int
-    every: int
+    bucket_steps: int
     step: list[int]
     t_s: list[float]
-    ref_m: list[list[float]]
-    admit_ref_m: list[list[float]]
-    disp_m: list[list[float]]
-    vel_m_s: list[list[float]]
-    force_n: list[list[float]]
-    pressure_cmd_pa: list[list[float]]
-    pressure_pa: list[list[float]]
+    next_cursor: int | None = None
+    t_end_s: list[float] | None = None
+    count: list[int] | None = None
+    min: dict[str, list[list[float]]] | None = None
+    max: dict[str, list[list[float]]] | None = None
+    ref_m: list[list[float]] | None = None
+    admit_ref_m: list[list[float]] | None = None
+    disp_m: list[list[float]] | None = None
+    vel_m_s: list[list[float]] | None = None
+    force_n: list[list[float]] | None = None
+    pressure_cmd_pa: list[list[float]] | None = None
+    pressure_pa: list[list[float]] | None = None

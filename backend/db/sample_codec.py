@@ -5,8 +5,11 @@ start_step .. start_step + n − 1. Each column is kept as one of (see `sample_l
 precision this gives):
 
 - TIME_GRID: t = step · dt bit for bit (the loop's clock); only dt is stored;
-- DECIMAL: integers k with value = k · 10^e; e is the coarsest exact grid the signal allows, or
-  its floor grid, where |k · 10^e − value| <= 10^e / 2;
+- DECIMAL: integers k standing for the decimal number k · 10^e, decoded as the float64 nearest
+  to it (k / 10^−e, one correctly rounded division, or k · 10^e for e >= 0), so a value prints
+  as the short decimal it is and text round-trips it exactly. e is the coarsest grid the signal
+  allows on which every value of the column sits (within one ulp: a rig's k × lsb may be an ulp
+  off the decimal), or else its floor grid, where |stored − value| <= 10^e / 2;
 - RAW: the float64 bits (a non-finite value, or one too large for the grid's integers).
 
 That is a PACKED blob, what a sealed block holds. A batch not yet sealed into a block is kept
@@ -31,7 +34,7 @@ from typing import Final
 import numpy as np
 from numpy.typing import NDArray
 
-from backend.db.sample_layout import Precision, quantum
+from backend.db.sample_layout import Precision
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -50,8 +53,9 @@ class BlobError(ValueError):
 
 
 @cache
-def _quantum(exponent: int) -> float:
-    return quantum(exponent)
+def _power(n: int) -> float:
+    """10^n, n >= 0, as a float: exact up to 10^22."""
+    return float(10**n)
 
 
 def _time_grid_dt(t: FloatArray, start_step: int) -> float | None:
@@ -66,18 +70,31 @@ def _time_grid_dt(t: FloatArray, start_step: int) -> float | None:
     return None
 
 
+def _grid(x: FloatArray, exponent: int) -> tuple[FloatArray, FloatArray]:
+    """(k, decoded) of values x on the grid 10^exponent: the nearest integers and the floats
+    they decode to (the nearest float64 to k · 10^exponent)."""
+    if exponent < 0:
+        scale = _power(-exponent)
+        k = np.rint(x * scale)
+        return k, k / scale
+    scale = _power(exponent)
+    k = np.rint(x / scale)
+    return k, k * scale
+
+
 def _integers(x: FloatArray, precision: Precision) -> tuple[IntArray, list[tuple[int, int]]]:
     """The stored integers (c, n) of columns x (c, n) and each column's (mode, exponent): the
-    coarsest exact grid, else the floor grid, else RAW (the float64 bits)."""
+    coarsest grid every value sits on (to one ulp), else the floor grid, else RAW."""
     k = np.empty(x.shape, dtype=np.int64)
     kinds: list[tuple[int, int]] = [(RAW, 0)] * x.shape[0]
     todo = np.arange(x.shape[0])
     for exponent in (*precision.exact_exponents, precision.floor_exponent):
-        q = _quantum(exponent)
-        grid = np.rint(x[todo] / q)
-        ok = (np.abs(grid) < _GRID_LIMIT).all(axis=1)  # False for nan and inf too
-        if exponent != precision.floor_exponent:
-            ok &= (grid * q == x[todo]).all(axis=1)
+        with np.errstate(invalid="ignore", over="ignore"):  # nan and inf fail the tests below
+            grid, decoded = _grid(x[todo], exponent)
+            ok = (np.abs(grid) < _GRID_LIMIT).all(axis=1)
+            if exponent != precision.floor_exponent:
+                near = np.abs(decoded - x[todo]) <= np.spacing(np.abs(x[todo]))
+                ok &= near.all(axis=1)
         k[todo[ok]] = grid[ok]
         for j in todo[ok].tolist():
             kinds[j] = (DECIMAL, exponent)
@@ -184,6 +201,14 @@ def decode_signal(blob: bytes, start_step: int) -> FloatArray:
     if table and table[0][0] == TIME_GRID:
         steps = np.arange(start_step, start_step + n, dtype=np.float64)
         return (steps * table[0][5]).reshape(n, 1)
+    k = _integers_of(blob, n, n_cols, width, table)
+    return _as_floats(k, [(c[0], c[1]) for c in table]).T
+
+
+def _integers_of(
+    blob: bytes, n: int, n_cols: int, width: int, table: list[tuple[int, int, int, int, int, float]]
+) -> IntArray:
+    """The stored integers (c, n) of a PACKED blob (undoing zlib, planes, zig-zag, deltas)."""
     payload = zlib.decompress(blob[_HEAD.size + n_cols * _COLUMN.size :])
     if len(payload) != n * n_cols * width:
         raise BlobError(f"sample blob payload: {len(payload)} bytes for {n} x {n_cols} x {width}")
@@ -195,12 +220,28 @@ def decode_signal(blob: bytes, start_step: int) -> FloatArray:
     first = np.array([c[3] for c in table], dtype=np.int64)
     second = np.array([c[4] for c in table], dtype=np.int64)
     _integrate(k, [c[2] for c in table], first, second)
-    return _as_floats(k, [(c[0], c[1]) for c in table]).T
+    return k
+
+
+def decimal_parts(blob: bytes) -> tuple[IntArray, list[int | None]] | None:
+    """(k (n, c), exponent per column, None where RAW) of a PACKED DECIMAL blob: the value of
+    column j is the decimal k · 10^e exactly; None for a PLAIN or TIME_GRID blob (exports
+    print those from the floats)."""
+    if blob[:1] != bytes([PACKED]):
+        return None
+    n, n_cols, width, table = _parse(blob)
+    if table and table[0][0] == TIME_GRID:
+        return None
+    k = _integers_of(blob, n, n_cols, width, table)
+    return k.T, [e if mode == DECIMAL else None for mode, e, *_ in table]
 
 
 def _as_floats(k: IntArray, kinds: list[tuple[int, int]]) -> FloatArray:
-    """The values (c, n) of stored integers: k · 10^e, or the float64 bits of a RAW column."""
-    out = k * np.array([_quantum(e) for _, e in kinds])[:, None]
+    """The values (c, n) of stored integers: the float64 nearest k · 10^e, or the float64 bits
+    of a RAW column."""
+    divide = np.array([_power(-e) if e < 0 else 1.0 for _, e in kinds])[:, None]
+    multiply = np.array([_power(e) if e >= 0 else 1.0 for _, e in kinds])[:, None]
+    out = k * multiply / divide
     for j, (mode, _) in enumerate(kinds):
         if mode == RAW:
             out[j] = k[j].view(np.float64)

@@ -4,17 +4,19 @@ A packed batch (k, BATCH_COLUMNS) holds t_s, then each SAMPLE_FIELDS name for be
 (field-major), as the worker sends it. The store keeps one signal per blob: `t_s` (k, 1) and each
 field (k, 5).
 
-Precision (what `sample_codec` guarantees per signal). A value is stored exactly, bit for bit,
-when it lies on a decimal grid q = 10^e that the signal's `exact_exponents` lists (tried coarse
-to fine; the simulated rig quantises displacement to 10 µm, force to 1 mN and pressure to 100 Pa,
-and t_s = step · dt is checked first of all). Any other finite value is rounded to the signal's
-floor grid, so |stored − value| <= tolerance = 10^floor / 2 (plus the float rounding of the
-product k · 10^floor, |value| · 2⁻⁵²). The floors sit at 1 % or less of
-the finest sensor resolution we know of (the serial rig's counts: about 1 µm, 0.2 mN, 10 Pa, and
-10 Pa per command count), so every reading a sensor can distinguish stays distinct and its
-device count is recovered exactly; the computed signals (references, the velocity estimate, the
-commanded pressure) get the same margin against what the loop can act on. Non-finite values and
-values beyond the grid's integer range are stored as raw float64.
+Precision (what `sample_codec` guarantees per signal). A reading that lies on a decimal grid
+q = 10^e that the signal's `exact_exponents` lists (tried coarse to fine; the simulated rig
+quantises displacement to 10 µm, force to 1 mN and pressure to 100 Pa) is stored as that decimal
+number itself, k · 10^e, read back as the float64 nearest to it: within one ulp of the rig's own
+float (k × lsb, which may be an ulp off), and printed as the short decimal it is. t_s = step · dt
+(the loop's clock) is stored bit for bit. Any other finite value is rounded to the signal's floor
+grid, so |stored − value| <= tolerance = 10^floor / 2 (plus the float rounding of the decimal,
+|value| · 2⁻⁵²). The floors sit at 1 % or less of the finest sensor resolution we know of (the
+serial rig's counts: about 1 µm, 0.2 mN, 10 Pa, and 10 Pa per command count), so every reading a
+sensor can distinguish stays distinct and its device count is recovered exactly; the computed
+signals (references, the velocity estimate, the commanded pressure) get the same margin against
+what the loop can act on. Non-finite values and values beyond the grid's integer range are
+stored as raw float64.
 """
 
 from __future__ import annotations

@@ -64,9 +64,10 @@ def iter_blocks(
     signals: Sequence[str],
     step_from: int = 0,
     step_to: int | None = None,
+    open_only: bool = False,
 ) -> Iterator[tuple[int, dict[str, FloatArray]]]:
     """(start_step, {signal: (n, c) values}) of each block overlapping [step_from, step_to), in
-    step order, whole (not clipped to the range)."""
+    step order, whole (not clipped to the range); open_only: only the rows not yet sealed."""
     query = select(TABLE.c.start_step, *(TABLE.c[name] for name in signals)).where(
         TABLE.c.run_id == run_id,
         TABLE.c.start_step > step_from - BLOCK_STEPS,
@@ -74,6 +75,8 @@ def iter_blocks(
     )
     if step_to is not None:
         query = query.where(TABLE.c.start_step < step_to)
+    if open_only:
+        query = query.where(func.length(TABLE.c.summary) == 0)
     for row in conn.execute(query.order_by(TABLE.c.start_step)):
         start = int(row[0])
         blobs = zip(signals, row[1:], strict=True)
@@ -87,12 +90,21 @@ def read_range(
     signals: Sequence[str],
     step_from: int = 0,
     step_to: int | None = None,
+    limit: int | None = None,
+    open_only: bool = False,
 ) -> tuple[IntArray, dict[str, FloatArray]]:
-    """(steps (n,), {signal: (n, c)}) of the stored steps in [step_from, step_to), in order."""
+    """(steps (n,), {signal: (n, c)}) of the stored steps in [step_from, step_to), in order: the
+    first `limit` of them if given (only the blocks needed are read)."""
     steps: list[IntArray] = []
     parts: dict[str, list[FloatArray]] = {name: [] for name in signals}
+    found = 0
     for start, values in iter_blocks(
-        conn, run_id=run_id, signals=signals, step_from=step_from, step_to=step_to
+        conn,
+        run_id=run_id,
+        signals=signals,
+        step_from=step_from,
+        step_to=step_to,
+        open_only=open_only,
     ):
         n = next(iter(values.values())).shape[0] if values else 0
         block_steps = np.arange(start, start + n)
@@ -102,12 +114,15 @@ def read_range(
         steps.append(block_steps[keep])
         for name in signals:
             parts[name].append(values[name][keep])
-    width = {"t_s": 1}
+        found += int(keep.sum())
+        if limit is not None and found >= limit:
+            break
     out = {
-        name: np.concatenate(p) if p else np.empty((0, width.get(name, 5)))
+        name: np.concatenate(p)[:limit] if p else np.empty((0, 1 if name == "t_s" else 5))
         for name, p in parts.items()
     }
-    return (np.concatenate(steps) if steps else np.empty(0, dtype=np.int64)), out
+    all_steps = np.concatenate(steps)[:limit] if steps else np.empty(0, dtype=np.int64)
+    return all_steps, out
 
 
 def step_at_time(conn: Connection, *, run_id: int, t_s: float, after: bool) -> int | None:

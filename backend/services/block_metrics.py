@@ -1,18 +1,16 @@
 """A stored run's metrics from its blocks: the threshold-free ones from the block summaries, the
-threshold ones from one pass over the decoded force, a few blocks at a time.
+threshold ones from one pass over the decoded force (backend/services/threshold_pass.py).
 
 The result is `hardware.experiment.score` of the whole recording: the same window (one reference
 period discarded, at most half the run), threshold rule and hysteresis; sums agree to rounding
 (they are added in another order), counts and maxima exactly (tests/integration/
 test_stored_metrics.py compares the two on the same runs). Only the block in which the kept
-window starts is decoded in full; of the later ones only t_s and force_n, and at most
-_CHUNK_BLOCKS of them at once, so time and memory do not depend on what else a run holds.
+window starts is decoded in full; of the later ones only t_s and force_n, a few at a time.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,17 +20,16 @@ from sqlalchemy import Connection
 from backend.db import sample_reads
 from backend.db.block_summary import SUMMARY_SIGNALS, BlockSummary, segment_sums, summarise
 from backend.db.sample_layout import N_BELLOWS
+from backend.services.threshold_pass import threshold_pass
 from controller.metrics import (
     DEFAULT_HYSTERESIS_FRACTION,
     METRIC_NAMES,
     RunMetrics,
-    _time_above,
     default_force_threshold,
 )
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
-_CHUNK_BLOCKS = 32
 _INTEGRALS = ("force_int", "force_sq", "err_d_sq", "err_r_sq")
 _MAXIMA = ("force_max", "err_d_max", "err_r_max")
 
@@ -103,60 +100,6 @@ def _joins(kept: list[BlockSummary]) -> dict[str, FloatArray]:
     return segment_sums(dt, rows[:, 1 : 1 + n], rows[:, 1 + n : 1 + 2 * n], rows[:, 1 + 2 * n :])
 
 
-def _force_chunks(
-    conn: Connection, run_id: int, from_step: int
-) -> Iterator[tuple[FloatArray, FloatArray]]:
-    """(t_s (k,), force (k, 5)) of the run from the block at from_step on, a few blocks a time."""
-    ts: list[FloatArray] = []
-    forces: list[FloatArray] = []
-    for _start, values in sample_reads.iter_blocks(
-        conn, run_id=run_id, signals=("t_s", "force_n"), step_from=from_step
-    ):
-        ts.append(values["t_s"][:, 0])
-        forces.append(values["force_n"])
-        if len(ts) == _CHUNK_BLOCKS:
-            yield np.concatenate(ts), np.concatenate(forces)
-            ts, forces = [], []
-    if ts:
-        yield np.concatenate(ts), np.concatenate(forces)
-
-
-def _crossings(
-    force: FloatArray, threshold: float, hysteresis: float, state: NDArray[np.int8]
-) -> FloatArray:
-    """controller.metrics.count_upward_crossings continued across chunks: state holds each
-    column's last low (−1) / high (+1) label so far (0: none yet) and is updated."""
-    label = np.where(force > threshold, 1, np.where(force <= threshold - hysteresis, -1, 0))
-    counts = np.zeros(force.shape[1])
-    for j in range(force.shape[1]):
-        seq = label[:, j][label[:, j] != 0]
-        if state[j] != 0:
-            seq = np.r_[state[j], seq]
-        counts[j] = np.count_nonzero((seq[:-1] == -1) & (seq[1:] == 1))
-        if seq.size:
-            state[j] = seq[-1]
-    return counts
-
-
-def _threshold_pass(
-    conn: Connection, run_id: int, from_step: int, cut_s: float, threshold: float, band: float
-) -> tuple[FloatArray, FloatArray]:
-    """(time above threshold (s), upward crossings) per bellow over samples with t_s >= cut_s."""
-    above = np.zeros(N_BELLOWS)
-    count = np.zeros(N_BELLOWS)
-    state = np.zeros(N_BELLOWS, dtype=np.int8)
-    previous: tuple[FloatArray, FloatArray] | None = None
-    for t, force in _force_chunks(conn, run_id, from_step):
-        keep = t >= cut_s
-        t, force = t[keep], force[keep]
-        count += _crossings(force, threshold, band, state)
-        if previous is not None:  # the segment that joins this chunk to the one before
-            t, force = np.r_[previous[0], t], np.concatenate([previous[1], force])
-        above += _time_above(force, np.diff(t), threshold)
-        previous = t[-1:], force[-1:]
-    return above, count
-
-
 def stored_metrics(
     conn: Connection, *, run_id: int, period_s: float, threshold_n: float | None
 ) -> RunMetrics | None:
@@ -184,8 +127,13 @@ def stored_metrics(
     for name in total:
         total[name] = total[name] + np.sum([b.sums[name] for b in kept], axis=0)
     length = t_end - float(first.first[0])
-    above, crossings = _threshold_pass(
-        conn, run_id, int(index.starts[k0]), cut_s, threshold_n, hysteresis
+    above, crossings = threshold_pass(
+        conn,
+        run_id=run_id,
+        from_step=int(index.starts[k0]),
+        cut_s=cut_s,
+        threshold_n=threshold_n,
+        hysteresis_n=hysteresis,
     )
     peak = {name: np.max([b.sums[name] for b in kept], axis=0) for name in _MAXIMA}
     per_bellow = {

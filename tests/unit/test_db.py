@@ -1,5 +1,6 @@
-"""Storage: the packed-batch writer round-trips every value, chunked reads equal the whole read,
-live runs become interrupted, deletion cascades."""
+"""Storage: the packed-batch writer round-trips every value (to its signal's precision), live
+runs become interrupted with their samples sealed, deletion cascades. The block store itself:
+tests/unit/test_sample_store.py."""
 
 from __future__ import annotations
 
@@ -13,10 +14,11 @@ from hypothesis.extra.numpy import arrays
 from sqlalchemy import Engine
 from sqlmodel import Session
 
-from backend.db import crud
+from backend.db import crud, sample_reads
 from backend.db.engine import make_engine
 from backend.db.migrate import upgrade_head
 from backend.db.models import Run
+from backend.db.sample_layout import PRECISION
 from backend.db.sample_writer import SampleWriter
 from backend.worker.messages import BATCH_COLUMNS, pack_row, unpack_field
 from hardware.closed_loop import SAMPLE_FIELDS, Sample
@@ -39,17 +41,23 @@ def new_run(engine: Engine, status: str = "completed") -> int:
 finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
 
 
+def assert_stored(got: np.ndarray, sent: np.ndarray, name: str) -> None:
+    """got is what the store keeps of sent: within the signal's stated precision."""
+    bound = PRECISION[name].tolerance + np.abs(sent) * 2.0**-52
+    assert (np.abs(got - sent) <= bound).all(), name
+
+
 @settings(
     max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
 @given(
     batches=st.lists(
-        arrays(np.float64, st.tuples(st.integers(1, 40), st.just(BATCH_COLUMNS)), elements=finite),
+        arrays(np.float64, st.tuples(st.integers(1, 700), st.just(BATCH_COLUMNS)), elements=finite),
         min_size=1,
         max_size=4,
     )
 )
-def test_batches_round_trip_exactly(engine: Engine, batches: list[np.ndarray]) -> None:
+def test_batches_round_trip_to_their_precision(engine: Engine, batches: list[np.ndarray]) -> None:
     run_id = new_run(engine)
     start = 0
     with engine.begin() as conn:
@@ -59,16 +67,16 @@ def test_batches_round_trip_exactly(engine: Engine, batches: list[np.ndarray]) -
             ) == 5 * len(batch)
             start += len(batch)
     whole = np.concatenate(batches)
-    with engine.connect() as conn:
-        steps, t_s, fields = crud.read_samples(conn, run_id=run_id)
-        assert crud.count_samples(conn, run_id=run_id) == 5 * len(whole)
-    np.testing.assert_array_equal(steps, np.arange(len(whole)))
-    np.testing.assert_array_equal(t_s, whole[:, 0])
-    for name in SAMPLE_FIELDS:
-        np.testing.assert_array_equal(fields[name], unpack_field(whole, name))
-    chunks = np.concatenate(list(crud.iter_sample_chunks(engine, run_id=run_id, chunk_steps=7)))
-    np.testing.assert_array_equal(chunks[:, 0], np.arange(len(whole)))
-    np.testing.assert_array_equal(chunks[:, 1:], whole)  # `<field>_<bellow>` field-major
+    for sealed in (False, True):
+        if sealed:
+            assert crud.seal_samples(engine, run_id=run_id)
+        with engine.connect() as conn:
+            steps, t_s, fields = crud.read_samples(conn, run_id=run_id)
+            assert crud.count_samples(conn, run_id=run_id) == 5 * len(whole)
+        np.testing.assert_array_equal(steps, np.arange(len(whole)))
+        assert_stored(t_s, whole[:, 0], "t_s")
+        for name in SAMPLE_FIELDS:
+            assert_stored(fields[name], unpack_field(whole, name), name)
 
 
 def test_pack_row_places_each_field_of_each_bellow() -> None:
@@ -98,22 +106,24 @@ def test_writer_orders_calls_after_batches_and_counts_rows(engine: Engine) -> No
     assert seen == [100] and writer.rows_written == 100 and writer.errors == 0
 
 
-def test_time_range_and_every(engine: Engine) -> None:
+def test_time_range(engine: Engine) -> None:
     run_id = new_run(engine)
     batch = np.zeros((50, BATCH_COLUMNS))
     batch[:, 0] = np.arange(50) * 0.1
     with engine.begin() as conn:
         crud.insert_samples(conn, run_id=run_id, start_step=0, batch=batch)
     with engine.connect() as conn:
-        steps, t_s, _ = crud.read_samples(conn, run_id=run_id, t0=1.0, t1=2.0, every=4)
-    assert steps.tolist() == [12, 16, 20]
-    np.testing.assert_allclose(t_s, [1.2, 1.6, 2.0])
+        steps, t_s, _ = crud.read_samples(conn, run_id=run_id, t0=1.0, t1=2.0)
+        assert crud.read_samples(conn, run_id=run_id, t0=9.0)[0].size == 0
+    assert steps.tolist() == list(range(10, 21))
+    np.testing.assert_array_equal(t_s, np.arange(10, 21) * 0.1)
 
 
 def test_live_runs_become_interrupted_with_their_sample_count(engine: Engine) -> None:
     running, done = new_run(engine, "running"), new_run(engine, "completed")
     with engine.begin() as conn:
         crud.insert_samples(conn, run_id=running, start_step=0, batch=np.zeros((7, BATCH_COLUMNS)))
+        assert sample_reads.summaries(conn, run_id=running)[2] == [None]  # an open tail
     with Session(engine) as session:
         ids = crud.interrupt_live_runs(session, reason="server stopped")
         assert running in ids and done not in ids
@@ -121,12 +131,17 @@ def test_live_runs_become_interrupted_with_their_sample_count(engine: Engine) ->
         assert run is not None and run.status == "interrupted" and run.n_samples == 7
         assert run.reason == "server stopped" and run.ended_at is not None
         assert crud.get_run(session, run_id=done).status == "completed"  # type: ignore[union-attr]
+    with engine.connect() as conn:  # its tail was sealed into a block
+        assert [s is not None for s in sample_reads.summaries(conn, run_id=running)[2]] == [True]
 
 
 def test_delete_cascades_to_samples_and_events(engine: Engine) -> None:
     run_id = new_run(engine)
     with engine.begin() as conn:
         crud.insert_samples(conn, run_id=run_id, start_step=0, batch=np.zeros((3, BATCH_COLUMNS)))
+    assert crud.seal_samples(engine, run_id=run_id)  # a block and its envelope rows
+    with engine.connect() as conn:
+        assert crud.count_rows(conn, table="sample_envelope") > 0
     with Session(engine) as session:
         crud.add_event(session, run_id=run_id, kind="start", message="x")
         assert crud.delete_run(session, run_id=run_id)
@@ -134,6 +149,9 @@ def test_delete_cascades_to_samples_and_events(engine: Engine) -> None:
         assert crud.list_events(session, run_id=run_id) == []
     with engine.connect() as conn:
         assert crud.count_samples(conn, run_id=run_id) == 0
+        for table in ("sample_block", "sample_envelope"):
+            rows = conn.exec_driver_sql(f"SELECT COUNT(*) FROM {table} WHERE run_id = ?", (run_id,))
+            assert rows.scalar_one() == 0
 
 
 def test_list_runs_filters_and_pages(engine: Engine, tmp_path: Path) -> None:

@@ -1,5 +1,6 @@
-"""The block codec: values on a sensor's grid and the loop's clock come back bit for bit, any
-other finite value within its signal's stated tolerance, non-finite and huge values exactly."""
+"""The block codec: a reading on a sensor's grid comes back as its decimal value (within an ulp of
+the rig's float), the loop's clock bit for bit, any other finite value within its signal's
+stated tolerance, non-finite and huge values exactly."""
 
 from __future__ import annotations
 
@@ -48,12 +49,18 @@ def test_any_finite_value_comes_back_within_its_signals_tolerance(
         ("pressure_cmd_pa", 10.0),
     ],
 )
-def test_values_on_a_sensor_grid_come_back_bit_for_bit(name: str, lsb: float) -> None:
+def test_a_reading_on_a_sensor_grid_comes_back_as_its_decimal_value(name: str, lsb: float) -> None:
     rng = np.random.default_rng(3)
     raw = np.cumsum(rng.normal(0, 5 * lsb, (1024, 5)), axis=0) + rng.normal(0, 2 * lsb, (1024, 5))
-    quantised = np.round(raw / lsb) * lsb  # how the simulated rig quantises its readings
+    counts = np.round(raw / lsb)
+    quantised = counts * lsb  # how the simulated rig quantises its readings
     back = round_trip(quantised, 7, name)
-    np.testing.assert_array_equal(back, quantised)
+    assert (np.abs(back - quantised) <= np.spacing(np.abs(quantised))).all()
+    decimal = counts / round(1 / lsb) if lsb < 1 else counts * lsb
+    np.testing.assert_array_equal(back, decimal)  # the float nearest the decimal reading
+    text = [repr(float(v)) for v in back[:50, 0]]
+    assert max(len(t) for t in text) <= 12, text  # short decimals, not 0.30000000000000004
+    np.testing.assert_array_equal([float(t) for t in text], back[:50, 0])
 
 
 @pytest.mark.parametrize("rate_hz", [18.0, 100.0, 50.0, 1000.0, 7.3])
@@ -88,7 +95,7 @@ def test_non_finite_and_huge_values_are_kept_exactly() -> None:
 
 def test_one_and_two_step_blocks() -> None:
     for n in (1, 2, 3):
-        values = np.arange(n * 5, dtype=float).reshape(n, 5) * 1e-3
+        values = np.arange(n * 5, dtype=float).reshape(n, 5) / 1000
         np.testing.assert_array_equal(round_trip(values, 5, "force_n"), values)
 
 

@@ -1,66 +1,116 @@
-"""A run's samples: JSON with a time range and decimation, or the whole run as streamed CSV.
+"""A run's samples: a bounded window as JSON (raw samples or min/max buckets), and the whole run
+streamed as CSV or Parquet.
 
-CSV columns: `step,t_s`, then `<field>_<bellow>` for every SAMPLE_FIELDS name and bellow 0..4,
-in SI units: the columns of `antrum simulate --csv` without its `run` column.
+CSV and Parquet columns: `step,t_s`, then `<field>_<bellow>` for every SAMPLE_FIELDS name and
+bellow 0..4, in SI units: the columns of `antrum simulate --csv` without its `run` column.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query
 from fastapi.responses import StreamingResponse
-from sqlalchemy import Engine
+from sqlmodel import Session
 
 from backend.api.deps import EngineDep, SessionDep
 from backend.api.schemas import SamplesPublic
 from backend.db import crud
+from backend.services import exports
+from backend.services.sample_window import DEFAULT_POINTS, MAX_POINTS, read_window
 from hardware.closed_loop import SAMPLE_FIELDS
 
 router = APIRouter(prefix="/runs", tags=["samples"])
 
-CSV_HEADER = ["step", "t_s"] + [f"{f}_{i}" for f in SAMPLE_FIELDS for i in range(5)]
-_ROW_FORMAT = "%d,%.6f," + ",".join(["%.9g"] * (len(SAMPLE_FIELDS) * 5)) + "\n"
+_POINTS_DOC = (
+    f"the most entries the answer holds (default {DEFAULT_POINTS}, at most {MAX_POINTS}): the "
+    "window's samples if it has at most this many steps, else at most this many min/max buckets"
+)
+_FIELDS_DOC = f"fields to return (repeat the parameter); default all of {', '.join(SAMPLE_FIELDS)}"
 
 
-@router.get("/{run_id}/samples", response_model=SamplesPublic)
+def _check_run(session: Session, run_id: int) -> None:
+    if crud.get_run(session, run_id=run_id) is None:
+        raise HTTPException(404, detail=f"run {run_id} not found")
+
+
+@router.get("/{run_id}/samples", response_model=SamplesPublic, response_model_exclude_none=True)
 def read_samples(
     run_id: int,
     session: SessionDep,
-    t0: float | None = Query(None, ge=0, description="first time (s)"),
-    t1: float | None = Query(None, ge=0, description="last time (s)"),
-    every: int = Query(1, ge=1, le=100_000, description="keep steps with step % every == 0"),
+    t0: Annotated[float | None, Query(ge=0, description="first time (s)")] = None,
+    t1: Annotated[float | None, Query(ge=0, description="last time (s)")] = None,
+    points: Annotated[int, Query(ge=1, le=MAX_POINTS, description=_POINTS_DOC)] = DEFAULT_POINTS,
+    fields: Annotated[list[str] | None, Query(description=_FIELDS_DOC)] = None,
+    raw: Annotated[
+        bool, Query(description="samples, never buckets: a page of `points` steps at most")
+    ] = False,
+    cursor: Annotated[
+        int | None, Query(ge=0, description="continue from this step (a `next_cursor`)")
+    ] = None,
 ) -> SamplesPublic:
-    if crud.get_run(session, run_id=run_id) is None:
-        raise HTTPException(404, detail=f"run {run_id} not found")
+    """A window of the run's samples, never more than `points` entries: zooming into a small
+    enough window gives its samples at full resolution; a longer one gives buckets whose min and
+    max are the extremes of the samples in them."""
+    _check_run(session, run_id)
     if t0 is not None and t1 is not None and t1 < t0:
         raise HTTPException(422, detail=f"t1: must be >= t0 ({t0}), got {t1}")
-    steps, t_s, fields = crud.read_samples(
-        session.connection(), run_id=run_id, t0=t0, t1=t1, every=every
-    )
-    return SamplesPublic(
+    unknown = sorted(set(fields or ()) - set(SAMPLE_FIELDS))
+    if unknown:
+        raise HTTPException(
+            422, detail=f"fields: unknown {unknown}; choose from {', '.join(SAMPLE_FIELDS)}"
+        )
+    chosen = [name for name in SAMPLE_FIELDS if fields is None or name in fields]
+    window = read_window(
+        session.connection(),
         run_id=run_id,
-        n=len(steps),
-        every=every,
-        step=steps.tolist(),
-        t_s=t_s.tolist(),
-        **{name: fields[name].tolist() for name in SAMPLE_FIELDS},
+        fields=chosen,
+        t0=t0,
+        t1=t1,
+        points=points,
+        raw=raw,
+        cursor=cursor,
     )
+    body: dict[str, object] = {
+        "run_id": run_id,
+        "kind": window.kind,
+        "n": int(window.step.size),
+        "bucket_steps": window.bucket_steps,
+        "step": window.step.tolist(),
+        "t_s": window.t_s.tolist(),
+        "next_cursor": window.next_cursor,
+    }
+    if window.kind == "raw":
+        body.update({name: window.values[name].tolist() for name in chosen})
+    else:
+        assert window.t_end_s is not None and window.count is not None
+        body["t_end_s"] = window.t_end_s.tolist()
+        body["count"] = window.count.tolist()
+        body["min"] = {name: window.lo[name].tolist() for name in chosen}
+        body["max"] = {name: window.hi[name].tolist() for name in chosen}
+    return SamplesPublic.model_validate(body)
 
 
-def csv_lines(engine: Engine, run_id: int) -> Iterator[str]:
-    """The CSV text in pieces of a few thousand rows, read from the database chunk by chunk."""
-    yield ",".join(CSV_HEADER) + "\n"
-    for chunk in crud.iter_sample_chunks(engine, run_id=run_id):
-        yield "".join(_ROW_FORMAT % tuple(row) for row in chunk.tolist())
+def _download(run_id: int, chunks: object, media_type: str, suffix: str) -> StreamingResponse:
+    return StreamingResponse(
+        chunks,  # type: ignore[arg-type]
+        media_type=media_type,
+        headers={"Content-Disposition": f'attachment; filename="run-{run_id}.{suffix}"'},
+    )
 
 
 @router.get("/{run_id}/samples.csv")
 def read_samples_csv(run_id: int, session: SessionDep, engine: EngineDep) -> StreamingResponse:
-    if crud.get_run(session, run_id=run_id) is None:
-        raise HTTPException(404, detail=f"run {run_id} not found")
-    return StreamingResponse(
-        csv_lines(engine, run_id),
-        media_type="text/csv",
-        headers={"Content-Disposition": f'attachment; filename="run-{run_id}.csv"'},
-    )
+    """Every stored sample as CSV text, streamed (a value prints so that parsing it gives the
+    stored float64 back)."""
+    _check_run(session, run_id)
+    return _download(run_id, exports.csv_chunks(engine, run_id), "text/csv", "csv")
+
+
+@router.get("/{run_id}/samples.parquet")
+def read_samples_parquet(run_id: int, session: SessionDep, engine: EngineDep) -> StreamingResponse:
+    """Every stored sample as a Parquet file (step int64, the rest float64 with their units,
+    zstd), streamed a row group at a time; the same values as the CSV."""
+    _check_run(session, run_id)
+    media = "application/vnd.apache.parquet"
+    return _download(run_id, exports.parquet_chunks(engine, run_id), media, "parquet")
