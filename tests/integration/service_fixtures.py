@@ -87,6 +87,13 @@ class Service:
             sql = f"SELECT COUNT(*) FROM {table} {where}"
             return int(conn.execute(sql, args).fetchone()[0])
 
+    def stored_samples(self, run_id: int) -> int:
+        """Bellow-samples of a run in its database (5 per stored step), read from the file."""
+        where = "WHERE run_id = ?"
+        with self.db() as conn:
+            row = conn.execute(f"SELECT SUM(n_steps) FROM sample_block {where}", (run_id,))
+            return 5 * int(row.fetchone()[0] or 0)
+
     def start_run(self, **body: Any) -> dict[str, Any]:
         response = self.client.post("/api/runs", json=body)
         assert response.status_code == 201, response.text

@@ -15,7 +15,7 @@ if TYPE_CHECKING:
 
 pytest_plugins = ["service_fixtures"]
 
-TABLES = ("run", "sample", "event", "calibration")
+TABLES = ("run", "sample_block", "sample_envelope", "event", "calibration")
 GOOD = {"object": "none", "mode": "custom", "duration_s": 1.0, "realtime": False}
 
 BAD_RUNS: list[tuple[dict[str, Any], str]] = [

@@ -29,7 +29,7 @@ def test_killed_worker_fails_the_run_keeps_its_samples_and_is_replaced(
     failed = service.wait_run(run["id"], timeout_s=10)
     assert failed["status"] == "failed"
     assert failed["reason"] == "worker process died (exit code -9)"
-    stored = service.count("sample", "WHERE run_id = ?", (run["id"],))
+    stored = service.stored_samples(run["id"])
     assert failed["n_samples"] >= 40 and stored == 5 * failed["n_samples"]
     assert any(
         e["kind"] == "fault" for e in service.client.get(f"/api/runs/{run['id']}/events").json()
@@ -50,7 +50,7 @@ def test_killed_server_leaves_an_interrupted_run_with_its_committed_samples(
     service.wait_steps(run["id"], 60)
     time.sleep(0.2)  # let a few batches commit
     service.kill()
-    committed = service.count("sample", "WHERE run_id = ?", (run["id"],))
+    committed = service.stored_samples(run["id"])
     assert committed > 0 and committed % 5 == 0  # whole steps only: one transaction per batch
     _wait_gone(worker_pid)  # the orphaned worker sees its pipe close, vents and exits
     restarted = service_factory()  # same database file

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pytest
 
+from backend.db.sample_layout import PRECISION
 from controller.trajectory import fasting
 
 if TYPE_CHECKING:
@@ -100,7 +101,8 @@ def test_mode_change_switches_the_reference_live(service: Service) -> None:
     origin = event["data"]["trajectory_origin_s"]
     x_d, _ = fasting().reference(t[after] - origin)
     ref = np.array(s["ref_m"])
-    np.testing.assert_allclose(ref[after], x_d, rtol=1e-12, atol=1e-15)
+    # stored to the references' grid (backend/db/sample_layout.py PRECISION)
+    np.testing.assert_allclose(ref[after], x_d, rtol=0, atol=PRECISION["ref_m"].tolerance * 1.001)
     # The switch continues the wave where it was: no jump beyond one period's travel.
     k = int(np.argmax(after))
     # the old wave (0.5 Hz, 20.8 mm) is the faster of the two
@@ -118,7 +120,7 @@ def test_stop_and_changes_to_a_run_that_is_not_live(service: Service) -> None:
     ended = service.wait_run(run["id"])
     assert ended["status"] == "stopped" and "operator" in ended["reason"]
     assert 10 <= ended["n_samples"] < 30 * RATE_HZ
-    assert ended["n_samples"] * 5 == service.count("sample", "WHERE run_id = ?", (run["id"],))
+    assert ended["n_samples"] * 5 == service.stored_samples(run["id"])
     gains = {"mass_kg": 10.0, "damping_n_s_per_m": 140.0, "stiffness_n_per_m": 1000.0}
     for method, path, body in (
         ("post", f"/api/runs/{run['id']}/stop", None),

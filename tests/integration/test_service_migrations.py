@@ -19,8 +19,9 @@ def test_upgrade_head_then_alembic_check_finds_no_drift(tmp_path: Path) -> None:
     with sqlite3.connect(tmp_path / "nested" / "antrum.db") as conn:
         tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
         indexes = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='index'")}
-    assert {"run", "sample", "event", "calibration", "alembic_version"} <= tables
-    assert "ix_sample_run_id_step" in indexes
+    assert {"run", "sample_block", "sample_envelope", "event", "calibration"} <= tables
+    assert "alembic_version" in tables and "sample" not in tables
+    assert "ix_run_status" in indexes
     result = subprocess.run(
         [sys.executable, "-m", "alembic", "-x", f"url={url}", "check"],
         cwd=REPO,

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pytest
 
+from backend.db.sample_layout import PRECISION
 from controller.admittance import AdmittanceGains
 from controller.metrics import METRIC_NAMES
 from controller.params import BellowParams
@@ -27,6 +28,12 @@ pytest_plugins = ["service_fixtures"]
 
 DURATION_S = 12.0
 RATE_HZ = 18.0
+
+
+def stored_abs(name: str) -> float:
+    """How far a metric of the stored run may sit from the in-process run's: tracking errors
+    carry the references' storage grid (sample_layout.PRECISION), force metrics only rounding."""
+    return PRECISION["ref_m"].tolerance if name.startswith("tracking") else 1e-12
 
 
 def reference(admittance: str, frequency_hz: float = 0.1) -> dict:
@@ -59,11 +66,11 @@ def test_run_completes_with_every_sample_and_its_metrics(service: Service, compl
     assert completed["status"] == "completed", completed["reason"]
     n = round(DURATION_S * RATE_HZ)
     assert completed["n_samples"] == n
-    assert service.count("sample", "WHERE run_id = ?", (completed["id"],)) == 5 * n
+    assert service.stored_samples(completed["id"]) == 5 * n
     ref = reference("on")["on"]
     for name in METRIC_NAMES:
         assert completed["metrics"][name] == pytest.approx(
-            ref.metrics.mean[name], rel=1e-9, abs=1e-12
+            ref.metrics.mean[name], rel=1e-9, abs=stored_abs(name)
         )
     cfg = completed["config"]
     assert cfg["object"] == "gelatin-round" and cfg["seed"] == 1 and cfg["admittance_enabled"]
@@ -77,47 +84,44 @@ def test_run_completes_with_every_sample_and_its_metrics(service: Service, compl
 def test_samples_json_equals_the_reference_recording(service: Service, completed: dict) -> None:
     body = service.client.get(f"/api/runs/{completed['id']}/samples").json()
     rec = reference("on")["on"].recording
-    assert body["n"] == len(rec)
-    np.testing.assert_allclose(body["t_s"], rec.t_s, rtol=0, atol=1e-12)
-    for name in SAMPLE_FIELDS:
-        np.testing.assert_allclose(np.array(body[name]), rec[name], rtol=1e-12, atol=1e-15)
+    assert body["kind"] == "raw" and body["n"] == len(rec) and "next_cursor" not in body
+    np.testing.assert_array_equal(body["t_s"], rec.t_s)  # the loop's clock, bit for bit
+    for name in SAMPLE_FIELDS:  # each signal to its stated precision (an ulp on a sensor grid)
+        bound = PRECISION[name].tolerance + np.abs(rec[name]) * 2.0**-52
+        assert (np.abs(np.array(body[name]) - rec[name]) <= bound).all(), name
 
 
-def test_time_range_and_decimation(service: Service, completed: dict) -> None:
-    body = service.client.get(
-        f"/api/runs/{completed['id']}/samples", params={"t0": 2.0, "t1": 6.0, "every": 3}
-    ).json()
-    t = np.array(body["t_s"])
-    assert t.min() >= 2.0 and t.max() <= 6.0
-    assert all(step % 3 == 0 for step in body["step"])
-    expected = [
-        k for k in range(int(DURATION_S * RATE_HZ)) if k % 3 == 0 and 2.0 <= k / RATE_HZ <= 6.0
-    ]
-    assert body["step"] == expected
+def test_time_range_and_raw_pages(service: Service, completed: dict) -> None:
+    url = f"/api/runs/{completed['id']}/samples"
+    body = service.client.get(url, params={"t0": 2.0, "t1": 6.0}).json()
+    expected = [k for k in range(int(DURATION_S * RATE_HZ)) if 2.0 <= k / RATE_HZ <= 6.0]
+    assert body["step"] == expected and body["kind"] == "raw"
+    pages: list[int] = []
+    params: dict[str, object] = {"t0": 2.0, "t1": 6.0, "raw": True, "points": 25}
+    params["fields"] = "force_n"
+    while True:
+        page = service.client.get(url, params=params).json()
+        assert page["n"] <= 25 and set(page) >= {"force_n"} and "disp_m" not in page
+        pages.extend(page["step"])
+        if page.get("next_cursor") is None:
+            break
+        params["cursor"] = page["next_cursor"]
+    assert pages == expected
 
 
-def test_csv_export_matches_the_stored_rows(service: Service, completed: dict) -> None:
+def test_csv_export_is_the_stored_samples_exactly(service: Service, completed: dict) -> None:
     text = service.client.get(f"/api/runs/{completed['id']}/samples.csv").text
     rows = list(csv.reader(io.StringIO(text)))
     header, data = rows[0], rows[1:]
     assert header == ["step", "t_s"] + [f"{f}_{i}" for f in SAMPLE_FIELDS for i in range(5)]
     assert len(data) == completed["n_samples"]
-    with service.db() as conn:
-        stored = conn.execute(
-            "SELECT step, bellow, t_s, "
-            + ", ".join(SAMPLE_FIELDS)
-            + " FROM sample WHERE run_id = ? ORDER BY step, bellow",
-            (completed["id"],),
-        ).fetchall()
-    table = np.array(stored).reshape(-1, 5, 3 + len(SAMPLE_FIELDS))
+    stored = service.client.get(f"/api/runs/{completed['id']}/samples").json()
     csv_values = np.array(data, dtype=float)
-    np.testing.assert_array_equal(csv_values[:, 0], table[:, 0, 0])
-    np.testing.assert_allclose(csv_values[:, 1], table[:, 0, 2], atol=5e-7)
-    for j, name in enumerate(SAMPLE_FIELDS):
+    np.testing.assert_array_equal(csv_values[:, 0], stored["step"])
+    np.testing.assert_array_equal(csv_values[:, 1], stored["t_s"])
+    for name in SAMPLE_FIELDS:  # parsing the text gives back the stored floats
         column = [header.index(f"{name}_{i}") for i in range(5)]
-        np.testing.assert_allclose(
-            csv_values[:, column], table[:, :, 3 + j], rtol=1e-8, atol=1e-300
-        )
+        np.testing.assert_array_equal(csv_values[:, column], np.array(stored[name]))
 
 
 def test_compare_uses_one_threshold_like_the_paper_tables(service: Service) -> None:
@@ -133,14 +137,17 @@ def test_compare_uses_one_threshold_like_the_paper_tables(service: Service) -> N
     # a = on, b = off: the change from a to b is the reverse of the paper's off -> on.
     for name in METRIC_NAMES:
         row = body["metrics"][name]
-        assert row["a"] == pytest.approx(ref["on"].metrics.mean[name], rel=1e-9, abs=1e-12)
-        assert row["b"] == pytest.approx(ref["off"].metrics.mean[name], rel=1e-9, abs=1e-12)
+        tol = {"rel": 1e-9, "abs": stored_abs(name)}
+        assert row["a"] == pytest.approx(ref["on"].metrics.mean[name], **tol)
+        assert row["b"] == pytest.approx(ref["off"].metrics.mean[name], **tol)
     forward = service.client.get("/api/compare", params={"a": off["id"], "b": on["id"]}).json()
     for name, expected in change_pct(ref).items():
         got = forward["metrics"][name]["change_pct"]
         assert (got is None) == (expected is None or not math.isfinite(expected))
-        if got is not None:
-            assert got == pytest.approx(expected, rel=1e-9, abs=1e-9)
+        if got is not None:  # each run's stored metric may move by stored_abs: so may the change
+            a, b = ref["off"].metrics.mean[name], ref["on"].metrics.mean[name]
+            slack = 100 * stored_abs(name) * (abs(a) + abs(b)) / a**2
+            assert got == pytest.approx(expected, rel=1e-9, abs=1e-9 + slack)
     assert service.client.get("/api/compare", params={"a": on["id"], "b": 99999}).status_code == 404
 
 
@@ -154,10 +161,10 @@ def test_list_filters_paging_and_delete(service: Service) -> None:
     page = service.client.get("/api/runs", params={"limit": 1, "offset": 0}).json()
     assert len(page["data"]) == 1 and page["count"] >= 2 and page["data"][0]["id"] == a["id"]
     assert service.client.get("/api/runs", params={"status": "bogus"}).status_code == 422
-    assert service.count("sample", "WHERE run_id = ?", (a["id"],)) > 0
+    assert service.stored_samples(a["id"]) > 0
     assert service.client.delete(f"/api/runs/{a['id']}").status_code == 204
     assert service.client.get(f"/api/runs/{a['id']}").status_code == 404
-    assert service.count("sample", "WHERE run_id = ?", (a["id"],)) == 0
+    assert service.stored_samples(a["id"]) == 0
     assert service.count("event", "WHERE run_id = ?", (a["id"],)) == 0
     assert service.client.delete(f"/api/runs/{a['id']}").status_code == 404
 

@@ -52,10 +52,10 @@ def test_stream_carries_decimated_samples_events_and_the_run_end(service: Servic
     assert np.all(np.diff(t) >= 1 / STREAM_HZ - 1e-9)  # decimated to stream_hz of run time
     assert abs(len(t) - 3.0 * STREAM_HZ) <= 2  # ... and nothing lost for a reading client
     stored = service.client.get(f"/api/runs/{run['id']}/samples").json()
-    for m in batches:
+    for m in batches:  # a stored reading is the sensor's decimal value: within an ulp of its float
         for k, step in enumerate(m["step"]):
-            assert m["disp_m"][k] == stored["disp_m"][step]
-            assert m["force_n"][k] == stored["force_n"][step]
+            np.testing.assert_array_max_ulp(m["disp_m"][k], stored["disp_m"][step], maxulp=1)
+            np.testing.assert_array_max_ulp(m["force_n"][k], stored["force_n"][step], maxulp=1)
     assert steps[0] == 0
     assert messages[-1]["status"] == "completed"
 
