@@ -8,7 +8,7 @@ every requested field. A bucket's max is the max of the stored samples in it, so
 value drawn for any window is the window's true maximum: the interior comes from the coarsest
 envelope level finer than the bucket, and what the level cannot answer exactly is read raw: the
 partial level buckets at the window's two edges and any block not yet sealed (the envelope holds
-sealed blocks only). What is read stays within a few times the response: about 4 × points level
+sealed blocks only). What is read stays within a few times the response: at most 2 × points level
 buckets and less than two level buckets' worth of raw steps at the edges.
 """
 
@@ -169,9 +169,11 @@ def _envelope(
     conn: Connection, run_id: int, first: int, end: int, points: int, fields: Sequence[str]
 ) -> Window:
     need = math.ceil((end - first) / points)
-    levels = [lv for lv, step in enumerate(envelope.BUCKET_STEPS) if step <= need]
+    # the coarsest level whose buckets fit twice into the bucket size asked for: at most
+    # 2 × points of its buckets are read, and the answer keeps at least points / 2 buckets
+    levels = [lv for lv, step in enumerate(envelope.BUCKET_STEPS) if step <= 2 * need]
     cols = _columns(fields)
-    if not levels:  # finer than the finest level: from the samples (at most 64 × points steps)
+    if not levels:  # finer than the finest level: from the samples (under 32 × points steps)
         size = need
         parts = [_raw_buckets(conn, run_id, first, end, size, fields)]
     else:

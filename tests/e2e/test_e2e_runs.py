@@ -150,3 +150,48 @@ def test_compare_two_runs_shows_tables_and_force_traces(page: Any, server: Serve
     assert int(plot.get_attribute("data-points")) >= min(off["n_samples"], on["n_samples"])
     expect(plot.locator(".u-legend")).to_contain_text(f"run #{off['id']}")
     expect(plot.locator(".u-legend")).to_contain_text(f"run #{on['id']}")
+
+
+def test_a_long_runs_plots_show_every_peak_and_zoom_to_full_resolution(
+    page: Any, server: Server
+) -> None:
+    run = fast_run(server, name="e2e long", duration_s=60, rate_hz=100)  # 6000 steps
+    page.goto(f"{server.base_url}/#/runs/{run['id']}")
+    force_plot = page.locator("#run-plots figure[data-chart='force_n']")
+    expect(force_plot).to_have_attribute("data-kind", "envelope")
+    pages: list[float] = []  # every stored force of bellow 1, in raw pages
+    params: dict[str, Any] = {"raw": True, "points": 2500, "fields": "force_n"}
+    while True:
+        body = server.get(f"/api/runs/{run['id']}/samples", **params)
+        pages.extend(row[0] for row in body["force_n"])
+        if body.get("next_cursor") is None:
+            break
+        params["cursor"] = body["next_cursor"]
+    assert len(pages) == run["n_samples"] == 6000
+    drawn = page.evaluate(
+        "() => document.querySelector(\"#run-plots figure[data-chart='force_n']\").plotData"
+    )
+    assert int(force_plot.get_attribute("data-points")) <= 1000  # one x a bucket
+    assert max(drawn[1]) == max(pages)  # bellow 1's bucket maxima reach the true peak, exactly
+    assert min(drawn[2]) == min(pages)  # ... and its minima the true trough
+
+    # drag across an eighth of the force plot: that window comes back sample by sample
+    box = force_plot.locator(".u-over").bounding_box()
+    y = box["y"] + box["height"] / 2
+    page.mouse.move(box["x"] + 0.44 * box["width"], y)
+    page.mouse.down()
+    page.mouse.move(box["x"] + 0.56 * box["width"], y, steps=8)
+    page.mouse.up()
+    expect(force_plot).to_have_attribute("data-kind", "raw")
+    expect(page.locator("#run-window-text")).to_contain_text("Zoomed")
+    zoomed = page.evaluate(
+        "() => document.querySelector(\"#run-plots figure[data-chart='force_n']\").plotData"
+    )
+    t0, t1 = zoomed[0][0], zoomed[0][-1]
+    assert 60 * 0.35 < t0 < t1 < 60 * 0.65 and len(zoomed[0]) > 400
+    window = server.get(f"/api/runs/{run['id']}/samples", t0=t0, t1=t1, points=1000)
+    assert window["kind"] == "raw" and zoomed[0] == window["t_s"]
+    assert zoomed[1] == [row[0] for row in window["force_n"]]
+    page.click("#run-zoom-out")
+    expect(force_plot).to_have_attribute("data-kind", "envelope")
+    expect(page.locator("#run-window-text")).to_contain_text("Whole run")

@@ -3,10 +3,11 @@
 
 import { get, query } from "./api.js";
 import { byId, el, say, withPending } from "./dom.js";
-import { lineChart, mergeCurves } from "./plots.js";
+import { lineChart, mergeCurves, windowView } from "./plots.js";
 import { fmt, METRIC_ORDER, metricDisplay } from "./units.js";
 
-const MAX_POINTS = 2000;
+// Entries asked of the samples API per run: about one min/max bucket per pixel column.
+const PLOT_POINTS = 1000;
 let chart = null;
 let traces = null;
 
@@ -50,10 +51,23 @@ function renderTable(result) {
     `One shared force threshold ${fmt(result.force_threshold_n)} N (from run #${result.baseline}); change = (B − A) / A.`;
 }
 
-/** Force of one bellow, or the mean of the five, against time. */
+/**
+ * Force of one bellow, or the mean of the five, against time. For a long run (min/max buckets)
+ * the curve is each bucket's max: every force peak is drawn; "mean" is then the mean of the five
+ * bellows' maxima per bucket (said in the title: the peaks of the mean itself are not stored).
+ */
 function forceCurve(samples, bellow) {
-  const y = samples.force_n.map((row) => (bellow === "mean" ? row.reduce((s, v) => s + v, 0) / row.length : row[Number(bellow)]));
-  return { x: samples.t_s, y };
+  const view = windowView(samples);
+  if (bellow !== "mean") return { x: view.t, y: view.get("force_n", Number(bellow)) };
+  const columns = [0, 1, 2, 3, 4].map((b) => view.get("force_n", b));
+  const y = view.t.map((_, i) => columns.reduce((sum, c) => sum + c[i], 0) / columns.length);
+  return { x: view.t, y };
+}
+
+function traceTitle(bellow, [a, b]) {
+  const buckets = a.samples.kind === "envelope" || b.samples.kind === "envelope";
+  if (bellow !== "mean") return `Force, bellow ${Number(bellow) + 1}${buckets ? " (max per bucket)" : ""}`;
+  return buckets ? "Force, mean of the five bellows' maxima per bucket" : "Force, mean of the five bellows";
 }
 
 function drawTraces() {
@@ -63,7 +77,7 @@ function drawTraces() {
   const bellow = byId("compare-bellow").value;
   const [a, b] = traces;
   chart = lineChart(byId("compare-plot"), {
-    title: bellow === "mean" ? "Force, mean of the five bellows" : `Force, bellow ${Number(bellow) + 1}`,
+    title: traceTitle(bellow, traces),
     xLabel: "t (s)",
     yLabel: "N",
     height: 260,
@@ -76,9 +90,7 @@ function drawTraces() {
 }
 
 async function samplesOf(id) {
-  const run = await get(`/api/runs/${id}`);
-  const every = Math.max(1, Math.ceil((run.n_samples || 1) / MAX_POINTS));
-  return { id, samples: await get(`/api/runs/${id}/samples${query({ every })}`) };
+  return { id, samples: await get(`/api/runs/${id}/samples${query({ points: PLOT_POINTS, fields: "force_n" })}`) };
 }
 
 async function compare(a, b) {

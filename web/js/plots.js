@@ -9,7 +9,7 @@ export const BELLOW_COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f
  * name the axes with their units. Returns {setData(data), destroy(), root}; data is uPlot's
  * column form [x[], y1[], y2[], ...]. The root carries data-points (x count) for tests.
  */
-export function lineChart(parent, { title, xLabel, yLabel, series, height = 190, scatter = false }) {
+export function lineChart(parent, { title, xLabel, yLabel, series, height = 190, scatter = false, bands = null }) {
   const root = document.createElement("figure");
   root.className = "plot";
   root.style.margin = "0";
@@ -35,6 +35,8 @@ export function lineChart(parent, { title, xLabel, yLabel, series, height = 190,
       ...series.map(seriesOptions(scatter)),
     ],
   };
+  if (bands) opts.bands = bands; // [{series: [upper, lower] (data indices), fill}]
+
   const empty = [[], ...series.map(() => [])];
   const chart = new uPlot(opts, empty, root);
 
@@ -96,4 +98,47 @@ export function mergeCurves(curves) {
     return column;
   });
   return [xs, ...columns];
+}
+
+/**
+ * A view like signals.js's viewFromSamples over a GET /api/runs/{id}/samples body of either
+ * kind: t and get(field, bellow, scale) of the samples; for min/max buckets t is each bucket's
+ * first time, get() its max, and lower(field, bellow, scale) its min.
+ */
+export function windowView(body) {
+  const t = body.t_s ?? [];
+  const column = (rows, bellow, scale) =>
+    t.map((_, i) => {
+      const v = rows?.[i]?.[bellow];
+      return v === undefined || v === null ? null : v * scale;
+    });
+  if (body.kind !== "envelope") {
+    return { t, n: t.length, kind: "raw", get: (field, bellow, scale = 1) => column(body[field], bellow, scale) };
+  }
+  return {
+    t,
+    n: t.length,
+    kind: "envelope",
+    get: (field, bellow, scale = 1) => column(body.max[field], bellow, scale),
+    lower: (field, bellow, scale = 1) => column(body.min[field], bellow, scale),
+  };
+}
+
+/** A translucent fill of a series colour ("#rgb" or "#rrggbb"). */
+export function fillOf(color, alpha = 0.25) {
+  const hex = color.length === 4 ? color.replace(/^#(.)(.)(.)$/, "#$1$1$2$2$3$3") : color;
+  const [r, g, b] = [1, 3, 5].map((i) => Number.parseInt(hex.slice(i, i + 2), 16));
+  return `rgba(${r}, ${g}, ${b}, ${alpha})`;
+}
+
+/** Call handler(x0, x1) with the x range the user selects by dragging across a lineChart. */
+export function onSelectX(chart, handler) {
+  const u = chart.chart;
+  u.hooks.setSelect = [
+    ...(u.hooks.setSelect ?? []),
+    (plot) => {
+      if (plot.select.width < 2) return;
+      handler(plot.posToVal(plot.select.left, "x"), plot.posToVal(plot.select.left + plot.select.width, "x"));
+    },
+  ];
 }

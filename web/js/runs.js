@@ -3,17 +3,20 @@
 import { apiToken, del, get, query, setApiToken } from "./api.js";
 import { byId, el, formatTime, say, withPending } from "./dom.js";
 import { eventDetail } from "./events.js";
-import { buildSignalCharts, chartData, viewFromSamples } from "./signals.js";
+import { fillOf, lineChart, onSelectX, windowView } from "./plots.js";
+import { buildSignalCharts, chartData, chartSpecs } from "./signals.js";
 import { subscribe } from "./state.js";
 import { fmt, METRIC_ORDER, metricDisplay } from "./units.js";
 
 const PAGE = 25;
-const MAX_PLOT_POINTS = 3000;
+// Entries asked of the samples API per plot: about one min/max bucket per pixel column.
+const PLOT_POINTS = 1000;
 let offset = 0;
 let total = 0;
 const selected = new Set();
 let runCharts = [];
 let runSamples = null;
+let runWindow = null; // {id, t0, t1} of what the plots show; t0 = t1 = null: the whole run
 
 function filters() {
   const data = new FormData(byId("runs-filter"));
@@ -106,13 +109,98 @@ function eventsTable(events) {
   byId("run-events").querySelector("tbody").replaceChildren(...rows);
 }
 
+/**
+ * The run page's charts over min/max buckets: each curve of chartSpecs becomes its bucket max and
+ * min with the band between them filled, so every peak and trough of the window is drawn.
+ */
+function envelopeCharts(parent, bellow) {
+  return chartSpecs(bellow).map((spec) => {
+    const series = spec.series.flatMap((s) => [
+      { ...s, label: `${s.label} max` },
+      { ...s, label: `${s.label} min`, width: 1 },
+    ]);
+    const bands = spec.series.map((s, i) => ({ series: [1 + 2 * i, 2 + 2 * i], fill: fillOf(s.color) }));
+    const chart = lineChart(parent, { title: `${spec.title}, min–max`, xLabel: "t (s)", yLabel: spec.yLabel, series, bands });
+    chart.spec = spec;
+    chart.bellow = bellow;
+    chart.root.dataset.chart = spec.pick[0][0];
+    return chart;
+  });
+}
+
+/** Data of an envelope chart: x, then each curve's max and min columns. */
+function envelopeData(chart, view) {
+  const { spec, bellow } = chart;
+  const curves = spec.single ? spec.pick.map(([field, scale]) => [field, Number(bellow), scale]) : [0, 1, 2, 3, 4].map((b) => [spec.pick[0][0], b, spec.pick[0][1]]);
+  return [view.t, ...curves.flatMap(([field, b, scale]) => [view.get(field, b, scale), view.lower(field, b, scale)])];
+}
+
 function drawRunCharts() {
   for (const chart of runCharts) chart.destroy();
   runCharts = [];
   if (!runSamples) return;
-  runCharts = buildSignalCharts(byId("run-plots"), byId("run-bellow").value);
-  const view = viewFromSamples(runSamples);
-  for (const chart of runCharts) chart.setData(chartData(chart, view));
+  const started = performance.now();
+  const view = windowView(runSamples);
+  const bellow = byId("run-bellow").value;
+  runCharts = view.kind === "envelope" ? envelopeCharts(byId("run-plots"), bellow) : buildSignalCharts(byId("run-plots"), bellow);
+  for (const chart of runCharts) {
+    chart.setData(view.kind === "envelope" ? envelopeData(chart, view) : chartData(chart, view));
+    chart.root.dataset.kind = view.kind;
+    chart.root.dataset.run = String(runWindow?.id ?? "");
+    onSelectX(chart, (x0, x1) => zoomRun(x0, x1));
+  }
+  byId("run-plots").dataset.drawMs = (performance.now() - started).toFixed(1); // for the benchmark
+}
+
+/** The plot toolbar: what the plots show, and a button back to the whole run. */
+function windowBar() {
+  let bar = document.getElementById("run-window");
+  if (!bar) {
+    bar = el(
+      "span",
+      { id: "run-window", class: "muted" },
+      el("span", { id: "run-window-text" }),
+      " ",
+      el("button", { id: "run-zoom-out", type: "button", onclick: () => zoomRun(null, null) }, "Whole run"),
+    );
+    byId("run-plots").closest("section").querySelector(".plots-head").append(bar);
+  }
+  return bar;
+}
+
+function describeWindow(body, whole) {
+  windowBar();
+  const span = body.n ? `${body.t_s[0].toFixed(2)}–${(body.t_end_s ?? body.t_s).at(-1).toFixed(2)} s` : "no samples";
+  const detail = body.kind === "envelope" ? `min/max of ${body.bucket_steps}-step buckets` : "every sample";
+  byId("run-window-text").textContent = `${whole ? "Whole run" : "Zoomed"}: ${span}, ${detail} (drag across a plot to zoom)`;
+  byId("run-zoom-out").style.display = whole ? "none" : "";
+}
+
+/** The fields the plots of a bellow selection draw. */
+function plottedFields(bellow) {
+  return [...new Set(chartSpecs(bellow).flatMap((spec) => spec.pick.map(([field]) => field)))];
+}
+
+/** The samples API query string of a window: repeated `fields` keys, as FastAPI reads a list. */
+function windowQuery(t0, t1) {
+  const fields = plottedFields(byId("run-bellow").value);
+  return query({ points: PLOT_POINTS, t0, t1 }) + fields.map((f) => `&fields=${encodeURIComponent(f)}`).join("");
+}
+
+/** Load and draw the run's samples in [t0, t1] (null: the whole run) at plot resolution. */
+async function loadRunWindow(id, t0, t1) {
+  const body = await get(`/api/runs/${id}/samples${windowQuery(t0, t1)}`);
+  runSamples = body;
+  runWindow = { id, t0, t1 };
+  drawRunCharts();
+  describeWindow(body, t0 === null && t1 === null);
+}
+
+/** Zoom the run's plots to [t0, t1] s, fetched at full resolution for that window. */
+function zoomRun(t0, t1) {
+  if (!runWindow) return;
+  const lo = t0 === null ? null : Math.max(0, t0);
+  loadRunWindow(runWindow.id, lo, t1).catch((err) => say(byId("run-page-message"), err.message, "error"));
 }
 
 /** The page of one run: summary, plots of stored samples, metrics, events, configuration. */
@@ -133,13 +221,8 @@ export async function showRun(id) {
     byId("run-config").textContent = JSON.stringify(run.config, null, 2);
     byId("run-delete").dataset.run = String(run.id);
     metricsTable(run.metrics);
-    const [events, samples] = await Promise.all([
-      get(`/api/runs/${id}/events`),
-      get(`/api/runs/${id}/samples${query({ every: Math.max(1, Math.ceil((run.n_samples || 1) / MAX_PLOT_POINTS)) })}`),
-    ]);
+    const [events] = await Promise.all([get(`/api/runs/${id}/events`), loadRunWindow(run.id, null, null)]);
     eventsTable(Array.isArray(events) ? events : events.data ?? []);
-    runSamples = samples;
-    drawRunCharts();
     say(message, "");
   } catch (err) {
     say(message, err.message, "error");
@@ -174,7 +257,9 @@ export function initRuns() {
     const [a, b] = [...selected].sort((x, y) => x - y);
     window.location.hash = `#/compare?a=${a}&b=${b}`;
   });
-  byId("run-bellow").addEventListener("change", drawRunCharts);
+  byId("run-bellow").addEventListener("change", () => {
+    if (runWindow) zoomRun(runWindow.t0, runWindow.t1); // the other layout plots other fields
+  });
   byId("api-token").value = apiToken();
   byId("token-form").addEventListener("submit", (event) => {
     event.preventDefault();

@@ -7,10 +7,12 @@ bellow 0..4, in SI units: the columns of `antrum simulate --csv` without its `ru
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
+import numpy as np
 from fastapi import APIRouter, HTTPException, Query
-from fastapi.responses import StreamingResponse
+from fastapi.responses import JSONResponse, StreamingResponse
+from numpy.typing import NDArray
 from sqlmodel import Session
 
 from backend.api.deps import EngineDep, SessionDep
@@ -48,7 +50,7 @@ def read_samples(
     cursor: Annotated[
         int | None, Query(ge=0, description="continue from this step (a `next_cursor`)")
     ] = None,
-) -> SamplesPublic:
+) -> JSONResponse:
     """A window of the run's samples, never more than `points` entries: zooming into a small
     enough window gives its samples at full resolution; a longer one gives buckets whose min and
     max are the extremes of the samples in them."""
@@ -77,18 +79,31 @@ def read_samples(
         "n": int(window.step.size),
         "bucket_steps": window.bucket_steps,
         "step": window.step.tolist(),
-        "t_s": window.t_s.tolist(),
-        "next_cursor": window.next_cursor,
+        "t_s": _numbers(window.t_s),
     }
+    if window.next_cursor is not None:
+        body["next_cursor"] = window.next_cursor
     if window.kind == "raw":
-        body.update({name: window.values[name].tolist() for name in chosen})
+        body.update({name: _numbers(window.values[name]) for name in chosen})
     else:
         assert window.t_end_s is not None and window.count is not None
-        body["t_end_s"] = window.t_end_s.tolist()
+        body["t_end_s"] = _numbers(window.t_end_s)
         body["count"] = window.count.tolist()
-        body["min"] = {name: window.lo[name].tolist() for name in chosen}
-        body["max"] = {name: window.hi[name].tolist() for name in chosen}
-    return SamplesPublic.model_validate(body)
+        body["min"] = {name: _numbers(window.lo[name]) for name in chosen}
+        body["max"] = {name: _numbers(window.hi[name]) for name in chosen}
+    # The body is plain lists of numbers in SamplesPublic's shape (the OpenAPI schema); encoding
+    # it directly skips validating ~10^5 floats twice, most of such a request's time.
+    return JSONResponse(body)
+
+
+def _numbers(values: NDArray[np.float64]) -> list[Any]:
+    """values as JSON lists; a non-finite value (stored raw) becomes null."""
+    finite = np.isfinite(values)
+    if finite.all():
+        return list(values.tolist())
+    objects = values.astype(object)
+    objects[~finite] = None
+    return list(objects.tolist())
 
 
 def _download(run_id: int, chunks: object, media_type: str, suffix: str) -> StreamingResponse:
