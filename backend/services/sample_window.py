@@ -173,13 +173,14 @@ def _envelope(
     # 2 × points of its buckets are read, and the answer keeps at least points / 2 buckets
     levels = [lv for lv, step in enumerate(envelope.BUCKET_STEPS) if step <= 2 * need]
     cols = _columns(fields)
+    step = envelope.BUCKET_STEPS[levels[-1]] if levels else 1
+    size = step * math.ceil(need / step)
+    while (end - 1) // size - first // size + 1 > points:  # a window off the grid: one more
+        size += step
     if not levels:  # finer than the finest level: from the samples (under 32 × points steps)
-        size = need
         parts = [_raw_buckets(conn, run_id, first, end, size, fields)]
     else:
         level = levels[-1]
-        step = envelope.BUCKET_STEPS[level]
-        size = step * math.ceil(need / step)
         inner_from = min(end, -(-first // step) * step)
         inner_to = max(inner_from, (end // step) * step)
         parts = [

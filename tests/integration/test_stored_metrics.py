@@ -1,0 +1,138 @@
+"""Metrics from the block summaries and one pass over the force (what run pages and compare use)
+equal hardware.experiment.score of the whole decoded recording (the definition) on the same
+stored runs: simulated runs written through the real sample writer, with the run still open and
+after it is sealed, at the run's own threshold and at a shared one; and compare() equals the
+comparison done the old way, one full recording per run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from sim_rows import simulate_rows
+from sqlalchemy import Engine
+from sqlmodel import Session
+
+from backend.db import crud
+from backend.db.engine import make_engine
+from backend.db.migrate import upgrade_head
+from backend.db.models import Run
+from backend.db.sample_writer import SampleWriter
+from backend.services import metrics as service_metrics
+from backend.services.block_metrics import stored_metrics
+from controller.metrics import METRIC_NAMES, RunMetrics, percent_change
+
+RATE_HZ = 100.0
+FREQUENCY_HZ = 0.5  # a 2 s period: the kept window starts inside the second block
+EXACT = {"peak_force_n", "cycle_freq_hz", "tracking_max_m", "tracking_max_xr_m"}
+
+
+def simulate(admittance: bool, duration_s: float, seed: int) -> np.ndarray:
+    return simulate_rows(
+        admittance=admittance,
+        duration_s=duration_s,
+        seed=seed,
+        rate_hz=RATE_HZ,
+        frequency_hz=FREQUENCY_HZ,
+    )
+
+
+@pytest.fixture(scope="module")
+def engine(tmp_path_factory: pytest.TempPathFactory) -> Engine:
+    path: Path = tmp_path_factory.mktemp("metrics") / "metrics.db"
+    upgrade_head(f"sqlite:///{path}")
+    return make_engine(f"sqlite:///{path}")
+
+
+def config(admittance: bool) -> dict[str, Any]:
+    return {"trajectory": {"frequency_hz": FREQUENCY_HZ}, "admittance_enabled": admittance}
+
+
+@pytest.fixture(scope="module")
+def runs(engine: Engine) -> dict[str, int]:
+    """Two runs written batch by batch through the writer thread, left open (not sealed)."""
+    ids = {}
+    writer = SampleWriter(engine)
+    for label, admittance, duration_s, seed in (("off", False, 35.0, 1), ("on", True, 31.37, 2)):
+        rows = simulate(admittance, duration_s, seed)
+        with Session(engine) as session:
+            run = Run(object="gelatin-round", mode="custom", config=config(admittance))
+            ids[label] = crud.create_run(session, run=run).id
+        for start in range(0, rows.shape[0], 64):
+            writer.put(ids[label], start, rows[start : start + 64])
+    assert writer.flush()
+    writer.close()
+    assert writer.errors == 0
+    return ids
+
+
+def assert_same(fast: RunMetrics, full: RunMetrics) -> None:
+    assert fast.force_threshold_n == full.force_threshold_n
+    assert fast.hysteresis_n == full.hysteresis_n
+    assert fast.window_s == full.window_s
+    for name in METRIC_NAMES:
+        if name in EXACT:  # maxima and counts: the same samples, the same numbers
+            np.testing.assert_array_equal(fast.per_bellow[name], full.per_bellow[name], name)
+        else:  # sums added in another order
+            np.testing.assert_allclose(fast.per_bellow[name], full.per_bellow[name], rtol=1e-12)
+        assert fast.mean[name] == pytest.approx(full.mean[name], rel=1e-12, abs=1e-300), name
+
+
+@pytest.mark.parametrize("sealed", [False, True], ids=["open", "sealed"])
+def test_stored_metrics_equal_score_of_the_recording(
+    engine: Engine, runs: dict[str, int], sealed: bool
+) -> None:
+    if sealed:
+        for run_id in runs.values():
+            assert crud.seal_samples(engine, run_id=run_id)
+    with engine.connect() as conn:
+        for label, run_id in runs.items():
+            cfg = config(label == "on")
+            for threshold in (None, 0.05, 0.0, 0.031):
+                fast = stored_metrics(
+                    conn, run_id=run_id, period_s=1 / FREQUENCY_HZ, threshold_n=threshold
+                )
+                full = service_metrics.recording_metrics(
+                    conn, run_id=run_id, config=cfg, threshold_n=threshold
+                )
+                assert fast is not None and full is not None
+                assert_same(fast, full)
+                assert fast.per_bellow["cycle_freq_hz"].max() > 0  # the gel was squeezed
+
+
+def test_compare_equals_comparing_full_recordings(engine: Engine, runs: dict[str, int]) -> None:
+    a, b = (runs["on"], config(True)), (runs["off"], config(False))
+    with engine.connect() as conn:
+        got = service_metrics.compare(conn, a=a, b=b)
+        base = service_metrics.recording_metrics(conn, run_id=b[0], config=b[1], threshold_n=None)
+        assert base is not None
+        threshold = base.force_threshold_n
+        full_a = service_metrics.recording_metrics(
+            conn, run_id=a[0], config=a[1], threshold_n=threshold
+        )
+        full_b = service_metrics.recording_metrics(
+            conn, run_id=b[0], config=b[1], threshold_n=threshold
+        )
+    assert full_a is not None and full_b is not None
+    assert got["baseline"] == b[0] and got["force_threshold_n"] == threshold
+    change = percent_change(full_a.mean, full_b.mean)
+    for name in METRIC_NAMES:
+        row = got["metrics"][name]
+        assert row["a"] == pytest.approx(full_a.mean[name], rel=1e-12)
+        assert row["b"] == pytest.approx(full_b.mean[name], rel=1e-12)
+        assert row["change_pct"] == pytest.approx(change[name], rel=1e-9, abs=1e-12)
+
+
+def test_a_run_with_non_finite_samples_gets_the_definitions_own_error(engine: Engine) -> None:
+    rows = simulate(True, 3.0, 3)
+    rows[150, 21] = np.nan  # a force reading of bellow 0
+    with Session(engine) as session:
+        run_id = crud.create_run(
+            session, run=Run(object="none", mode="custom", config=config(True))
+        ).id
+    with engine.begin() as conn:
+        crud.insert_samples(conn, run_id=run_id, start_step=0, batch=rows)
+    with engine.connect() as conn, pytest.raises(ValueError, match="force_n: every sample"):
+        service_metrics.run_metrics(conn, run_id=run_id, config=config(True), threshold_n=None)
