@@ -31,12 +31,12 @@ sys.path.insert(0, str(REPO / "tests" / "integration"))
 
 from service_fixtures import Service, free_port  # noqa: E402
 
-from backend.api.routes.samples import csv_lines  # noqa: E402
 from backend.db import crud  # noqa: E402
 from backend.db.engine import make_engine  # noqa: E402
 from backend.db.migrate import upgrade_head  # noqa: E402
 from backend.db.models import Run  # noqa: E402
 from backend.db.sample_writer import SampleWriter  # noqa: E402
+from backend.services.exports import csv_chunks  # noqa: E402
 from backend.worker.messages import BATCH_COLUMNS  # noqa: E402
 
 
@@ -178,7 +178,7 @@ def ingest_and_export(hours: float) -> None:
         f"{ingest_s:.2f} s = {rows / ingest_s:,.0f} bellow-samples/s (batches of {batch_steps})"
     )
     start = time.perf_counter()
-    size = sum(len(piece) for piece in csv_lines(engine, run.id))
+    size = sum(len(piece) for piece in csv_chunks(engine, run.id))
     export_s = time.perf_counter() - start
     print(
         f"CSV export of that run: {size / 1e6:.1f} MB, {steps} rows in {export_s:.2f} s "

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-SCRIPTS = ["bench_controller.py", "bench_serial.py", "bench_service.py"]
+SCRIPTS = ["bench_controller.py", "bench_serial.py", "bench_service.py", "bench_storage.py"]
 
 
 def main() -> int:

@@ -39,8 +39,8 @@ FloatArray = NDArray[np.float64]
 COLUMNS = ["step", "t_s"] + [f"{f}_{i}" for f in SAMPLE_FIELDS for i in range(N_BELLOWS)]
 CSV_HEADER = ",".join(COLUMNS) + "\n"
 _BLOCKS_PER_READ = 16
-_BLOCKS_PER_TASK = 8
-_AHEAD = 4  # tables being formatted at once (bounds the memory an export holds)
+_BLOCKS_PER_TASK = 4
+_AHEAD = 3  # tasks in flight: two formatting, one waiting (bounds what an export holds)
 _WRITE = pa_csv.WriteOptions(include_header=False, batch_size=1 << 16)
 
 
