@@ -125,6 +125,16 @@ def read_range(
     return all_steps, out
 
 
+def open_starts(conn: Connection, *, run_id: int, step_from: int = 0) -> list[int]:
+    """First steps of the run's rows not yet sealed, from step_from on (the run's open tail)."""
+    query = select(TABLE.c.start_step).where(
+        TABLE.c.run_id == run_id,
+        TABLE.c.start_step + TABLE.c.n_steps > step_from,
+        func.length(TABLE.c.summary) == 0,
+    )
+    return [int(s) for s in conn.execute(query.order_by(TABLE.c.start_step)).scalars()]
+
+
 def step_at_time(conn: Connection, *, run_id: int, t_s: float, after: bool) -> int | None:
     """The first stored step with t_s >= t (after=True) or the last with t_s <= t (after=False);
     None if there is none."""

@@ -183,12 +183,19 @@ def _envelope(
         level = levels[-1]
         inner_from = min(end, -(-first // step) * step)
         inner_to = max(inner_from, (end // step) * step)
-        parts = [
-            _raw_buckets(conn, run_id, first, inner_from, size, fields),
-            _level_buckets(conn, run_id, level, inner_from, inner_to, size, cols),
-            _raw_buckets(conn, run_id, inner_from, inner_to, size, fields, open_only=True),
-            _raw_buckets(conn, run_id, inner_to, end, size, fields),
-        ]
+        for _attempt in range(3):
+            # The writer may seal open rows between these reads (each read is its own snapshot):
+            # if the open rows changed meanwhile, a block could be missed or counted twice, so
+            # read again (sealing happens once per BLOCK_STEPS steps: one retry is plenty).
+            before = sample_reads.open_starts(conn, run_id=run_id, step_from=inner_from)
+            parts = [
+                _raw_buckets(conn, run_id, first, inner_from, size, fields),
+                _level_buckets(conn, run_id, level, inner_from, inner_to, size, cols),
+                _raw_buckets(conn, run_id, inner_from, inner_to, size, fields, open_only=True),
+                _raw_buckets(conn, run_id, inner_to, end, size, fields),
+            ]
+            if sample_reads.open_starts(conn, run_id=run_id, step_from=inner_from) == before:
+                break
     ids, count, lo, hi = _merge(parts)
     out = Window(
         kind="envelope",

@@ -67,6 +67,9 @@ def test_run_completes_with_every_sample_and_its_metrics(service: Service, compl
     n = round(DURATION_S * RATE_HZ)
     assert completed["n_samples"] == n
     assert service.stored_samples(completed["id"]) == 5 * n
+    with service.db() as conn:  # its samples were sealed into packed blocks when it ended
+        sql = "SELECT COUNT(*) FROM sample_block WHERE run_id = ? AND length(summary) = 0"
+        assert conn.execute(sql, (completed["id"],)).fetchone()[0] == 0
     ref = reference("on")["on"]
     for name in METRIC_NAMES:
         assert completed["metrics"][name] == pytest.approx(
