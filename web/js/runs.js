@@ -139,17 +139,14 @@ function drawRunCharts() {
   for (const chart of runCharts) chart.destroy();
   runCharts = [];
   if (!runSamples) return;
-  const started = performance.now();
   const view = windowView(runSamples);
   const bellow = byId("run-bellow").value;
   runCharts = view.kind === "envelope" ? envelopeCharts(byId("run-plots"), bellow) : buildSignalCharts(byId("run-plots"), bellow);
   for (const chart of runCharts) {
     chart.setData(view.kind === "envelope" ? envelopeData(chart, view) : chartData(chart, view));
     chart.root.dataset.kind = view.kind;
-    chart.root.dataset.run = String(runWindow?.id ?? "");
     onSelectX(chart, (x0, x1) => zoomRun(x0, x1));
   }
-  byId("run-plots").dataset.drawMs = (performance.now() - started).toFixed(1); // for the benchmark
 }
 
 /** The plot toolbar: what the plots show, and a button back to the whole run. */
