@@ -11,8 +11,8 @@ block is sealed into it, so at most 16 times).
 Sealing a block merges its stored values into the buckets they fall into (min of mins, max of
 maxes, sum of counts; a block is sealed once, so nothing is counted twice). A read of a window at
 a resolution of `size` steps touches at most about 2 × (window / size) buckets of the level it
-uses (backend/services/sample_window.py). NaN is ignored by the min and max (fmin / fmax); a bucket with no finite
-value keeps ±inf.
+uses (backend/services/sample_window.py). NaN is ignored by the min and max (fmin / fmax); a
+bucket with no finite value keeps ±inf.
 """
 
 from __future__ import annotations
