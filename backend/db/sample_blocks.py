@@ -137,7 +137,7 @@ def _store_segment(
 
 def seal_open_blocks(conn: Connection, *, run_id: int) -> int:
     """Seal the run's open tail(s) (its samples are complete): each contiguous run of open rows
-    becomes one packed block. Returns the blocks sealed."""
+    becomes a packed block (never longer than BLOCK_STEPS). Returns the blocks sealed."""
     rows = _OPEN.run(conn, run_id=run_id).all()
     groups: list[tuple[int, int]] = []  # [first step, end step) of contiguous open rows
     for start, n in rows:
@@ -145,9 +145,13 @@ def seal_open_blocks(conn: Connection, *, run_id: int) -> int:
             groups[-1] = (groups[-1][0], start + n)
         else:
             groups.append((int(start), int(start + n)))
+    sealed = 0
     for first, end in groups:
-        _seal(conn, run_id, first, _open_rows(conn, run_id, first, end))
-    return len(groups)
+        values = _open_rows(conn, run_id, first, end)
+        for offset in range(0, values.shape[0], BLOCK_STEPS):  # one group per block at most
+            _seal(conn, run_id, first + offset, values[offset : offset + BLOCK_STEPS])
+            sealed += 1
+    return sealed
 
 
 def _segments(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
