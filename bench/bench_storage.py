@@ -117,7 +117,8 @@ def write_new(path: Path, segments: dict[bool, np.ndarray], n_steps: int) -> tup
             writer.put(ids[adm], first, batch)
     assert writer.flush(timeout_s=3600)
     for run_id in ids.values():  # what the run's final metrics do when it ends
-        assert crud.seal_samples(engine, run_id=run_id)
+        with engine.begin() as conn:
+            assert crud.seal_samples(conn, run_id=run_id)
     seconds = time.perf_counter() - start
     writer.close()
     with Session(engine) as session:

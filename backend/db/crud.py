@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Sequence
 from datetime import UTC, datetime
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from sqlalchemy import Connection, Engine, delete, func, select, update
+from sqlalchemy import Connection, delete, func, select, update
 from sqlmodel import Session, col
 
 from backend.db import sample_blocks, sample_reads
@@ -24,8 +23,6 @@ from backend.db.models import (
 )
 from backend.db.sample_layout import N_BELLOWS, SIGNALS
 from hardware.closed_loop import SAMPLE_FIELDS
-
-log = logging.getLogger(__name__)
 
 
 def create_run(session: Session, *, run: Run) -> Run:
@@ -95,7 +92,7 @@ def interrupt_live_runs(session: Session, *, reason: str) -> list[int]:
     query = select(col(Run.id)).where(col(Run.status).in_(LIVE_STATUSES))
     ids = [int(i) for i in session.scalars(query) if i is not None]
     for run_id in ids:
-        seal_samples(session.get_bind(), run_id=run_id)  # type: ignore[arg-type]
+        seal_samples(session.connection(), run_id=run_id)
         n = count_samples(session.connection(), run_id=run_id)
         update_run(
             session,
@@ -187,17 +184,11 @@ def insert_samples(
     return sample_blocks.insert_samples(conn, run_id=run_id, start_step=start_step, batch=batch)
 
 
-def seal_samples(engine: Engine, *, run_id: int) -> bool:
-    """Pack the run's open tail into blocks (its samples are complete), in a transaction of its
-    own. Reads are the same before and after; sealing makes them cheaper and the run smaller, so
-    a failure is logged and returns False: the open rows stay as they are, readable."""
-    try:
-        with engine.begin() as conn:
-            sample_blocks.seal_open_blocks(conn, run_id=run_id)
-    except Exception:  # a failure here must not stop a run from ending or the server starting
-        log.exception("sealing the samples of run %s", run_id)
-        return False
-    return True
+def seal_samples(conn: Connection, *, run_id: int) -> int:
+    """Pack the run's open tail into blocks (its samples are complete), in the caller's
+    transaction (with the run's end, so a retried end seals again); returns the tails sealed.
+    Reads are the same before and after: sealing makes them cheaper and the run smaller."""
+    return sample_blocks.seal_open_blocks(conn, run_id=run_id)
 
 
 def read_samples(

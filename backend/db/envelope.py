@@ -108,9 +108,26 @@ def reduce_steps(
     return ids[starts], counts, lo, hi
 
 
+Rows = list[dict[str, object]]
+
+
 def merge_segment(conn: Connection, *, run_id: int, start_step: int, values: FloatArray) -> None:
     """Merge the contiguous steps start_step.. (values (k, BATCH_COLUMNS), as stored) into every
     level: one read of the rows they touch, one write of each level's changed rows."""
+    write_merge(conn, plan_merge(conn, run_id=run_id, start_step=start_step, values=values))
+
+
+def write_merge(conn: Connection, plan: tuple[Rows, Rows]) -> None:
+    """Write the rows of a `plan_merge` (updates, inserts)."""
+    _UPDATE.run_many(conn, plan[0])
+    _INSERT.run_many(conn, plan[1])
+
+
+def plan_merge(
+    conn: Connection, *, run_id: int, start_step: int, values: FloatArray
+) -> tuple[Rows, Rows]:
+    """The envelope rows (updates, inserts) that merge the contiguous steps start_step..
+    (values (k, BATCH_COLUMNS), as stored) into every level; reads only."""
     end = start_step + values.shape[0] - 1
     steps = np.arange(start_step, end + 1)
     span = {
@@ -122,8 +139,8 @@ def merge_segment(conn: Connection, *, run_id: int, start_step: int, values: Flo
         (int(level), int(chunk)): Buckets.from_bytes(data)
         for level, chunk, data in _SELECT_SPAN.run(conn, run_id=run_id, **span)
     }
-    updates: list[dict[str, object]] = []
-    inserts: list[dict[str, object]] = []
+    updates: Rows = []
+    inserts: Rows = []
     for level, size in enumerate(BUCKET_STEPS):
         ids, counts, lo, hi = reduce_steps(steps, values, size)
         chunks = ids // ENVELOPE_CHUNK
@@ -141,8 +158,7 @@ def merge_segment(conn: Connection, *, run_id: int, start_step: int, values: Flo
                 )
             else:
                 inserts.append(key | {"data": buckets.to_bytes()})
-    _UPDATE.run_many(conn, updates)
-    _INSERT.run_many(conn, inserts)
+    return updates, inserts
 
 
 def _read_rows(

@@ -97,20 +97,30 @@ def decode_block(start_step: int, blobs: dict[str, bytes]) -> FloatArray:
     return np.concatenate([decode_signal(blobs[name], start_step) for name in SIGNALS], axis=1)
 
 
-def _open_rows(conn: Connection, run_id: int, step_from: int, step_to: int) -> FloatArray:
-    """The values of the run's open rows from step_from up to step_to, deleting the rows (they
-    are contiguous: the tail being sealed)."""
+def _open_values(conn: Connection, run_id: int, step_from: int, step_to: int) -> FloatArray:
+    """The values of the run's open rows from step_from up to step_to (contiguous: a tail)."""
     rows = _OPEN_ROWS.run(conn, run_id=run_id, step_from=step_from, step_to=step_to).all()
     parts = [decode_block(int(r[0]), dict(zip(SIGNALS, r[1:], strict=True))) for r in rows]
-    _DELETE_OPEN.run(conn, run_id=run_id, step_from=step_from, step_to=step_to)
     return np.concatenate(parts) if parts else np.empty((0, BATCH_COLUMNS))
 
 
-def _seal(conn: Connection, run_id: int, start_step: int, values: FloatArray) -> None:
-    """Insert the block of values from start_step packed, and add it to the envelope."""
-    row, stored = packed_row(start_step, values)
-    _INSERT.run(conn, run_id=run_id, **row)
-    envelope.merge_segment(conn, run_id=run_id, start_step=start_step, values=stored)
+def _seal(conn: Connection, run_id: int, start_step: int, values: FloatArray, open_to: int) -> None:
+    """Insert values from start_step as packed blocks of at most BLOCK_STEPS steps, replacing
+    the open rows in [start_step, open_to), and add them to the envelope. Everything is
+    computed before the first write, so a failure while packing leaves the transaction as it
+    was."""
+    rows, stored = [], []
+    for offset in range(0, values.shape[0], BLOCK_STEPS):
+        row, kept = packed_row(start_step + offset, values[offset : offset + BLOCK_STEPS])
+        rows.append(row)
+        stored.append(kept)
+    plan = envelope.plan_merge(
+        conn, run_id=run_id, start_step=start_step, values=np.concatenate(stored)
+    )
+    _DELETE_OPEN.run(conn, run_id=run_id, step_from=start_step, step_to=open_to)
+    for row in rows:
+        _INSERT.run(conn, run_id=run_id, **row)
+    envelope.write_merge(conn, plan)
 
 
 def _tail_start(open_ends: dict[int, tuple[int, int]], step: int) -> int:
@@ -130,14 +140,14 @@ def _store_segment(
         if values.shape[0] < room:
             _INSERT.run(conn, run_id=run_id, **_plain_row(step, values))
             return
-        head = _open_rows(conn, run_id, tail_from, step) if step > tail_from else values[:0]
-        _seal(conn, run_id, tail_from, np.concatenate([head, values[:room]]))
+        head = _open_values(conn, run_id, tail_from, step) if step > tail_from else values[:0]
+        _seal(conn, run_id, tail_from, np.concatenate([head, values[:room]]), step)
         step, values, tail_from = step + room, values[room:], step + room
 
 
 def seal_open_blocks(conn: Connection, *, run_id: int) -> int:
     """Seal the run's open tail(s) (its samples are complete): each contiguous run of open rows
-    becomes a packed block (never longer than BLOCK_STEPS). Returns the blocks sealed."""
+    becomes packed blocks (never longer than BLOCK_STEPS). Returns the tails sealed."""
     rows = _OPEN.run(conn, run_id=run_id).all()
     groups: list[tuple[int, int]] = []  # [first step, end step) of contiguous open rows
     for start, n in rows:
@@ -145,13 +155,9 @@ def seal_open_blocks(conn: Connection, *, run_id: int) -> int:
             groups[-1] = (groups[-1][0], start + n)
         else:
             groups.append((int(start), int(start + n)))
-    sealed = 0
     for first, end in groups:
-        values = _open_rows(conn, run_id, first, end)
-        for offset in range(0, values.shape[0], BLOCK_STEPS):  # one group per block at most
-            _seal(conn, run_id, first + offset, values[offset : offset + BLOCK_STEPS])
-            sealed += 1
-    return sealed
+        _seal(conn, run_id, first, _open_values(conn, run_id, first, end), end)
+    return len(groups)
 
 
 def _segments(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:

@@ -76,10 +76,15 @@ def final_metrics(
 ) -> dict[str, Any] | None:
     """The stored metrics of an ended run (its own default threshold), None if not computable.
 
-    The run's samples are complete, so its open tail is sealed first (`crud.seal_samples`, in
-    a transaction of its own that cannot stop the run from ending).
+    The run's samples are complete, so its open tail is sealed first, in the caller's
+    transaction: the run's end and its packed samples are stored together (a database error
+    rolls back both, and the writer retries the end). Packing computes before it writes, so a
+    failure there is logged and leaves the open rows as they are, readable.
     """
-    crud.seal_samples(conn.engine, run_id=run_id)
+    try:
+        crud.seal_samples(conn, run_id=run_id)
+    except (ValueError, ArithmeticError, MemoryError):
+        log.exception("run %s: its samples stay unpacked", run_id)
     try:
         result = run_metrics(conn, run_id=run_id, config=config, threshold_n=None)
     except ValueError as exc:

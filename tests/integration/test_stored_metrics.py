@@ -86,7 +86,8 @@ def test_stored_metrics_equal_score_of_the_recording(
 ) -> None:
     if sealed:
         for run_id in runs.values():
-            assert crud.seal_samples(engine, run_id=run_id)
+            with engine.begin() as conn:
+                assert crud.seal_samples(conn, run_id=run_id)
     with engine.connect() as conn:
         for label, run_id in runs.items():
             cfg = config(label == "on")

@@ -69,7 +69,8 @@ def test_batches_round_trip_to_their_precision(engine: Engine, batches: list[np.
     whole = np.concatenate(batches)
     for sealed in (False, True):
         if sealed:
-            assert crud.seal_samples(engine, run_id=run_id)
+            with engine.begin() as conn:
+                assert crud.seal_samples(conn, run_id=run_id)
         with engine.connect() as conn:
             steps, t_s, fields = crud.read_samples(conn, run_id=run_id)
             assert crud.count_samples(conn, run_id=run_id) == 5 * len(whole)
@@ -139,7 +140,8 @@ def test_delete_cascades_to_samples_and_events(engine: Engine) -> None:
     run_id = new_run(engine)
     with engine.begin() as conn:
         crud.insert_samples(conn, run_id=run_id, start_step=0, batch=np.zeros((3, BATCH_COLUMNS)))
-    assert crud.seal_samples(engine, run_id=run_id)  # a block and its envelope rows
+    with engine.begin() as conn:  # a block and its envelope rows
+        assert crud.seal_samples(conn, run_id=run_id)
     with engine.connect() as conn:
         assert crud.count_rows(conn, table="sample_envelope") > 0
     with Session(engine) as session:

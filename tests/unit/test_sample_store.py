@@ -129,7 +129,8 @@ def test_any_batches_are_stored_once_each_and_the_envelope_matches(
         check_envelope(engine, run_id)
     for phase in ("open", "sealed"):
         if phase == "sealed":
-            assert crud.seal_samples(engine, run_id=run_id)
+            with engine.begin() as conn:  # (there may be no open tail to seal)
+                crud.seal_samples(conn, run_id=run_id)
         steps, values = stored(engine, run_id)
         assert steps.tolist() == sorted(expected)
         if expected:
@@ -164,7 +165,8 @@ def test_the_writer_pattern_seals_every_full_block_and_leaves_one_open_tail(
     assert starts[: sealed.count(True)].tolist() == [0, 1024]  # 2 sealed blocks, then the tail
     assert counts[:2].tolist() == [BLOCK_STEPS, BLOCK_STEPS] and not any(sealed[2:])
     assert counts[2:].sum() == 3008 - 2048  # one row per batch in the tail
-    assert crud.seal_samples(engine, run_id=run_id)
+    with engine.begin() as conn:
+        assert crud.seal_samples(conn, run_id=run_id)
     with engine.connect() as conn:
         starts, counts, summaries = sample_reads.summaries(conn, run_id=run_id)
     assert starts.tolist() == [0, 1024, 2048] and counts.tolist() == [1024, 1024, 960]
