@@ -15,6 +15,7 @@ SCRIPTS = [
     "bench_hil.py",
     "bench_service.py",
     "bench_one_clock.py",
+    "bench_storage.py",
 ]
 
 

@@ -1,6 +1,8 @@
 """Alembic environment: the URL from `-x url=`, the config, or the service Settings.
 
-SQLite cannot ALTER most things in place, so migrations run in batch mode (copy and move).
+SQLite cannot ALTER most things in place, so migrations run in batch mode (copy and move), and
+with foreign keys off: batch mode drops the old table after copying it, and with foreign keys on
+that drop would cascade to every row that references it (a run's samples, its events).
 """
 
 from __future__ import annotations
@@ -43,6 +45,10 @@ def run_migrations_offline() -> None:
 def run_migrations_online() -> None:
     engine = make_engine(database_url())
     with engine.connect() as connection:
+        if connection.dialect.name == "sqlite":
+            # Outside any transaction, or SQLite ignores it (the engine turns it on per connect).
+            connection.exec_driver_sql("PRAGMA foreign_keys=OFF")
+            connection.commit()
         context.configure(
             connection=connection, target_metadata=target_metadata, render_as_batch=True
         )

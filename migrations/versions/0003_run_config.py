@@ -4,7 +4,7 @@ Every run's `config` (the loop settings' dict with the object, mode, seed and ri
 becomes the RunConfig v1 JSON (backend/runconfig/model.py). Runs stored before the offset-free
 law ran the paper's: they convert to law "paper" with their stored weights and horizon and no
 terminal pressure weight, which is what ran. Their simulated rig had the default options.
-`source_run_id` links a replay to the run it replays (NULL when that run is deleted). The
+`source_run_id` links a replay to the run it replays (it may outlive that run). The
 `rig_profile` table holds identified rigs (controller/rig_profile.py).
 
 The conversion is written out here (not imported from the app) so the migration keeps doing
@@ -29,7 +29,9 @@ depends_on: str | Sequence[str] | None = None
 _GAINS = ("mass_kg", "damping_n_s_per_m", "stiffness_n_per_m", "force_setpoint_n", "dead_zone")
 
 
-def _weights(old: dict[str, Any]) -> dict[str, Any]:
+def _weights(old: dict[str, Any] | None) -> dict[str, Any]:
+    if not old:
+        return {"horizon": "cycle"}  # model.md's weights and the horizon of that time
     Q, R, F_T = old["Q"], old["R"], old.get("F_T")
     out = {
         "q_position_per_m2": Q[0][0],
@@ -62,11 +64,11 @@ def from_legacy(old: dict[str, Any]) -> dict[str, Any]:
     """A pre-RunConfig `config` dict as RunConfig v1."""
     if old.get("version") == 1:
         return old
-    trajectory = dict(old["trajectory"])
+    trajectory = dict(old.get("trajectory") or {})
     trajectory.setdefault("kind", "raised_cosine")
     admittance = old.get("admittance", {})
     law = old.get("law", "paper")
-    weights = _weights(old["weights"])
+    weights = _weights(old.get("weights"))
     if "law" not in old:
         weights["terminal_pressure_weight"] = 0.0  # the paper law as it ran then
     bellow = old.get("bellow", {})
@@ -85,8 +87,8 @@ def from_legacy(old: dict[str, Any]) -> dict[str, Any]:
             "assumed_delay_s": old.get("assumed_delay_s"),
             "velocity_filter_s": old.get("velocity_filter_s", 0.02),
         },
-        "rate_hz": old["rate_hz"],
-        "duration_s": old["duration_s"],
+        "rate_hz": old.get("rate_hz", 18.0),
+        "duration_s": old.get("duration_s", 60.0),
         "realtime": bool(old.get("realtime", True)),
         "object": _object(old),
         "limits": {
@@ -118,11 +120,10 @@ def upgrade() -> None:
         ),
         sa.PrimaryKeyConstraint("id"),
     )
+    # A plain column, no foreign key: adding one to `run` makes SQLite's batch mode rebuild the
+    # table, and dropping the old `run` then cascades to every sample that references it.
     with op.batch_alter_table("run", schema=None) as batch_op:
         batch_op.add_column(sa.Column("source_run_id", sa.Integer(), nullable=True))
-        batch_op.create_foreign_key(
-            "fk_run_source_run_id", "run", ["source_run_id"], ["id"], ondelete="SET NULL"
-        )
     conn = op.get_bind()
     run = sa.table("run", sa.column("id", sa.Integer), sa.column("config", sa.JSON))
     for ident, config in conn.execute(sa.select(run.c.id, run.c.config)).all():
@@ -133,6 +134,5 @@ def upgrade() -> None:
 def downgrade() -> None:
     # The v1 configs stay as they are: the old dict cannot be rebuilt from them exactly.
     with op.batch_alter_table("run", schema=None) as batch_op:
-        batch_op.drop_constraint("fk_run_source_run_id", type_="foreignkey")
         batch_op.drop_column("source_run_id")
     op.drop_table("rig_profile")

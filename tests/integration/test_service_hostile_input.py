@@ -16,7 +16,7 @@ if TYPE_CHECKING:
 
 pytest_plugins = ["service_fixtures"]
 
-TABLES = ("run", "sample", "event", "calibration")
+TABLES = ("run", "sample_block", "event", "calibration", "rig_profile")
 GOOD = {"object": "none", "mode": "custom", "duration_s": 1.0, "realtime": False}
 JSON = {"Content-Type": "application/json"}
 CSV_OK = "delta_mm,force_n\n" + "".join(f"{d / 10:.2f},{0.02 * (d / 10) ** 1.5:.5f}\n"

@@ -46,11 +46,13 @@ def batch(start: int, k: int = 10) -> np.ndarray:
 
 
 def stored_steps(path: Path, run_id: int) -> list[int]:
+    """Every step stored for the run, from its blocks (each row holds n_steps from start_step)."""
     with sqlite3.connect(path) as conn:
         rows = conn.execute(
-            "SELECT DISTINCT step FROM sample WHERE run_id = ? ORDER BY step", (run_id,)
+            "SELECT start_step, n_steps FROM sample_block WHERE run_id = ? ORDER BY start_step",
+            (run_id,),
         )
-        return [r[0] for r in rows]
+        return sorted({s for start, n in rows for s in range(start, start + n)})
 
 
 def test_a_locked_database_is_journaled_then_replayed(db: tuple[Engine, Path]) -> None:

@@ -1,15 +1,19 @@
-"""A run's samples: JSON with a time range and decimation, or the whole run as streamed CSV.
+"""A run's samples: a bounded window as JSON (raw samples or min/max buckets), and the whole run
+streamed as CSV or Parquet.
 
-CSV columns: `step,t_s`, then `<field>_<bellow>` for every SAMPLE_FIELDS name and bellow 0..4,
-in SI units: the columns of `antrum simulate --csv` without its `run` column.
+CSV and Parquet columns: `step,t_s`, then `<field>_<bellow>` for every SAMPLE_FIELDS name and
+bellow 0..4, in SI units: the columns of `antrum simulate --csv` without its `run` column.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import Annotated, Any
 
-from fastapi import APIRouter, HTTPException, Query, Response
-from fastapi.responses import StreamingResponse
+import numpy as np
+from fastapi import APIRouter, HTTPException, Query
+from fastapi.responses import JSONResponse, StreamingResponse
+from numpy.typing import NDArray
 from sqlalchemy import Engine
 from sqlmodel import Session
 
@@ -17,69 +21,138 @@ from backend.api.deps import EngineDep, RunId
 from backend.api.limits import heavy_read
 from backend.api.schemas import MAX_TIME_S, SamplesPublic
 from backend.db import crud
+from backend.services import exports
+from backend.services.sample_window import DEFAULT_POINTS, MAX_POINTS, read_window
 from hardware.closed_loop import SAMPLE_FIELDS
 
 router = APIRouter(prefix="/runs", tags=["samples"])
 
-CSV_HEADER = ["step", "t_s"] + [f"{f}_{i}" for f in SAMPLE_FIELDS for i in range(5)]
-_ROW_FORMAT = "%d,%.6f," + ",".join(["%.9g"] * (len(SAMPLE_FIELDS) * 5)) + "\n"
+_POINTS_DOC = (
+    f"the most entries the answer holds (default {DEFAULT_POINTS}, at most {MAX_POINTS}): the "
+    "window's samples if it has at most this many steps, else at most this many min/max buckets"
+)
+_FIELDS_DOC = f"fields to return (repeat the parameter); default all of {', '.join(SAMPLE_FIELDS)}"
 
 
-@router.get("/{run_id}/samples", response_model=SamplesPublic)
+def _check_run(engine: Engine, run_id: int) -> None:
+    """404 unless the run exists (a short session of its own: none is held while answering)."""
+    with Session(engine) as session:
+        if crud.get_run(session, run_id=run_id) is None:
+            raise HTTPException(404, detail=f"run {run_id} not found")
+
+
+def _one_at_a_time(chunks: Iterator[bytes]) -> Iterator[bytes]:
+    """Each chunk of an export read under the heavy-read limit (backend.api.limits): no
+    connection is held between chunks and reads of several clients do not pile up."""
+    while True:
+        with heavy_read():
+            chunk = next(chunks, None)
+        if chunk is None:
+            return
+        yield chunk
+
+
+@router.get("/{run_id}/samples", response_model=SamplesPublic, response_model_exclude_none=True)
 def read_samples(
     run_id: RunId,
     engine: EngineDep,
-    t0: float | None = Query(None, ge=0, le=MAX_TIME_S, description="first time (s)"),
-    t1: float | None = Query(None, ge=0, le=MAX_TIME_S, description="last time (s)"),
-    every: int = Query(1, ge=1, le=100_000, description="keep steps with step % every == 0"),
-) -> Response:
-    """Read and serialise under the heavy-read limit (backend.api.limits), with a connection
-    held only while reading."""
+    t0: Annotated[float | None, Query(ge=0, le=MAX_TIME_S, description="first time (s)")] = None,
+    t1: Annotated[float | None, Query(ge=0, le=MAX_TIME_S, description="last time (s)")] = None,
+    points: Annotated[int, Query(ge=1, le=MAX_POINTS, description=_POINTS_DOC)] = DEFAULT_POINTS,
+    fields: Annotated[list[str] | None, Query(description=_FIELDS_DOC)] = None,
+    raw: Annotated[
+        bool, Query(description="samples, never buckets: a page of `points` steps at most")
+    ] = False,
+    cursor: Annotated[
+        int | None, Query(ge=0, description="continue from this step (a `next_cursor`)")
+    ] = None,
+) -> JSONResponse:
+    """A window of the run's samples, never more than `points` entries: zooming into a small
+    enough window gives its samples at full resolution; a longer one gives buckets whose min and
+    max are the extremes of the samples in them. Read under the heavy-read limit, with a
+    connection held only while reading."""
+    _check_run(engine, run_id)
     if t0 is not None and t1 is not None and t1 < t0:
         raise HTTPException(422, detail=f"t1: must be >= t0 ({t0}), got {t1}")
-    with heavy_read():
-        with Session(engine) as session:
-            if crud.get_run(session, run_id=run_id) is None:
-                raise HTTPException(404, detail=f"run {run_id} not found")
-            steps, t_s, fields = crud.read_samples(
-                session.connection(), run_id=run_id, t0=t0, t1=t1, every=every
-            )
-        body = SamplesPublic(
+    unknown = sorted(set(fields or ()) - set(SAMPLE_FIELDS))
+    if unknown:
+        raise HTTPException(
+            422, detail=f"fields: unknown {unknown}; choose from {', '.join(SAMPLE_FIELDS)}"
+        )
+    chosen = [name for name in SAMPLE_FIELDS if fields is None or name in fields]
+    with heavy_read(), Session(engine) as session:
+        window = read_window(
+            session.connection(),
             run_id=run_id,
-            n=len(steps),
-            every=every,
-            step=steps.tolist(),
-            t_s=t_s.tolist(),
-            **{name: fields[name].tolist() for name in SAMPLE_FIELDS},
-        ).model_dump_json()
-    return Response(body, media_type="application/json")
+            fields=chosen,
+            t0=t0,
+            t1=t1,
+            points=points,
+            raw=raw,
+            cursor=cursor,
+        )
+    body: dict[str, object] = {
+        "run_id": run_id,
+        "kind": window.kind,
+        "n": int(window.step.size),
+        "bucket_steps": window.bucket_steps,
+        "step": window.step.tolist(),
+        "t_s": _numbers(window.t_s),
+    }
+    if window.next_cursor is not None:
+        body["next_cursor"] = window.next_cursor
+    if window.kind == "raw":
+        body.update({name: _numbers(window.values[name]) for name in chosen})
+    else:
+        assert window.t_end_s is not None and window.count is not None
+        body["t_end_s"] = _numbers(window.t_end_s)
+        body["count"] = window.count.tolist()
+        body["min"] = {name: _numbers(window.lo[name]) for name in chosen}
+        body["max"] = {name: _numbers(window.hi[name]) for name in chosen}
+    # The body is plain lists of numbers in SamplesPublic's shape (the OpenAPI schema); encoding
+    # it directly skips validating ~10^5 floats twice, most of such a request's time.
+    return JSONResponse(body)
 
 
-def csv_lines(engine: Engine, run_id: int) -> Iterator[str]:
-    """The CSV text in pieces of a few thousand rows, read from the database chunk by chunk."""
-    yield ",".join(CSV_HEADER) + "\n"
-    chunks = crud.iter_sample_chunks(engine, run_id=run_id)
-    while True:
-        with heavy_read():  # one chunk at a time; no connection is held between chunks
-            chunk = next(chunks, None)
-            if chunk is None:
-                return
-            text = "".join(_ROW_FORMAT % tuple(row) for row in chunk.tolist())
-        yield text
+def _numbers(values: NDArray[np.float64]) -> list[Any]:
+    """values as JSON lists; a non-finite value (stored raw) becomes null."""
+    finite = np.isfinite(values)
+    if finite.all():
+        return list(values.tolist())
+    objects = values.astype(object)
+    objects[~finite] = None
+    return list(objects.tolist())
+
+
+def _download(run_id: int, chunks: object, media_type: str, suffix: str) -> StreamingResponse:
+    return StreamingResponse(
+        chunks,  # type: ignore[arg-type]
+        media_type=media_type,
+        headers={"Content-Disposition": f'attachment; filename="run-{run_id}.{suffix}"'},
+    )
 
 
 class CsvResponse(StreamingResponse):
     media_type = "text/csv"
 
 
+class ParquetResponse(StreamingResponse):
+    media_type = "application/vnd.apache.parquet"
+
+
 @router.get("/{run_id}/samples.csv", response_class=CsvResponse)
 def read_samples_csv(run_id: RunId, engine: EngineDep) -> StreamingResponse:
-    """The whole run as CSV, streamed; no pooled session is held while streaming."""
-    with Session(engine) as session:
-        if crud.get_run(session, run_id=run_id) is None:
-            raise HTTPException(404, detail=f"run {run_id} not found")
-    return StreamingResponse(
-        csv_lines(engine, run_id),
-        media_type="text/csv",
-        headers={"Content-Disposition": f'attachment; filename="run-{run_id}.csv"'},
-    )
+    """Every stored sample as CSV text, streamed (a value prints so that parsing it gives the
+    stored float64 back); no session is held while streaming."""
+    _check_run(engine, run_id)
+    chunks = _one_at_a_time(exports.csv_chunks(engine, run_id))
+    return _download(run_id, chunks, CsvResponse.media_type, "csv")
+
+
+@router.get("/{run_id}/samples.parquet", response_class=ParquetResponse)
+def read_samples_parquet(run_id: RunId, engine: EngineDep) -> StreamingResponse:
+    """Every stored sample as a Parquet file (step int64, the rest float64 with their units,
+    zstd), streamed a row group at a time; the same values as the CSV."""
+    _check_run(engine, run_id)
+    chunks = _one_at_a_time(exports.parquet_chunks(engine, run_id))
+    return _download(run_id, chunks, ParquetResponse.media_type, "parquet")

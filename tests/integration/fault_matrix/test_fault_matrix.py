@@ -59,12 +59,15 @@ def estop(service: Service) -> tuple[float, dict[str, Any]]:
 def stored_steps(service: Service, run_id: int) -> int:
     """Whole steps stored, checked contiguous from 0 (a gap would show as max + 1 > count)."""
     with service.db() as conn:
-        n, top = conn.execute(
-            "SELECT COUNT(DISTINCT step), MAX(step) FROM sample WHERE run_id = ?", (run_id,)
-        ).fetchone()
-        rows = conn.execute("SELECT COUNT(*) FROM sample WHERE run_id = ?", (run_id,)).fetchone()
-    assert rows[0] == 5 * n and (n == 0 or top == n - 1)
-    return int(n)
+        blocks = conn.execute(
+            "SELECT start_step, n_steps FROM sample_block WHERE run_id = ? ORDER BY start_step",
+            (run_id,),
+        ).fetchall()
+    steps = [s for start, n in blocks for s in range(start, start + n)]
+    assert len(set(steps)) == len(steps), "a step stored twice"
+    n = len(steps)
+    assert n == 0 or max(steps) == n - 1
+    return n
 
 
 def produced_steps(service: Service, run_id: int) -> int | None:
@@ -242,7 +245,7 @@ codes, stop = [], time.monotonic() + seconds
 def read():
     with httpx.Client(base_url=url, timeout=60.0) as client:
         while time.monotonic() < stop:
-            codes.append(client.get(f"/api/runs/{run_id}/samples?every=10").status_code)
+            codes.append(client.get(f"/api/runs/{run_id}/samples?points=1200").status_code)
 threads = [threading.Thread(target=read) for _ in range(16)]
 print("reading", flush=True)
 for th in threads: th.start()
