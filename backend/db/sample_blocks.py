@@ -136,6 +136,12 @@ def _store_segment(
     """Store new contiguous steps step.. after the open tail tail_from..step − 1: seal each
     BLOCK_STEPS the tail completes, insert the rest as one open row."""
     while values.shape[0]:
+        if step - tail_from >= BLOCK_STEPS:
+            # A filled hole joined two tails into one longer than a block: seal it whole (its
+            # rows end at `step`, so no row is cut) and start a new tail here.
+            _seal(conn, run_id, tail_from, _open_values(conn, run_id, tail_from, step), step)
+            tail_from = step
+            continue
         room = BLOCK_STEPS - (step - tail_from)
         if values.shape[0] < room:
             _INSERT.run(conn, run_id=run_id, **_plain_row(step, values))

@@ -174,6 +174,27 @@ def test_the_writer_pattern_seals_every_full_block_and_leaves_one_open_tail(
     check_envelope(engine, run_id)
 
 
+def test_a_filled_hole_that_joins_two_tails_longer_than_a_block_is_sealed(
+    engine: Engine,
+) -> None:
+    """0..599, then 700..1299 after a gap, then the hole 600..699: one open run of 1300 steps
+    (more than a block). A replayed batch 1000..1399 (new from 1300) then seals it rather than
+    counting negative room from its start (which stored steps twice)."""
+    run_id = new_run(engine)
+    sent = np.empty((1400, BATCH_COLUMNS))
+    for start, n, fresh in ((0, 600, 600), (700, 600, 600), (600, 100, 100), (1000, 400, 100)):
+        batch = rows_of(start, n, start)
+        with engine.begin() as conn:
+            added = crud.insert_samples(conn, run_id=run_id, start_step=start, batch=batch)
+        assert added == 5 * fresh
+        sent[start + n - fresh : start + n] = batch[n - fresh :]
+    check_blocks(engine, run_id)
+    check_envelope(engine, run_id)
+    steps, values = stored(engine, run_id)
+    assert steps.tolist() == list(range(1400))
+    np.testing.assert_array_equal(values[:, 0], sent[:, 0])
+
+
 def test_a_batch_of_the_wrong_shape_is_refused_naming_it(engine: Engine) -> None:
     run_id = new_run(engine)
     with engine.begin() as conn, pytest.raises(ValueError, match=r"batch: expected shape"):
