@@ -1,11 +1,11 @@
-"""The `antrum` command: simulate, check, emulator, hil, serve."""
+"""The `antrum` command: simulate, check, replay, emulator, hil, serve."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from backend import check_cli, simulate_cli
+from backend import check_cli, replay_cli, simulate_cli
 from backend import serve as serve_cli
 from hardware.errors import RigError
 
@@ -19,6 +19,10 @@ def _parser() -> argparse.ArgumentParser:
         "check", help="the pre-run check of the sampled loop (stability, margins)"
     )
     check_cli.add_arguments(check)
+    replay = sub.add_parser(
+        "replay", help="replay a stored run on the simulated rig (through the running service)"
+    )
+    replay_cli.add_arguments(replay)
     # No argparse help of their own: --help goes to the binary, which lists its flags.
     sub.add_parser(
         "emulator", help="start the firmware emulator on a pty; prints its path", add_help=False
@@ -44,6 +48,10 @@ def main(argv: list[str] | None = None) -> int:
             if rest:
                 raise SystemExit(f"antrum check: unrecognised arguments: {' '.join(rest)}")
             return check_cli.run(args)
+        if args.command == "replay":
+            if rest:
+                raise SystemExit(f"antrum replay: unrecognised arguments: {' '.join(rest)}")
+            return replay_cli.run(args)
         if args.command == "emulator":
             from hardware.serial.emulator import emulator_main
 

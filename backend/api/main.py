@@ -26,6 +26,7 @@ from backend.api.routes import (
     compare,
     estop,
     events,
+    replay,
     runs,
     samples,
     status,
@@ -124,7 +125,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     errors.install(app)
     openapi.install(app)
     api = APIRouter(prefix="/api")
-    for module in (status, runs, samples, events, estop, compare, calibrations, stream):
+    for module in (status, runs, replay, samples, events, estop, compare, calibrations, stream):
         api.include_router(module.router)
     app.include_router(api)
     app.add_middleware(ApiMethodsMiddleware, openapi=app.openapi)

@@ -50,6 +50,18 @@ class ModeUpdate(BaseModel):
     admittance_enabled: bool | None = None
 
 
+class ReplayCreate(BaseModel):
+    """POST /api/runs/{id}/replay: the new run's name, operator and notes (default: from the
+    source); realtime paces it at its rate (to watch it), else it runs as fast as it can. The
+    samples are the same either way."""
+
+    model_config = _STRICT
+    name: Text = Field("", max_length=200)
+    operator: Text = Field("", max_length=200)
+    notes: Text = Field("", max_length=10_000)
+    realtime: bool = False
+
+
 class CalibrationFromRun(BaseModel):
     """POST /api/calibrations (JSON): fit a run's loading samples. contact_m: x_c per bellow (m),
     one value for all, or omitted (estimated from the force onset)."""

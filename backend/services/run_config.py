@@ -149,6 +149,13 @@ def resolve_run(session: Session, body: RunCreate, limits: Limits) -> RunConfig:
     size against the budget and the disk, the admittance filter at the rate, and the sampled
     loop's stability at the delay it will have (a 422 now, not a failed run later)."""
     config = resolve(body, limits.defaults, DatabaseLookups(session))
+    check_config(config, limits)
+    return config
+
+
+def check_config(config: RunConfig, limits: Limits) -> None:
+    """Raise ValueError unless a resolved RunConfig may start (resolve_run's checks; a replay's
+    configuration passes them again on this service)."""
     check_run_size(config.n_steps, limits)
     try:
         check_gains(config.admittance.gains, config.rate_hz)
@@ -156,7 +163,6 @@ def resolve_run(session: Session, body: RunCreate, limits: Limits) -> RunConfig:
         raise ValueError(f"admittance: {exc}") from exc
     measured, delay_s = pre_run_delay_s(config)
     require_stable(loop_settings(config).controller_config(measured, delay_s))
-    return config
 
 
 def pre_run_check(config: RunConfig) -> dict[str, Any]:

@@ -12,13 +12,14 @@ pickle carries k steps instead of k pickles of 35 floats.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from backend.runconfig.model import RunConfig
+from controller.admittance import AdmittanceGains
 from hardware.closed_loop import SAMPLE_FIELDS, Sample
 
 N_BELLOWS = 5
@@ -28,7 +29,8 @@ BATCH_COLUMNS = 1 + len(SAMPLE_FIELDS) * N_BELLOWS
 @dataclass(frozen=True)
 class TimelineChange:
     """A live change to apply just before control step `step` (a replay's timeline): gains
-    (with their ramp and on/off), or a mode with its wave and admittance default."""
+    (with their ramp and on/off), or a mode with its wave and admittance on/off. Changes of one
+    step apply in the order given (the order the source run's events were stored in)."""
 
     step: int
     gains: dict[str, float] | None = None
@@ -115,12 +117,13 @@ class SetGains:
     enabled: bool | None = None
 
     def gains(self) -> dict[str, float]:
-        return {
-            "mass_kg": self.mass_kg,
-            "damping_n_s_per_m": self.damping_n_s_per_m,
-            "stiffness_n_per_m": self.stiffness_n_per_m,
-            "force_setpoint_n": self.force_setpoint_n,
-        }
+        return {name: getattr(self, name) for name in SET_GAINS_FIELDS}
+
+
+#: The gains a live change carries: SetGains' fields that are AdmittanceGains' too.
+SET_GAINS_FIELDS = tuple(
+    f.name for f in fields(SetGains) if f.name in AdmittanceGains.__dataclass_fields__
+)
 
 
 @dataclass(frozen=True)

@@ -178,12 +178,17 @@ class Worker:
         """Vent now, whatever the state, acknowledge, then end a live run `aborted`."""
         seq = self.estop.pending()
         live = self.live
-        rig = live.rig if live is not None else self.serial_rig
+        # The real rig first (it is open, idle, even while a simulated replay is live), then the
+        # live run's own rig if it is another one.
+        rigs = [self.serial_rig] if self.serial_rig is not None else []
+        if live is not None and live.rig is not self.serial_rig:
+            rigs.append(live.rig)
         outcome, said = "no_rig", "no rig was open"
-        if rig is not None:
+        for rig in rigs:
             try:
                 rig.vent()
-                outcome, said = "vented", "the rig was vented"
+                if outcome == "no_rig":
+                    outcome, said = "vented", "the rig was vented"
             except Exception as exc:  # the server says so; a serial rig's watchdog still vents
                 log.exception("emergency stop: rig.vent() failed")
                 outcome, said = "vent_failed", f"venting failed ({type(exc).__name__}: {exc})"
@@ -204,6 +209,7 @@ class Worker:
             live.loop.set_admittance_enabled(command.enabled)
         data: dict[str, Any] = {**gains, "ramp_s": command.ramp_s}
         data["enabled"] = live.loop.admittance_enabled
+        data["step"] = live.loop.steps_done  # the control step it took effect at (a replay's)
         self.event(live.spec.run_id, "gains", "admittance gains changed (ramped)", t_s, data)
 
     def set_mode(self, command: SetMode) -> None:
@@ -218,18 +224,20 @@ class Worker:
             "admittance_enabled": live.loop.admittance_enabled,
             # The new wave's clock reads zero at this run time (it continues without a jump).
             "trajectory_origin_s": live.loop.trajectory_origin_s,
+            "step": live.loop.steps_done,  # the control step it took effect at (a replay's)
         }
         self.event(live.spec.run_id, "mode", f"mode changed to {command.mode}", t_s, data)
 
     def replay_change(self, live: LiveRun, change: TimelineChange) -> None:
-        """A replayed live change, through the same calls (and events) as the original."""
+        """A replayed live change, through the same calls (and events) as the original. A mode
+        goes first: in a live run the pipe (modes) is serviced before the gains mailbox."""
         run_id = live.spec.run_id
-        if change.gains is not None:
-            command = SetGains(run_id, **change.gains, ramp_s=change.ramp_s, enabled=change.enabled)
-            self.set_gains(live, command)
         if change.mode is not None and change.trajectory is not None:
             enabled = bool(change.admittance_enabled)
             self.set_mode(SetMode(run_id, change.mode, change.trajectory, enabled))
+        if change.gains is not None:
+            command = SetGains(run_id, **change.gains, ramp_s=change.ramp_s, enabled=change.enabled)
+            self.set_gains(live, command)
 
     # -- the loop -------------------------------------------------------------------------
 
@@ -242,8 +250,7 @@ class Worker:
         gains = self.gains.take()
         if gains is not None and gains.run_id == live.spec.run_id:
             self.set_gains(live, gains)
-        change = live.timeline.get(live.loop.steps_done)
-        if change is not None:
+        for change in live.timeline.get(live.loop.steps_done, ()):
             self.replay_change(live, change)
         try:
             sample = live.loop.step()
@@ -321,7 +328,9 @@ class Worker:
     # -- plumbing -------------------------------------------------------------------------
 
     def _rig_for(self, spec: RunSpec) -> Rig:
-        if self.config.rig == "sim":
+        """The run's rig as its RunConfig says: a simulated rig of its own (a replay on a
+        serial service too), or the service's serial rig, opened once and kept."""
+        if spec.config.rig == "sim":
             return make_sim_rig(spec.config)
         if self.serial_rig is None:
             if not self.config.serial_port:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from typing import Annotated, Any
 
@@ -17,15 +16,11 @@ from backend.db.models import LIVE_STATUSES, RUN_STATUSES, EventPublic, Run, Run
 from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import wave_of
 from backend.services.run_config import check_gains, pre_run_check, resolve_run
-from backend.worker.messages import SetGains
+from backend.worker.messages import SET_GAINS_FIELDS, SetGains
 from controller.admittance import AdmittanceGains
 from controller.trajectory import MODE_ADMITTANCE_DEFAULT
 
 router = APIRouter(prefix="/runs", tags=["runs"])
-#: The gains a live change carries: SetGains' fields that are AdmittanceGains' too.
-SET_GAINS_FIELDS = [
-    f.name for f in dataclasses.fields(SetGains) if f.name in AdmittanceGains.__dataclass_fields__
-]
 
 
 def _get(session: Session, run_id: int) -> Run:

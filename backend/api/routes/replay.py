@@ -1,0 +1,79 @@
+"""Replay: a stored run again on the simulated rig, and how far two runs' samples are apart."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, HTTPException, Query
+from sqlmodel import Session
+
+from backend.api.deps import EngineDep, LimitsDep, ManagerDep, RunId, SessionDep
+from backend.api.limits import heavy_read
+from backend.api.schemas import MAX_ID, ReplayCreate
+from backend.db import crud
+from backend.db.models import Run, RunPublic
+from backend.services.replay import ReplayRefusedError, plan_replay, replay_meta
+from backend.services.run_config import check_config, pre_run_check
+from backend.services.sample_difference import sample_difference
+
+router = APIRouter(prefix="/runs", tags=["replay"])
+
+
+@router.post("/{run_id}/replay", status_code=201, response_model=RunPublic)
+def replay_run(
+    run_id: RunId,
+    session: SessionDep,
+    manager: ManagerDep,
+    limits: LimitsDep,
+    body: ReplayCreate | None = None,
+) -> Run:
+    """Start a new run that replays stored run `run_id` on the simulated rig: its RunConfig and
+    its live changes (gains, modes, admittance on/off) at the control steps they took effect.
+    The new run's `source_run_id` is `run_id`; compare them with GET .../difference."""
+    body = body or ReplayCreate()
+    try:
+        plan = plan_replay(session, run_id)
+    except LookupError as exc:
+        raise HTTPException(404, detail=str(exc)) from exc
+    except ReplayRefusedError as exc:
+        raise HTTPException(exc.status_code, detail=str(exc)) from exc
+    config = plan.config.model_copy(update={"realtime": body.realtime})
+    try:
+        check_config(config, limits)
+    except ValueError as exc:
+        raise HTTPException(422, detail=f"run {run_id} cannot be replayed here: {exc}") from exc
+    source = crud.get_run(session, run_id=run_id)
+    assert source is not None
+    meta = replay_meta(source, body.model_dump())
+    return manager.start_run(
+        meta=meta,
+        config=config,
+        check=pre_run_check(config),
+        source_run_id=run_id,
+        timeline=plan.timeline,
+    )
+
+
+@router.get("/{run_id}/difference")
+def read_difference(
+    run_id: RunId,
+    engine: EngineDep,
+    against: int | None = Query(
+        None, ge=1, le=MAX_ID, description="the other run (default: the run it replays)"
+    ),
+) -> dict[str, Any]:
+    """Largest |difference| per signal (SI units) between this run's stored samples and
+    another's, step by step; `identical` when every shared step is equal bit for bit and both
+    hold the same steps."""
+    with heavy_read(), Session(engine) as session:
+        run = crud.get_run(session, run_id=run_id)
+        if run is None:
+            raise HTTPException(404, detail=f"run {run_id} not found")
+        other = against if against is not None else run.source_run_id
+        if other is None:
+            raise HTTPException(
+                422, detail=f"run {run_id} replays no run: name the other run with ?against=ID"
+            )
+        if crud.get_run(session, run_id=other) is None:
+            raise HTTPException(404, detail=f"run {other} not found")
+        return sample_difference(session.connection(), run_id=run_id, other_id=other)

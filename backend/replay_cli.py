@@ -1,0 +1,124 @@
+"""`antrum replay RUN_ID`: replay a stored run through the lab service, then say how its samples
+compare with the source's.
+
+The service owns the worker and the database (one writer), so the command asks it: POST
+/api/runs/{id}/replay, waits for the new run to end, then GET /api/runs/{new}/difference. The
+service's address and token come from the same settings `antrum serve` reads (ANTRUM_HOST,
+ANTRUM_HTTP_PORT, ANTRUM_API_TOKEN) unless --url / --token say otherwise.
+
+Exit status: 0 when the replay completed (with --check: and is bit-identical to its source),
+1 when it did not (or differs, with --check), 2 for a refused request or no service.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+import time
+import urllib.error
+import urllib.request
+from typing import Any, TextIO
+
+from backend.db.models import LIVE_STATUSES
+from backend.settings import Settings
+
+POLL_S = 0.2
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("run_id", type=int, help="the stored run to replay")
+    p.add_argument("--url", help="the service (default: http://ANTRUM_HOST:ANTRUM_HTTP_PORT)")
+    p.add_argument("--token", help="the API token (default: ANTRUM_API_TOKEN)")
+    p.add_argument("--name", default="", help="the new run's name (default: 'replay of run N')")
+    p.add_argument("--operator", default="")
+    p.add_argument("--realtime", action="store_true", help="pace it at its rate (to watch it)")
+    p.add_argument("--check", action="store_true", help="exit 1 unless bit-identical")
+    p.add_argument("--json", action="store_true", help="print the difference as JSON")
+
+
+class ServiceClient:
+    """The few calls the command makes, with the token and a clear error for each failure."""
+
+    def __init__(self, url: str, token: str | None) -> None:
+        self.url = url.rstrip("/")
+        self.headers = {"Content-Type": "application/json"}
+        if token:
+            self.headers["Authorization"] = f"Bearer {token}"
+
+    def call(self, method: str, path: str, body: dict[str, Any] | None = None) -> Any:
+        data = None if body is None else json.dumps(body).encode()
+        request = urllib.request.Request(
+            self.url + path, data=data, method=method, headers=self.headers
+        )
+        try:
+            with urllib.request.urlopen(request, timeout=30) as response:
+                return json.loads(response.read())
+        except urllib.error.HTTPError as exc:
+            detail = exc.read().decode(errors="replace")
+            with contextlib.suppress(ValueError, AttributeError):  # not JSON: the text itself
+                detail = json.loads(detail).get("detail", detail)
+            raise ValueError(f"{method} {path}: HTTP {exc.code}: {detail}") from None
+        except (urllib.error.URLError, OSError) as exc:
+            raise ValueError(
+                f"no Antrum service answers at {self.url} ({exc}): start it (make run or "
+                "antrum serve) or pass --url"
+            ) from None
+
+
+def default_url(settings: Settings) -> str:
+    host = f"[{settings.host}]" if ":" in settings.host else settings.host
+    return f"http://{host}:{settings.http_port}"
+
+
+def wait_for_end(client: ServiceClient, run_id: int, out: TextIO) -> dict[str, Any]:
+    """Poll the run until it has ended, with a progress line on a terminal."""
+    while True:
+        run = client.call("GET", f"/api/runs/{run_id}")
+        if run["status"] not in LIVE_STATUSES:
+            if out.isatty():
+                out.write("\n")
+            return dict(run)
+        if out.isatty():
+            total = round(run["config"]["duration_s"] * run["config"]["rate_hz"])
+            done = run["n_samples"] // 5
+            out.write(f"\r  {done}/{total} steps stored")
+            out.flush()
+        time.sleep(POLL_S)
+
+
+def report(diff: dict[str, Any], out: TextIO) -> None:
+    worst = diff["max_abs_difference"]
+    if diff["identical"]:
+        out.write(f"  identical to run {diff['other_id']}: {diff['steps_compared']} steps, ")
+        out.write("every signal bit for bit\n")
+        return
+    out.write(f"  differs from run {diff['other_id']} from step {diff['first_different_step']}")
+    out.write(f" ({diff['steps_compared']} steps compared")
+    if diff["steps_only_in_run"] or diff["steps_only_in_other"]:
+        out.write(
+            f", {diff['steps_only_in_run']} only in the replay,"
+            f" {diff['steps_only_in_other']} only in the source"
+        )
+    out.write(")\n  largest |difference| (SI units):\n")
+    for name, value in worst.items():
+        out.write(f"    {name:18s} {value:.3g}\n")
+
+
+def run(args: argparse.Namespace, out: TextIO = sys.stdout) -> int:
+    settings = Settings()
+    client = ServiceClient(args.url or default_url(settings), args.token or settings.api_token)
+    body = {"name": args.name, "operator": args.operator, "realtime": args.realtime}
+    started = client.call("POST", f"/api/runs/{args.run_id}/replay", body)
+    out.write(f"run {started['id']} replays run {args.run_id} on the simulated rig\n")
+    ended = wait_for_end(client, started["id"], out)
+    out.write(f"  {ended['status']}" + (f": {ended['reason']}" if ended["reason"] else "") + "\n")
+    diff = client.call("GET", f"/api/runs/{started['id']}/difference")
+    if args.json:
+        out.write(json.dumps(diff, indent=2) + "\n")
+    else:
+        report(diff, out)
+    if ended["status"] != "completed":
+        return 1
+    return 1 if args.check and not diff["identical"] else 0

@@ -1,0 +1,175 @@
+"""Replay through the real server and worker: a real-time run with live gain changes, an
+admittance toggle and a mode switch, replayed on the simulated rig, gives the same samples bit
+for bit (read from the database file, every step and signal), the same live changes at the
+same steps, and a new run linked to its source."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pytest
+from sqlalchemy import create_engine
+
+from backend.db import crud
+from backend.db.sample_layout import SAMPLE_FIELDS
+
+if TYPE_CHECKING:
+    from service_fixtures import Service
+
+pytest_plugins = ["service_fixtures"]
+
+RATE_HZ = 50.0
+LIVE = dict(
+    object="gelatin-round",
+    mode="custom",
+    rate_hz=RATE_HZ,
+    realtime=True,
+    seed=7,
+    trajectory={"frequency_hz": 0.5},
+    simulation={"options": {"force_noise_n": 0.01, "delay_steps": 1}},
+)
+GAINS_A = {"mass_kg": 10.0, "damping_n_s_per_m": 300.0, "stiffness_n_per_m": 5000.0, "ramp_s": 0.2}
+GAINS_B = {"mass_kg": 8.0, "damping_n_s_per_m": 200.0, "stiffness_n_per_m": 2000.0}
+
+
+def stored(service: Service, run_id: int) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """(steps, t_s, fields) straight from the database file."""
+    engine = create_engine(f"sqlite:///file:{service.db_path}?mode=ro&uri=true")
+    try:
+        with engine.connect() as conn:
+            return crud.read_samples(conn, run_id=run_id)
+    finally:
+        engine.dispose()
+
+
+def changes(service: Service, run_id: int) -> list[tuple[str, Any]]:
+    found = service.client.get(f"/api/runs/{run_id}/events").json()
+    keep = ("gains", "mode")
+    return [(e["kind"], e["data"]) for e in found if e["kind"] in keep]
+
+
+def wait_until(service: Service, run_id: int, t_s: float) -> None:
+    service.wait_steps(run_id, int(t_s * RATE_HZ))
+
+
+def replay(service: Service, run_id: int, **body: Any) -> dict[str, Any]:
+    response = service.client.post(f"/api/runs/{run_id}/replay", json=body)
+    assert response.status_code == 201, response.text
+    return service.wait_run(response.json()["id"])
+
+
+def assert_same_samples(service: Service, source_id: int, replay_id: int) -> None:
+    steps_a, t_a, a = stored(service, source_id)
+    steps_b, t_b, b = stored(service, replay_id)
+    assert steps_a.size > 0
+    np.testing.assert_array_equal(steps_a, steps_b)
+    np.testing.assert_array_equal(t_a, t_b)
+    for name in SAMPLE_FIELDS:
+        assert np.array_equal(a[name], b[name]), f"{name} differs"
+
+
+def test_a_realtime_run_with_live_changes_replays_bit_for_bit(service: Service) -> None:
+    run = service.start_run(**LIVE, duration_s=6.0, name="live changes")
+    run_id = run["id"]
+    wait_until(service, run_id, 1.0)
+    put = service.client.put
+    assert put(f"/api/runs/{run_id}/admittance", json=GAINS_A).status_code == 200
+    wait_until(service, run_id, 2.0)
+    assert put(f"/api/runs/{run_id}/mode", json={"mode": "postprandial"}).status_code == 200
+    wait_until(service, run_id, 3.0)
+    body = {**GAINS_B, "enabled": False}
+    assert put(f"/api/runs/{run_id}/admittance", json=body).status_code == 200
+    wait_until(service, run_id, 4.0)
+    assert put(f"/api/runs/{run_id}/admittance", json={"enabled": True}).status_code == 200
+    source = service.wait_run(run_id)
+    assert source["status"] == "completed"
+    timeline = changes(service, run_id)
+    assert [kind for kind, _ in timeline] == ["gains", "mode", "gains", "gains"]
+
+    again = replay(service, run_id)
+    assert again["status"] == "completed", again["reason"]
+    assert again["source_run_id"] == run_id
+    assert again["config"]["rig"] == "sim" and again["config"]["realtime"] is False
+    assert again["name"] == f"replay of run {run_id} (live changes)"
+    # The same changes at the same control steps, with the same resulting state ...
+    assert changes(service, again["id"]) == timeline
+    # ... and the same samples, every step and signal, bit for bit.
+    assert_same_samples(service, run_id, again["id"])
+    diff = service.client.get(f"/api/runs/{again['id']}/difference").json()
+    assert diff["identical"] is True and diff["steps_compared"] == 6 * int(RATE_HZ)
+    assert set(diff["max_abs_difference"].values()) == {0.0}
+
+
+def test_a_run_stopped_early_replays_its_steps(service: Service) -> None:
+    run = service.start_run(**LIVE, duration_s=30.0)
+    wait_until(service, run["id"], 1.5)
+    service.client.post(f"/api/runs/{run['id']}/stop")
+    source = service.wait_run(run["id"])
+    assert source["status"] == "stopped"
+    again = replay(service, run["id"], name="stopped one", realtime=True)
+    assert again["status"] == "completed" and again["name"] == "stopped one"
+    assert again["n_samples"] == source["n_samples"]
+    assert again["config"]["realtime"] is True
+    assert_same_samples(service, run["id"], again["id"])
+
+
+def test_a_different_run_is_not_identical(service: Service) -> None:
+    one = service.wait_run(service.start_run(**{**LIVE, "realtime": False}, duration_s=2.0)["id"])
+    two = service.wait_run(
+        service.start_run(**{**LIVE, "realtime": False, "seed": 8}, duration_s=2.0)["id"]
+    )
+    diff = service.client.get(f"/api/runs/{two['id']}/difference?against={one['id']}").json()
+    assert diff["identical"] is False and diff["first_different_step"] is not None
+    assert 0 < diff["max_abs_difference"]["force_n"] < 1.0  # newtons: a noise-sized difference
+    assert diff["max_abs_difference"]["t_s"] == 0.0
+
+
+@pytest.mark.parametrize(
+    ("path", "code", "says"),
+    [
+        ("/api/runs/999999/replay", 404, "not found"),
+        ("/api/runs/0/replay", 422, "run_id"),
+    ],
+)
+def test_replay_of_what_is_not_there(service: Service, path: str, code: int, says: str) -> None:
+    response = service.client.post(path, json={})
+    assert response.status_code == code, response.text
+    assert says in response.text
+
+
+def test_replay_refusals_say_why(service: Service) -> None:
+    live = service.start_run(**LIVE, duration_s=20.0)
+    try:
+        response = service.client.post(f"/api/runs/{live['id']}/replay")
+        assert response.status_code == 409 and "once it has ended" in response.text
+    finally:
+        service.client.post(f"/api/runs/{live['id']}/stop")
+        service.wait_run(live["id"])
+    plain = service.wait_run(service.start_run(**{**LIVE, "realtime": False}, duration_s=1.0)["id"])
+    response = service.client.get(f"/api/runs/{plain['id']}/difference")
+    assert response.status_code == 422 and "?against=" in response.text
+    response = service.client.post(f"/api/runs/{plain['id']}/replay", json={"colour": "red"})
+    assert response.status_code == 422 and "colour" in response.text
+
+
+def test_the_replay_command_replays_through_the_service(service: Service) -> None:
+    import subprocess
+    import sys
+
+    source = service.wait_run(
+        service.start_run(**{**LIVE, "realtime": False}, duration_s=2.0)["id"]
+    )
+    cmd = [sys.executable, "-m", "backend.cli", "replay", str(source["id"]), "--url", service.url]
+    done = subprocess.run([*cmd, "--check"], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert f"replays run {source['id']}" in done.stdout
+    assert "identical to run" in done.stdout and "bit for bit" in done.stdout
+    missing = subprocess.run(
+        [*cmd[:-3], "999999", "--url", service.url], capture_output=True, text=True, timeout=60
+    )
+    assert missing.returncode == 2 and "run 999999 not found" in missing.stderr
+    nobody = subprocess.run(
+        [*cmd[:-2], "--url", "http://127.0.0.1:9"], capture_output=True, text=True, timeout=60
+    )
+    assert nobody.returncode == 2 and "no Antrum service answers" in nobody.stderr
