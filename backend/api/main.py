@@ -24,6 +24,7 @@ from backend.api.methods import ApiMethodsMiddleware
 from backend.api.routes import (
     calibrations,
     compare,
+    config,
     estop,
     events,
     replay,
@@ -125,7 +126,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     errors.install(app)
     openapi.install(app)
     api = APIRouter(prefix="/api")
-    for module in (status, runs, replay, samples, events, estop, compare, calibrations, stream):
+    routers = (status, config, runs, replay, samples, events, estop, compare, calibrations, stream)
+    for module in routers:
         api.include_router(module.router)
     app.include_router(api)
     app.add_middleware(ApiMethodsMiddleware, openapi=app.openapi)

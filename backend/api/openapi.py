@@ -34,6 +34,7 @@ MUTATING = {"post", "put", "patch", "delete"}
 EXTRA = {
     ("post", "/api/runs"): ("409",),
     ("post", "/api/runs/{run_id}/stop"): ("409",),
+    ("post", "/api/runs/{run_id}/replay"): ("409",),
     ("put", "/api/runs/{run_id}/admittance"): ("409",),
     ("put", "/api/runs/{run_id}/mode"): ("409",),
     ("delete", "/api/runs/{run_id}"): ("409",),

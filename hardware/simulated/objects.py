@@ -156,7 +156,16 @@ class Balloon:
 IRREGULAR_CONTACT_M = np.array([15.4e-3, 16.0e-3, 16.9e-3, 16.3e-3, 16.4e-3])
 ROUND_CONTACT_M = (LUMEN_DIAMETER_M - 22.5e-3) / 2
 
-OBJECT_NAMES = ("none", "gelatin-irregular", "gelatin-round", "balloon")
+#: The preset objects, each with what the page says of it.
+OBJECT_DESCRIPTIONS = {
+    "none": "empty lumen: no contact",
+    "gelatin-irregular": "irregular gelatin (the paper's object 1): each bellow touches it at "
+    "its own depth",
+    "gelatin-round": "round gelatin, 22.5 mm across (object 2)",
+    "balloon": "intragastric balloon, 34.3 mm of air-filled latex (object 3): a gas spring "
+    "that couples all five bellows",
+}
+OBJECT_NAMES = tuple(OBJECT_DESCRIPTIONS)
 
 
 def make_object(name: str) -> ContactObject:

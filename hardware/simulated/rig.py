@@ -31,7 +31,7 @@ from hardware.simulated.friction import Friction
 from hardware.simulated.objects import ContactObject, NoObject, make_object
 
 #: Largest value of each non-negative option (SI): beyond them the twin is not a bellow rig.
-_BOUNDS = {
+OPTION_BOUNDS = {
     "disp_noise_m": 1e-3,
     "force_noise_n": 1.0,
     "pressure_noise_pa": 1e4,
@@ -44,6 +44,9 @@ _BOUNDS = {
     "travel_max_m": 0.1,
 }
 MAX_DELAY_STEPS = 50
+#: The range of each `*_scale` factor of SimulationOptions.
+SCALE_BOUNDS = (0.1, 10.0)
+SCALE_OPTIONS = ("stiffness_scale", "damping_scale", "area_scale", "lag_scale")
 
 
 @dataclass(frozen=True)
@@ -80,14 +83,17 @@ class SimulationOptions:
     lag_scale: float = 1.0
 
     def __post_init__(self) -> None:
-        for name, upper in _BOUNDS.items():
+        for name, upper in OPTION_BOUNDS.items():
             value = getattr(self, name)
             if not (math.isfinite(value) and 0 <= value <= upper):
                 raise ValueError(f"{name} must be a finite number in [0, {upper:g}], got {value!r}")
-        for name in ("stiffness_scale", "damping_scale", "area_scale", "lag_scale"):
+        low, high = SCALE_BOUNDS
+        for name in SCALE_OPTIONS:
             value = getattr(self, name)
-            if not (math.isfinite(value) and 0.1 <= value <= 10):
-                raise ValueError(f"{name} must be a finite number in [0.1, 10], got {value!r}")
+            if not (math.isfinite(value) and low <= value <= high):
+                raise ValueError(
+                    f"{name} must be a finite number in [{low:g}, {high:g}], got {value!r}"
+                )
         if not self.travel_min_m < 0 < self.travel_max_m:
             raise ValueError("need travel_min_m < 0 < travel_max_m")
         if isinstance(self.delay_steps, bool) or not 0 <= self.delay_steps <= MAX_DELAY_STEPS:
