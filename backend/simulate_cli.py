@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import sys
@@ -18,10 +17,10 @@ from backend.runconfig.build import loop_settings, simulated_rig
 from backend.runconfig.model import RunConfig
 from backend.runconfig.request import RunCreate
 from backend.runconfig.resolve import NoLookups, ServiceDefaults, readable, resolve
+from backend.services.exports import write_recordings_csv
 from controller.design import LAWS
 from controller.metrics import METRIC_NAMES
 from controller.paper import PAPER_RESULTS
-from hardware.closed_loop import SAMPLE_FIELDS
 from hardware.experiment import RunResult, change_pct, run_experiment
 from hardware.rig import Rig
 from hardware.simulated.actuator import VALVE_MODELS, ValveOptions
@@ -320,18 +319,11 @@ def _pct(x: float | None) -> str:
 
 
 def write_csv(path: Path, results: dict[str, RunResult]) -> None:
-    """One row per control step and run: run, t_s, then each field per bellow (SI units)."""
-    with path.open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        n = 5
-        writer.writerow(["run", "t_s"] + [f"{f}_{i}" for f in SAMPLE_FIELDS for i in range(n)])
-        for label, r in results.items():
-            rec = r.recording
-            for k in range(len(rec)):
-                row = [label, f"{rec.t_s[k]:.6f}"]
-                for f in SAMPLE_FIELDS:
-                    row.extend(f"{v:.9g}" for v in rec.fields[f][k])
-                writer.writerow(row)
+    """One row per control step and run: run, step, t_s, then each field per bellow (SI units),
+    by the service's CSV writer (backend.services.exports)."""
+    write_recordings_csv(
+        path, {k: (r.recording.t_s, r.recording.fields) for k, r in results.items()}
+    )
 
 
 class TerminalProgress:

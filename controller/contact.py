@@ -28,14 +28,11 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from numbers import Real
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 from scipy.special import expit
-
-if TYPE_CHECKING:  # re-exported lazily by __getattr__ below: the fit module imports this one
-    from controller.contact_fit import ThreePhaseFit, fit_three_phase
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -267,23 +264,12 @@ GELATIN_ROUND = ThreePhaseParams.with_continuous_k_p(
 )
 
 
-def __getattr__(name: str) -> Any:
-    """Lazy re-export of the fit (`controller.contact.fit_three_phase`) without an import cycle."""
-    if name in ("fit_three_phase", "ThreePhaseFit"):
-        from controller import contact_fit
-
-        return getattr(contact_fit, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 __all__ = [
     "DELTA_CAP_M",
     "GELATIN_IRREGULAR",
     "GELATIN_ROUND",
-    "ThreePhaseFit",
     "ThreePhaseParams",
     "blend_weights",
-    "fit_three_phase",
     "force_piecewise",
     "force_smooth",
     "gw_force",

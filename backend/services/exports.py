@@ -1,6 +1,7 @@
 """Whole-run exports that stream block by block: CSV text and a Parquet file.
 
-Both have the columns of `antrum simulate --csv` without its `run` column: `step`, `t_s`, then
+Both have the columns of `antrum simulate --csv` (written here too, `write_recordings_csv`)
+without its `run` column: `step`, `t_s`, then
 `<field>_<bellow>` for every SAMPLE_FIELDS name and bellow 0..4, in SI units, and the same
 values: the CSV prints each stored float so that parsing it gives that float back (a value on a
 decimal grid as that decimal, straight from its stored integer; any other with the shortest
@@ -20,6 +21,7 @@ import io
 from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -202,3 +204,29 @@ def parquet_chunks(engine: Engine, run_id: int, blocks_per_group: int = 64) -> I
             writer.write_table(_float_table(group, schema))
             yield spool.take()
     yield spool.take()
+
+
+def recording_table(label: str, t_s: FloatArray, fields: dict[str, FloatArray]) -> pa.Table:
+    """An in-memory run (a Recording's t_s (n,) and fields (n, 5)) in the export's columns,
+    after a `run` column holding its label."""
+    n = t_s.shape[0]
+    arrays: list[pa.Array] = [
+        pa.array([label] * n, type=pa.string()),
+        pa.array(np.arange(n, dtype=np.int64)),
+        pa.array(np.ascontiguousarray(t_s, dtype=np.float64)),
+    ]
+    for name in SAMPLE_FIELDS:
+        values = fields[name]
+        arrays.extend(pa.array(np.ascontiguousarray(values[:, i])) for i in range(N_BELLOWS))
+    return pa.Table.from_arrays(arrays, names=["run", *COLUMNS])
+
+
+def write_recordings_csv(
+    path: Path, runs: dict[str, tuple[FloatArray, dict[str, FloatArray]]]
+) -> None:
+    """The CSV of `antrum simulate --csv`: the export's columns after `run`, every float with
+    the shortest digits that give it back, written by the same pyarrow writer."""
+    with path.open("wb") as sink:
+        sink.write(("run," + CSV_HEADER).encode())
+        for label, (t_s, fields) in runs.items():
+            pa_csv.write_csv(recording_table(label, t_s, fields), sink, _WRITE)

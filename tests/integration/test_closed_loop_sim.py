@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import subprocess
 import sys
@@ -108,6 +109,13 @@ def test_cli_json_compare(tmp_path):
     assert data["off"]["config"]["admittance"]["enabled"] is False
     lines = csv_path.read_text().splitlines()
     assert len(lines) == 1 + 2 * 20 * 18
+    # The service's export columns after `run`, every float given back exactly.
+    from backend.services.exports import COLUMNS
+
+    rows = list(csv.reader(lines))
+    assert rows[0] == ["run", *COLUMNS]
+    assert rows[1][:3] == ["off", "0", "0"] and len(rows[1]) == 1 + len(COLUMNS)
+    assert float(rows[2][2]) == 1 / 18 and rows[-1][0] == "on"
     assert "progress" not in out.stderr and "[#" not in out.stderr
 
 

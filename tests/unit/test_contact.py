@@ -9,7 +9,6 @@ import ast
 import dataclasses
 import json
 import math
-import subprocess
 import sys
 import warnings
 from pathlib import Path
@@ -333,20 +332,33 @@ def test_property_c1_in_the_fit_range(p: ThreePhaseParams) -> None:
 # --- module boundaries ------------------------------------------------------------------------
 
 
-def test_fit_is_re_exported_lazily_in_either_import_order() -> None:
-    import controller.contact_fit as fit_module
+def test_the_controller_modules_import_each_other_without_a_cycle() -> None:
+    """The contact model, its fit and its baselines once imported each other in a circle (for a
+    lazy re-export); no module of controller/ may be part of an import cycle."""
+    root = Path(contact.__file__).parent
+    graph: dict[str, set[str]] = {}
+    for path in root.glob("*.py"):
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("controller."):
+                deps.add(node.module.split(".")[1])
+            elif isinstance(node, ast.Import):
+                deps |= {
+                    a.name.split(".")[1] for a in node.names if a.name.startswith("controller.")
+                }
+        graph[path.stem] = deps
+    done: set[str] = set()
 
-    assert contact.fit_three_phase is fit_module.fit_three_phase
-    assert contact.ThreePhaseFit is fit_module.ThreePhaseFit
-    with pytest.raises(AttributeError):
-        _ = contact.no_such_name  # type: ignore[attr-defined]
-    for code in (
-        "import controller.contact_fit as f; import controller.contact as c; "
-        "assert c.fit_three_phase is f.fit_three_phase",
-        "from controller.contact import fit_three_phase, ThreePhaseFit; "
-        "import controller.contact_fit as f; assert fit_three_phase is f.fit_three_phase",
-    ):
-        subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+    def visit(name: str, trail: tuple[str, ...]) -> None:
+        assert name not in trail, "import cycle: " + " -> ".join((*trail, name))
+        if name in done:
+            return
+        for dep in graph.get(name, ()):
+            visit(dep, (*trail, name))
+        done.add(name)
+
+    for name in graph:
+        visit(name, ())
 
 
 def test_contact_modules_import_only_numpy_scipy_and_the_stdlib() -> None:

@@ -19,11 +19,10 @@ from controller.contact import (
     GELATIN_IRREGULAR,
     GELATIN_ROUND,
     ThreePhaseParams,
-    fit_three_phase,
     force_smooth,
     stiffness_smooth,
 )
-from controller.contact_fit import ContactFitError, ThreePhaseFit
+from controller.contact_fit import ContactFitError, ThreePhaseFit, fit_three_phase
 
 # Object 1 touches each bellow at its own x_c around 16.2 mm; Object 2 all at 14.75 mm (model.md).
 IRREGULAR_CONTACT_M = 16.2e-3 + np.array([-0.6, -0.3, 0.0, 0.3, 0.6]) * 1e-3

@@ -1,7 +1,8 @@
 // Run control: start a run from the form, stop it, and the emergency stop (always reachable).
 
 import { get, post } from "./api.js";
-import { byId, el, say, withPending } from "./dom.js";
+import { byId, say, withPending } from "./dom.js";
+import { initSimulation, loadObjects, simulationBody } from "./simulation.js";
 import { liveRunId, subscribe } from "./state.js";
 import { toM } from "./units.js";
 import { applyStatus } from "./status.js";
@@ -44,6 +45,8 @@ export function runBody(form) {
   const asym = String(data.get("asymmetric_bellow") ?? "");
   if (asym !== "") trajectory.asymmetric_bellow = Number(asym);
   if (Object.keys(trajectory).length) body.trajectory = trajectory;
+  const simulation = simulationBody();
+  if (simulation) body.simulation = simulation;
   return body;
 }
 
@@ -94,39 +97,24 @@ async function estop() {
   }
 }
 
-/** Stored calibrations as extra objects `calibration:<id>` in the object list. */
-export async function loadObjects() {
-  const select = byId("run-object");
-  const datalist = byId("object-list");
-  let calibrations = [];
-  try {
-    const response = await get("/api/calibrations");
-    calibrations = Array.isArray(response) ? response : response?.data ?? [];
-  } catch {
-    // no calibrations available: the presets still work
-  }
-  for (const node of select.querySelectorAll("option[data-calibration]")) node.remove();
-  for (const c of calibrations) {
-    const r2 = c.r2?.three_phase;
-    const label = `calibration #${c.id}: ${c.name}${r2 !== undefined ? ` (R² ${r2.toFixed(3)})` : ""}`;
-    select.append(el("option", { value: `calibration:${c.id}`, "data-calibration": c.id }, label));
-  }
-  const names = [...select.options].map((o) => o.value);
-  datalist.replaceChildren(...names.map((value) => el("option", { value })));
-}
-
 function reflectLive() {
   const live = liveRunId() !== null;
   byId("btn-stop").disabled = !live;
 }
 
+/** Wire the form; resolves once its objects and defaults are read from the service. */
 export function initControl() {
   byId("run-form").addEventListener("submit", start);
   byId("btn-stop").addEventListener("click", stop);
   byId("estop").addEventListener("click", estop);
   byId("run-operator").value = window.localStorage.getItem(OPERATOR_KEY) ?? "";
   subscribe("status", reflectLive);
-  subscribe("calibrations", loadObjects);
+  subscribe("calibrations", () => loadObjects().catch(() => {}));
   reflectLive();
-  loadObjects();
+  const failed = (what) => (err) =>
+    say(byId("run-message"), `Could not read the service's ${what}: ${err.message}`, "error");
+  return Promise.all([
+    initSimulation().catch(failed("defaults")),
+    loadObjects().catch(failed("objects")),
+  ]);
 }

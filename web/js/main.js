@@ -64,7 +64,7 @@ async function onRunMessage() {
 
 function init() {
   initStatus();
-  initControl();
+  const formLoaded = initControl(); // the run form's objects and defaults come from the service
   initTuning();
   initLive();
   initRuns();
@@ -74,7 +74,9 @@ function init() {
   subscribe("runMessage", onRunMessage);
   window.addEventListener("hashchange", route);
   route();
-  document.body.dataset.ready = "true";
+  formLoaded.finally(() => {
+    document.body.dataset.ready = "true";
+  });
 }
 
 init();
