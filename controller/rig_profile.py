@@ -16,6 +16,7 @@ range (a negative damping, say) falls back to the design value with its source s
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -175,11 +176,13 @@ def identify(
     force_n: FloatArray,
     pressure_pa: FloatArray | None,
     design: BellowParams,
+    progress: Callable[[int, int], None] | None = None,
 ) -> RigIdentification:
     """Identify every bellow of a run: arrays (N, bellows) in SI units; pressure_pa None when
-    the rig has no pressure sensor."""
+    the rig has no pressure sensor. progress(done, bellows) after each bellow."""
     bellows = []
-    for i in range(disp_m.shape[1]):
+    n = disp_m.shape[1]
+    for i in range(n):
         if pressure_pa is not None:
             regulator: RegulatorFit | None = fit_regulator(
                 command_pa[:, i], pressure_pa[:, i], dt_s
@@ -189,6 +192,8 @@ def identify(
             regulator = None
             mechanics = fit_without_pressure(dt_s, command_pa[:, i], disp_m[:, i], force_n[:, i])
         bellows.append(_bellow(design, regulator, mechanics))
+        if progress is not None:
+            progress(i + 1, n)
     notes = []
     if pressure_pa is None:
         notes.append(

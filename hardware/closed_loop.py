@@ -206,6 +206,12 @@ class ClosedLoop:
         return self.desired.origin_s
 
     @property
+    def pressure_measured(self) -> bool:
+        """Whether the rig measures chamber pressure (else the stored pressure is the
+        controller's estimate p̂)."""
+        return self._measured_pressure
+
+    @property
     def admittance_enabled(self) -> bool:
         return self.admittance.enabled
 

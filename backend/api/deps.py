@@ -12,6 +12,7 @@ from sqlmodel import Session
 from backend.api.schemas import MAX_ID
 from backend.services.run_config import Limits
 from backend.services.run_manager import RunManager
+from backend.services.twin import TwinService
 from backend.settings import Settings
 
 
@@ -35,6 +36,11 @@ def get_manager(request: Request) -> RunManager:
     return manager
 
 
+def get_twin(request: Request) -> TwinService:
+    twin: TwinService = request.app.state.twin
+    return twin
+
+
 def get_limits(request: Request) -> Limits:
     limits: Limits = request.app.state.limits
     return limits
@@ -45,7 +51,9 @@ EngineDep = Annotated[Engine, Depends(get_engine)]
 SessionDep = Annotated[Session, Depends(get_session)]
 ManagerDep = Annotated[RunManager, Depends(get_manager)]
 LimitsDep = Annotated[Limits, Depends(get_limits)]
+TwinDep = Annotated[TwinService, Depends(get_twin)]
 
 #: Row ids: positive and within SQLite's INTEGER (a bigger one is a 422, not an OverflowError).
 RunId = Annotated[int, Path(ge=1, le=MAX_ID, description="a run's id")]
 CalibrationId = Annotated[int, Path(ge=1, le=MAX_ID, description="a calibration's id")]
+ProfileId = Annotated[int, Path(ge=1, le=MAX_ID, description="a rig profile's id")]

@@ -27,18 +27,22 @@ from backend.api.routes import (
     config,
     estop,
     events,
+    profiles,
     replay,
     runs,
     samples,
     status,
     stream,
+    twin,
 )
 from backend.db.engine import check_writable, dispose_safely, make_engine, make_writer_engine
 from backend.db.migrate import REPO_ROOT, upgrade_head
 from backend.services.run_config import Limits, service_defaults
 from backend.services.run_manager import RunManager
 from backend.services.stream_hub import StreamHub
+from backend.services.twin import TwinService
 from backend.settings import Settings, sqlite_path
+from backend.twin.pool import TwinPool
 from backend.worker.messages import WorkerConfig
 
 log = logging.getLogger(__name__)
@@ -103,6 +107,8 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         log.warning("runs left live by a previous server marked interrupted: %s", interrupted)
     app.state.engine, app.state.hub, app.state.manager = engine, hub, manager
     app.state.viser_url = viser_url
+    pool = TwinPool()  # its process starts with the first job (or GET /api/profiles)
+    app.state.twin = TwinService(engine, pool)
     db_path = sqlite_path(settings.database_url)
     app.state.limits = Limits(
         defaults=service_defaults(settings),
@@ -113,6 +119,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         yield
     finally:
         await asyncio.to_thread(manager.close)
+        pool.close()
         if view is not None:
             view.close()
         dispose_safely(engine)
@@ -126,7 +133,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     errors.install(app)
     openapi.install(app)
     api = APIRouter(prefix="/api")
-    routers = (status, config, runs, replay, samples, events, estop, compare, calibrations, stream)
+    routers = (status, config, runs, replay, samples, events, estop, compare, calibrations)
+    routers += (profiles, twin, stream)
     for module in routers:
         api.include_router(module.router)
     app.include_router(api)

@@ -62,6 +62,15 @@ class ReplayCreate(BaseModel):
     realtime: bool = False
 
 
+class ProfileCreate(BaseModel):
+    """POST /api/profiles: identify a stored run (best one of mode `identify`) as a rig profile."""
+
+    model_config = _STRICT
+    run_id: int = Field(ge=1, le=MAX_ID)
+    name: Text = Field("", max_length=200)
+    notes: Text = Field("", max_length=10_000)
+
+
 class CalibrationFromRun(BaseModel):
     """POST /api/calibrations (JSON): fit a run's loading samples. contact_m: x_c per bellow (m),
     one value for all, or omitted (estimated from the force onset)."""

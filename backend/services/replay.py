@@ -25,7 +25,8 @@ from backend.db import crud
 from backend.db.models import LIVE_STATUSES, Event, Run
 from backend.db.sample_reads import extent
 from backend.runconfig.model import RunConfig
-from backend.worker.messages import SET_GAINS_FIELDS, TimelineChange
+from backend.runconfig.timeline import TimelineChange
+from backend.worker.messages import SET_GAINS_FIELDS
 
 #: The events that changed a live run, in what the worker stores with them.
 TIMELINE_KINDS = ("gains", "mode")
@@ -41,7 +42,10 @@ class ReplayRefusedError(ValueError):
 
 @dataclass(frozen=True)
 class ReplayPlan:
+    """source: the run's own RunConfig; config: the replay's (simulated rig, steps run)."""
+
     source_run_id: int
+    source: RunConfig
     config: RunConfig
     timeline: tuple[TimelineChange, ...]
     steps: int
@@ -122,7 +126,7 @@ def plan_replay(session: Session, run_id: int) -> ReplayPlan:
     steps = held.end_step  # the steps it ran, gaps included (a replay fills them in)
     events = list(crud.list_events(session, run_id=run_id))
     timeline = timeline_of(events, source.rate_hz, steps)
-    return ReplayPlan(run_id, replay_config(source, steps), timeline, steps)
+    return ReplayPlan(run_id, source, replay_config(source, steps), timeline, steps)
 
 
 def replay_meta(run: Run, body: dict[str, Any]) -> dict[str, Any]:

@@ -30,6 +30,7 @@ from backend.db.models import Run, utc_now
 from backend.db.sample_writer import SampleWriter
 from backend.db.write_ops import EndOp, EventOp
 from backend.runconfig.model import RunConfig
+from backend.runconfig.timeline import TimelineChange
 from backend.services import estop as estop_service
 from backend.services.live_output import View, reset_view
 from backend.services.run_config import software_version
@@ -45,7 +46,6 @@ from backend.worker.messages import (
     SetMode,
     StartRun,
     StopRun,
-    TimelineChange,
     WorkerConfig,
 )
 

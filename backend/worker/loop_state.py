@@ -9,7 +9,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from backend.runconfig.build import loop_settings
-from backend.worker.messages import BATCH_COLUMNS, N_BELLOWS, RunSpec, TimelineChange
+from backend.runconfig.timeline import by_step
+from backend.worker.messages import BATCH_COLUMNS, N_BELLOWS, RunSpec
 from hardware.closed_loop import SAMPLE_FIELDS, ClosedLoop
 from hardware.pacing import DeadlinePacer
 from hardware.rig import Rig, line_service
@@ -26,9 +27,7 @@ class LiveRun:
         self.loop = ClosedLoop(rig, loop_settings(spec.config))
         paced = spec.realtime or self.line is not None
         self.pacer = DeadlinePacer(self.loop.settings.dt_s) if paced else None
-        self.timeline: dict[int, list[TimelineChange]] = {}
-        for change in spec.timeline:
-            self.timeline.setdefault(change.step, []).append(change)
+        self.timeline = by_step(spec.timeline)
         self.batch = np.empty((spec.batch_steps, BATCH_COLUMNS))
         self.n_batch = 0
         self.batch_start = 0

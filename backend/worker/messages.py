@@ -19,26 +19,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from backend.runconfig.model import RunConfig
+from backend.runconfig.timeline import TimelineChange
 from controller.admittance import AdmittanceGains
 from hardware.closed_loop import SAMPLE_FIELDS, Sample
 
 N_BELLOWS = 5
 BATCH_COLUMNS = 1 + len(SAMPLE_FIELDS) * N_BELLOWS
-
-
-@dataclass(frozen=True)
-class TimelineChange:
-    """A live change to apply just before control step `step` (a replay's timeline): gains
-    (with their ramp and on/off), or a mode with its wave and admittance on/off. Changes of one
-    step apply in the order given (the order the source run's events were stored in)."""
-
-    step: int
-    gains: dict[str, float] | None = None
-    ramp_s: float | None = None
-    enabled: bool | None = None
-    mode: str | None = None
-    trajectory: dict[str, Any] | None = None
-    admittance_enabled: bool | None = None
 
 
 @dataclass(frozen=True)

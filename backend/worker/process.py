@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from backend.runconfig.model import parse_wave
+from backend.runconfig.timeline import TimelineChange, apply_gains, apply_mode
 from backend.worker.channels import GainsMailbox, WorkerEstop
 from backend.worker.loop_state import LiveRun, first_bad_field, loop_stats
 from backend.worker.messages import (
@@ -39,13 +39,11 @@ from backend.worker.messages import (
     StartRun,
     Status,
     StopRun,
-    TimelineChange,
     WorkerConfig,
     pack_row,
 )
 from backend.worker.rigs import make_serial_rig, make_sim_rig
 from backend.worker.scheduling import raise_priority, set_scheduler
-from controller.admittance import AdmittanceGains
 from hardware.errors import RigError, SafetyLimitError
 from hardware.rig import Rig
 
@@ -164,7 +162,8 @@ class Worker:
             return
         try:
             rig = self._rig_for(spec)
-            self.live = LiveRun(spec, rig)
+            live = LiveRun(spec, rig)
+            self.live = live
         except (RigError, ValueError, OSError, ArithmeticError) as exc:
             self.send(Ended(spec.run_id, "failed", f"could not start the rig: {exc}", 0))
             return
@@ -172,7 +171,12 @@ class Worker:
             self.scheduler = set_scheduler(self.config.rt_priority)
         info = asdict(rig.info)
         self.send(Started(spec.run_id, info))
-        self.event(spec.run_id, "start", f"run started on the {info['kind']} rig", 0.0)
+        facts = {
+            "rig": info,
+            "pressure_measured": live.loop.pressure_measured,
+            "declared_delay_s": live.loop.delay_s,  # what the controller compensates
+        }
+        self.event(spec.run_id, "start", f"run started on the {info['kind']} rig", 0.0, facts)
 
     def emergency_stop(self) -> None:
         """Vent now, whatever the state, acknowledge, then end a live run `aborted`."""
@@ -201,12 +205,10 @@ class Worker:
         t_s = live.loop.t_s
         gains = command.gains()
         try:
-            live.loop.set_gains(AdmittanceGains(**gains), command.ramp_s)
+            apply_gains(live.loop, gains, command.ramp_s, command.enabled)
         except (ValueError, ArithmeticError) as exc:
             self.event(live.spec.run_id, "error", f"gains refused: {exc}", t_s)
             return
-        if command.enabled is not None:
-            live.loop.set_admittance_enabled(command.enabled)
         data: dict[str, Any] = {**gains, "ramp_s": command.ramp_s}
         data["enabled"] = live.loop.admittance_enabled
         data["step"] = live.loop.steps_done  # the control step it took effect at (a replay's)
@@ -216,8 +218,7 @@ class Worker:
         live = self.live
         assert live is not None
         t_s = live.loop.t_s
-        live.loop.set_trajectory(parse_wave(command.trajectory))
-        live.loop.set_admittance_enabled(command.admittance_enabled)
+        apply_mode(live.loop, command.trajectory, command.admittance_enabled)
         data = {
             "mode": command.mode,
             "trajectory": command.trajectory,

@@ -8,10 +8,10 @@ from fastapi import APIRouter, HTTPException, Query
 from sqlmodel import Session
 
 from backend.api.deps import EngineDep, LimitsDep, ManagerDep, RunId, SessionDep
-from backend.api.limits import heavy_read
 from backend.api.schemas import MAX_ID, ReplayCreate
 from backend.db import crud
 from backend.db.models import Run, RunPublic
+from backend.services.read_slots import heavy_read
 from backend.services.replay import ReplayRefusedError, plan_replay, replay_meta
 from backend.services.run_config import check_config, pre_run_check
 from backend.services.sample_difference import sample_difference

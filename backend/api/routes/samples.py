@@ -18,10 +18,10 @@ from sqlalchemy import Engine
 from sqlmodel import Session
 
 from backend.api.deps import EngineDep, RunId
-from backend.api.limits import heavy_read
 from backend.api.schemas import MAX_TIME_S, SamplesPublic
 from backend.db import crud
 from backend.services import exports
+from backend.services.read_slots import heavy_read
 from backend.services.sample_window import DEFAULT_POINTS, MAX_POINTS, read_window
 from hardware.closed_loop import SAMPLE_FIELDS
 
@@ -42,7 +42,7 @@ def _check_run(engine: Engine, run_id: int) -> None:
 
 
 def _one_at_a_time(chunks: Iterator[bytes]) -> Iterator[bytes]:
-    """Each chunk of an export read under the heavy-read limit (backend.api.limits): no
+    """Each chunk of an export read under the heavy-read limit (backend.services.read_slots): no
     connection is held between chunks and reads of several clients do not pile up."""
     while True:
         with heavy_read():

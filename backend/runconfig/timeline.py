@@ -1,0 +1,64 @@
+"""A run's live changes as data, and the one way each is applied to a loop.
+
+The worker applies an operator's gain change or mode switch with these functions; a replay
+(in the worker) and a twin (backend.twin) apply the stored ones again, just before the control
+step each took effect at, in the order they were stored. Applying them in one place is what
+makes a replay equal to its source: the same calls on the same loop state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from backend.runconfig.model import parse_wave
+from controller.admittance import AdmittanceGains
+from hardware.closed_loop import ClosedLoop
+
+
+@dataclass(frozen=True)
+class TimelineChange:
+    """A live change to apply just before control step `step`: gains (with their ramp and
+    on/off), or a mode with its wave and admittance on/off."""
+
+    step: int
+    gains: dict[str, float] | None = None
+    ramp_s: float | None = None
+    enabled: bool | None = None
+    mode: str | None = None
+    trajectory: dict[str, Any] | None = None
+    admittance_enabled: bool | None = None
+
+
+def apply_mode(loop: ClosedLoop, trajectory: dict[str, Any], admittance_enabled: bool) -> None:
+    """Switch the wave without a jump and fade the admittance in or out (controller.desired)."""
+    loop.set_trajectory(parse_wave(trajectory))
+    loop.set_admittance_enabled(admittance_enabled)
+
+
+def apply_gains(
+    loop: ClosedLoop, gains: dict[str, float], ramp_s: float | None, enabled: bool | None
+) -> None:
+    """New admittance gains ramped over ramp_s (None: the run's ramp), then on/off if given.
+    Raises ValueError (nothing changed) for gains the filter cannot run."""
+    loop.set_gains(AdmittanceGains(**gains), ramp_s)
+    if enabled is not None:
+        loop.set_admittance_enabled(enabled)
+
+
+def apply_change(loop: ClosedLoop, change: TimelineChange) -> None:
+    """A stored change, a mode before gains (in a live run the pipe, which carries modes, is
+    serviced before the gains mailbox)."""
+    if change.mode is not None and change.trajectory is not None:
+        apply_mode(loop, change.trajectory, bool(change.admittance_enabled))
+    if change.gains is not None:
+        apply_gains(loop, change.gains, change.ramp_s, change.enabled)
+
+
+def by_step(timeline: Iterable[TimelineChange]) -> dict[int, list[TimelineChange]]:
+    """The changes grouped by the step they apply before, each group in its stored order."""
+    grouped: dict[int, list[TimelineChange]] = {}
+    for change in timeline:
+        grouped.setdefault(change.step, []).append(change)
+    return grouped
