@@ -1,11 +1,11 @@
-"""The `antrum` command: simulate, check, replay, emulator, hil, serve."""
+"""The `antrum` command: simulate, check, replay, identify, twin, emulator, hil, serve."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from backend import check_cli, replay_cli, simulate_cli
+from backend import check_cli, profile_cli, replay_cli, simulate_cli
 from backend import serve as serve_cli
 from hardware.errors import RigError
 
@@ -23,6 +23,14 @@ def _parser() -> argparse.ArgumentParser:
         "replay", help="replay a stored run on the simulated rig (through the running service)"
     )
     replay_cli.add_arguments(replay)
+    identify = sub.add_parser(
+        "identify", help="identify a stored run as a rig profile (through the running service)"
+    )
+    profile_cli.add_identify_arguments(identify)
+    twin = sub.add_parser(
+        "twin", help="a stored run against its simulation on a rig profile (NRMSE per bellow)"
+    )
+    profile_cli.add_twin_arguments(twin)
     # No argparse help of their own: --help goes to the binary, which lists its flags.
     sub.add_parser(
         "emulator", help="start the firmware emulator on a pty; prints its path", add_help=False
@@ -52,6 +60,11 @@ def main(argv: list[str] | None = None) -> int:
             if rest:
                 raise SystemExit(f"antrum replay: unrecognised arguments: {' '.join(rest)}")
             return replay_cli.run(args)
+        if args.command in ("identify", "twin"):
+            if rest:
+                raise SystemExit(f"antrum {args.command}: unrecognised arguments: {' '.join(rest)}")
+            run = profile_cli.run_identify if args.command == "identify" else profile_cli.run_twin
+            return run(args)
         if args.command == "emulator":
             from hardware.serial.emulator import emulator_main
 

@@ -13,63 +13,25 @@ Exit status: 0 when the replay completed (with --check: and is bit-identical to 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import sys
 import time
-import urllib.error
-import urllib.request
 from typing import Any, TextIO
 
 from backend.db.models import LIVE_STATUSES
-from backend.settings import Settings
+from backend.service_client import ServiceClient, add_service_arguments, client_from
 
 POLL_S = 0.2
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("run_id", type=int, help="the stored run to replay")
-    p.add_argument("--url", help="the service (default: http://ANTRUM_HOST:ANTRUM_HTTP_PORT)")
-    p.add_argument("--token", help="the API token (default: ANTRUM_API_TOKEN)")
+    add_service_arguments(p)
     p.add_argument("--name", default="", help="the new run's name (default: 'replay of run N')")
     p.add_argument("--operator", default="")
     p.add_argument("--realtime", action="store_true", help="pace it at its rate (to watch it)")
     p.add_argument("--check", action="store_true", help="exit 1 unless bit-identical")
     p.add_argument("--json", action="store_true", help="print the difference as JSON")
-
-
-class ServiceClient:
-    """The few calls the command makes, with the token and a clear error for each failure."""
-
-    def __init__(self, url: str, token: str | None) -> None:
-        self.url = url.rstrip("/")
-        self.headers = {"Content-Type": "application/json"}
-        if token:
-            self.headers["Authorization"] = f"Bearer {token}"
-
-    def call(self, method: str, path: str, body: dict[str, Any] | None = None) -> Any:
-        data = None if body is None else json.dumps(body).encode()
-        request = urllib.request.Request(
-            self.url + path, data=data, method=method, headers=self.headers
-        )
-        try:
-            with urllib.request.urlopen(request, timeout=30) as response:
-                return json.loads(response.read())
-        except urllib.error.HTTPError as exc:
-            detail = exc.read().decode(errors="replace")
-            with contextlib.suppress(ValueError, AttributeError):  # not JSON: the text itself
-                detail = json.loads(detail).get("detail", detail)
-            raise ValueError(f"{method} {path}: HTTP {exc.code}: {detail}") from None
-        except (urllib.error.URLError, OSError) as exc:
-            raise ValueError(
-                f"no Antrum service answers at {self.url} ({exc}): start it (make run or "
-                "antrum serve) or pass --url"
-            ) from None
-
-
-def default_url(settings: Settings) -> str:
-    host = f"[{settings.host}]" if ":" in settings.host else settings.host
-    return f"http://{host}:{settings.http_port}"
 
 
 def wait_for_end(client: ServiceClient, run_id: int, out: TextIO) -> dict[str, Any]:
@@ -107,8 +69,7 @@ def report(diff: dict[str, Any], out: TextIO) -> None:
 
 
 def run(args: argparse.Namespace, out: TextIO = sys.stdout) -> int:
-    settings = Settings()
-    client = ServiceClient(args.url or default_url(settings), args.token or settings.api_token)
+    client = client_from(args)
     body = {"name": args.name, "operator": args.operator, "realtime": args.realtime}
     started = client.call("POST", f"/api/runs/{args.run_id}/replay", body)
     out.write(f"run {started['id']} replays run {args.run_id} on the simulated rig\n")

@@ -5,8 +5,9 @@ with sensor noise and quantisation. One `identify` run (60 s at 100 Hz, multisin
 printed per seed: the worst error of the parameters the data identify (mechanics as ratios to
 A_b, the regulator as it is), how many were identified, the time the fit took, the tracking RMS
 of the paper's trajectory into the round gelatin with the default model and with the identified
-profile (same rig), and the overlay NRMSE of that run against its twin on a rig set to the
-profile (worst bellow). `.venv/bin/python bench/bench_identification.py` (about 2 min).
+profile (same rig), the same in free space, and the overlay NRMSE of that run against its twin
+on a rig set to the profile (worst bellow).
+`.venv/bin/python bench/bench_identification.py` (about 3 min).
 """
 
 from __future__ import annotations
@@ -72,6 +73,8 @@ def one_seed(seed: int) -> dict[str, float]:
 
     measured = paper(SimulatedRig("gelatin-round", seed=seed, options=HIDDEN))
     tuned = paper(SimulatedRig("gelatin-round", seed=seed, options=HIDDEN), ident.models)
+    free_default = paper(SimulatedRig("none", seed=seed, options=HIDDEN))
+    free_tuned = paper(SimulatedRig("none", seed=seed, options=HIDDEN), ident.models)
     twin = paper(SimulatedRig("gelatin-round", seed=seed + 1000, models=ident.models))
     keep = measured.t_s >= 10.0
 
@@ -88,6 +91,8 @@ def one_seed(seed: int) -> dict[str, float]:
         "fit_s": fit_s,
         "rms_default_mm": rms(measured),
         "rms_profile_mm": rms(tuned),
+        "free_default_mm": rms(free_default),
+        "free_profile_mm": rms(free_tuned),
         "nrmse_x_pct": 100 * x_n,
         "nrmse_f_pct": 100 * f_n,
     }
@@ -98,20 +103,30 @@ def main() -> int:
         rows = list(pool.map(one_seed, range(101, 111)))
     print("== identification on hidden truth (±30 % bellows, noise, quantisation), 10 seeds")
     print(
-        f"{'seed':>5}{'worst err %':>12}{'identified':>12}{'fit s':>7}{'RMS default':>13}"
-        f"{'RMS profile':>13}{'overlay x %':>13}{'overlay F %':>13}"
+        f"{'seed':>5}{'worst err %':>12}{'identified':>12}{'fit s':>7}{'gel default':>13}"
+        f"{'gel profile':>13}{'free default':>14}{'free profile':>14}{'overlay x %':>13}"
+        f"{'overlay F %':>13}"
     )
     for r in rows:
         print(
             f"{r['seed']:>5}{r['worst_pct']:12.2f}{r['identified']:>7}/{r['of']:<4}"
             f"{r['fit_s']:7.2f}{r['rms_default_mm']:11.3f}mm{r['rms_profile_mm']:11.3f}mm"
+            f"{r['free_default_mm']:12.3f}mm{r['free_profile_mm']:12.3f}mm"
             f"{r['nrmse_x_pct']:13.2f}{r['nrmse_f_pct']:13.2f}"
         )
     med = {k: statistics.median(r[k] for r in rows) for k in rows[0] if k != "seed"}
     print(
         f"median: worst error {med['worst_pct']:.2f} %, fit {med['fit_s']:.2f} s, tracking "
-        f"{med['rms_default_mm']:.3f} -> {med['rms_profile_mm']:.3f} mm, overlay NRMSE x "
-        f"{med['nrmse_x_pct']:.2f} %, F {med['nrmse_f_pct']:.2f} % (targets: 5 %, 5 %, 10 %)"
+        f"into the gel {med['rms_default_mm']:.3f} -> {med['rms_profile_mm']:.3f} mm, in free "
+        f"space {med['free_default_mm']:.3f} -> {med['free_profile_mm']:.3f} mm, overlay NRMSE "
+        f"x {med['nrmse_x_pct']:.2f} %, F {med['nrmse_f_pct']:.2f} % (targets: 5 %, 5 %, 10 %)"
+    )
+    better_gel = sum(r["rms_profile_mm"] < r["rms_default_mm"] for r in rows)
+    better_free = sum(r["free_profile_mm"] < r["free_default_mm"] for r in rows)
+    print(
+        f"the profile tracks better on {better_free}/{len(rows)} seeds in free space and "
+        f"{better_gel}/{len(rows)} into the gel (there A_b, which free space cannot identify, "
+        "scales the contact force for both models alike)"
     )
     return 0
 

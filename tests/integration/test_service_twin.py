@@ -158,3 +158,30 @@ def test_twin_and_profile_refusals_say_why(service: Service) -> None:
     assert response.status_code == 422 and "at least" in response.text
     assert service.client.get("/api/jobs/0123456789ab").status_code == 404
     assert service.client.get("/api/profiles/compare?ids=424242").status_code == 404
+
+
+def test_the_identify_and_twin_commands(service: Service, identified: dict[str, Any]) -> None:
+    import subprocess
+    import sys
+
+    run_id = identified["run"]["id"]
+    base = [sys.executable, "-m", "backend.cli"]
+    url = ["--url", service.url]
+    done = subprocess.run(
+        [*base, "identify", str(run_id), "--name", "from the CLI", *url],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "(from the CLI) from run" in done.stdout and "bellow 5" in done.stdout
+    assert "stiffness_n_per_m" in done.stdout and "data" in done.stdout
+    profile_id = identified["profile"]["id"]
+    twin = subprocess.run(
+        [*base, "twin", str(run_id), "--profile", str(profile_id), *url],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert twin.returncode == 0, twin.stderr
+    assert f"rig profile {profile_id}" in twin.stdout and "disp_m" in twin.stdout
