@@ -2,7 +2,7 @@
 
 import { get, post } from "./api.js";
 import { byId, say, withPending } from "./dom.js";
-import { initSimulation, loadObjects, simulationBody } from "./simulation.js";
+import { controllerBody, initSimulation, loadObjects, simulationBody } from "./simulation.js";
 import { liveRunId, subscribe } from "./state.js";
 import { toM } from "./units.js";
 import { applyStatus } from "./status.js";
@@ -47,6 +47,8 @@ export function runBody(form) {
   if (Object.keys(trajectory).length) body.trajectory = trajectory;
   const simulation = simulationBody();
   if (simulation) body.simulation = simulation;
+  const controller = controllerBody();
+  if (controller) body.controller = controller;
   return body;
 }
 

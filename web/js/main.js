@@ -3,12 +3,14 @@
 import { initCalibration, showCalibration } from "./calibration.js";
 import { initCompare, showCompare } from "./compare.js";
 import { initControl } from "./control.js";
-import { byId, el } from "./dom.js";
+import { byId, el, say } from "./dom.js";
 import { initLive } from "./live.js";
 import { initRuns, loadRuns, showRun } from "./runs.js";
 import { publish, subscribe } from "./state.js";
 import { applyStatus, initStatus } from "./status.js";
 import { initTuning } from "./tuning.js";
+import { initProfiles, showProfiles } from "./profiles.js";
+import { initTwin, showTwin } from "./twin.js";
 import { get } from "./api.js";
 import { eventDetail } from "./events.js";
 
@@ -20,7 +22,7 @@ export function parseRoute(hash) {
   const parts = path.split("/").filter(Boolean);
   const params = new URLSearchParams(search);
   if (parts[0] === "runs" && /^\d+$/.test(parts[1] ?? "")) return ["run", Number(parts[1]), params];
-  if (["runs", "compare", "calibration"].includes(parts[0])) return [parts[0], null, params];
+  if (["runs", "compare", "calibration", "profiles"].includes(parts[0])) return [parts[0], null, params];
   return ["dashboard", null, params];
 }
 
@@ -36,7 +38,10 @@ function route() {
   }
   publish("route", view);
   if (view === "runs") loadRuns();
-  else if (view === "run") showRun(argument);
+  else if (view === "run") {
+    showRun(argument);
+    showTwin(argument).catch((err) => say(byId("twin-message"), err.message, "error"));
+  } else if (view === "profiles") showProfiles().catch((err) => say(byId("identify-message"), err.message, "error"));
   else if (view === "compare") showCompare(params);
   else if (view === "calibration") showCalibration();
 }
@@ -70,6 +75,8 @@ function init() {
   initRuns();
   initCompare();
   initCalibration();
+  initProfiles();
+  initTwin();
   subscribe("event", addLiveEvent);
   subscribe("runMessage", onRunMessage);
   window.addEventListener("hashchange", route);

@@ -5,7 +5,16 @@
 
 import { get } from "./api.js";
 import { byId, el } from "./dom.js";
+import { subscribe } from "./state.js";
 import { fmt } from "./units.js";
+
+/** What the mode list says of each mode the service offers. */
+const MODE_LABELS = {
+  fasting: "fasting",
+  postprandial: "postprandial",
+  custom: "custom",
+  identify: "identify (excite each bellow in free space, for a rig profile)",
+};
 
 /**
  * The panel's fields: input id, path in the request's `simulation`, the page's unit and the
@@ -101,7 +110,38 @@ export function simulationBody() {
     body.options ??= {};
     body.options.valve = { model: valve.value };
   }
+  const profile = byId("sim-profile").value;
+  if (profile) body.profile_id = Number(profile);
   return Object.keys(body).length ? body : undefined;
+}
+
+/** The request's `controller` section: the rig profile it takes as its model, if chosen. */
+export function controllerBody() {
+  const profile = byId("run-controller-profile").value;
+  return profile ? { profile_id: Number(profile) } : undefined;
+}
+
+/** The profile lists of the form: the controller's model and the simulated rig's bellows. */
+function fillProfiles(profiles) {
+  const lists = [
+    ["run-controller-profile", "the design model (model.md)"],
+    ["sim-profile", "the design, perturbed by the seed"],
+  ];
+  for (const [id, first] of lists) {
+    const select = byId(id);
+    const keep = select.value;
+    select.replaceChildren(el("option", { value: "" }, first),
+      ...profiles.map((p) => el("option", { value: String(p.id) }, `profile #${p.id}: ${p.name}`)));
+    if ([...select.options].some((o) => o.value === keep)) select.value = keep;
+  }
+}
+
+function fillModes() {
+  const select = byId("run-mode");
+  const keep = select.value || "custom";
+  select.replaceChildren(...Object.keys(defaults.modes).map((m) =>
+    el("option", { value: m }, MODE_LABELS[m] ?? m)));
+  select.value = keep in defaults.modes ? keep : "custom";
 }
 
 /** The object list: the presets, then the stored calibrations that have a fit. */
@@ -126,8 +166,11 @@ function label(object) {
 }
 
 export async function initSimulation() {
+  subscribe("profiles", fillProfiles);
   defaults = await get("/api/config/defaults");
+  fillModes();
   fillPanel();
   fillTrajectory();
   byId("sim-reset").addEventListener("click", () => fillPanel());
+  fillProfiles(await get("/api/profiles"));
 }
