@@ -16,7 +16,7 @@ On the pooled samples with δ > 0 and F > 0, sorted by δ:
 5. sigmoid widths w1, w2 by a small grid search on the smooth model's SSE, and R² of the smooth
    model beside three baselines on the same samples: linear `aδ + b`, power law `aδ^b` (nonlinear
    least squares in force, started from the log-space OLS, so it is the best power law by R²) and
-   continuous piecewise-linear with the same breakpoints (least squares on a hinge basis).
+   continuous piecewise-linear with its own least-squares breakpoints (contact_baselines).
 
 Known limit: δ1 is weakly identifiable when the Hertz and GW slopes nearly match at δ1, as in both
 presets (Cramér–Rao spread ≈ 10 % and 25 % for 3000 samples at 3 % noise); the force curve is not.
@@ -58,7 +58,9 @@ class ThreePhaseFit:
 
     r2: R² of "three_phase" (the smooth model, as `predict`) and of each baseline on the n_points
     samples used. baseline_coefficients: "linear" (a, b) for `aδ + b`; "power_law" (a, b) for
-    `aδ^b`; "piecewise_linear" (c0, c1, c2, c3) for `c0 + c1 δ + c2 (δ − δ1)₊ + c3 (δ − δ2)₊`.
+    `aδ^b`; "piecewise_linear" (c0, c1, c2, c3, b1, b2) for
+    `c0 + c1 δ + c2 (δ − b1)₊ + c3 (δ − b2)₊` (its own breakpoints b1 < b2, not the three-phase
+    ones).
     kappa_guesses_m: the κ-crossing first guesses of (δ1, δ2), NaN where κ never crossed.
     """
 
@@ -119,20 +121,20 @@ def fit_three_phase(
     Raises ContactFitError (a ValueError) for mismatched shapes, NaN/inf, too few samples, or a
     record without three increasing phases.
     """
-    d, f = _contact_samples(delta_m, force_n, loading_only)
+    d, f = contact_samples(delta_m, force_n, loading_only)
     g1, g2 = _kappa_guesses(*_bins(d, f))
     rec = _Record(d, f)
     delta1_m, delta2_m, start = _search_breakpoints(rec, g1, g2)
     params = _fit_widths(rec, _fit_phases(rec, delta1_m, delta2_m, start))
     bounds = (delta1_m, delta2_m)
-    coefficients = fit_baselines(d, f, bounds)
+    coefficients = fit_baselines(d, f)
     r2 = {"three_phase": r_squared(f, force_smooth(params, d))}
     for name in BASELINES:
         r2[name] = r_squared(f, baseline_force(name, coefficients[name], bounds, d))
     return ThreePhaseFit(params, bounds, r2, int(d.size), coefficients, (g1, g2))
 
 
-def _contact_samples(
+def contact_samples(
     delta_m: npt.ArrayLike, force_n: npt.ArrayLike, loading_only: bool
 ) -> tuple[FloatArray, FloatArray]:
     """Validated samples in contact, flattened and sorted by δ."""

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from scipy.stats import theilslopes
 
 from controller.contact_baselines import BASELINES
-from controller.contact_fit import ThreePhaseFit, fit_three_phase
+from controller.contact_fit import ThreePhaseFit, contact_samples, fit_three_phase
 from hardware.simulated.objects import ROUND_CONTACT_M
 
 FloatArray = NDArray[np.float64]
@@ -113,21 +113,28 @@ def fit_run(disp_m: FloatArray, force_n: FloatArray, contact_m: FloatArray) -> T
     return fit_three_phase(disp_m - contact_m[None, :], force_n, loading_only=True)
 
 
-def curve_points(fit: ThreePhaseFit, delta_m: FloatArray, force_n: FloatArray) -> dict[str, Any]:
-    """What the UI plots: a δ grid with the three-phase and baseline forces, and a data sample."""
-    d, f = delta_m.ravel(), force_n.ravel()
-    keep = (d > 0) & (f > 0)
-    d, f = d[keep], f[keep]
-    order = np.argsort(d)
-    pick = order[np.linspace(0, order.size - 1, min(DATA_POINTS, order.size)).astype(int)]
-    grid = np.linspace(0.0, float(d.max()) if d.size else 0.0, CURVE_POINTS)
-    curves = {"three_phase": fit.predict(grid).tolist()}
+def curve_points(
+    fit: ThreePhaseFit, delta_m: FloatArray, force_n: FloatArray, *, loading_only: bool
+) -> dict[str, Any]:
+    """What the UI plots: the samples the fit used (the same selection, `contact_samples`:
+    in contact, and rising where loading_only), DATA_POINTS of them evenly over δ, with their
+    count; a δ grid from 0 with the three-phase force, and each baseline only over the data's
+    δ range (None outside it: a baseline says nothing where there were no samples)."""
+    d, f = contact_samples(delta_m, force_n, loading_only)
+    pick = np.linspace(0, d.size - 1, min(DATA_POINTS, d.size)).astype(int)
+    grid = np.linspace(0.0, float(d.max()), CURVE_POINTS)
+    inside = (grid >= d.min()) & (grid <= d.max())
+    curves: dict[str, list[float | None]] = {"three_phase": fit.predict(grid).tolist()}
     for name in BASELINES:
-        curves[name] = fit.predict_baseline(name, grid).tolist()
+        values = fit.predict_baseline(name, grid)
+        curves[name] = [float(v) if ok else None for v, ok in zip(values, inside, strict=True)]
     return {
         "delta_m": grid.tolist(),
         "force_n": curves,
         "data": {"delta_m": d[pick].tolist(), "force_n": f[pick].tolist()},
+        "n_fitted": int(d.size),
+        "n_drawn": int(pick.size),
+        "data_range_m": [float(d.min()), float(d.max())],
     }
 
 

@@ -71,6 +71,10 @@ def test_fit_an_uploaded_csv_and_see_the_four_models(
     legend = plot.locator(".u-legend")
     for label in ("data", "three-phase", "piecewise-linear", "power law", "linear"):
         expect(legend).to_contain_text(label)
+    # the title counts the samples fitted, as the list does; an upload has no contact point
+    expect(plot.locator(".plot-title")).to_contain_text(f"{stored['n_points']} samples fitted")
+    expect(page.locator("#calib-params tr[data-param='x_c']")).to_have_count(0)
+    expect(page.locator("#calib-params tr[data-param='placement']")).to_have_count(1)
     expect(page.locator(f"#calib-list tr[data-calibration='{stored['id']}']")).to_be_visible()
 
     # the fit is now an object for a simulated run
@@ -116,7 +120,7 @@ def test_fit_the_loading_samples_of_a_run(page: Any, server: Server) -> None:
         text = page.locator(f"#calib-r2 tr[data-model='{model}'] td").inner_text()
         assert math.isclose(float(text), stored["r2"][model], abs_tol=1e-4), model
     # the estimated contact points are shown in mm (round gelatin: x_c = 14.75 mm)
-    contact = page.locator("#calib-params tr", has_text="x_c").locator("td.num").inner_text()
+    contact = page.locator("#calib-params tr[data-param='x_c'] td.num").inner_text()
     shown_mm = [float(v) for v in contact.split(",")]
     pairs = zip(shown_mm, stored["contact_m"], strict=True)
     assert all(math.isclose(s, c * 1e3, rel_tol=1e-3) for s, c in pairs), shown_mm

@@ -41,6 +41,17 @@ def check_curve(cal: dict[str, Any]) -> None:
         assert len(curve["force_n"][name]) == grid.size
         assert name in cal["r2"]
     assert len(curve["data"]["delta_m"]) == len(curve["data"]["force_n"]) > 10
+    # the drawn samples are a subset of the ones fitted, and their count is the fit's
+    assert curve["n_fitted"] == cal["n_points"] >= curve["n_drawn"] == len(curve["data"]["delta_m"])
+    low, high = curve["data_range_m"]
+    assert low <= min(curve["data"]["delta_m"]) and max(curve["data"]["delta_m"]) <= high
+    # baselines only over the data's δ range (no hook at δ = 0); the three-phase law from 0
+    for name in ("linear", "power_law", "piecewise_linear"):
+        values = curve["force_n"][name]
+        outside = (grid < low) | (grid > high)
+        assert all(v is None for v, out in zip(values, outside, strict=True) if out)
+        assert all(v is not None for v, out in zip(values, outside, strict=True) if not out)
+    assert all(v is not None for v in curve["force_n"]["three_phase"])
 
 
 def test_fit_to_a_run_finds_the_contact_point_and_the_force_law(

@@ -176,14 +176,12 @@ def test_r2_ranking_on_round_gelatin(
 def test_r2_ranking_on_irregular_gelatin(
     piecewise_fits: dict[str, list[tuple[ThreePhaseFit, np.ndarray, np.ndarray]]],
 ) -> None:
-    """Three-phase best and linear worst. With the irregular preset and full-stroke sampling the
-    best power law (R² ≈ 0.990) beats piecewise-linear (≈ 0.986): the record is dominated by the
-    δ³ top, which one power law follows and one straight segment does not. model.md's ranking
-    (piecewise-linear above power law) does not hold here; it does for the round gelatin."""
+    """model.md's ranking holds here too once the piecewise-linear baseline chooses its own
+    breakpoints (R² ≈ 0.9968 against the power law's 0.9929): with the three-phase breakpoints
+    it was below the power law (≈ 0.986), an unfair baseline."""
     for fit, _, _ in piecewise_fits["irregular"]:
         r2 = fit.r2
-        baselines = (r2["piecewise_linear"], r2["power_law"], r2["linear"])
-        assert r2["three_phase"] > max(baselines) and r2["linear"] == min(baselines)
+        assert r2["three_phase"] > r2["piecewise_linear"] > r2["power_law"] > r2["linear"]
         assert r2["three_phase"] > 0.995
 
 
@@ -207,8 +205,9 @@ def test_r2_and_baselines_agree_with_predictions_and_are_least_squares(
     sse0 = np.sum((f - a * d**b) ** 2)
     for da, db in ((1e-3, 0), (-1e-3, 0), (0, 1e-4), (0, -1e-4)):
         assert np.sum((f - a * (1 + da) * d ** (b + db)) ** 2) > sse0
-    # piecewise-linear: continuous at the breakpoints, residual orthogonal to the hinge basis
-    d1, d2 = fit.phase_boundaries_m
+    # piecewise-linear: continuous at its own breakpoints, residual orthogonal to its hinge basis
+    d1, d2 = fit.baseline_coefficients["piecewise_linear"][4:]
+    assert 0 < d1 < d2 < d.max()
     for bp in (d1, d2):
         left, right = fit.predict_baseline("piecewise_linear", [bp - 1e-12, bp + 1e-12])
         assert right == pytest.approx(left, abs=1e-8)  # slope ~700 N/m times 2e-12 m
@@ -341,3 +340,54 @@ def test_property_fit_recovers_curve_and_sharp_parameters(
     assert abs(rel_err(fit, p, "n")) < 0.10
     x = np.linspace(0.25 * p.delta1_m, float(d.max()), 300)
     np.testing.assert_allclose(fit.predict(x), force_smooth(p, x), rtol=0.05)
+
+
+# --- the piecewise-linear baseline's own breakpoints -----------------------------------------
+
+
+def _lstsq_sse(d: np.ndarray, f: np.ndarray, b1: float, b2: float) -> float:
+    basis = np.column_stack([np.ones_like(d), d, np.maximum(d - b1, 0), np.maximum(d - b2, 0)])
+    c = np.linalg.lstsq(basis, f, rcond=None)[0]
+    return float(np.sum((basis @ c - f) ** 2))
+
+
+def test_the_hinge_normal_equations_give_the_least_squares_sse() -> None:
+    from controller.contact_baselines import _HingeSums
+
+    rng = np.random.default_rng(3)
+    d = rng.uniform(0, 10e-3, 4000)
+    f = 50 * d + 300 * np.maximum(d - 4e-3, 0) + rng.normal(0, 0.01, d.size)
+    scale = d.max()
+    sums = _HingeSums(d / scale, f)
+    a = rng.uniform(0.05, 0.5, 20)
+    b = a + rng.uniform(0.05, 0.4, 20)
+    sse, _ = sums.sse(a, b)
+    for k in range(20):
+        expected = _lstsq_sse(d, f, a[k] * scale, b[k] * scale)
+        assert sse[k] == pytest.approx(expected, rel=1e-7, abs=1e-12)
+
+
+def test_the_breakpoints_are_optimised_not_the_three_phase_ones(
+    piecewise_fits: dict[str, list[tuple[ThreePhaseFit, np.ndarray, np.ndarray]]],
+) -> None:
+    """Its SSE is at or below the three-phase breakpoints' and a brute-force grid's best."""
+    for kind in ("round", "irregular"):
+        fit, d, f = piecewise_fits[kind][0]
+        keep = (d > 0) & (f > 0)
+        d, f = d[keep], f[keep]
+        own = float(np.sum((fit.predict_baseline("piecewise_linear", d) - f) ** 2))
+        assert own <= _lstsq_sse(d, f, *fit.phase_boundaries_m) * (1 + 1e-9)
+        q = np.quantile(d, np.linspace(0.03, 0.97, 30))
+        brute = min(_lstsq_sse(d, f, q[a], q[b]) for a in range(30) for b in range(a + 1, 30))
+        assert own <= brute * (1 + 1e-9), (kind, own, brute)
+
+
+def test_known_breakpoints_are_recovered() -> None:
+    from controller.contact_baselines import fit_piecewise_linear
+
+    rng = np.random.default_rng(5)
+    d = np.sort(rng.uniform(0.1e-3, 10e-3, 5000))
+    truth = 0.02 + 40 * d + 200 * np.maximum(d - 3e-3, 0) + 900 * np.maximum(d - 7e-3, 0)
+    c = fit_piecewise_linear(d, truth + rng.normal(0, 0.005, d.size))
+    assert c[4] == pytest.approx(3e-3, abs=0.05e-3) and c[5] == pytest.approx(7e-3, abs=0.05e-3)
+    np.testing.assert_allclose(c[:4], (0.02, 40, 200, 900), rtol=0.05, atol=0.01)

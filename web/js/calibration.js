@@ -34,13 +34,20 @@ export function curvesOf(curve) {
   return { data: { x: data.delta_m.map(mm), y: data.force_n }, models };
 }
 
+/** "<name>: N samples fitted" (and how many of them are drawn, when fewer). */
+function fitTitle(calibration, drawn) {
+  const fitted = calibration.curve?.n_fitted ?? calibration.n_points;
+  const shown = drawn < fitted ? ` (${drawn} of them drawn)` : "";
+  return `${calibration.name}: ${fitted} samples fitted${shown}`;
+}
+
 function drawFit(calibration) {
   if (chart) chart.destroy();
   chart = null;
   if (!calibration.curve) return;
   const { data, models } = curvesOf(calibration.curve);
   chart = lineChart(byId("calib-plot"), {
-    title: `${calibration.name}: ${data.x.length} data points`,
+    title: fitTitle(calibration, data.x.length),
     xLabel: "compression δ (mm)",
     yLabel: "force (N)",
     height: 320,
@@ -65,9 +72,13 @@ function renderResult(calibration) {
     const shown = unit === "mm" ? mm(value) : value;
     return el("tr", {}, el("th", { scope: "row" }, name.replace(/_m$|_n$/, "")), el("td", { class: "num" }, fmt(shown)), el("td", {}, unit));
   });
+  // x_c is measured only in a fit from a run; an uploaded δ–F curve has none of its own, and
+  // its x_c only says where a simulated run places the object
   const contact = calibration.contact_m;
-  if (Array.isArray(contact)) {
-    rows.push(el("tr", {}, el("th", { scope: "row" }, "x_c"), el("td", { class: "num" }, contact.map((c) => fmt(mm(c))).join(", ")), el("td", {}, "mm")));
+  if (Array.isArray(contact) && String(calibration.source).startsWith("run:")) {
+    rows.push(el("tr", { "data-param": "x_c" }, el("th", { scope: "row" }, "x_c (contact point)"), el("td", { class: "num" }, contact.map((c) => fmt(mm(c))).join(", ")), el("td", {}, "mm")));
+  } else if (Array.isArray(contact)) {
+    rows.push(el("tr", { "data-param": "placement" }, el("th", { scope: "row" }, "placed at (simulated runs)"), el("td", { class: "num" }, contact.map((c) => fmt(mm(c))).join(", ")), el("td", {}, "mm")));
   }
   byId("calib-params").querySelector("tbody").replaceChildren(...rows);
   drawFit(calibration);

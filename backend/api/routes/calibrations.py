@@ -112,7 +112,8 @@ def _from_csv(engine: Engine, name: str, text: str, contact: Any) -> Calibration
         fit = fit_three_phase(delta, force)
     except FIT_ERRORS as exc:
         raise HTTPException(422, detail=f"{type(exc).__name__}: {exc}"[:500]) from exc
-    fields = cal.stored_fields(fit, contact_m, cal.curve_points(fit, delta, force))
+    curve = cal.curve_points(fit, delta, force, loading_only=False)
+    fields = cal.stored_fields(fit, contact_m, curve)
     return _store(engine, name, "csv", fields)
 
 
@@ -131,8 +132,7 @@ def _from_run(engine: Engine, body: CalibrationFromRun) -> Calibration:
         fit = cal.fit_run(disp, force, contact)
     except FIT_ERRORS as exc:
         raise HTTPException(422, detail=f"{type(exc).__name__}: {exc}"[:500]) from exc
-    delta = (disp - contact[None, :])[cal.loading_mask(disp)]
-    curve = cal.curve_points(fit, delta, force[cal.loading_mask(disp)])
+    curve = cal.curve_points(fit, disp - contact[None, :], force, loading_only=True)
     stored = cal.stored_fields(fit, contact.tolist(), curve)
     return _store(engine, body.name, f"run:{body.run_id}", stored)
 
