@@ -18,6 +18,7 @@ class ApiMethodsMiddleware:
         self.app = app
         self.openapi = openapi
         self._table: list[tuple[re.Pattern[str], set[str]]] | None = None
+        self._literal: dict[str, set[str]] | None = None
 
     def table(self) -> list[tuple[re.Pattern[str], set[str]]]:
         if self._table is None:
@@ -33,6 +34,14 @@ class ApiMethodsMiddleware:
             self._table = table
         return self._table
 
+    def literal(self) -> dict[str, set[str]]:
+        """The methods of each path without parameters: they win over a template's."""
+        if self._literal is None:
+            paths = {p: {m.upper() for m in item} for p, item in self.openapi()["paths"].items()}
+            paths.update(_HIDDEN)
+            self._literal = {p: m for p, m in paths.items() if "{" not in p}
+        return self._literal
+
     async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
         if scope["type"] != "http" or not scope["path"].startswith("/api/"):
             await self.app(scope, receive, send)
@@ -41,6 +50,9 @@ class ApiMethodsMiddleware:
         for pattern, methods in self.table():
             if pattern.match(scope["path"]):
                 allowed |= methods
+        exact = self.literal().get(scope["path"])
+        if exact is not None:  # /api/profiles/compare is not /api/profiles/{profile_id}
+            allowed = exact
         preflight = scope["method"] == "OPTIONS" and any(
             k.lower() == b"access-control-request-method" for k, _ in scope["headers"]
         )

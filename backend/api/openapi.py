@@ -41,6 +41,9 @@ EXTRA = {
     ("get", "/api/runs/{run_id}/metrics"): ("409",),
     ("get", "/api/compare"): ("404", "409"),
     ("post", "/api/calibrations"): ("404", "409", "413", "422"),
+    ("post", "/api/profiles"): ("404", "409"),
+    ("get", "/api/profiles/compare"): ("404",),
+    ("get", "/api/runs/{run_id}/twin"): ("409",),
 }
 
 

@@ -76,8 +76,9 @@ class TwinService:
         job = self.pool.submit("twin", twin_task, *args)
         if not job.done.wait(TWIN_TIMEOUT_S):
             raise TwinError(f"the twin of run {run_id} took longer than {TWIN_TIMEOUT_S:g} s", 503)
-        if job.state != "done":
-            raise TwinError(f"the twin of run {run_id} failed: {job.error}", 500)
+        if job.state != "done":  # the process died: retry; else the run's own reason
+            status = 503 if "died" in str(job.error) else 422
+            raise TwinError(f"the twin of run {run_id} could not be simulated: {job.error}", status)
         result: dict[str, Any] = {"run_id": run_id, **job.result}
         with self._lock:
             self._cache[key] = result
