@@ -11,6 +11,7 @@ SCRIPTS = [
     "bench_controller.py",
     "bench_robustness.py",
     "bench_identification.py",
+    "bench_twin.py",
     "bench_serial.py",
     "bench_hil.py",
     "bench_service.py",
