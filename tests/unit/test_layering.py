@@ -44,3 +44,42 @@ def test_hardware_knows_nothing_of_the_service(forbidden):
 def test_controller_does_not_reach_up():
     bad = [f for f, n in imported_top_levels("controller").items() if n & {"hardware", "backend"}]
     assert not bad
+
+
+def imported_modules(package: str) -> dict[str, set[str]]:
+    """Full module names imported by each file of a package (absolute imports only)."""
+    found: dict[str, set[str]] = {}
+    for path in sorted((ROOT / package).rglob("*.py")):
+        names: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(node, ast.Import):
+                names.update(alias.name for alias in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names.add(node.module)
+        found[str(path.relative_to(ROOT))] = names
+    return found
+
+
+def test_the_twin_imports_only_runconfig_hardware_and_controller():
+    """backend/twin runs in a process of its own: no database, no HTTP, no worker internals."""
+    allowed_backend = ("backend.twin", "backend.runconfig")
+    bad = {}
+    for f, names in imported_modules("backend/twin").items():
+        wrong = {
+            n
+            for n in names
+            if (n.startswith("backend") and not n.startswith(allowed_backend))
+            or n.split(".")[0] in {"fastapi", "sqlmodel", "sqlalchemy", "starlette", "uvicorn"}
+        }
+        if wrong:
+            bad[f] = sorted(wrong)
+    assert not bad, f"backend/twin must import only runconfig, hardware and controller: {bad}"
+
+
+def test_services_do_not_import_the_api_layer():
+    bad = {
+        f: sorted(n for n in names if n.startswith("backend.api"))
+        for f, names in imported_modules("backend/services").items()
+        if any(n.startswith("backend.api") for n in names)
+    }
+    assert not bad, f"backend/services must not import backend.api: {bad}"
