@@ -22,7 +22,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hardware.rig import N_BELLOWS, Reading
-from hardware.simulated.objects import ContactObject, NoObject, ThreePhaseObject
+from hardware.simulated.objects import (
+    P_ATM_PA,
+    PAD_AREA_M2,
+    Balloon,
+    ContactObject,
+    NoObject,
+    ThreePhaseObject,
+)
 from hardware.simulated.rig import SimulatedRig, SimulationOptions, _quantise
 
 FloatArray = NDArray[np.float64]
@@ -183,6 +190,40 @@ class _TableGroup:
 
 
 @dataclass
+class _BalloonGroup:
+    """Bellows of points that hold equal balloons: `Balloon.force` for all of them at once,
+    the same operations on a (points, 5) array (each point's air couples its own five)."""
+
+    index: NDArray[np.int64]
+    balloon: Balloon
+
+    def force(self, x: FloatArray, v: FloatArray) -> FloatArray:
+        b = self.balloon
+        R = b.radius_m
+        delta = np.clip(x.reshape(-1, N_BELLOWS) - b.contact_m, 0.0, R)
+        pushed = np.sum(math.pi * delta**2 * (3 * R - delta) / 3, axis=1)
+        p0 = P_ATM_PA + b.inflation_pa
+        v0 = b.volume_m3
+        c_m = b.compliance_v0_per_p0 * v0 / p0
+        y = _gas_spring_root(p0, v0 - pushed, c_m, p0 * pushed)
+        y_knee = b.bulge_limit_v0 * p0 / b.compliance_v0_per_p0
+        if (y > y_knee).any():
+            c_k = b.stiff_compliance_v0_per_p0 * v0 / p0
+            shift = (c_m - c_k) * y_knee
+            stiff = _gas_spring_root(p0, v0 - pushed + shift, c_k, p0 * (pushed - shift))
+            y = np.where(y > y_knee, stiff, y)
+        area = np.minimum(math.pi * (2 * R * delta - delta**2), PAD_AREA_M2)
+        loading = 1.0 + b.hysteresis * np.tanh(v.reshape(-1, N_BELLOWS) / 1e-3)
+        return ((b.inflation_pa + y)[:, None] * area * loading).reshape(-1)
+
+
+def _gas_spring_root(p0: float, gas_m3: FloatArray, c: float, q: FloatArray) -> FloatArray:
+    """`Balloon._gas_spring_root` over an array of points."""
+    b = gas_m3 + c * p0
+    return np.asarray(2 * q / (b + np.sqrt(b * b + 4 * c * q)))
+
+
+@dataclass
 class _PointGroup:
     """Bellows of coupled objects (the balloon): each point's object on its own five."""
 
@@ -201,15 +242,19 @@ def _bellows(points: list[int]) -> NDArray[np.int64]:
     return np.concatenate([np.arange(N_BELLOWS * j, N_BELLOWS * (j + 1)) for j in points])
 
 
-def _object_groups(rigs: list[SimulatedRig]) -> list[_TableGroup | _PointGroup]:
-    """Three-phase objects of equal law share one interpolation; others go point by point."""
+def _object_groups(rigs: list[SimulatedRig]) -> list[_TableGroup | _BalloonGroup | _PointGroup]:
+    """Three-phase objects of equal law share one interpolation, equal balloons one evaluation;
+    others go point by point."""
     tables: list[tuple[ThreePhaseObject, list[int]]] = []
+    balloons: dict[Balloon, list[int]] = {}
     others: list[int] = []
     for j, rig in enumerate(rigs):
         obj = rig.object
         if isinstance(obj, NoObject):
             continue
-        if isinstance(obj, ThreePhaseObject):
+        if isinstance(obj, Balloon):
+            balloons.setdefault(obj, []).append(j)
+        elif isinstance(obj, ThreePhaseObject):
             match = next((points for table, points in tables if table.params == obj.params), None)
             if match is None:
                 tables.append((obj, [j]))
@@ -217,10 +262,12 @@ def _object_groups(rigs: list[SimulatedRig]) -> list[_TableGroup | _PointGroup]:
                 match.append(j)
         else:
             others.append(j)
-    groups: list[_TableGroup | _PointGroup] = []
+    groups: list[_TableGroup | _BalloonGroup | _PointGroup] = []
     for table, points in tables:
         contact = np.concatenate([_contact_of(rigs[j].object) for j in points])
         groups.append(_TableGroup(_bellows(points), table, contact))
+    for balloon, points in balloons.items():
+        groups.append(_BalloonGroup(_bellows(points), balloon))
     if others:
         groups.append(_PointGroup(_bellows(others), [rigs[j].object for j in others]))
     return groups
