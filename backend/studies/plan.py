@@ -1,0 +1,168 @@
+"""A study's points: scenarios, candidates, and the RunConfig of each point.
+
+Indices are fixed by the spec alone, so a resumed study finds the same point under the same
+index: scenario s (in the order object, mode, variation, seed) has its baseline at index s, and
+candidate c runs scenario s at index S + c·S + s (S scenarios). A point's RunConfig is the run
+request a lab would send for it (base, then the scenario, then the candidate's values), through
+the one resolver; so the same lookups (stored calibrations and rig profiles) and the same
+refusals apply, and a refusal names the point.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from pydantic import ValidationError
+
+from backend.runconfig.model import RunConfig
+from backend.runconfig.request import RunCreate, given
+from backend.runconfig.resolve import Lookups, ServiceDefaults, readable, resolve
+from backend.studies.spec import PARAMETERS, ParameterRange, StudySpec, Variation
+from controller.params import BellowParams
+
+Params = dict[str, float]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Where a candidate is tried: object, mode, rig variation (None: the base rig), seed."""
+
+    index: int
+    object: str
+    mode: str
+    variation: Variation | None
+    seed: int
+
+    @property
+    def variation_label(self) -> str:
+        return "base" if self.variation is None else self.variation.label
+
+
+def scenarios(spec: StudySpec) -> list[Scenario]:
+    variations: list[Variation | None] = list(spec.variations) or [None]
+    product = itertools.product(spec.objects, spec.modes, variations, spec.seeds)
+    return [Scenario(i, o, m, v, s) for i, (o, m, v, s) in enumerate(product)]
+
+
+def baseline_index(scenario: int) -> int:
+    return scenario
+
+
+def candidate_index(spec: StudySpec, candidate: int, scenario: int) -> int:
+    return spec.n_scenarios * (1 + candidate) + scenario
+
+
+def grid_candidates(space: dict[str, ParameterRange]) -> list[Params]:
+    """Every combination of every parameter's grid, the first parameter varying slowest."""
+    names = list(space)
+    grids = [space[name].grid() for name in names]
+    return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*grids)]
+
+
+def random_candidates(space: dict[str, ParameterRange], n: int, seed: int) -> list[Params]:
+    """n draws: a uniform (or log-uniform) value in each range, a uniform choice of values."""
+    rng = np.random.default_rng(seed)
+    out: list[Params] = []
+    for _ in range(n):
+        params: Params = {}
+        for name, r in space.items():
+            if r.values is not None:
+                params[name] = float(r.values[int(rng.integers(len(r.values)))])
+            else:
+                assert r.low is not None and r.high is not None
+                if r.log:
+                    params[name] = float(np.exp(rng.uniform(np.log(r.low), np.log(r.high))))
+                else:
+                    params[name] = float(rng.uniform(r.low, r.high))
+        out.append(params)
+    return out
+
+
+def _section(model: Any) -> dict[str, Any]:
+    return given(model) if model is not None else {}
+
+
+def point_request(spec: StudySpec, scenario: Scenario, params: Params | None) -> RunCreate:
+    """The run request of one point: a baseline (params None: admittance off, base gains) or a
+    candidate (admittance on with its values over the base's)."""
+    base = spec.base
+    enabled = params is not None
+    params = params or {}
+    gains = _section(base.admittance) | {
+        k: v for k, v in params.items() if PARAMETERS[k] == "admittance"
+    }
+    controller = _section(base.controller)
+    weights = controller.get("weights", {}) | {
+        k: v for k, v in params.items() if PARAMETERS[k] == "weights"
+    }
+    if weights:
+        controller["weights"] = weights
+    simulation = _section(base.simulation)
+    variation = scenario.variation
+    if variation is not None:
+        controller |= _section(variation.controller)
+        extra = _section(variation.simulation)
+        options = simulation.get("options", {}) | extra.pop("options", {})
+        simulation |= extra
+        if options:
+            simulation["options"] = options
+    simulation["seed"] = scenario.seed
+    return RunCreate.model_validate(
+        {
+            "object": scenario.object,
+            "mode": scenario.mode,
+            "duration_s": base.duration_s,
+            "rate_hz": base.rate_hz,
+            "realtime": False,
+            "admittance": {**gains, "enabled": enabled},
+            "trajectory": _section(base.trajectory) or None,
+            "controller": controller or None,
+            "simulation": simulation,
+        }
+    )
+
+
+class CachedLookups:
+    """A resolver's lookups read once per id (a study resolves thousands of points)."""
+
+    def __init__(self, inner: Lookups) -> None:
+        self.inner = inner
+        self._calibrations: dict[int, Any] = {}
+        self._profiles: dict[int, Any] = {}
+
+    def calibration(self, calibration_id: int) -> tuple[dict[str, Any], list[float]] | None:
+        if calibration_id not in self._calibrations:
+            self._calibrations[calibration_id] = self.inner.calibration(calibration_id)
+        return self._calibrations[calibration_id]
+
+    def profile(self, profile_id: int) -> tuple[BellowParams, ...] | None:
+        if profile_id not in self._profiles:
+            self._profiles[profile_id] = self.inner.profile(profile_id)
+        return self._profiles[profile_id]
+
+
+def point_config(
+    spec: StudySpec,
+    scenario: Scenario,
+    params: Params | None,
+    defaults: ServiceDefaults,
+    lookups: Lookups,
+) -> RunConfig:
+    """The RunConfig of one point on the simulated rig (a study never drives the real one);
+    ValueError naming the point when it is refused."""
+    try:
+        request = point_request(spec, scenario, params)
+        return resolve(request, dataclasses.replace(defaults, rig="sim"), lookups)
+    except ValidationError as exc:
+        problem = readable(exc)
+    except ValueError as exc:
+        problem = str(exc)
+    what = "baseline" if params is None else f"candidate {params}"
+    raise ValueError(
+        f"{what} on {scenario.object}, {scenario.mode}, {scenario.variation_label}, seed "
+        f"{scenario.seed}: {problem}"
+    )

@@ -1,0 +1,215 @@
+"""What a study is: gains to try × scenarios to try them in, and how to search the gains.
+
+A study runs every *candidate* (a set of admittance gains, optionally SDRE weights) in every
+*scenario* (object × mode × rig variation × seed), plus one admittance-off *baseline* per
+scenario, which the force changes of that scenario's candidates are measured against (and whose
+threshold scores their time above threshold). Every point is a RunConfig resolved by the one
+resolver (backend.runconfig.resolve) from `base` with the scenario's and the candidate's values,
+so a point can be run again alone, stored as a run, or compared with `antrum simulate`.
+
+    space      the varied parameters: each `values` (grid and a categorical choice), or a range
+               `low`..`high` (`steps` points on a grid, uniform or log-uniform when drawn)
+    search     grid (the product of every parameter's values), random (n_candidates drawn with
+               a seed) or optuna (NSGA-II, n_candidates in generations of `population`)
+
+Checked here (422 for the API): parameter names, ranges, sizes, and the study's size in points
+and simulated steps. What only the resolver can check (an unknown object, calibration or rig
+profile) is checked when the study is planned.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from backend.runconfig.model import MAX_RATE_HZ
+from backend.runconfig.request import (
+    ControllerIn,
+    GainsIn,
+    OptionsIn,
+    SimulationIn,
+    Text,
+    TrajectoryIn,
+)
+from controller.design import DEFAULT_RATE_HZ
+
+_STRICT = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+#: What a study may vary, and the section of a run request each value goes to.
+PARAMETERS = {
+    "mass_kg": "admittance",
+    "damping_n_s_per_m": "admittance",
+    "stiffness_n_per_m": "admittance",
+    "force_setpoint_n": "admittance",
+    "q_position_per_m2": "weights",
+    "q_velocity_s2_per_m2": "weights",
+    "r_per_pa2": "weights",
+}
+SEARCHES = ("grid", "random", "optuna")
+STUDY_MODES = ("fasting", "postprandial", "custom")
+#: A study's size: points (baselines included) and control steps simulated in all.
+MAX_POINTS = 100_000
+MAX_TOTAL_STEPS = 500_000_000
+#: The longest point: a study explores gains; long digestions are runs of their own.
+MAX_POINT_DURATION_S = 3600.0
+MAX_LIST = 1000
+
+
+class ParameterRange(BaseModel):
+    """One varied parameter (SI units, as in its name): `values`, or `low`..`high`."""
+
+    model_config = _STRICT
+    values: list[float] | None = Field(None, min_length=1, max_length=MAX_LIST)
+    low: float | None = None
+    high: float | None = None
+    steps: int = Field(5, ge=1, le=MAX_LIST, description="grid points over low..high")
+    log: bool = Field(False, description="log-spaced grid, log-uniform draws (low > 0)")
+
+    @model_validator(mode="after")
+    def _check(self) -> ParameterRange:
+        if self.values is not None:
+            if self.low is not None or self.high is not None:
+                raise ValueError("give values or low/high, not both")
+            return self
+        if self.low is None or self.high is None:
+            raise ValueError("give values, or both low and high")
+        if not self.low <= self.high:
+            raise ValueError(f"need low <= high, got {self.low} > {self.high}")
+        if self.log and not self.low > 0:
+            raise ValueError("a log range needs low > 0")
+        return self
+
+    def grid(self) -> list[float]:
+        """The grid values: `values`, or `steps` points from low to high (log-spaced if log)."""
+        if self.values is not None:
+            return list(self.values)
+        assert self.low is not None and self.high is not None
+        if self.steps == 1 or self.low == self.high:
+            return [self.low]
+        if self.log:
+            a, b = math.log(self.low), math.log(self.high)
+            return [math.exp(a + (b - a) * i / (self.steps - 1)) for i in range(self.steps)]
+        return [self.low + (self.high - self.low) * i / (self.steps - 1) for i in range(self.steps)]
+
+
+class VariationController(BaseModel):
+    """What a rig variation changes in the controller: the delay it assumes (s) and a rig
+    profile as its per-bellow model."""
+
+    model_config = _STRICT
+    assumed_delay_s: float | None = Field(None, ge=0, le=1.0)
+    profile_id: int | None = Field(None, ge=1, le=2**53)
+
+
+class VariationSimulation(BaseModel):
+    """What a rig variation changes in the simulated rig: options (delay, valves, noise, ...)
+    and a stored rig profile for it to play. Its seed comes from the study's `seeds`."""
+
+    model_config = _STRICT
+    options: OptionsIn | None = None  # type: ignore[valid-type]
+    profile_id: int | None = Field(None, ge=1, le=2**53)
+
+
+class Variation(BaseModel):
+    """One rig the points run on besides the base one (a label for the tables and plots)."""
+
+    model_config = _STRICT
+    label: Text = Field(min_length=1, max_length=100)
+    simulation: VariationSimulation | None = None
+    controller: VariationController | None = None
+
+
+class StudyBase(BaseModel):
+    """What every point shares: duration, rate, the base gains (the baselines' and every
+    parameter not varied), the custom wave's overrides, the inner loop and the simulated rig."""
+
+    model_config = _STRICT
+    duration_s: float = Field(60.0, gt=0, le=MAX_POINT_DURATION_S)
+    rate_hz: float = Field(DEFAULT_RATE_HZ, gt=0, le=MAX_RATE_HZ)
+    admittance: GainsIn | None = None  # type: ignore[valid-type]
+    trajectory: TrajectoryIn | None = None
+    controller: ControllerIn | None = None
+    simulation: SimulationIn | None = None
+
+
+class SearchSpec(BaseModel):
+    """How candidates are chosen (module docstring). batch_points: most points per Dask task
+    (one batched numpy loop); smaller tasks balance better, larger ones amortise more."""
+
+    model_config = _STRICT
+    kind: Literal[SEARCHES] = "grid"  # type: ignore[valid-type]
+    n_candidates: int | None = Field(None, ge=1, le=MAX_POINTS)
+    seed: int = Field(0, ge=0, le=2**31 - 1)
+    population: int = Field(16, ge=2, le=1000)
+    batch_points: int = Field(200, ge=1, le=2000)
+
+
+class StudySpec(BaseModel):
+    """POST /api/studies and `antrum study`'s spec file (module docstring)."""
+
+    model_config = _STRICT
+    name: Text = Field("", max_length=200)
+    notes: Text = Field("", max_length=10_000)
+    base: StudyBase = Field(default_factory=StudyBase)
+    space: dict[str, ParameterRange] = Field(min_length=1)
+    objects: list[Annotated[Text, Field(min_length=1, max_length=200)]] = Field(
+        default_factory=lambda: ["gelatin-round"], min_length=1, max_length=MAX_LIST
+    )
+    modes: list[Literal[STUDY_MODES]] = Field(  # type: ignore[valid-type]
+        default_factory=lambda: ["custom"], min_length=1, max_length=len(STUDY_MODES)
+    )
+    seeds: list[Annotated[int, Field(ge=0, le=2**31 - 1)]] = Field(
+        default_factory=lambda: [1], min_length=1, max_length=MAX_LIST
+    )
+    variations: list[Variation] = Field(default_factory=list, max_length=MAX_LIST)
+    search: SearchSpec = Field(default_factory=SearchSpec)
+
+    @model_validator(mode="after")
+    def _check(self) -> StudySpec:
+        unknown = sorted(set(self.space) - set(PARAMETERS))
+        if unknown:
+            raise ValueError(f"space: unknown parameter(s) {unknown}; vary {sorted(PARAMETERS)}")
+        if self.search.kind != "grid" and self.search.n_candidates is None:
+            raise ValueError(f"search.n_candidates: a {self.search.kind} search needs it")
+        if self.search.kind != "grid":
+            bad = [k for k, r in self.space.items() if r.values is None and r.low == r.high]
+            if bad:
+                raise ValueError(f"space: {bad} have low == high; give values instead")
+        for name in ("objects", "modes", "seeds"):
+            values = getattr(self, name)
+            if len(set(values)) != len(values):
+                raise ValueError(f"{name}: each value once")
+        labels = [v.label for v in self.variations]
+        if len(set(labels)) != len(labels):
+            raise ValueError("variations: each label once")
+        points = self.n_points
+        if points > MAX_POINTS:
+            raise ValueError(f"the study has {points} points, more than {MAX_POINTS}")
+        steps = points * round(self.base.duration_s * self.base.rate_hz)
+        if steps > MAX_TOTAL_STEPS:
+            raise ValueError(
+                f"the study simulates {steps} control steps in all, more than {MAX_TOTAL_STEPS}: "
+                "fewer points or shorter runs"
+            )
+        return self
+
+    @property
+    def n_scenarios(self) -> int:
+        return len(self.objects) * len(self.modes) * max(1, len(self.variations)) * len(self.seeds)
+
+    @property
+    def n_candidates(self) -> int:
+        if self.search.kind == "grid":
+            return math.prod(len(r.grid()) for r in self.space.values())
+        assert self.search.n_candidates is not None
+        return self.search.n_candidates
+
+    @property
+    def n_points(self) -> int:
+        """Baselines (one per scenario) and every candidate in every scenario."""
+        return self.n_scenarios * (1 + self.n_candidates)
+
+    def to_dict(self) -> dict[str, Any]:
+        return self.model_dump(mode="json", exclude_none=True)
