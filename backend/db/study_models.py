@@ -38,6 +38,8 @@ class Study(SQLModel, table=True):
     reason: str = Field(default="", max_length=2000)
     owner: str = Field(default="service", max_length=16)
     spec: dict[str, Any] | None = _json()
+    #: The service's defaults the points are resolved with (backend.runconfig.resolve).
+    defaults: dict[str, Any] | None = _json()
     #: Where its points ran: "local" (a LocalCluster of n workers) or the scheduler's address.
     cluster: str = Field(default="", max_length=300)
     n_points: int = 0

@@ -31,6 +31,7 @@ def upgrade() -> None:
         sa.Column("reason", _TEXT(length=2000), nullable=False),
         sa.Column("owner", _TEXT(length=16), nullable=False),
         sa.Column("spec", sa.JSON(), nullable=True),
+        sa.Column("defaults", sa.JSON(), nullable=True),
         sa.Column("cluster", _TEXT(length=300), nullable=False),
         sa.Column("n_points", sa.Integer(), nullable=False),
         sa.Column("n_done", sa.Integer(), nullable=False),
