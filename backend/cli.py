@@ -1,11 +1,11 @@
-"""The `antrum` command: simulate, check, emulator, hil, serve."""
+"""The `antrum` command: simulate, check, study, emulator, hil, serve."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from backend import check_cli, simulate_cli
+from backend import check_cli, simulate_cli, study_cli
 from backend import serve as serve_cli
 from hardware.errors import RigError
 
@@ -19,6 +19,8 @@ def _parser() -> argparse.ArgumentParser:
         "check", help="the pre-run check of the sampled loop (stability, margins)"
     )
     check_cli.add_arguments(check)
+    study = sub.add_parser("study", help="a gain study: many simulated runs on Dask, the front")
+    study_cli.add_arguments(study)
     # No argparse help of their own: --help goes to the binary, which lists its flags.
     sub.add_parser(
         "emulator", help="start the firmware emulator on a pty; prints its path", add_help=False
@@ -44,6 +46,10 @@ def main(argv: list[str] | None = None) -> int:
             if rest:
                 raise SystemExit(f"antrum check: unrecognised arguments: {' '.join(rest)}")
             return check_cli.run(args)
+        if args.command == "study":
+            if rest:
+                raise SystemExit(f"antrum study: unrecognised arguments: {' '.join(rest)}")
+            return study_cli.run(args)
         if args.command == "emulator":
             from hardware.serial.emulator import emulator_main
 

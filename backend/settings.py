@@ -58,6 +58,10 @@ class Settings(BaseSettings):
     upload_max_bytes: int = Field(default=10_000_000, ge=1_000, le=1_000_000_000)
     #: Largest run accepted, in control steps (duration_s x rate_hz); larger is a 422.
     sample_budget_steps: int = Field(default=3_600_000, ge=1, le=100_000_000)
+    #: A lab's Dask scheduler for studies (tcp://host:8786); unset: a LocalCluster of
+    #: study_workers processes on this machine.
+    dask_scheduler: str | None = None
+    study_workers: int = Field(default=2, ge=1, le=256)
 
     @model_validator(mode="after")
     def _check(self) -> Settings:

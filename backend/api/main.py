@@ -30,6 +30,7 @@ from backend.api.routes import (
     samples,
     status,
     stream,
+    studies,
 )
 from backend.db.engine import check_writable, dispose_safely, make_engine, make_writer_engine
 from backend.db.migrate import REPO_ROOT, upgrade_head
@@ -37,6 +38,8 @@ from backend.services.run_config import Limits, service_defaults
 from backend.services.run_manager import RunManager
 from backend.services.stream_hub import StreamHub
 from backend.settings import Settings, sqlite_path
+from backend.studies import point_run
+from backend.studies.service import StudyService
 from backend.worker.messages import WorkerConfig
 
 log = logging.getLogger(__name__)
@@ -107,9 +110,17 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         sample_budget_steps=settings.sample_budget_steps,
         data_folder=None if db_path is None else db_path.parent,
     )
+    app.state.studies = StudyService(
+        engine, settings.database_url, settings.dask_scheduler, settings.study_workers
+    )
+    resumed = app.state.studies.resume()
+    if resumed:
+        log.warning("studies left running by a previous server resumed: %s", resumed)
     try:
         yield
     finally:
+        await asyncio.to_thread(app.state.studies.close)
+        point_run.shutdown()
         await asyncio.to_thread(manager.close)
         if view is not None:
             view.close()
@@ -124,7 +135,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     errors.install(app)
     openapi.install(app)
     api = APIRouter(prefix="/api")
-    for module in (status, runs, samples, events, estop, compare, calibrations, stream):
+    for module in (status, runs, samples, events, estop, compare, calibrations, stream, studies):
         api.include_router(module.router)
     app.include_router(api)
     app.add_middleware(ApiMethodsMiddleware, openapi=app.openapi)

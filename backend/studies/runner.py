@@ -31,8 +31,9 @@ from sqlmodel import Session
 from backend.db.engine import make_engine
 from backend.db.models import utc_now
 from backend.db.study_models import StudyPoint
+from backend.runconfig.model import RunConfig
 from backend.runconfig.resolve import ServiceDefaults
-from backend.services.run_config import DatabaseLookups
+from backend.services.run_config import DatabaseLookups, check_gains
 from backend.studies import plan, store
 from backend.studies.adaptive import NsgaSearch
 from backend.studies.cluster import ClusterInfo, chunks, open_cluster, run_tasks
@@ -135,6 +136,7 @@ class StudyRunner:
             for c, params, generation in candidates:
                 for s in self.scenarios:
                     config = plan.point_config(self.spec, s, params, self.defaults, lookups)
+                    refused = _refusal(config)
                     baseline = c < 0
                     index = s.index if baseline else plan.candidate_index(self.spec, c, s.index)
                     rows.append(
@@ -145,6 +147,7 @@ class StudyRunner:
                             "generation": generation,
                             "params": params,
                             "config": config.to_dict(),
+                            **refused,
                         }
                     )
         return rows
@@ -260,6 +263,16 @@ class StudyRunner:
             search.tell(c, params, generation, objectives.get(c))
 
 
+def _refusal(config: RunConfig) -> dict[str, Any]:
+    """A point whose admittance filter cannot run at its rate is stored refused, not run (the
+    check POST /api/runs makes; a grid can hold such a combination of gains)."""
+    try:
+        check_gains(config.admittance.gains, config.rate_hz)
+    except ValueError as exc:
+        return {"status": "refused", "reason": f"admittance: {exc}"[:2000]}
+    return {}
+
+
 def _parent_gone(parent: int) -> Callable[[], bool]:
     return lambda: os.getppid() != parent
 
@@ -275,6 +288,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     lower_priority()  # before any thread or process: they all inherit it
     logging.basicConfig(level=logging.WARNING, format="study runner: %(message)s")
+    logging.getLogger("distributed").setLevel(logging.WARNING)
     stop = {"signal": False}
     signal.signal(signal.SIGTERM, lambda *_: stop.update(signal=True))
     parent = _parent_gone(args.parent) if args.parent else (lambda: False)

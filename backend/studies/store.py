@@ -64,7 +64,8 @@ def delete_study(session: Session, *, study_id: int) -> bool:
 
 def insert_points(conn: Connection, *, study_id: int, rows: list[dict[str, Any]]) -> int:
     """Insert planned points (each with point_index, candidate, scenario, params, config,
-    generation) that are not stored yet; returns how many were new. The caller commits."""
+    generation, and a status and reason if it is decided already: refused) that are not stored
+    yet; returns how many were new. The caller commits."""
     existing = set(
         conn.scalars(
             select(col(StudyPoint.point_index)).where(col(StudyPoint.study_id) == study_id)
@@ -72,11 +73,14 @@ def insert_points(conn: Connection, *, study_id: int, rows: list[dict[str, Any]]
     )
     new = [
         {"study_id": study_id, "status": "pending", "reason": "", "worker": "", **row}
+        | ({"finished_at": utc_now()} if row.get("status", "pending") != "pending" else {})
         for row in rows
         if row["point_index"] not in existing
     ]
     if new:
         conn.execute(StudyPoint.__table__.insert(), new)  # type: ignore[attr-defined]
+        n_done = count_done(conn, study_id=study_id)
+        conn.execute(update(Study).where(col(Study.id) == study_id).values(n_done=n_done))
     return len(new)
 
 

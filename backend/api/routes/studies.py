@@ -1,0 +1,248 @@
+"""Studies: start one, list them, progress and results, exports, a point as a run, apply gains.
+
+A study runs in a runner process of its own (backend.studies.service); these handlers only
+read and write its rows and start or stop that process.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Annotated, Any
+
+from fastapi import APIRouter, HTTPException, Path, Query, Request, Response
+from fastapi.concurrency import run_in_threadpool
+from pydantic import BaseModel, ConfigDict, Field
+from sqlmodel import Session
+
+from backend.api.deps import LimitsDep, ManagerDep, SessionDep
+from backend.api.schemas import MAX_ID
+from backend.db.study_models import LIVE_STUDY_STATUSES, Study
+from backend.db.write_ops import EventOp
+from backend.services.run_config import DatabaseLookups, check_gains, software_version
+from backend.studies import export, plan, point_run, store
+from backend.studies.service import StudyBusyError, StudyService
+from backend.studies.spec import StudySpec
+from backend.studies.summary import gains_of, study_summary
+from backend.worker.messages import SetGains
+from controller.admittance import AdmittanceGains
+
+router = APIRouter(prefix="/studies", tags=["studies"])
+StudyId = Annotated[int, Path(ge=1, le=MAX_ID, description="a study's id")]
+PointIndex = Annotated[int, Path(ge=0, le=MAX_ID, description="a point's index in its study")]
+
+
+class StudyPublic(BaseModel):
+    """A study: its spec and state; `summary` (progress, scenarios, fronts, recommendation) on
+    GET /api/studies/{id} and POST."""
+
+    model_config = ConfigDict(from_attributes=True)
+    id: int
+    name: str
+    status: str
+    reason: str
+    owner: str
+    cluster: str
+    n_points: int
+    n_done: int
+    created_at: Any
+    started_at: Any | None
+    ended_at: Any | None
+    software_version: str
+    spec: dict[str, Any] | None
+    summary: dict[str, Any] | None = None
+
+
+class StudiesPublic(BaseModel):
+    data: list[StudyPublic]
+    count: int
+
+
+class ApplyGains(BaseModel):
+    """Which candidate's gains go to the live run (None: the recommended one), ramped over
+    ramp_s (None: the run's default)."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    candidate: int | None = Field(None, ge=0, le=MAX_ID)
+    ramp_s: float | None = Field(None, ge=0, le=60)
+
+
+def _studies(request: Request) -> StudyService:
+    service: StudyService = request.app.state.studies
+    return service
+
+
+def _get(session: Session, study_id: int) -> Study:
+    study = store.get_study(session, study_id=study_id)
+    if study is None:
+        raise HTTPException(404, detail=f"study {study_id} not found")
+    return study
+
+
+def _public(session: Session, study: Study, summary: bool) -> StudyPublic:
+    public = StudyPublic.model_validate(study)
+    if summary and study.id is not None:
+        public.summary = study_summary(study, store.points(session, study_id=study.id))
+    return public
+
+
+def _check_resolvable(session: Session, spec: StudySpec, limits: Any) -> None:
+    """Every scenario's baseline and a first candidate resolve (objects, calibrations and
+    profiles exist, the options are valid): a 422 now rather than a failed study later."""
+    lookups = plan.CachedLookups(DatabaseLookups(session))
+    scenarios = plan.scenarios(spec)
+    first = {name: r.grid()[0] for name, r in spec.space.items()}
+    try:
+        for s in scenarios:
+            plan.point_config(spec, s, None, limits.defaults, lookups)
+        plan.point_config(spec, scenarios[0], first, limits.defaults, lookups)
+    except ValueError as exc:
+        raise HTTPException(422, detail=str(exc)[:2000]) from exc
+
+
+@router.post("", status_code=201, response_model=StudyPublic)
+def create_study(
+    body: StudySpec, request: Request, session: SessionDep, limits: LimitsDep
+) -> StudyPublic:
+    service = _studies(request)
+    try:
+        service.check_free()
+    except StudyBusyError as exc:
+        raise HTTPException(409, detail=str(exc)) from exc
+    _check_resolvable(session, body, limits)
+    row = Study(
+        name=body.name,
+        spec=body.to_dict(),
+        defaults=dataclasses.asdict(limits.defaults),
+        n_points=body.n_points,
+        owner="service",
+        software_version=software_version(),
+    )
+    study = store.create_study(session, study=row)
+    assert study.id is not None
+    service.launch(study.id)
+    return _public(session, study, summary=False)
+
+
+@router.get("", response_model=StudiesPublic)
+def list_studies(
+    session: SessionDep,
+    offset: int = Query(0, ge=0, le=2**31),
+    limit: int = Query(100, ge=1, le=1000),
+) -> StudiesPublic:
+    studies, count = store.list_studies(session, offset=offset, limit=limit)
+    return StudiesPublic(data=[_public(session, s, summary=False) for s in studies], count=count)
+
+
+@router.get("/{study_id}", response_model=StudyPublic)
+def read_study(study_id: StudyId, session: SessionDep) -> StudyPublic:
+    return _public(session, _get(session, study_id), summary=True)
+
+
+@router.get("/{study_id}/points")
+def read_points(study_id: StudyId, session: SessionDep) -> list[dict[str, Any]]:
+    """Every point, a row each (the columns of the CSV and Parquet exports)."""
+    study = _get(session, study_id)
+    spec = StudySpec.model_validate(study.spec)
+    return export.rows(spec, store.points(session, study_id=study_id))
+
+
+@router.get("/{study_id}/points.csv", response_class=Response)
+def points_csv(study_id: StudyId, session: SessionDep) -> Response:
+    study = _get(session, study_id)
+    text = export.to_csv(
+        StudySpec.model_validate(study.spec), store.points(session, study_id=study_id)
+    )
+    name = f'attachment; filename="study-{study_id}-points.csv"'
+    return Response(text, media_type="text/csv", headers={"Content-Disposition": name})
+
+
+@router.get("/{study_id}/points.parquet", response_class=Response)
+def points_parquet(study_id: StudyId, session: SessionDep) -> Response:
+    study = _get(session, study_id)
+    spec = StudySpec.model_validate(study.spec)
+    data = export.to_parquet(spec, store.points(session, study_id=study_id))
+    name = f'attachment; filename="study-{study_id}-points.parquet"'
+    headers = {"Content-Disposition": name}
+    return Response(data, media_type="application/vnd.apache.parquet", headers=headers)
+
+
+@router.post("/{study_id}/stop", response_model=StudyPublic)
+def stop_study(study_id: StudyId, request: Request, session: SessionDep) -> StudyPublic:
+    """Stop a running study: its runner ends, its pending points stay pending."""
+    study = _get(session, study_id)
+    if study.status not in LIVE_STUDY_STATUSES:
+        raise HTTPException(409, detail=f"study {study_id} is {study.status}, not running")
+    _studies(request).stop(study_id)
+    session.expire_all()
+    if _get(session, study_id).status in LIVE_STUDY_STATUSES:
+        store.update_study(
+            session, study_id=study_id, status="stopped", reason="stopped by a request"
+        )
+    session.expire_all()
+    return _public(session, _get(session, study_id), summary=False)
+
+
+@router.delete("/{study_id}", status_code=204)
+def delete_study(study_id: StudyId, request: Request, session: SessionDep) -> Response:
+    """Delete a study and its points (runs made from its points are kept)."""
+    study = _get(session, study_id)
+    if study.status in LIVE_STUDY_STATUSES and study_id in _studies(request).running():
+        raise HTTPException(409, detail=f"study {study_id} is running: stop it first")
+    store.delete_study(session, study_id=study_id)
+    return Response(status_code=204)
+
+
+@router.post("/{study_id}/points/{point_index}/run")
+async def point_as_run(
+    study_id: StudyId, point_index: PointIndex, request: Request
+) -> dict[str, Any]:
+    """The point as a full run (simulated again and stored the first time): {"run_id"}."""
+    engine = request.app.state.engine
+    try:
+        run_id = await run_in_threadpool(point_run.point_run, engine, study_id, point_index)
+    except LookupError as exc:
+        raise HTTPException(404, detail=str(exc)) from exc
+    except ValueError as exc:
+        raise HTTPException(409, detail=str(exc)) from exc
+    return {"study_id": study_id, "point_index": point_index, "run_id": run_id}
+
+
+@router.post("/{study_id}/apply")
+def apply_gains(
+    study_id: StudyId, body: ApplyGains, session: SessionDep, manager: ManagerDep
+) -> dict[str, Any]:
+    """A candidate's gains (default: the recommended one) to the live run, ramped in and
+    recorded as events; 409 when no run is live (the page then keeps them for the next run)."""
+    study = _get(session, study_id)
+    spec = StudySpec.model_validate(study.spec)
+    summary = study_summary(study, store.points(session, study_id=study_id))
+    candidate = body.candidate
+    if candidate is None:
+        if summary["recommended"] is None:
+            raise HTTPException(409, detail=f"study {study_id} has no recommended gains yet")
+        candidate = int(summary["recommended"]["candidate"])
+    params = _params_of(session, study_id, candidate)
+    gains = gains_of(spec, params)
+    live = manager.live
+    if live is None or live.ended:
+        raise HTTPException(
+            409, detail=f"no run is live: start one with these gains ({gains}) or apply them then"
+        )
+    try:
+        check_gains(AdmittanceGains(**gains), live.rate_hz)
+    except ValueError as exc:
+        raise HTTPException(422, detail=f"admittance: {exc}") from exc
+    manager.set_gains(SetGains(live.run_id, **gains, ramp_s=body.ramp_s))
+    message = f"gains of study {study_id} candidate {candidate} applied"
+    data = {"study_id": study_id, "candidate": candidate, **gains}
+    manager.writer.put(EventOp(live.run_id, "study", message, None, data))
+    return {"run_id": live.run_id, "study_id": study_id, "candidate": candidate, "gains": gains}
+
+
+def _params_of(session: Session, study_id: int, candidate: int) -> dict[str, Any]:
+    spec = StudySpec.model_validate(_get(session, study_id).spec)
+    index = plan.candidate_index(spec, candidate, 0)
+    point = store.get_point(session, study_id=study_id, point_index=index)
+    if point is None:
+        raise HTTPException(404, detail=f"study {study_id} has no candidate {candidate}")
+    return dict(point.params or {})
