@@ -114,7 +114,7 @@ def fronts(spec: StudySpec, points: list[StudyPoint]) -> dict[str, Any]:
         on_front = front(figures)
         best = recommend(on_front)
         out[group] = {
-            "candidates": [f.to_dict() for f in figures],
+            "candidates": [f.to_dict() | {"gains": gains_of(spec, f.params)} for f in figures],
             "front": [f.candidate for f in on_front],
             "recommended": None if best is None else best.candidate,
         }

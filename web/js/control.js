@@ -5,6 +5,7 @@ import { byId, el, say, withPending } from "./dom.js";
 import { liveRunId, subscribe } from "./state.js";
 import { toM } from "./units.js";
 import { applyStatus } from "./status.js";
+import { clearNextRunGains, nextRunGains } from "./studies.js";
 
 const OPERATOR_KEY = "antrum.operator";
 
@@ -32,6 +33,8 @@ export function runBody(form) {
   };
   const admittance = String(data.get("admittance"));
   if (admittance !== "default") body.admittance = { enabled: admittance === "on" };
+  const studyGains = nextRunGains(); // a study's gains applied while no run was live
+  if (studyGains) body.admittance = { ...(body.admittance ?? {}), ...studyGains };
   const trajectory = {};
   const amplitude = String(data.get("amplitude_mm") ?? "").trim();
   if (amplitude) trajectory.amplitude_m = toM(Number(amplitude));
@@ -56,6 +59,7 @@ async function start(event) {
     const body = runBody(form);
     if (body.operator) window.localStorage.setItem(OPERATOR_KEY, body.operator);
     const run = await post("/api/runs", body);
+    if (body.admittance?.stiffness_n_per_m !== undefined) clearNextRunGains();
     say(message, `Run #${run.id} started.`, "ok");
     await applyStatus(await get("/api/status"));
   });

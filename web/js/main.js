@@ -6,6 +6,7 @@ import { initControl } from "./control.js";
 import { byId, el } from "./dom.js";
 import { initLive } from "./live.js";
 import { initRuns, loadRuns, showRun } from "./runs.js";
+import { initStudies, showStudies } from "./studies.js";
 import { publish, subscribe } from "./state.js";
 import { applyStatus, initStatus } from "./status.js";
 import { initTuning } from "./tuning.js";
@@ -20,6 +21,7 @@ export function parseRoute(hash) {
   const parts = path.split("/").filter(Boolean);
   const params = new URLSearchParams(search);
   if (parts[0] === "runs" && /^\d+$/.test(parts[1] ?? "")) return ["run", Number(parts[1]), params];
+  if (parts[0] === "studies") return ["studies", /^\d+$/.test(parts[1] ?? "") ? Number(parts[1]) : null, params];
   if (["runs", "compare", "calibration"].includes(parts[0])) return [parts[0], null, params];
   return ["dashboard", null, params];
 }
@@ -39,6 +41,7 @@ function route() {
   else if (view === "run") showRun(argument);
   else if (view === "compare") showCompare(params);
   else if (view === "calibration") showCalibration();
+  else if (view === "studies") showStudies(argument);
 }
 
 function addLiveEvent(event) {
@@ -70,6 +73,7 @@ function init() {
   initRuns();
   initCompare();
   initCalibration();
+  initStudies();
   subscribe("event", addLiveEvent);
   subscribe("runMessage", onRunMessage);
   window.addEventListener("hashchange", route);

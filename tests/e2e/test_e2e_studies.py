@@ -1,0 +1,112 @@
+"""The Studies tab in a real browser against the real service: start a study from the form,
+watch it finish, the front drawn and checked against the API's, hover a candidate for its
+gains, click one to open its point's run, and Apply its gains to the next run."""
+
+from __future__ import annotations
+
+import re
+import time
+from typing import Any
+
+from e2e_support import REPO_ROOT, Server
+from playwright.sync_api import expect
+
+SCREENSHOTS = REPO_ROOT / "test-output" / "screenshots"
+
+
+def wait_study(server: Server, study_id: int, timeout_s: float = 180.0) -> dict[str, Any]:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        study = server.get(f"/api/studies/{study_id}")
+        if study["status"] not in ("pending", "running"):
+            return dict(study)
+        time.sleep(0.3)
+    raise AssertionError(f"study {study_id} still running after {timeout_s} s")
+
+
+def candidate_pixel(page: Any, candidate: int) -> tuple[float, float]:
+    """Where the page draws a candidate (its own uPlot's scales), in viewport coordinates."""
+    page.locator("#study-plot figure").scroll_into_view_if_needed()
+    return tuple(
+        page.evaluate(
+            """(candidate) => {
+                const root = document.querySelector('#study-plot figure');
+                const u = root.uplot;
+                const i = JSON.parse(root.dataset.candidates).indexOf(candidate);
+                const box = u.over.getBoundingClientRect();
+                return [box.left + u.valToPos(u.data[0][i], 'x'),
+                        box.top + u.valToPos(u.data[1][i], 'y')];
+            }""",
+            candidate,
+        )
+    )
+
+
+def test_a_study_from_the_page_to_a_run_and_applied_gains(page: Any, server: Server) -> None:
+    page.click("nav a[data-view='studies']")
+    page.fill("#study-name", "e2e study")
+    page.uncheck("tr[data-param='damping_n_s_per_m'] input[name='vary']")
+    page.fill("tr[data-param='stiffness_n_per_m'] input[name='steps']", "4")
+    page.fill("#study-duration", "20")
+    page.click("#btn-study-start")
+    expect(page.locator("#study-message")).to_contain_text("started: 10 points")
+    study_id = int(re.search(r"#(\d+)", page.locator("#study-message").inner_text()).group(1))
+    expect(page).to_have_url(re.compile(rf"#/studies/{study_id}$"))
+    study = wait_study(server, study_id)
+    assert study["status"] == "completed", study["reason"]
+    expect(page.locator("#study-progress-text")).to_contain_text("completed: 10/10 points")
+
+    # the front the page draws is the API's
+    across = study["summary"]["groups"]["all objects"]
+    plot = page.locator("#study-plot figure")
+    expect(plot).to_have_attribute("data-points", "4")
+    expect(plot).to_have_attribute("data-front", str(len(across["front"])))
+    recommended = study["summary"]["recommended"]
+    expect(page.locator("#study-recommended")).to_contain_text(
+        f"candidate {recommended['candidate']}"
+    )
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SCREENSHOTS / "studies_front.png"), full_page=True)
+
+    # hover: the candidate's gains and figures
+    x, y = candidate_pixel(page, recommended["candidate"])
+    page.mouse.move(x, y)
+    tip = page.locator("#study-tooltip")
+    expect(tip).to_be_visible()
+    expect(tip).to_have_attribute("data-candidate", str(recommended["candidate"]))
+    expect(tip).to_contain_text("K (N/m)")
+
+    # click on one object's front: its point opens as a run
+    page.select_option("#study-group", "gelatin-round")
+    expect(plot).to_have_attribute("data-group", "gelatin-round")
+    round_front = study["summary"]["groups"]["gelatin-round"]["front"]
+    x, y = candidate_pixel(page, round_front[0])
+    page.mouse.click(x, y)
+    expect(page).to_have_url(re.compile(r"#/runs/\d+$"), timeout=60_000)
+    run_id = int(page.url.rsplit("/", 1)[1])
+    run = server.get(f"/api/runs/{run_id}")
+    assert run["name"].startswith(f"study {study_id} point ")
+    expect(page.locator("#run-title")).to_contain_text(str(run_id))
+
+    # Apply the clicked candidate with no run live: the next run from the dashboard uses it
+    page.go_back()
+    expect(page.locator("#study-candidate")).to_have_attribute(
+        "data-candidate", str(round_front[0])
+    )
+    page.click("#btn-study-apply")
+    message = page.locator("#study-apply-message")
+    expect(message).to_contain_text("No run is live: the next run started from the Dashboard")
+    expect(message).to_contain_text(f"uses the gains of candidate {round_front[0]}")
+    page.click("nav a[data-view='dashboard']")
+    expect(page.locator("#run-study-gains")).to_contain_text(f"study #{study_id}")
+    chosen = next(c for c in across["candidates"] if c["candidate"] == round_front[0])
+    stiffness = chosen["gains"]["stiffness_n_per_m"]
+    assert float(page.locator("#tune-stiffness-num").input_value()) == stiffness
+    page.fill("#run-duration", "5")
+    page.uncheck("#run-realtime")
+    page.click("#btn-start")
+    expect(page.locator("#run-message")).to_contain_text("started")
+    started = int(re.search(r"#(\d+)", page.locator("#run-message").inner_text()).group(1))
+    config = server.wait_run(started)["config"]
+    assert config["admittance"]["gains"]["stiffness_n_per_m"] == stiffness
+    expect(page.locator("#run-study-gains")).to_be_hidden()
