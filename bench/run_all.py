@@ -16,6 +16,7 @@ SCRIPTS = [
     "bench_service.py",
     "bench_one_clock.py",
     "bench_storage.py",
+    "bench_studies.py",
 ]
 
 
