@@ -49,6 +49,25 @@ class NoObject:
         return np.zeros_like(disp_m)
 
 
+_GRID_M = np.linspace(0.0, 30e-3, 30_001)
+_GRID_M.setflags(write=False)
+_TABLES: dict[ThreePhaseParams, FloatArray] = {}
+_MAX_TABLES = 64
+
+
+def _table(params: ThreePhaseParams) -> FloatArray:
+    """The force table of a law on _GRID_M, computed once per law and shared read-only (a
+    study builds thousands of rigs holding the same gel)."""
+    table = _TABLES.get(params)
+    if table is None:
+        if len(_TABLES) >= _MAX_TABLES:
+            _TABLES.clear()
+        table = force_smooth(params, _GRID_M)
+        table.setflags(write=False)
+        _TABLES[params] = table
+    return table
+
+
 @dataclass
 class ThreePhaseObject:
     """A solid object touched by bellow i at x_c,i, with the smooth three-phase law F(δ).
@@ -66,8 +85,8 @@ class ThreePhaseObject:
 
     def __post_init__(self) -> None:
         self.contact_m = np.asarray(self.contact_m, dtype=float)
-        self._grid_m = np.linspace(0.0, 30e-3, 30_001)
-        self._table_n = force_smooth(self.params, self._grid_m)
+        self._grid_m = _GRID_M
+        self._table_n = _table(self.params)
 
     def force(self, disp_m: FloatArray, vel_m_s: FloatArray) -> FloatArray:
         delta = disp_m - self.contact_m
