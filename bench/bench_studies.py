@@ -148,6 +148,18 @@ def _loop_run(service: Service, duration_s: float) -> dict[str, Any]:
     return dict(service.client.get("/api/status").json()["loop"]["last_run"])
 
 
+def _wait_computing(service: Service, study_id: int) -> None:
+    """Until the study's cluster is up and its workers are on the candidates (the start-up,
+    its imports and the planning are over)."""
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        study = service.client.get(f"/api/studies/{study_id}").json()
+        if study["cluster"] and study["n_done"] > 0:
+            time.sleep(2.0)
+            return
+        time.sleep(0.5)
+
+
 def live_loop(duration_s: float, study: StudySpec) -> None:
     folder = Path(tempfile.mkdtemp(prefix="antrum-bench-live-"))
     service = Service(folder / "live.db", {"ANTRUM_VISER_PORT": "0"}).start()
@@ -155,15 +167,16 @@ def live_loop(duration_s: float, study: StudySpec) -> None:
         alone = _loop_run(service, duration_s)
         body = study.to_dict()
         created = service.client.post("/api/studies", json=body).json()
-        time.sleep(3.0)  # the runner has started its cluster and is computing
+        _wait_computing(service, created["id"])
         during = _loop_run(service, duration_s)
         progress = service.client.get(f"/api/studies/{created['id']}").json()
         service.client.post(f"/api/studies/{created['id']}/stop")
     finally:
         service.stop()
-    print(f"\n4. the real-time loop, 100 Hz for {duration_s:g} s on the simulated rig "
-          f"(study: {progress['n_done']}/{progress['n_points']} points done meanwhile, "
-          f"{progress['cluster']})")  # fmt: skip
+    print(f"\n4. the real-time loop, 100 Hz for {duration_s:g} s on the simulated rig, alone, then "
+          f"while the service runs a study on {progress['cluster']} (its baselines done, its "
+          f"workers on the candidates; {progress['n_done']}/{progress['n_points']} points done "
+          "by the end of the run)")  # fmt: skip
     print(f"   {'':<22}{'rate Hz':>10}{'jitter p99 ms':>15}{'max ms':>9}{'missed':>8}{'steps':>8}")
     for label, r in (("alone", alone), ("during a study", during)):
         print(

@@ -12,6 +12,7 @@ from collections.abc import Iterable
 from typing import Any
 
 from sqlalchemy import Connection, func, select, update
+from sqlalchemy.orm import defer
 from sqlmodel import Session, col
 
 from backend.db.models import utc_now
@@ -84,12 +85,17 @@ def insert_points(conn: Connection, *, study_id: int, rows: list[dict[str, Any]]
     return len(new)
 
 
-def points(session: Session, *, study_id: int, status: str | None = None) -> list[StudyPoint]:
-    """The study's points in index order (of one status, if given)."""
+def points(
+    session: Session, *, study_id: int, status: str | None = None, configs: bool = True
+) -> list[StudyPoint]:
+    """The study's points in index order (of one status, if given); configs=False leaves
+    each point's RunConfig unread (a few kB a point, which only the runner needs)."""
     conditions = [col(StudyPoint.study_id) == study_id]
     if status is not None:
         conditions.append(col(StudyPoint.status) == status)
     query = select(StudyPoint).where(*conditions).order_by(col(StudyPoint.point_index))
+    if not configs:
+        query = query.options(defer(StudyPoint.config))  # type: ignore[arg-type]
     return list(session.scalars(query))
 
 

@@ -6,10 +6,12 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Any
 
+from sqlmodel import Session
+
 from backend.db.models import utc_now
 from backend.db.study_models import Study, StudyPoint
 from backend.runconfig.request import given
-from backend.studies import plan
+from backend.studies import plan, store
 from backend.studies.pareto import ALL_OBJECTS, candidate_figures, front, recommend
 from backend.studies.spec import PARAMETERS, StudySpec
 from controller.admittance import AdmittanceGains
@@ -119,6 +121,29 @@ def fronts(spec: StudySpec, points: list[StudyPoint]) -> dict[str, Any]:
             "recommended": None if best is None else best.candidate,
         }
     return out
+
+
+_CACHE: dict[tuple[Any, ...], dict[str, Any]] = {}
+
+
+def cached_summary(session: Session, study: Study) -> dict[str, Any]:
+    """`study_summary`, computed again only when the study's state has changed (a page polls
+    a running study every second; its points change once per finished task). Progress (the
+    elapsed time, the speed, the ETA) is always fresh."""
+    assert study.id is not None
+    key = (study.id, study.n_done, study.status, study.ended_at, study.n_points)
+    cached = _CACHE.get(key)
+    points = None
+    if cached is None:
+        points = store.points(session, study_id=study.id, configs=False)
+        cached = study_summary(study, points)
+        _CACHE.clear()  # one study is looked at at a time; keep only the latest
+        _CACHE[key] = cached
+    if study.status in ("pending", "running"):
+        if points is None:
+            points = store.points(session, study_id=study.id, configs=False)
+        cached = cached | {"progress": progress(study, points)}
+    return cached
 
 
 def study_summary(study: Study, points: list[StudyPoint]) -> dict[str, Any]:

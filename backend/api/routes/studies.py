@@ -22,7 +22,7 @@ from backend.services.run_config import DatabaseLookups, check_gains, software_v
 from backend.studies import export, plan, point_run, store
 from backend.studies.service import StudyBusyError, StudyService
 from backend.studies.spec import StudySpec
-from backend.studies.summary import gains_of, study_summary
+from backend.studies.summary import cached_summary, gains_of
 from backend.worker.messages import SetGains
 from controller.admittance import AdmittanceGains
 
@@ -81,7 +81,7 @@ def _get(session: Session, study_id: int) -> Study:
 def _public(session: Session, study: Study, summary: bool) -> StudyPublic:
     public = StudyPublic.model_validate(study)
     if summary and study.id is not None:
-        public.summary = study_summary(study, store.points(session, study_id=study.id))
+        public.summary = cached_summary(session, study)
     return public
 
 
@@ -143,15 +143,14 @@ def read_points(study_id: StudyId, session: SessionDep) -> list[dict[str, Any]]:
     """Every point, a row each (the columns of the CSV and Parquet exports)."""
     study = _get(session, study_id)
     spec = StudySpec.model_validate(study.spec)
-    return export.rows(spec, store.points(session, study_id=study_id))
+    return export.rows(spec, store.points(session, study_id=study_id, configs=False))
 
 
 @router.get("/{study_id}/points.csv", response_class=Response)
 def points_csv(study_id: StudyId, session: SessionDep) -> Response:
     study = _get(session, study_id)
-    text = export.to_csv(
-        StudySpec.model_validate(study.spec), store.points(session, study_id=study_id)
-    )
+    points = store.points(session, study_id=study_id, configs=False)
+    text = export.to_csv(StudySpec.model_validate(study.spec), points)
     name = f'attachment; filename="study-{study_id}-points.csv"'
     return Response(text, media_type="text/csv", headers={"Content-Disposition": name})
 
@@ -160,7 +159,7 @@ def points_csv(study_id: StudyId, session: SessionDep) -> Response:
 def points_parquet(study_id: StudyId, session: SessionDep) -> Response:
     study = _get(session, study_id)
     spec = StudySpec.model_validate(study.spec)
-    data = export.to_parquet(spec, store.points(session, study_id=study_id))
+    data = export.to_parquet(spec, store.points(session, study_id=study_id, configs=False))
     name = f'attachment; filename="study-{study_id}-points.parquet"'
     headers = {"Content-Disposition": name}
     return Response(data, media_type="application/vnd.apache.parquet", headers=headers)
@@ -215,7 +214,7 @@ def apply_gains(
     recorded as events; 409 when no run is live (the page then keeps them for the next run)."""
     study = _get(session, study_id)
     spec = StudySpec.model_validate(study.spec)
-    summary = study_summary(study, store.points(session, study_id=study_id))
+    summary = cached_summary(session, study)
     candidate = body.candidate
     if candidate is None:
         if summary["recommended"] is None:
