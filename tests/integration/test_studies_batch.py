@@ -1,4 +1,5 @@
-"""Balloons in a batch: every point's balloon evaluated together still gives each point's run."""
+"""Points of a study in a batch: balloons evaluated together still give each point's run;
+unstable points are reported and not run; points with actuator effects run alone."""
 
 from __future__ import annotations
 
@@ -6,6 +7,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from backend.runconfig.resolve import NoLookups, ServiceDefaults
+from backend.studies import plan
+from backend.studies.execute import PointTask, run_points
+from backend.studies.spec import StudySpec
 from controller.admittance import AdmittanceGains
 from hardware.batch_loop import run_batch
 from hardware.closed_loop import LoopSettings, run_closed_loop
@@ -33,3 +38,34 @@ def test_balloons_evaluated_together_equal_each_point_alone() -> None:
         for name, values in single.fields.items():
             scale = max(float(np.abs(values).max()), 1e-12)
             assert np.abs(result.recording[name] - values).max() <= 1e-9 * scale, (seed, name)
+
+
+def test_unstable_points_are_not_run_and_points_with_valves_run_alone() -> None:
+    spec = StudySpec.model_validate(
+        {
+            "space": {"stiffness_n_per_m": {"values": [600.0, 1200.0]}},
+            "base": {"duration_s": 6, "controller": {"law": "paper"}},
+            "variations": [
+                # the paper law at its declared delay of one period: radius 1.06 (README)
+                {"label": "delayed", "simulation": {"options": {"delay_steps": 1}}},
+                {"label": "pwm valves", "simulation": {"options": {"valve": {"model": "pwm"}}}},
+            ],
+        }
+    )  # fmt: skip
+    tasks = [
+        PointTask(
+            plan.candidate_index(spec, c, s.index),
+            plan.point_config(spec, s, p, ServiceDefaults(), NoLookups()).to_dict(),
+        )
+        for c, p in enumerate(plan.grid_candidates(spec.space))
+        for s in plan.scenarios(spec)
+    ]
+    outcomes = {o.index: o for o in run_points(tasks)}
+    for c in range(2):
+        delayed = outcomes[plan.candidate_index(spec, c, 0)]
+        assert delayed.status == "unstable" and delayed.metrics is None and delayed.sim_s == 0
+        assert delayed.spectral_radius is not None and delayed.spectral_radius > 1.0
+        valves = outcomes[plan.candidate_index(spec, c, 1)]
+        assert valves.status == "done" and valves.batched is False
+        assert valves.spectral_radius is not None and valves.spectral_radius < 1.0
+        assert valves.metrics is not None and valves.metrics["mean_force_n"] > 0
