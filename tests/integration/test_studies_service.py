@@ -49,7 +49,8 @@ def runners_of(db_path: Path) -> list[int]:
             cmdline = Path(f"/proc/{entry}/cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if b"backend.studies.runner" in cmdline and any(str(db_path).encode() in c for c in cmdline):
+        mine = any(str(db_path).encode() in c for c in cmdline)
+        if b"backend.studies.runner" in cmdline and mine:
             found.append(int(entry))
     return found
 
