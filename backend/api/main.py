@@ -33,6 +33,7 @@ from backend.api.routes import (
     samples,
     status,
     stream,
+    studies,
     twin,
 )
 from backend.db.engine import check_writable, dispose_safely, make_engine, make_writer_engine
@@ -42,6 +43,8 @@ from backend.services.run_manager import RunManager
 from backend.services.stream_hub import StreamHub
 from backend.services.twin import TwinService
 from backend.settings import Settings, sqlite_path
+from backend.studies import point_run
+from backend.studies.service import StudyService
 from backend.twin.pool import TwinPool
 from backend.worker.messages import WorkerConfig
 
@@ -115,9 +118,17 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         sample_budget_steps=settings.sample_budget_steps,
         data_folder=None if db_path is None else db_path.parent,
     )
+    app.state.studies = StudyService(
+        engine, settings.database_url, settings.dask_scheduler, settings.study_workers
+    )
+    resumed = app.state.studies.resume()
+    if resumed:
+        log.warning("studies left running by a previous server resumed: %s", resumed)
     try:
         yield
     finally:
+        await asyncio.to_thread(app.state.studies.close)
+        point_run.shutdown()
         await asyncio.to_thread(manager.close)
         pool.close()
         if view is not None:
@@ -134,7 +145,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     openapi.install(app)
     api = APIRouter(prefix="/api")
     routers = (status, config, runs, replay, samples, events, estop, compare, calibrations)
-    routers += (profiles, twin, stream)
+    routers += (profiles, twin, studies, stream)
     for module in routers:
         api.include_router(module.router)
     app.include_router(api)
