@@ -24,7 +24,7 @@ from functools import cached_property
 from typing import Any, Literal
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from controller.params import BellowParams
 from controller.trajectory import N_BELLOWS, SYMMETRIC_STROKE_M
@@ -107,7 +107,7 @@ class Multisine:
         s, c = np.sin(arg), np.cos(arg)
         return s.sum(-1), (c * w).sum(-1), (-s * w * w).sum(-1)
 
-    def motion(self, t_s: float | FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def motion(self, t_s: float | ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """x_d (m), ẋ_d (m/s), ẍ_d (m/s²) at time(s) t_s, shaped as Trajectory.motion."""
         t = np.asarray(t_s, dtype=float)
         centre, a = self._scale
@@ -124,7 +124,7 @@ class Multisine:
         acc = np.where(before, 0.0, ddw * y + 2 * dw * dy + w * ddy)
         return x, v, acc
 
-    def reference(self, t_s: float | FloatArray) -> tuple[FloatArray, FloatArray]:
+    def reference(self, t_s: float | ArrayLike) -> tuple[FloatArray, FloatArray]:
         x, v, _ = self.motion(t_s)
         return x, v
 

@@ -12,6 +12,7 @@ import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 from fastapi import APIRouter, FastAPI
@@ -144,7 +145,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     errors.install(app)
     openapi.install(app)
     api = APIRouter(prefix="/api")
-    routers = (status, config, runs, replay, samples, events, estop, compare, calibrations)
+    routers: tuple[ModuleType, ...] = (
+        status,
+        config,
+        runs,
+        replay,
+        samples,
+        events,
+        estop,
+        compare,
+        calibrations,
+    )
     routers += (profiles, twin, studies, stream)
     for module in routers:
         api.include_router(module.router)

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from sqlalchemy import Connection, delete, func, select, update
+from sqlalchemy import ColumnElement, Connection, delete, func, select, update
 from sqlmodel import Session, col
 
 from backend.db import sample_blocks, sample_reads
@@ -146,7 +146,7 @@ def search_events(
     limit: int = 100,
 ) -> list[Event]:
     """Events of any run, newest first: of the given kinds (all when empty), at or after since."""
-    conditions = []
+    conditions: list[ColumnElement[bool]] = []
     if kinds:
         conditions.append(col(Event.kind).in_(list(kinds)))
     if since is not None:

@@ -156,8 +156,11 @@ def step_at_time(conn: Connection, *, run_id: int, t_s: float, after: bool) -> i
     return int(row[0]) + int(index)
 
 
-def summaries(conn: Connection, *, run_id: int) -> tuple[IntArray, IntArray, list[BlockSummary]]:
-    """(start steps, step counts, summaries) of every block of a run, in step order."""
+def summaries(
+    conn: Connection, *, run_id: int
+) -> tuple[IntArray, IntArray, list[BlockSummary | None]]:
+    """(start steps, step counts, summaries) of every block of a run, in step order; a block not
+    yet full has no stored summary (None)."""
     query = (
         select(TABLE.c.start_step, TABLE.c.n_steps, TABLE.c.summary)
         .where(TABLE.c.run_id == run_id)

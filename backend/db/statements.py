@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from sqlalchemy import Connection, CursorResult
+from sqlalchemy import Connection
 from sqlalchemy.sql import Executable
 
 
@@ -34,7 +34,7 @@ class Statement:
             self._compiled[name] = (str(compiled), order, fixed)
         return self._compiled[name]
 
-    def run(self, conn: Connection, **params: Any) -> CursorResult[Any]:
+    def run(self, conn: Connection, **params: Any) -> Any:  # driver rows: untyped tuples
         sql, order, fixed = self._for(conn)
         return conn.exec_driver_sql(sql, tuple(params.get(k, fixed.get(k)) for k in order))
 

@@ -21,7 +21,7 @@ every unknown key is refused with its name.
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Final, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, model_validator
@@ -45,7 +45,7 @@ from hardware.rig import N_BELLOWS
 from hardware.simulated.objects import OBJECT_NAMES
 from hardware.simulated.rig import SimulationOptions
 
-CONFIG_VERSION = 1
+CONFIG_VERSION: Final = 1
 #: Longest run a request may ask for (s): a fed-state digestion runs to 4.5 h.
 MAX_DURATION_S = 6 * 3600.0
 #: Highest control rate (Hz): the serial link carries about 260 cycles a second.

@@ -38,7 +38,7 @@ def apply_mode(loop: ClosedLoop, trajectory: dict[str, Any], admittance_enabled:
 
 
 def apply_gains(
-    loop: ClosedLoop, gains: dict[str, float], ramp_s: float | None, enabled: bool | None
+    loop: ClosedLoop, gains: dict[str, Any], ramp_s: float | None, enabled: bool | None
 ) -> None:
     """New admittance gains ramped over ramp_s (None: the run's ramp), then on/off if given.
     Raises ValueError (nothing changed) for gains the filter cannot run."""

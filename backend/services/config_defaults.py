@@ -29,7 +29,7 @@ from hardware.simulated.actuator import VALVE_MODELS
 from hardware.simulated.objects import OBJECT_DESCRIPTIONS, ThreePhaseObject, make_object
 from hardware.simulated.rig import MAX_DELAY_STEPS, OPTION_BOUNDS, SCALE_BOUNDS, SCALE_OPTIONS
 
-MODES: tuple[str, ...] = Mode.__args__  # type: ignore[attr-defined]
+MODES: tuple[str, ...] = Mode.__args__
 
 
 def simulation_bounds() -> dict[str, dict[str, float]]:

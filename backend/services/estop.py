@@ -88,7 +88,12 @@ def ack_watch(handle: WorkerHandle) -> AckWatch:
     watch = _watches.get(key)
     if watch is None:
         watch = _watches[key] = AckWatch(handle, asyncio.get_running_loop())
-        handle.on_exited.append(lambda: watch.loop.call_soon_threadsafe(_drop, key))
+        loop = watch.loop
+
+        def drop_on_exit() -> None:
+            loop.call_soon_threadsafe(_drop, key)
+
+        handle.on_exited.append(drop_on_exit)
     return watch
 
 

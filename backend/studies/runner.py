@@ -241,7 +241,7 @@ class StudyRunner:
             size = min(spec.search.population, spec.n_candidates - len(asked))
             new = search.ask(list(range(len(asked), len(asked) + size)))
             self._insert(self._rows([(c, p, g) for c, p, g in new]))
-            fresh = {c: (p, g) for c, p, g in new}
+            fresh: dict[int, tuple[dict[str, Any], int | None]] = {c: (p, g) for c, p, g in new}
             asked |= fresh
             self._generation(client, search, fresh)
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-from sqlalchemy import Connection, func, select, update
+from sqlalchemy import ColumnElement, Connection, func, select, update
 from sqlalchemy.orm import defer
 from sqlmodel import Session, col
 
@@ -43,7 +43,7 @@ def list_studies(session: Session, *, offset: int = 0, limit: int = 100) -> tupl
 
 def live_studies(session: Session, *, owner: str | None = None) -> list[Study]:
     """Studies pending or running (of one owner, if given), oldest first."""
-    conditions = [col(Study.status).in_(LIVE_STUDY_STATUSES)]
+    conditions: list[ColumnElement[bool]] = [col(Study.status).in_(LIVE_STUDY_STATUSES)]
     if owner is not None:
         conditions.append(col(Study.owner) == owner)
     return list(session.scalars(select(Study).where(*conditions).order_by(col(Study.id))))
@@ -161,7 +161,7 @@ def record_outcomes(
             )
             .values(**values)
         )
-        completed += int(result.rowcount)  # type: ignore[attr-defined]
+        completed += int(result.rowcount)
     n_done = count_done(conn, study_id=study_id)
     conn.execute(update(Study).where(col(Study.id) == study_id).values(n_done=n_done))
     return completed

@@ -96,7 +96,7 @@ def scenario_table(spec: StudySpec, points: list[StudyPoint]) -> list[dict[str, 
 
 def gains_of(spec: StudySpec, params: dict[str, Any]) -> dict[str, float]:
     """The admittance gains a candidate runs with: the base's, then its varied ones."""
-    base = given(spec.base.admittance) if spec.base.admittance is not None else {}
+    base: dict[str, Any] = given(spec.base.admittance) if spec.base.admittance is not None else {}
     gains = AdmittanceGains(**base)
     values = {
         "mass_kg": gains.mass_kg,

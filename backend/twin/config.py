@@ -12,11 +12,12 @@ stay the run's own.
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 from backend.runconfig.model import RunConfig
 from controller.params import BellowParams
 
-IDEAL_SENSORS = {
+IDEAL_SENSORS: dict[str, Any] = {
     "disp_noise_m": 0.0,
     "force_noise_n": 0.0,
     "pressure_noise_pa": 0.0,

@@ -93,7 +93,7 @@ class Worker:
     def wait_inputs(self, timeout_s: float) -> None:
         """Wait up to timeout_s for a command or an e-stop, then service all that is pending."""
         with contextlib.suppress(OSError):
-            wait([self.commands, self.estop], timeout_s)
+            wait([self.commands, self.estop.fileno()], timeout_s)
         self.service_inputs()
 
     def service_inputs(self) -> None:

@@ -221,7 +221,7 @@ def apply_gains(
             raise HTTPException(409, detail=f"study {study_id} has no recommended gains yet")
         candidate = int(summary["recommended"]["candidate"])
     params = _params_of(session, study_id, candidate)
-    gains = gains_of(spec, params)
+    gains: dict[str, Any] = gains_of(spec, params)
     live = manager.live
     if live is None or live.ended:
         raise HTTPException(
