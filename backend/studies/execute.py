@@ -22,6 +22,7 @@ The computing thread runs at nice STUDY_NICE: a study never competes with the ri
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
 import os
@@ -74,6 +75,35 @@ class PointOutcome:
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+#: glibc's mallopt parameters, and what a study's worker sets them to (`keep_heap`).
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+MMAP_THRESHOLD_BYTES = 32 * 2**20
+TRIM_THRESHOLD_BYTES = 128 * 2**20
+_heap_kept = False
+
+
+def keep_heap() -> None:
+    """Let this process reuse freed heap for the batch's numpy temporaries (glibc only).
+
+    Dask's nanny starts its workers with MALLOC_TRIM_THRESHOLD_=65536 so they hand memory back
+    to the OS. Setting that threshold turns off glibc's dynamic mmap threshold, so every array
+    over 128 KiB (a batch's per-step temporaries are) is a fresh mmap of zeroed pages: the
+    batched loop ran 4.5x slower in a worker (26.3 against 5.8 CPU-s for 100 points). A fixed
+    mmap threshold of 32 MiB and trim threshold of 128 MiB restore reuse; a worker then keeps
+    at most about 128 MiB of freed heap. Elsewhere (no glibc) this does nothing.
+    """
+    global _heap_kept
+    if _heap_kept:
+        return
+    _heap_kept = True
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        libc.mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
+        libc.mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)
+    except (OSError, AttributeError):  # not glibc: its allocator has no such switch
+        pass
 
 
 def lower_priority() -> None:
@@ -167,6 +197,7 @@ def _batch(points: list[_Point]) -> list[PointOutcome]:
 def run_points(tasks: list[PointTask]) -> list[PointOutcome]:
     """Run a chunk of points (module docstring); one outcome per task, in task order."""
     lower_priority()
+    keep_heap()
     outcomes: dict[int, PointOutcome] = {}
     radii: dict[str, float] = {}
     alone: list[_Point] = []
