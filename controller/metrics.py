@@ -9,7 +9,8 @@ rule's own model), so results hold on non-uniform time and agree with each other
     peak, max |error|                          largest sample (the interpolant peaks at samples)
 
 over the kept window [t_0 + discard_s, t_end] (t_0 the first sample; T its length), which drops
-the first reference cycle and its start-up transient.
+the first reference cycle and its start-up transient. A run's metrics need at least one full
+cycle in that window (`kept_window_start`); its threshold comes from the same window.
 
 Force cycles are upward crossings of F_thr with hysteresis: a crossing counts when F rises above
 F_thr after having been at or below F_thr − hysteresis_n since the last count, so noise smaller
@@ -44,6 +45,41 @@ METRIC_NAMES: Final = (
 )
 DEFAULT_HYSTERESIS_FRACTION: Final = 0.02  # of the threshold
 DEFAULT_THRESHOLD_FRACTION: Final = 0.5  # of the peak bellow-averaged force
+#: Relative rounding allowance of a window start: a sample at k·dt meant to sit on it is kept.
+WINDOW_ROUNDING: Final = 1e-9
+
+
+class MetricsWindowError(ValueError):
+    """The record keeps less than one full reference cycle after the discarded first one, so
+    no metric of it (nor a threshold) would describe a cycle: they cannot be computed."""
+
+
+def window_cut_s(start_s: float) -> float:
+    """The smallest t_s kept by a window that starts at start_s (s): samples at k·dt that
+    should sit exactly on the start may be off by rounding."""
+    return start_s - WINDOW_ROUNDING * max(1.0, abs(start_s))
+
+
+def kept_window_start(t_first_s: float, t_last_s: float, n_samples: int, period_s: float) -> float:
+    """Start (s) of the metrics' kept window [t_first + period, t_last] of a record of n_samples
+    samples from t_first_s to t_last_s: the first reference period is discarded, and at least
+    one full period must remain.
+
+    The kept samples cover their span plus the last sample's own step, (t_last − t_first)/(n − 1)
+    on average: a 20 s run at 18 Hz (last sample at 19.94 s) keeps one full 10 s cycle. Raises
+    MetricsWindowError, saying how much was kept, when less than one period remains.
+    """
+    check.positive("period_s", period_s)
+    span_s = t_last_s - t_first_s
+    step_s = span_s / (n_samples - 1) if n_samples >= 2 else 0.0
+    kept_s = span_s + step_s - period_s
+    if n_samples < 2 or kept_s < period_s * (1.0 - WINDOW_ROUNDING):
+        raise MetricsWindowError(
+            f"metrics cannot be computed: the run lasted {span_s + step_s:.4g} s, and after "
+            f"the discarded first cycle ({period_s:.4g} s) it keeps {max(kept_s, 0.0):.4g} s, "
+            f"less than one full cycle (runs need at least two cycles, {2 * period_s:.4g} s)"
+        )
+    return t_first_s + period_s
 
 
 @dataclass(frozen=True)
@@ -178,9 +214,7 @@ def compute_metrics(
         hysteresis_n = DEFAULT_HYSTERESIS_FRACTION * abs(force_threshold_n)
     check.non_negative("hysteresis_n", hysteresis_n)
 
-    start_s = t[0] + discard_s
-    # A sample that should sit exactly on the window start may be off by rounding (k · dt).
-    keep = t >= start_s - 1e-9 * max(1.0, abs(start_s))
+    keep = t >= window_cut_s(t[0] + discard_s)
     if np.count_nonzero(keep) < 2:
         raise ValueError(
             f"record too short: {np.count_nonzero(keep)} sample(s) left after discarding "

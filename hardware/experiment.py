@@ -11,7 +11,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
-from controller.metrics import RunMetrics, compute_metrics, default_force_threshold, percent_change
+from controller.metrics import (
+    RunMetrics,
+    compute_metrics,
+    default_force_threshold,
+    kept_window_start,
+    percent_change,
+    window_cut_s,
+)
 from hardware.closed_loop import LoopSettings, Recording, run_closed_loop
 from hardware.rig import Rig
 
@@ -32,22 +39,22 @@ class RunResult:
 
 
 def score(recording: Recording, period_s: float, threshold_n: float | None) -> RunMetrics:
-    """Metrics of a recording, discarding the first reference period."""
+    """Metrics of a recording over one window: the first reference period discarded, at least
+    one full period kept (MetricsWindowError otherwise, see kept_window_start); the default
+    threshold (threshold_n None) is half the peak bellow-averaged force of that same window."""
+    t = recording.t_s
+    start_s = kept_window_start(float(t[0]), float(t[-1]), len(t), period_s)
     force = recording["force_n"]
-    keep = recording.t_s >= recording.t_s[0] + period_s
-    thr = (
-        default_force_threshold(force[keep] if keep.any() else force)
-        if threshold_n is None
-        else threshold_n
-    )
+    if threshold_n is None:
+        threshold_n = default_force_threshold(force[t >= window_cut_s(start_s)])
     return compute_metrics(
-        recording.t_s,
+        t,
         force,
         recording["ref_m"],
         recording["admit_ref_m"],
         recording["disp_m"],
-        force_threshold_n=thr,
-        discard_s=min(period_s, 0.5 * float(recording.t_s[-1])),
+        force_threshold_n=threshold_n,
+        discard_s=period_s,  # t[0] + period_s is start_s, the same expression
     )
 
 

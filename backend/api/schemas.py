@@ -77,17 +77,50 @@ class StatusPublic(BaseModel):
 
 
 class CompareMetric(BaseModel):
+    """One metric of both runs (bellow average, SI) and the change from the baseline (%)."""
+
     a: float | None
     b: float | None
+    baseline: float | None
+    other: float | None
     change_pct: float | None
 
 
+class CompareRun(BaseModel):
+    """One column of a comparison: the run, its label (what differs), its kept window (s) and
+    the cycles in it, its live changes (gains and mode events), why its metrics are missing."""
+
+    id: int
+    name: str
+    status: str
+    object: str
+    label: str
+    admittance_enabled: bool | None
+    live_changes: list[dict[str, Any]]
+    unavailable: str | None
+    window_s: list[float] | None
+    cycles: float | None
+
+
 class ComparePublic(BaseModel):
+    """GET /api/compare: the paper's Table 3/4 for two runs (backend.services.comparison).
+
+    force_threshold_n (N) is the baseline's, over its kept window threshold_window_s; None when
+    the baseline's metrics cannot be computed. paper: the paper's figures for its objects
+    (applies false, with a note, when the pair is not admittance off -> on)."""
+
     a: int
     b: int
     baseline: int
-    force_threshold_n: float
+    other: int
+    force_threshold_n: float | None
+    hysteresis_n: float | None
+    threshold_window_s: list[float] | None
+    differs: list[str]
+    runs: dict[Literal["baseline", "other"], CompareRun]
     metrics: dict[str, CompareMetric]
+    paper: dict[str, Any] | None
+    warnings: list[str]
 
 
 class SamplesPublic(BaseModel):

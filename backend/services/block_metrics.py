@@ -2,7 +2,8 @@
 threshold ones from one pass over the decoded force (backend/services/threshold_pass.py).
 
 The result is `hardware.experiment.score` of the whole recording: the same window (one reference
-period discarded, at most half the run), threshold rule and hysteresis; sums agree to rounding
+period discarded, at least one full period kept, else MetricsWindowError), the threshold rule
+over that same window, and the hysteresis; sums agree to rounding
 (they are added in another order), counts and maxima exactly (tests/integration/
 test_stored_metrics.py compares the two on the same runs). Only the block in which the kept
 window starts is decoded in full; of the later ones only t_s and force_n, a few at a time.
@@ -26,6 +27,8 @@ from controller.metrics import (
     METRIC_NAMES,
     RunMetrics,
     default_force_threshold,
+    kept_window_start,
+    window_cut_s,
 )
 
 FloatArray = NDArray[np.float64]
@@ -75,10 +78,9 @@ def _block(
 
 
 def _peak_mean_force(conn: Connection, run_id: int, index: _Index, from_s: float) -> float:
-    """max over samples with t_s >= from_s of the bellow-averaged force (of all, if none)."""
+    """max over samples with t_s >= from_s of the bellow-averaged force (some are: from_s is
+    the cut of a kept window)."""
     k = int(np.searchsorted(index.t_last, from_s, side="left"))
-    if k == len(index.blocks):
-        return max(b.mean_force_max for b in index.blocks)
     head = _block(conn, run_id, int(index.starts[k]), ("t_s", "force_n"))
     force = np.ascontiguousarray(head["force_n"][head["t_s"][:, 0] >= from_s])
     later = [b.mean_force_max for b in index.blocks[k + 1 :]]
@@ -103,19 +105,21 @@ def _joins(kept: list[BlockSummary]) -> dict[str, FloatArray]:
 def stored_metrics(
     conn: Connection, *, run_id: int, period_s: float, threshold_n: float | None
 ) -> RunMetrics | None:
-    """`score(recording, period_s, threshold_n)` of a stored run (None below two steps)."""
+    """`score(recording, period_s, threshold_n)` of a stored run (None below two steps;
+    MetricsWindowError when it keeps less than one full period after the first)."""
     index = _index(conn, run_id)
-    if index.counts.sum() < 2:
+    n_samples = int(index.counts.sum())
+    if n_samples < 2:
         return None
-    t0, t_end = float(index.t_first[0]), float(index.t_last[-1])
-    if threshold_n is None:  # score(): half the peak mean force of the samples after one period
-        peak = _peak_mean_force(conn, run_id, index, t0 + period_s)
+    t_end = float(index.t_last[-1])
+    start_s = kept_window_start(float(index.t_first[0]), t_end, n_samples, period_s)
+    cut_s = window_cut_s(start_s)  # compute_metrics' own window
+    if threshold_n is None:  # score(): half the peak mean force of that same window
+        peak = _peak_mean_force(conn, run_id, index, cut_s)
         threshold_n = default_force_threshold(np.array([[peak]]))
     if not math.isfinite(threshold_n):
         raise ValueError(f"force_threshold_n must be finite, got {threshold_n!r}")
     hysteresis = DEFAULT_HYSTERESIS_FRACTION * abs(threshold_n)
-    start_s = t0 + min(period_s, 0.5 * t_end)
-    cut_s = start_s - 1e-9 * max(1.0, abs(start_s))  # compute_metrics' rounding allowance
     k0 = int(np.searchsorted(index.t_last, cut_s, side="left"))
     head = _block(conn, run_id, int(index.starts[k0]), SUMMARY_SIGNALS)
     keep = head["t_s"][:, 0] >= cut_s

@@ -1,4 +1,4 @@
-"""Run metrics from the stored samples, and the comparison of two runs at one threshold."""
+"""Run metrics from the stored samples: a run's own at its end, or at a given threshold."""
 
 from __future__ import annotations
 
@@ -11,11 +11,15 @@ from sqlalchemy import Connection
 from backend.db import crud
 from backend.runconfig.model import RunConfig
 from backend.services.block_metrics import NotSummarisableError, stored_metrics
-from controller.metrics import METRIC_NAMES, RunMetrics, percent_change
+from controller.metrics import METRIC_NAMES, RunMetrics
 from hardware.closed_loop import Recording
 from hardware.experiment import score
 
 log = logging.getLogger(__name__)
+
+
+#: The key of stored metrics that could not be computed: {"unavailable": why}.
+UNAVAILABLE = "unavailable"
 
 
 def load_recording(conn: Connection, *, run_id: int) -> Recording:
@@ -80,7 +84,8 @@ def run_metrics(
 def final_metrics(
     conn: Connection, *, run_id: int, config: dict[str, Any] | None
 ) -> dict[str, Any] | None:
-    """The stored metrics of an ended run (its own default threshold), None if not computable.
+    """The stored metrics of an ended run (its own default threshold), or {"unavailable":
+    why} when they cannot be computed (a run shorter than two cycles, too few samples, ...).
 
     The run's samples are complete, so its open tail is sealed first, in the caller's
     transaction: the run's end and its packed samples are stored together (a database error
@@ -91,59 +96,21 @@ def final_metrics(
         crud.seal_samples(conn, run_id=run_id)
     except (ValueError, ArithmeticError, MemoryError):
         log.exception("run %s: its samples stay unpacked", run_id)
+    result, why = metrics_or_reason(conn, run_id=run_id, config=config, threshold_n=None)
+    if result is None:
+        log.info("metrics of run %s: %s", run_id, why)
+        return {UNAVAILABLE: why}
+    return metrics_json(result)
+
+
+def metrics_or_reason(
+    conn: Connection, *, run_id: int, config: dict[str, Any] | None, threshold_n: float | None
+) -> tuple[RunMetrics | None, str]:
+    """run_metrics, or (None, why they cannot be computed)."""
     try:
-        result = run_metrics(conn, run_id=run_id, config=config, threshold_n=None)
+        result = run_metrics(conn, run_id=run_id, config=config, threshold_n=threshold_n)
     except ValueError as exc:
-        log.warning("metrics of run %s: %s", run_id, exc)
-        return None
-    return None if result is None else metrics_json(result)
-
-
-def compare(
-    conn: Connection,
-    *,
-    a: tuple[int, dict[str, Any] | None],
-    b: tuple[int, dict[str, Any] | None],
-) -> dict[str, Any]:
-    """Each metric of runs a and b at ONE force threshold, and the change from a to b (%).
-
-    The threshold is that of the run without admittance (half the peak of its bellow-averaged
-    force after the first cycle); if both or neither ran without admittance, run a's.
-    """
-    (id_a, cfg_a), (id_b, cfg_b) = a, b
-    off_a = not admittance_on(cfg_a)
-    off_b = not admittance_on(cfg_b)
-    baseline_id, baseline_cfg = (id_b, cfg_b) if off_b and not off_a else (id_a, cfg_a)
-    base = run_metrics(conn, run_id=baseline_id, config=baseline_cfg, threshold_n=None)
-    if base is None:
-        raise ValueError(f"run {baseline_id} has too few samples to compare")
-    threshold = base.force_threshold_n
-    # At its own threshold the baseline's metrics are `base` itself: computed once.
-    ma = (
-        base
-        if id_a == baseline_id
-        else run_metrics(conn, run_id=id_a, config=cfg_a, threshold_n=threshold)
-    )
-    mb = (
-        base
-        if id_b == baseline_id
-        else run_metrics(conn, run_id=id_b, config=cfg_b, threshold_n=threshold)
-    )
-    if ma is None or mb is None:
-        raise ValueError("both runs need at least two samples to compare")
-    change = percent_change(ma.mean, mb.mean)
-    rows = {
-        name: {
-            "a": _clean(ma.mean[name]),
-            "b": _clean(mb.mean[name]),
-            "change_pct": _clean(change[name]),
-        }
-        for name in METRIC_NAMES
-    }
-    return {
-        "a": id_a,
-        "b": id_b,
-        "baseline": baseline_id,
-        "force_threshold_n": threshold,
-        "metrics": rows,
-    }
+        return None, str(exc)
+    if result is None:
+        return None, "metrics cannot be computed: the run stored fewer than two samples"
+    return result, ""

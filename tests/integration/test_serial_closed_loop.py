@@ -54,7 +54,7 @@ def test_cli_serial_reports_rate_and_dropped_frames(emulator):
         "--admittance",
         "on",
         "--duration-s",
-        "3",
+        "4",  # two cycles of the 0.5 Hz wave: the metrics need two
         "--rate-hz",
         "18",
         "--mode",
@@ -67,7 +67,7 @@ def test_cli_serial_reports_rate_and_dropped_frames(emulator):
     data = json.loads(out.stdout)
     assert data["on"]["achieved_rate_hz"] == pytest.approx(18.0, rel=0.15)
     assert data["on"]["dropped_frames"] >= 0
-    assert data["on"]["samples"] == 54
+    assert data["on"]["samples"] == 72
     assert data["config"]["rig"] == "serial"
 
 

@@ -29,6 +29,8 @@ pytest_plugins = ["service_fixtures"]
 
 DURATION_S = 12.0
 RATE_HZ = 18.0
+#: Three cycles in DURATION_S: metrics need two (the first is discarded).
+FREQUENCY_HZ = 0.25
 
 
 def stored_abs(name: str) -> float:
@@ -37,7 +39,7 @@ def stored_abs(name: str) -> float:
     return PRECISION["ref_m"].tolerance if name.startswith("tracking") else 1e-12
 
 
-def reference(admittance: str, frequency_hz: float = 0.1) -> dict:
+def reference(admittance: str, frequency_hz: float = FREQUENCY_HZ) -> dict:
     """The same runs through hardware.experiment, in this process (the sim is deterministic)."""
     settings = LoopSettings(
         rate_hz=RATE_HZ,
@@ -58,7 +60,7 @@ def completed(service: Service) -> dict:
         mode="custom",
         duration_s=DURATION_S,
         realtime=False,
-        trajectory={"frequency_hz": 0.1},
+        trajectory={"frequency_hz": FREQUENCY_HZ},
     )
     return service.wait_run(run["id"])
 
@@ -134,6 +136,7 @@ def test_csv_export_is_the_stored_samples_exactly(service: Service, completed: d
 
 def test_compare_uses_one_threshold_like_the_paper_tables(service: Service) -> None:
     common = dict(object="gelatin-round", mode="custom", duration_s=DURATION_S, realtime=False)
+    common["trajectory"] = {"frequency_hz": FREQUENCY_HZ}
     off = service.start_run(**common, admittance={"enabled": False})
     on = service.start_run(**common) if service.wait_run(off["id"]) else None
     assert on is not None
@@ -142,14 +145,15 @@ def test_compare_uses_one_threshold_like_the_paper_tables(service: Service) -> N
     assert body["baseline"] == off["id"]  # the threshold comes from the run without admittance
     ref = reference("compare")
     assert body["force_threshold_n"] == pytest.approx(ref["off"].metrics.force_threshold_n)
-    # a = on, b = off: the change from a to b is the reverse of the paper's off -> on.
     for name in METRIC_NAMES:
         row = body["metrics"][name]
         tol = {"rel": 1e-9, "abs": stored_abs(name)}
         assert row["a"] == pytest.approx(ref["on"].metrics.mean[name], **tol)
         assert row["b"] == pytest.approx(ref["off"].metrics.mean[name], **tol)
     forward = service.client.get("/api/compare", params={"a": off["id"], "b": on["id"]}).json()
+    # a = on or a = off: the change always goes from the baseline (off) to on, like the paper's
     for name, expected in change_pct(ref).items():
+        assert body["metrics"][name]["change_pct"] == forward["metrics"][name]["change_pct"]
         got = forward["metrics"][name]["change_pct"]
         assert (got is None) == (expected is None or not math.isfinite(expected))
         if got is not None:  # each run's stored metric may move by stored_abs: so may the change

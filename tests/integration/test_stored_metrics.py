@@ -21,10 +21,11 @@ from backend.db.migrate import upgrade_head
 from backend.db.models import Run
 from backend.db.sample_writer import SampleWriter
 from backend.runconfig.model import AdmittanceConfig, RunConfig
+from backend.services import comparison
 from backend.services import metrics as service_metrics
 from backend.services.block_metrics import stored_metrics
 from backend.services.run_end import store_end
-from controller.metrics import METRIC_NAMES, RunMetrics, percent_change
+from controller.metrics import METRIC_NAMES, MetricsWindowError, RunMetrics, percent_change
 from controller.trajectory import custom
 
 RATE_HZ = 100.0
@@ -110,31 +111,48 @@ def test_stored_metrics_equal_score_of_the_recording(
                 assert fast.per_bellow["cycle_freq_hz"].max() > 0  # the gel was squeezed
 
 
-def test_compare_equals_comparing_full_recordings(engine: Engine, runs: dict[str, int]) -> None:
-    a, b = (runs["on"], config(True)), (runs["off"], config(False))
+@pytest.mark.parametrize("order", ["on-off", "off-on"])
+def test_compare_equals_comparing_full_recordings(
+    engine: Engine, runs: dict[str, int], order: str
+) -> None:
+    """Whichever run is a, the baseline is the run without admittance, the threshold is its
+    own and the change goes from it to the other (the paper's off -> on)."""
+    off, on = (runs["off"], config(False)), (runs["on"], config(True))
+    with Session(engine) as session:
+        run_on, run_off = crud.get_run(session, run_id=on[0]), crud.get_run(session, run_id=off[0])
+        assert run_on is not None and run_off is not None
+        a, b = (run_on, run_off) if order == "on-off" else (run_off, run_on)
+        got = comparison.compare(session, a, b)
     with engine.connect() as conn:
-        got = service_metrics.compare(conn, a=a, b=b)
-        base = service_metrics.recording_metrics(conn, run_id=b[0], config=b[1], threshold_n=None)
+        base = service_metrics.recording_metrics(
+            conn, run_id=off[0], config=off[1], threshold_n=None
+        )
         assert base is not None
         threshold = base.force_threshold_n
-        full_a = service_metrics.recording_metrics(
-            conn, run_id=a[0], config=a[1], threshold_n=threshold
+        full_on = service_metrics.recording_metrics(
+            conn, run_id=on[0], config=on[1], threshold_n=threshold
         )
-        full_b = service_metrics.recording_metrics(
-            conn, run_id=b[0], config=b[1], threshold_n=threshold
-        )
-    assert full_a is not None and full_b is not None
-    assert got["baseline"] == b[0] and got["force_threshold_n"] == threshold
-    change = percent_change(full_a.mean, full_b.mean)
+    assert full_on is not None
+    assert got["baseline"] == off[0] and got["other"] == on[0]
+    assert got["force_threshold_n"] == threshold
+    assert got["threshold_window_s"] == list(base.window_s)
+    assert got["runs"]["baseline"]["label"] == "admittance off"
+    assert got["runs"]["other"]["label"] == "admittance on"
+    change = percent_change(base.mean, full_on.mean)
     for name in METRIC_NAMES:
         row = got["metrics"][name]
-        assert row["a"] == pytest.approx(full_a.mean[name], rel=1e-12)
-        assert row["b"] == pytest.approx(full_b.mean[name], rel=1e-12)
+        assert row["baseline"] == pytest.approx(base.mean[name], rel=1e-12)
+        assert row["other"] == pytest.approx(full_on.mean[name], rel=1e-12)
+        assert (row["a"], row["b"]) == (
+            (row["other"], row["baseline"])
+            if order == "on-off"
+            else (row["baseline"], row["other"])
+        )
         assert row["change_pct"] == pytest.approx(change[name], rel=1e-9, abs=1e-12)
 
 
 def test_a_run_with_non_finite_samples_gets_the_definitions_own_error(engine: Engine) -> None:
-    rows = simulate(True, 3.0, 3)
+    rows = simulate(True, 5.0, 3)
     rows[150, 21] = np.nan  # a force reading of bellow 0
     with Session(engine) as session:
         run_id = crud.create_run(
@@ -144,3 +162,47 @@ def test_a_run_with_non_finite_samples_gets_the_definitions_own_error(engine: En
         crud.insert_samples(conn, run_id=run_id, start_step=0, batch=rows)
     with engine.connect() as conn, pytest.raises(ValueError, match="force_n: every sample"):
         service_metrics.run_metrics(conn, run_id=run_id, config=config(True), threshold_n=None)
+
+
+def _store(engine: Engine, rows: np.ndarray, admittance: bool) -> int:
+    with Session(engine) as session:
+        run = Run(object="gelatin-round", mode="custom", config=config(admittance))
+        run_id = crud.create_run(session, run=run).id
+    assert run_id is not None
+    with engine.begin() as conn:
+        crud.insert_samples(conn, run_id=run_id, start_step=0, batch=rows)
+    return run_id
+
+
+def test_a_run_stopped_early_takes_its_threshold_from_the_metrics_window(engine: Engine) -> None:
+    """2.6 periods: the threshold is half the peak bellow-averaged force of the samples the
+    metrics keep (after the first period), computed here from the decoded samples."""
+    run_id = _store(engine, simulate(False, 2.6 / FREQUENCY_HZ, 5), False)
+    with engine.connect() as conn:
+        fast = stored_metrics(conn, run_id=run_id, period_s=1 / FREQUENCY_HZ, threshold_n=None)
+        full = service_metrics.recording_metrics(
+            conn, run_id=run_id, config=config(False), threshold_n=None
+        )
+        _steps, t_s, fields = crud.read_samples(conn, run_id=run_id)
+    assert fast is not None and full is not None
+    assert_same(fast, full)
+    kept = t_s >= t_s[0] + 1 / FREQUENCY_HZ - 1e-9
+    assert fast.window_s == (float(t_s[kept][0]), float(t_s[-1]))
+    assert fast.force_threshold_n == 0.5 * fields["force_n"][kept].mean(axis=1).max()
+
+
+def test_a_run_shorter_than_two_cycles_has_no_metrics_and_says_why(engine: Engine) -> None:
+    run_id = _store(engine, simulate(True, 1.7 / FREQUENCY_HZ, 6), True)
+    with engine.begin() as conn:
+        for compute in (
+            lambda: stored_metrics(conn, run_id=run_id, period_s=2.0, threshold_n=None),
+            lambda: service_metrics.recording_metrics(
+                conn, run_id=run_id, config=config(True), threshold_n=0.05
+            ),
+        ):
+            with pytest.raises(MetricsWindowError, match=r"keeps 1\.4 s, less than one full cycle"):
+                compute()
+        stored = service_metrics.final_metrics(conn, run_id=run_id, config=config(True))
+    assert stored is not None and set(stored) == {"unavailable"}
+    assert "the run lasted 3.4 s" in stored["unavailable"]
+    assert "runs need at least two cycles, 4 s" in stored["unavailable"]

@@ -13,11 +13,13 @@ from numpy.typing import NDArray
 
 from controller.metrics import (
     METRIC_NAMES,
+    MetricsWindowError,
     RunMetrics,
     compare_runs,
     compute_metrics,
     count_upward_crossings,
     default_force_threshold,
+    kept_window_start,
     percent_change,
 )
 
@@ -269,3 +271,24 @@ def test_invalid_records_are_refused() -> None:
         compute_metrics(t, good, good, good, bad, force_threshold_n=1, discard_s=0)
     with pytest.raises(ValueError, match="discard_s"):
         compute_metrics(t, good, good, good, good, force_threshold_n=1, discard_s=-1)
+
+
+@pytest.mark.parametrize("rate_hz", [18.0, 100.0, 1000.0])
+def test_two_cycles_of_samples_keep_one_full_cycle(rate_hz: float) -> None:
+    """A 20 s run of a 10 s wave ends one step before 20 s; its kept samples and their last
+    step cover [10, 20]: the window starts one period after the first sample."""
+    n = round(20.0 * rate_hz)
+    t = np.arange(n) / rate_hz + 3.0
+    assert kept_window_start(float(t[0]), float(t[-1]), n, 10.0) == 13.0
+    with pytest.raises(MetricsWindowError, match="less than one full cycle"):
+        kept_window_start(float(t[0]), float(t[-2]), n - 1, 10.0)
+
+
+def test_a_short_record_says_what_it_kept() -> None:
+    t = np.arange(227) / 18.0  # stopped at 12.6 s
+    with pytest.raises(MetricsWindowError) as caught:
+        kept_window_start(float(t[0]), float(t[-1]), t.size, 10.0)
+    text = str(caught.value)
+    assert "lasted 12.61 s" in text and "keeps 2.611 s" in text and "20 s" in text
+    with pytest.raises(MetricsWindowError):
+        kept_window_start(0.0, 0.0, 1, 10.0)

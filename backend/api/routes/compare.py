@@ -1,4 +1,6 @@
-"""GET /api/compare?a=ID&b=ID: each metric of both runs at one threshold and the change a -> b."""
+"""GET /api/compare?a=ID&b=ID[&baseline=ID]: the paper's Table 3/4 for two ended runs, every
+metric at the baseline's threshold and the change from the baseline
+(backend.services.comparison)."""
 
 from __future__ import annotations
 
@@ -10,7 +12,7 @@ from backend.api.deps import SessionDep
 from backend.api.schemas import MAX_ID, ComparePublic
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES
-from backend.services.metrics import compare
+from backend.services.comparison import compare
 
 router = APIRouter(tags=["compare"])
 
@@ -20,6 +22,9 @@ def compare_runs(
     session: SessionDep,
     a: int = Query(..., ge=1, le=MAX_ID, description="a run's id"),
     b: int = Query(..., ge=1, le=MAX_ID, description="the other run's id"),
+    baseline: int | None = Query(
+        None, ge=1, le=MAX_ID, description="a or b; default: the run with admittance off, else a"
+    ),
 ) -> dict[str, Any]:
     runs = {}
     for key, run_id in (("a", a), ("b", b)):
@@ -28,8 +33,8 @@ def compare_runs(
             raise HTTPException(404, detail=f"{key}: run {run_id} not found")
         if run.status in LIVE_STATUSES:
             raise HTTPException(409, detail=f"{key}: run {run_id} is still {run.status}")
-        runs[key] = (run_id, run.config)
+        runs[key] = run
     try:
-        return compare(session.connection(), a=runs["a"], b=runs["b"])
+        return compare(session, runs["a"], runs["b"], baseline_id=baseline)
     except ValueError as exc:
         raise HTTPException(422, detail=str(exc)) from exc

@@ -153,8 +153,8 @@ def read_metrics(run_id: RunId, session: SessionDep) -> dict[str, Any]:
     if run.status in LIVE_STATUSES:
         raise HTTPException(409, detail=f"run {run_id} is {run.status}: metrics come at its end")
     if run.metrics is None:
-        raise HTTPException(404, detail=f"run {run_id} has no metrics (fewer than two samples)")
-    return run.metrics
+        raise HTTPException(404, detail=f"run {run_id} has no metrics stored")
+    return run.metrics  # {"unavailable": why} when they cannot be computed
 
 
 @router.get("/{run_id}/events", response_model=list[EventPublic])
