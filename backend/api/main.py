@@ -22,6 +22,7 @@ from backend.api import errors, openapi
 from backend.api.guard import GuardConfig, GuardMiddleware
 from backend.api.methods import ApiMethodsMiddleware
 from backend.api.routes import (
+    alarms,
     calibrations,
     compare,
     estop,
@@ -124,7 +125,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     errors.install(app)
     openapi.install(app)
     api = APIRouter(prefix="/api")
-    for module in (status, runs, samples, events, estop, compare, calibrations, stream):
+    for module in (status, runs, samples, events, alarms, estop, compare, calibrations, stream):
         api.include_router(module.router)
     app.include_router(api)
     app.add_middleware(ApiMethodsMiddleware, openapi=app.openapi)

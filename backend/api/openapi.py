@@ -39,6 +39,7 @@ EXTRA = {
     ("delete", "/api/runs/{run_id}"): ("409",),
     ("get", "/api/runs/{run_id}/metrics"): ("409",),
     ("get", "/api/compare"): ("404", "409"),
+    ("post", "/api/alarms/ack"): ("404",),
     ("post", "/api/calibrations"): ("404", "409", "413", "422"),
 }
 

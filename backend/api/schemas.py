@@ -11,7 +11,7 @@ import re
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
 
 from backend.runconfig.model import Mode
 from backend.runconfig.request import GainsIn, Text, TrajectoryIn
@@ -151,3 +151,41 @@ class SamplesPublic(BaseModel):
     force_n: list[list[float]] | None = None
     pressure_cmd_pa: list[list[float]] | None = None
     pressure_pa: list[list[float]] | None = None
+
+
+def _someone(name: str) -> str:
+    name = name.strip()
+    if not name:
+        raise ValueError("say who acknowledges: the name is empty")
+    return name
+
+
+AlarmKey = Annotated[str, Field(pattern=r"^(event|run):[1-9][0-9]{0,17}$", max_length=24)]
+
+
+class AlarmAckIn(BaseModel):
+    """POST /api/alarms/ack: the alarms to acknowledge ("event:<id>" or "run:<id>", from GET
+    /api/alarms) and who acknowledges them."""
+
+    model_config = _STRICT
+    keys: list[AlarmKey] = Field(min_length=1, max_length=500)
+    operator: Annotated[Text, AfterValidator(_someone)] = Field(max_length=200)
+
+
+class AlarmPublic(BaseModel):
+    """One alarm: its key, kind (event kind, or the run's status), run, run time (s), message,
+    when it was raised, and who acknowledged it when (None: not yet)."""
+
+    key: str
+    kind: str
+    run_id: int | None
+    t_s: float | None
+    message: str
+    at: datetime
+    acked_by: str | None
+    acked_at: datetime | None
+
+
+class AlarmsPublic(BaseModel):
+    data: list[AlarmPublic]
+    active: int

@@ -221,3 +221,33 @@ class RigProfilePublic(RigProfileBase):
     rate_hz: float
     delay_s: float
     identification: dict[str, Any] | None
+
+
+class AlarmAck(SQLModel, table=True):
+    """Who acknowledged an alarm, and when. An alarm is an event of an alarm kind (event_id) or
+    a run that ended abnormally without one (run_id): exactly one of the two is set, and each
+    is acknowledged once (backend.services.alarms)."""
+
+    __tablename__ = "alarm_ack"
+
+    id: int | None = Field(default=None, primary_key=True)
+    event_id: int | None = Field(
+        default=None,
+        sa_column=Column(
+            Integer,
+            ForeignKey("event.id", ondelete="CASCADE", name="fk_alarm_ack_event_id"),
+            nullable=True,
+            unique=True,
+        ),
+    )
+    run_id: int | None = Field(
+        default=None,
+        sa_column=Column(
+            Integer,
+            ForeignKey("run.id", ondelete="CASCADE", name="fk_alarm_ack_run_id"),
+            nullable=True,
+            unique=True,
+        ),
+    )
+    operator: str = Field(max_length=200)
+    acked_at: datetime = Field(default_factory=utc_now)
