@@ -28,6 +28,8 @@ class View(Protocol):
 
     def push(self, t_s: float, ref_m: Any, admit_ref_m: Any, disp_m: Any, force_n: Any) -> None: ...
 
+    def push_history(self, t_s: Any, disp_m: Any, force_n: Any) -> None: ...
+
 
 def decimate(t_s: NDArray[np.float64], next_t_s: float, dt_s: float) -> tuple[list[int], float]:
     """Indices of the samples to stream, and the time the next kept sample must reach."""
@@ -57,9 +59,13 @@ def samples_message(
 
 
 def push_view(view: View, batch: NDArray[np.float64]) -> None:
-    """The latest sample of the batch to the view (it renders at its own rate)."""
+    """The batch to the view (it renders at its own rate): every sample for its space-time
+    surface and colour range, the latest for the ring."""
     last = batch[-1:]
     try:
+        view.push_history(
+            batch[:, 0], unpack_field(batch, "disp_m"), unpack_field(batch, "force_n")
+        )
         fields = (unpack_field(last, f)[0] for f in ("ref_m", "admit_ref_m", "disp_m", "force_n"))
         view.push(float(last[0, 0]), *fields)
     except Exception:  # the view must never take the service down

@@ -46,3 +46,20 @@ def viridis_rgb(value: ArrayLike, vmax: float, vmin: float = 0.0) -> NDArray[np.
     s = np.clip(np.nan_to_num((v - vmin) / (vmax - vmin), nan=0.0), 0.0, 1.0)
     rgb = np.stack([np.interp(s, _ANCHOR_S, VIRIDIS_ANCHORS[:, k]) for k in range(3)], axis=-1)
     return np.round(rgb * 255.0).astype(np.uint8)
+
+
+#: The force colour range never shrinks below this (N): sensor noise is a few mN.
+MIN_RANGE_N = 0.05
+_NICE = (1.0, 2.0, 2.5, 5.0, 10.0)
+
+
+def nice_range(peak_n: float) -> float:
+    """The top of the force colour range (N) for a run whose largest force so far is peak_n:
+    the smallest of 1, 2, 2.5, 5 × 10^k at or above it, and at least MIN_RANGE_N, so the scale
+    follows the run (a run with admittance on spans its colours too) in readable steps."""
+    peak = max(float(peak_n), MIN_RANGE_N) if np.isfinite(peak_n) else MIN_RANGE_N
+    decade = 10.0 ** np.floor(np.log10(peak))
+    for step in _NICE:
+        if step * decade >= peak * (1 - 1e-12):
+            return float(step * decade)
+    return float(10.0 * decade)  # pragma: no cover - _NICE ends at 10

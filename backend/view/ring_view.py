@@ -1,10 +1,16 @@
 """RingView: the live 3D view of the ring, served by viser on its own port.
 
-Producers (the service's sample stream) call push() at any rate; it only stores the latest sample
-and, every 1/history_hz, one history row, under a lock: O(1), never rendering. A daemon render
-thread wakes at render_hz, and if a new sample arrived since its last frame, draws it inside
-`server.atomic()` (and the space-time surface when the history grew). So the view never runs in,
-or slows, the control loop, and a burst of pushes costs one frame.
+Producers (the service's sample stream) call push() with the latest sample and push_history()
+with every sample of a batch, at any rate; both only store, under a lock: never rendering. A
+daemon render thread draws at most render_hz frames a second (only when a new sample came),
+the space-time surface at most surface_hz times a second (only when the history grew), each
+inside `server.atomic()`. So the view never runs in, or slows, the control loop, a burst of
+pushes costs one frame, and the browser draws a bounded number of frames: each update makes
+viser's client render for a short while, so the update rate is the client's frame budget,
+which in software rendering (no GPU) is what keeps the page around the view responsive.
+
+The force colour range follows the run: its top is nice_range() of the largest force pushed
+since the run began; when it moves up a step the legend and the surface are redrawn.
 """
 
 from __future__ import annotations
@@ -18,11 +24,16 @@ import numpy as np
 import viser
 from numpy.typing import ArrayLike
 
+from backend.view.colormap import MIN_RANGE_N, nice_range
 from backend.view.geometry import N_BELLOWS
 from backend.view.scene import Frame, RingScene
 from backend.view.spacetime import SampleHistory, SurfaceLayout
 
 log = logging.getLogger(__name__)
+#: Frames a second of the ring, and updates a second of the surface: what a software renderer
+#: draws without starving the page (measured in tests/e2e/test_e2e_view.py).
+RENDER_HZ = 2.0
+SURFACE_HZ = 0.5
 
 
 @dataclass(frozen=True)
@@ -41,8 +52,7 @@ def _five(name: str, value: ArrayLike) -> np.ndarray:
 class RingView:
     """The viser view of the five bellows, the object, the reference and the space-time surface.
 
-    force_max_n is the top of the force colour map (N); render_hz the frame rate; layout the
-    space-time surface (window, history rate, placement).
+    render_hz / surface_hz bound the frame rates (Hz); layout places and samples the surface.
     """
 
     def __init__(
@@ -50,26 +60,27 @@ class RingView:
         host: str,
         port: int,
         *,
-        force_max_n: float = 1.0,
-        render_hz: float = 25.0,
+        render_hz: float = RENDER_HZ,
+        surface_hz: float = SURFACE_HZ,
         layout: SurfaceLayout | None = None,
     ) -> None:
-        if not force_max_n > 0:
-            raise ValueError(f"force_max_n must be > 0, got {force_max_n}")
-        if not render_hz > 0:
-            raise ValueError(f"render_hz must be > 0, got {render_hz}")
+        for name, value in (("render_hz", render_hz), ("surface_hz", surface_hz)):
+            if not value > 0:
+                raise ValueError(f"{name} must be > 0, got {value}")
         self.host = host
         self.port = port
-        self.force_max_n = force_max_n
         self.render_hz = render_hz
+        self.surface_hz = surface_hz
         self.layout = layout or SurfaceLayout()
         self._lock = threading.Lock()
         self._latest: Frame | None = None
         self._sample_count = 0
+        self._peak_n = 0.0
         self._history = SampleHistory(self.layout.n_rows, 1.0 / self.layout.history_hz)
         self._pending_run: _PendingRun | None = None
         self._clear_surface = False
         self._frames = 0
+        self._surfaces = 0
         self._stop = threading.Event()
         self._server: viser.ViserServer | None = None
         self._scene: RingScene | None = None
@@ -81,8 +92,13 @@ class RingView:
 
     @property
     def frames_rendered(self) -> int:
-        """Frames drawn so far (a frame is drawn only when a new sample arrived)."""
+        """Frames of the ring drawn so far (only when a new sample arrived)."""
         return self._frames
+
+    @property
+    def surfaces_rendered(self) -> int:
+        """Updates of the space-time surface sent so far."""
+        return self._surfaces
 
     def start(self) -> None:
         """Start the viser server, build the scene once and the render thread."""
@@ -97,12 +113,14 @@ class RingView:
         if self.port not in (0, bound):
             log.warning("ring view: port %d is taken; serving on %d instead", self.port, bound)
         self.port = bound
-        # The view is embedded in the dashboard: its own control panel starts minimised so it
-        # does not cover the ring (one click on its bar opens it).
+        # Embedded in the dashboard: viser's own panel is a thin strip at the right edge (one
+        # click opens it) rather than a box over the scene.
+        server.gui.configure_theme(show_logo=False, show_share_button=False)
+        server.gui.main_panel.dock_right()
         server.gui.main_panel.minimize()
         try:
             with server.atomic():
-                self._scene = RingScene(server, self.force_max_n, self.layout)
+                self._scene = RingScene(server, self.layout, MIN_RANGE_N)
         except BaseException:
             self.close()
             raise
@@ -121,10 +139,9 @@ class RingView:
             server.stop()
 
     def reset_run(self, object_name: str, contact_m: list[float] | float | None) -> None:
-        """A new run: forget the history (the surface clears) and show its object.
-
-        contact_m is where each bellow first touches the object (m, one value or five): the
-        object is drawn with radius R0 − x_c along each bellow; None draws no object.
+        """A new run: forget the history (the surface clears), restart the colour range, and
+        show its object. contact_m is where each bellow first touches the object (m, one value
+        or five): the object is drawn with radius R0 − x_c along each bellow; None draws none.
         """
         if contact_m is not None:
             contact = np.asarray(contact_m, dtype=float)
@@ -135,6 +152,7 @@ class RingView:
             self._history.clear()
             self._clear_surface = True
             self._latest = None
+            self._peak_n = 0.0
 
     def push(
         self,
@@ -144,7 +162,7 @@ class RingView:
         disp_m: ArrayLike,
         force_n: ArrayLike,
     ) -> None:
-        """Store one sample (SI, five values each); O(1), thread-safe, never renders."""
+        """Store the latest sample (SI, five values each); O(1), thread-safe, never renders."""
         frame = Frame(
             float(t_s),
             _five("ref_m", ref_m),
@@ -156,12 +174,25 @@ class RingView:
             self._latest = frame
             self._sample_count += 1
             self._history.offer(frame.t_s, frame.disp_m, frame.force_n)
+            self._peak_n = max(self._peak_n, float(np.max(frame.force_n)))
+
+    def push_history(self, t_s: ArrayLike, disp_m: ArrayLike, force_n: ArrayLike) -> None:
+        """Every sample of a batch for the surface and the colour range: t_s (k,), disp_m and
+        force_n (k, 5), SI. The history keeps one row per 1/history_hz of run time, so a run
+        simulated faster than real time fills the surface as densely as a real-time one."""
+        t = np.asarray(t_s, dtype=float).reshape(-1)
+        disp = np.asarray(disp_m, dtype=float).reshape(t.size, N_BELLOWS)
+        force = np.asarray(force_n, dtype=float).reshape(t.size, N_BELLOWS)
+        with self._lock:
+            for k in range(t.size):
+                self._history.offer(float(t[k]), disp[k], force[k])
+            if t.size:
+                self._peak_n = max(self._peak_n, float(np.max(force)))
 
     def _render_loop(self) -> None:
         period_s = 1.0 / self.render_hz
         next_s = time.monotonic()
-        drawn_samples = 0
-        drawn_history = -1
+        state = _Drawn()
         while not self._stop.is_set():
             next_s += period_s
             now = time.monotonic()
@@ -170,32 +201,49 @@ class RingView:
             if self._stop.wait(max(0.0, next_s - now)):
                 return
             try:
-                drawn_samples, drawn_history = self._render_once(drawn_samples, drawn_history)
+                self._render_once(state, now)
             except Exception:
                 # A bad frame must not end the view for the rest of the service's life.
                 log.exception("ring view: frame failed; continuing with the next sample")
-                drawn_samples = -1
+                state.samples = -1
 
-    def _render_once(self, drawn_samples: int, drawn_history: int) -> tuple[int, int]:
-        """Draw the state if it changed since (drawn_samples, drawn_history); returns the new."""
+    def _render_once(self, state: _Drawn, now_s: float) -> None:
+        """Draw what changed since `state` (and update it)."""
         with self._lock:
             pending, self._pending_run = self._pending_run, None
             clear, self._clear_surface = self._clear_surface, False
             frame, count = self._latest, self._sample_count
+            vmax = nice_range(self._peak_n)
             version = self._history.version
-            changed = version != drawn_history and len(self._history) > 0
-            rows = self._history.snapshot() if changed else None
+            due = now_s - state.surface_s >= 1.0 / self.surface_hz
+            grown = (version != state.history or vmax != state.vmax) and len(self._history) > 1
+            rows = self._history.snapshot() if grown and due else None
         scene, server = self._scene, self._server
         if scene is None or server is None:
-            return drawn_samples, drawn_history
+            return
         with server.atomic():
             if pending is not None:
                 scene.show_object(pending.object_name, pending.contact_m)
             if clear:
                 scene.clear_surface()
-            if frame is not None and count != drawn_samples:
+            if vmax != state.vmax:
+                scene.set_range(vmax)
+                state.vmax = vmax
+            if frame is not None and count != state.samples:
                 scene.draw(frame)
                 self._frames += 1
+                state.samples = count
             if rows is not None:
                 scene.draw_surface(*rows)
-        return count, version
+                self._surfaces += 1
+                state.history, state.surface_s = version, now_s
+
+
+@dataclass
+class _Drawn:
+    """What the render thread last drew: sample count, history version, range, surface time."""
+
+    samples: int = 0
+    history: int = -1
+    vmax: float = MIN_RANGE_N
+    surface_s: float = -1e9

@@ -1,33 +1,39 @@
 """The viser scene of the ring: every node built once under a name, then only moved.
 
-World units are centimetres (WORLD_PER_M = 100): the ring is a few units across, which suits
-viser's default camera, near plane and label sizes. Geometry comes in metres from
-backend.view.geometry / spacetime and is scaled here, at the edge. Not thread-safe: one thread
-(the view's render thread, or start() before it runs) calls these methods.
+World units are centimetres (WORLD_PER_M = 100); geometry and layout come in metres
+(backend.view.geometry, layout, spacetime) and are scaled here, at the edge. The ring's nodes
+hang under /ring, a frame at the ring's centre (T_world_ring), so bellow geometry stays in the
+ring frame. The scene is cheap to draw: default lights without shadows, no environment map,
+a few boxes, thin lines, labels sized in the scene, and one surface mesh with vertex colours
+(sent as GLB, its only way to carry per-vertex colour). Not thread-safe: one thread (the
+view's render thread, or start() before it runs) calls these methods.
 """
 
 from __future__ import annotations
 
+import io
 from dataclasses import dataclass
 
 import numpy as np
+import trimesh
 import viser
 from numpy.typing import NDArray
 
 from backend.view import geometry as geo
+from backend.view import layout as lay
 from backend.view.colormap import viridis_rgb
-from backend.view.spacetime import SurfaceLayout, surface_faces, surface_geometry
+from backend.view.spacetime import SurfaceLayout, surface_axes, surface_faces, surface_geometry
 
 FloatArray = geo.FloatArray
 WORLD_PER_M = 100.0
-BELLOW_HEIGHT_M = geo.BELLOW_WIDTH_M
-#: Force arrows: 20 mm per newton, so 1 N is about the bellow travel.
-ARROW_M_PER_N = 20e-3
-#: Forces below this are drawn without an arrow (sensor noise is a few mN).
-ARROW_MIN_FORCE_N = 5e-3
 MIN_BODY_M = 1e-4
 OBJECT_COLOURS = {"balloon": (215, 70, 80), "gelatin-round": (240, 190, 90)}
 DEFAULT_OBJECT_COLOUR = (230, 170, 110)
+AXIS_COLOUR = (90, 96, 104)
+LABEL_ROOT = "/labels"
+#: Lines a fixed number of pixels wide (viser's world-unit lines take a second blended pass).
+_SCREEN_LINE = {"thickness": 2.0, "thickness_units": "screen"}
+_THIN_LINE = {"thickness": 1.0, "thickness_units": "screen"}
 
 
 @dataclass(frozen=True)
@@ -41,7 +47,7 @@ class Frame:
     force_n: FloatArray
 
 
-def _w(value_m: FloatArray | float) -> FloatArray:
+def _w(value_m: FloatArray | float | tuple[float, ...]) -> FloatArray:
     """Metres → world units."""
     return np.asarray(value_m, dtype=float) * WORLD_PER_M
 
@@ -55,125 +61,115 @@ def _rgb(colour: NDArray[np.uint8]) -> tuple[int, int, int]:
     return int(colour[0]), int(colour[1]), int(colour[2])
 
 
+def framing_points_m(layout: SurfaceLayout) -> FloatArray:
+    """Points the camera must keep in the panel: every label, the ring and the surface box."""
+    labels = [*lay.ring_labels("gelatin-irregular"), *lay.legend_ticks(0.25)]
+    labels += surface_axes(layout)[1]
+    points = [label.position_m for label in labels]
+    for angle in np.linspace(0, 2 * np.pi, 16, endpoint=False):
+        points.append(lay.ring_point_m(geo.BASE_RADIUS_M, float(angle)))
+    x0, y0, z0 = layout.origin_m
+    top = layout.z_of_disp(31.2e-3)
+    for x in (x0, x0 + layout.width_m):
+        for y in (y0, y0 + layout.depth_m):
+            points += [(x, y, z0), (x, y, top)]
+    return np.array(points, dtype=float)
+
+
 class RingScene:
     """Handles of every node of the ring view, and the per-frame property assignments."""
 
-    def __init__(self, server: viser.ViserServer, force_max_n: float, layout: SurfaceLayout):
+    def __init__(self, server: viser.ViserServer, layout: SurfaceLayout, vmax_n: float):
         self.server = server
-        self.force_max_n = force_max_n
         self.layout = layout
+        self.vmax_n = vmax_n
         self._wxyz = geo.yaw_wxyz(geo.bellow_angles_rad())
         scene = server.scene
+        scene.configure_default_lights(enabled=True, cast_shadow=False)
+        scene.configure_environment_map(None)
+        # soft light from everywhere, so the sides of the bellows keep their force colour
+        scene.add_light_ambient("/light/ambient", intensity=1.2)
+        self.labels: dict[str, viser.LabelHandle] = {}
         self._build_ring(scene)
         self._build_legend(scene)
         self._build_surface(scene)
-        self.status = scene.add_label("/status", "waiting for samples", position=(-6.0, 6.0, 0))
-        server.initial_camera.position = (4.0, -11.0, 19.0)
-        server.initial_camera.look_at = (4.0, 0.0, 0.0)
+        self._frame_camera(server)
+
+    # -- building -------------------------------------------------------------------------
+
+    def _label(self, scene: viser.SceneApi, label: lay.Label) -> viser.LabelHandle:
+        handle = scene.add_label(
+            f"{LABEL_ROOT}/{label.name}",
+            label.text,
+            position=tuple(_w(label.position_m)),
+            font_size_mode="scene",
+            font_scene_height=float(_w(label.font_m)),
+            anchor=label.anchor,  # type: ignore[arg-type]
+        )
+        self.labels[label.name] = handle
+        return handle
 
     def _build_ring(self, scene: viser.SceneApi) -> None:
-        scene.add_frame("/ring", show_axes=False)
-        grey = (120, 120, 120)
-        scene.add_line_segments(
-            "/ring/frame", _w(geo.circle_segments_m(geo.BASE_RADIUS_M)), grey, thickness=0.15
-        )
-        scene.add_line_segments(
-            "/ring/lumen", _w(geo.circle_segments_m(geo.LUMEN_RADIUS_M)), (190, 190, 190)
-        )
+        scene.add_frame("/ring", show_axes=False, position=tuple(_w(lay.RING_CENTRE_M)))
+        base = _w(geo.circle_segments_m(geo.BASE_RADIUS_M))
+        scene.add_line_segments("/ring/frame", base, AXIS_COLOUR, **_SCREEN_LINE)
+        lumen = _w(geo.circle_segments_m(geo.LUMEN_RADIUS_M))
+        scene.add_line_segments("/ring/lumen", lumen, (170, 176, 184), **_THIN_LINE)
         section = geo.BELLOW_WIDTH_M * WORLD_PER_M
         self.bellows: list[viser.BoxHandle] = []
         self.ghosts: list[viser.BoxHandle] = []
         self.refs: list[viser.BoxHandle] = []
-        self.arrows: list[viser.ArrowsHandle] = []
+        low = _rgb(viridis_rgb(np.zeros(1), 1.0)[0])
         for i in range(geo.N_BELLOWS):
             q = self._wxyz[i]
             self.bellows.append(
-                scene.add_box(f"/ring/bellow/{i}", (68, 1, 84), (1.0, section, section), wxyz=q)
+                scene.add_box(f"/ring/bellow/{i}", low, (1.0, section, section), wxyz=q)
             )
+            ghost = (1.0, 1.15 * section, 1.15 * section)
             self.ghosts.append(
-                scene.add_box(
-                    f"/ring/ghost/{i}",
-                    (200, 220, 255),
-                    (1.0, 1.15 * section, 1.15 * section),
-                    opacity=0.25,
-                    wxyz=q,
-                    cast_shadow=False,
-                )
+                scene.add_box(f"/ring/ghost/{i}", (150, 185, 240), ghost, opacity=0.3, wxyz=q)
             )
-            self.refs.append(
-                scene.add_box(
-                    f"/ring/ref/{i}", (255, 140, 0), (0.05, 1.4 * section, 1.4 * section), wxyz=q
-                )
-            )
-            self.arrows.append(
-                scene.add_arrows(
-                    f"/ring/force/{i}",
-                    np.zeros((1, 2, 3)),
-                    (230, 60, 50),
-                    shaft_radius=0.06,
-                    head_radius=0.15,
-                    head_length=0.3,
-                    visible=False,
-                )
-            )
+            marker = (0.06, 1.4 * section, 1.4 * section)
+            self.refs.append(scene.add_box(f"/ring/ref/{i}", (255, 140, 0), marker, wxyz=q))
         vertices, faces = geo.object_mesh_m(geo.LUMEN_RADIUS_M / 2)
         self.object = scene.add_mesh_simple(
             "/ring/object", _w(vertices), faces, color=DEFAULT_OBJECT_COLOUR, opacity=0.75
         )
         self.object.visible = False
-        self.object_label = scene.add_label("/ring/object_label", "", position=(0, 0, 3.0))
+        for label in lay.ring_labels(""):
+            self._label(scene, label)
 
     def _build_legend(self, scene: viser.SceneApi) -> None:
-        """A colour bar of the force map, 0..force_max_n, beside the ring."""
-        n = 32
-        y = np.linspace(-4.0, 4.0, n + 1)
-        points = np.stack([np.full(n + 1, -6.0), y, np.zeros(n + 1)], axis=-1)
-        segments = np.stack([points[:-1], points[1:]], axis=1)
-        s = np.linspace(0.0, 1.0, n + 1)
-        colours = viridis_rgb(np.stack([s[:-1], s[1:]], axis=1), 1.0)
-        scene.add_line_segments("/legend/force_bar", segments, colours, thickness=0.5)
-        scene.add_label("/legend/min", "0 N", position=(-5.5, -4.0, 0))
-        scene.add_label("/legend/max", f"{self.force_max_n:g} N", position=(-5.5, 4.0, 0))
-        scene.add_label("/legend/title", "force", position=(-6.5, 4.8, 0))
+        """The force colour bar: LEGEND_STEPS cells of the map, ticks at 0, half and the top."""
+        centres, height = lay.legend_cells_m()
+        width = lay.LEGEND_X_M[1] - lay.LEGEND_X_M[0]
+        s = (np.arange(lay.LEGEND_STEPS) + 0.5) / lay.LEGEND_STEPS
+        for k, (centre, colour) in enumerate(zip(centres, viridis_rgb(s, 1.0), strict=True)):
+            size = (float(_w(width)), float(_w(height)), 0.05)
+            scene.add_box(f"/legend/cell/{k}", _rgb(colour), size, position=tuple(_w(centre)))
+        for label in lay.legend_ticks(self.vmax_n):
+            self._label(scene, label)
 
     def _build_surface(self, scene: viser.SceneApi) -> None:
-        lay = self.layout
-        vertices, _ = surface_geometry(lay, [0.0], np.zeros((1, 5)), np.zeros((1, 5)))
-        faces = surface_faces(lay.n_rows, lay.n_cols)
-        self.surface = scene.add_mesh_simple(
-            "/spacetime/surface",
-            _w(vertices),
-            faces,
-            color=(170, 170, 175),
-            opacity=0.55,
-            side="double",
-            visible=False,
-        )
-        cell = _w(lay.width_m / (lay.n_cols - 1))
-        self.surface_colour = scene.add_point_cloud(
-            "/spacetime/force",
-            _w(vertices),
-            viridis_rgb(np.zeros(len(vertices)), self.force_max_n),
-            point_size=float(cell),
-            point_shading="flat",
-            visible=False,
-        )
-        x0, y0, _ = (float(v) for v in _w(np.array(lay.origin_m)))
-        width, depth = float(_w(lay.width_m)), float(_w(lay.depth_m))
-        for i, angle in enumerate(geo.bellow_angles_rad()):
-            x = x0 + width * angle / (2 * np.pi)
-            scene.add_label(f"/spacetime/label/bellow/{i}", f"{i}", position=(x, y0 + depth, 0))
-        scene.add_label("/spacetime/label/now", "now", position=(x0 + width, y0 + depth, 0))
-        scene.add_label(
-            "/spacetime/label/oldest", f"−{lay.window_s:g} s", position=(x0 + width, y0, 0)
-        )
-        scene.add_label(
-            "/spacetime/label/title", "angle × time, height = x", position=(x0, y0 - 1.0, 0)
-        )
+        segments, labels = surface_axes(self.layout)
+        scene.add_line_segments("/spacetime/axes", _w(segments), AXIS_COLOUR, **_THIN_LINE)
+        for label in labels:
+            self._label(scene, label)
+        self.surface: viser.GlbHandle | None = None
+
+    def _frame_camera(self, server: viser.ViserServer) -> None:
+        look_at, distance = lay.frame_points(framing_points_m(self.layout), lay.PANEL_ASPECT)
+        camera = server.initial_camera
+        camera.fov = lay.CAMERA_FOV_RAD
+        camera.look_at = tuple(_w(look_at))
+        camera.position = tuple(_w(look_at + distance * lay.camera_direction()))
+        camera.up = (0.0, 0.0, 1.0)
+
+    # -- per frame ------------------------------------------------------------------------
 
     def show_object(self, name: str, contact_m: list[float] | float | None) -> None:
-        """The object of a new run in the lumen centre; nothing for contact_m None."""
-        self.object_label.text = name
+        """The object of a new run in the lumen centre (its name above the ring)."""
+        self.labels["object"].text = name
         if contact_m is None:
             self.object.visible = False
             return
@@ -182,17 +178,22 @@ class RingScene:
         self.object.color = OBJECT_COLOURS.get(name, DEFAULT_OBJECT_COLOUR)
         self.object.visible = True
 
+    def set_range(self, vmax_n: float) -> None:
+        """The top of the force colour range (N): the legend's ticks follow."""
+        self.vmax_n = vmax_n
+        for label in lay.legend_ticks(vmax_n):
+            self.labels[label.name].text = label.text
+
     def clear_surface(self) -> None:
-        self.surface.visible = False
-        self.surface_colour.visible = False
+        if self.surface is not None:
+            self.surface.visible = False
 
     def draw(self, frame: Frame) -> None:
-        """Bellows, ghosts, reference markers, arrows and status for one sample."""
+        """Bellows (coloured by force on the run's range), ghosts at x_r, markers at x_d."""
         centres, lengths = geo.bellow_bodies_m(frame.disp_m)
         ghost_centres, ghost_lengths = geo.bellow_bodies_m(frame.admit_ref_m)
         ref_tips = geo.tip_points_m(frame.ref_m)
-        arrows = geo.force_arrows_m(frame.disp_m, frame.force_n, ARROW_M_PER_N, BELLOW_HEIGHT_M)
-        colours = viridis_rgb(frame.force_n, self.force_max_n)
+        colours = viridis_rgb(frame.force_n, self.vmax_n)
         for i in range(geo.N_BELLOWS):
             body = self.bellows[i]
             body.position = _w(centres[i])
@@ -202,20 +203,26 @@ class RingScene:
             ghost.position = _w(ghost_centres[i])
             ghost.scale = (float(_w(max(ghost_lengths[i], MIN_BODY_M))), 1.0, 1.0)
             self.refs[i].position = _w(ref_tips[i])
-            shown = bool(frame.force_n[i] > ARROW_MIN_FORCE_N)
-            if shown:
-                self.arrows[i].points = _w32(arrows[i : i + 1])
-            self.arrows[i].visible = shown
-        self.status.text = (
-            f"t = {frame.t_s:7.2f} s   max force {float(np.max(frame.force_n)):.3f} N"
-        )
 
     def draw_surface(self, t_s: FloatArray, disp_m: FloatArray, force_n: FloatArray) -> None:
-        """The space-time surface from the history rows (oldest first)."""
+        """The space-time surface from the history rows (oldest first), one GLB mesh."""
         vertices, force = surface_geometry(self.layout, t_s, disp_m, force_n)
-        world = _w32(vertices)
-        self.surface.vertices = world
-        self.surface_colour.points = world.astype(np.float16)
-        self.surface_colour.colors = viridis_rgb(force, self.force_max_n)
-        self.surface.visible = True
-        self.surface_colour.visible = True
+        rows = len(vertices) // self.layout.n_cols
+        if rows < 2:
+            return
+        colours = np.concatenate(
+            [viridis_rgb(force, self.vmax_n), np.full((len(force), 1), 255, np.uint8)], axis=1
+        )
+        # Rows run oldest (back, +y) to newest (front): reversed winding faces up (+z).
+        faces = surface_faces(rows, self.layout.n_cols)[:, ::-1]
+        mesh = trimesh.Trimesh(_w(vertices), faces, vertex_colors=colours, process=False)
+        with io.BytesIO() as buffer:
+            mesh.export(buffer, file_type="glb")
+            data = buffer.getvalue()
+        if self.surface is None:
+            self.surface = self.server.scene.add_glb(
+                "/spacetime/surface", data, cast_shadow=False, receive_shadow=False
+            )
+        else:
+            self.surface.glb_data = data
+            self.surface.visible = True

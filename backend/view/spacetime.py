@@ -1,9 +1,12 @@
 """The space-time surface of a run (bellow angle × time, height = displacement, colour = force).
 
-Like the paper's Figure 7: a sliding window of the last `window_s` seconds of the pushed samples,
-downsampled to `history_hz`, interpolated periodically in angle between the five bellows. The
-mesh topology is fixed (n_rows × n_cols vertices), so the view only reassigns vertex positions;
-rows not filled yet collapse onto the oldest one (zero-area strips).
+Like the paper's Fig. 7: a sliding window of the last `window_s` seconds of the pushed samples,
+kept at `history_hz` rows a second (of run time), interpolated periodically in angle between
+the five bellows. Across (x) is the angle 0..2π, bellow 1 at both edges; from the front edge
+(y = origin, now) to the back (y = origin + depth, window_s ago) is time; height (z) is the
+displacement. Only the rows there are are drawn (no padding, no collapsed strips), each at
+its own time, so a run simulated faster than real time shows the same surface, without gaps.
+`surface_axes` gives the axis lines, ticks and their labels.
 """
 
 from __future__ import annotations
@@ -15,23 +18,29 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from backend.view.geometry import N_BELLOWS, FloatArray, periodic_weights
+from backend.view.layout import TICK_FONT_M, TITLE_FONT_M, Label
+
+#: The travel a height axis covers (m): one bellow may close the lumen.
+TRAVEL_M = 31.2e-3
+Segment = tuple[tuple[float, float, float], tuple[float, float, float]]
 
 
 @dataclass(frozen=True)
 class SurfaceLayout:
-    """Where the surface sits in the ring frame (m) and how it is sampled.
+    """Where the surface sits in the world (m) and how it is sampled.
 
-    x spans the angle 0..2π over width_m, y spans the window (oldest at origin, newest at
-    origin + depth_m), z = height_per_m · displacement.
+    x spans the angle 0..2π over width_m from origin; y spans the window from origin (now) to
+    origin + depth_m (window_s ago); z = origin + height_per_m · displacement.
     """
 
     window_s: float = 30.0
-    history_hz: float = 10.0
+    history_hz: float = 4.0
     cols_per_bellow: int = 8
-    origin_m: tuple[float, float, float] = (0.06, -0.06, 0.0)
-    width_m: float = 0.08
-    depth_m: float = 0.12
-    height_per_m: float = 1.0
+    origin_m: tuple[float, float, float] = (-0.09, -0.112, 0.0)
+    width_m: float = 0.18
+    depth_m: float = 0.09
+    height_per_m: float = 1.5
+    time_tick_s: float = 10.0
 
     def __post_init__(self) -> None:
         for name in ("window_s", "history_hz", "width_m", "depth_m", "height_per_m"):
@@ -44,8 +53,8 @@ class SurfaceLayout:
 
     @property
     def n_rows(self) -> int:
-        """Rows of the window: one per history sample."""
-        return round(self.window_s * self.history_hz)
+        """Rows of a full window: one per history interval, and the one a window ago."""
+        return round(self.window_s * self.history_hz) + 1
 
     @property
     def n_cols(self) -> int:
@@ -55,6 +64,15 @@ class SurfaceLayout:
     @property
     def col_angles_rad(self) -> FloatArray:
         return np.linspace(0.0, 2.0 * math.pi, self.n_cols)
+
+    def x_of_angle(self, angle_rad: float) -> float:
+        return self.origin_m[0] + self.width_m * angle_rad / (2.0 * math.pi)
+
+    def y_of_age(self, age_s: float) -> float:
+        return self.origin_m[1] + self.depth_m * age_s / self.window_s
+
+    def z_of_disp(self, disp_m: float) -> float:
+        return self.origin_m[2] + self.height_per_m * disp_m
 
 
 class SampleHistory:
@@ -123,37 +141,77 @@ def surface_faces(n_rows: int, n_cols: int) -> NDArray[np.uint32]:
 def surface_geometry(
     layout: SurfaceLayout, t_s: ArrayLike, disp_m: ArrayLike, force_n: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
-    """Vertices (n_rows·n_cols, 3) (m) and the force at each vertex (N) for the history rows.
-
-    Row k is the k-th of the last n_rows history rows, oldest first (the oldest repeated in front
-    when fewer), placed at y = origin + depth·(1 + (t_k − t_newest)/window), clipped to the window.
-    Height and force are interpolated periodically between the bellows (periodic_weights).
-    """
+    """Vertices (rows·n_cols, 3) (m) and the force at each vertex (N) of the history rows
+    within the window (oldest first; the newest always): row k at y = origin + depth·age_k /
+    window, age_k = t_newest − t_k. Height and force are interpolated periodically between the
+    bellows (periodic_weights); a negative force reads as none."""
     t = np.asarray(t_s, dtype=float)
     if t.size == 0:
         raise ValueError("surface_geometry needs at least one history row")
-    rows = _pad_to_window(layout.n_rows, t, np.asarray(disp_m), np.asarray(force_n))
-    t_rows, disp_rows, force_rows = rows
+    keep = t >= t[-1] - layout.window_s * (1 + 1e-9)
+    disp_rows = np.asarray(disp_m, dtype=float)[keep]
+    force_rows = np.asarray(force_n, dtype=float)[keep]
     W = periodic_weights(N_BELLOWS, layout.col_angles_rad)
     height = disp_rows @ W.T
     force = np.maximum(force_rows @ W.T, 0.0)
-    age = np.clip((t_rows - t[-1]) / layout.window_s, -1.0, 0.0)
     x0, y0, z0 = layout.origin_m
     x = x0 + layout.width_m * layout.col_angles_rad / (2.0 * math.pi)
-    y = y0 + layout.depth_m * (1.0 + age)
+    y = y0 + layout.depth_m * (t[-1] - t[keep]) / layout.window_s
     grid_x, grid_y = np.meshgrid(x, y)
     vertices = np.stack([grid_x, grid_y, z0 + layout.height_per_m * height], axis=-1)
     return vertices.reshape(-1, 3), force.ravel()
 
 
-def _pad_to_window(
-    n_rows: int, t: FloatArray, disp: FloatArray, force: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The last n_rows rows, oldest first, repeating the oldest row in front when fewer."""
-    t, disp, force = t[-n_rows:], disp[-n_rows:], force[-n_rows:]
-    missing = n_rows - t.size
-    if missing > 0:
-        t = np.concatenate([np.full(missing, t[0]), t])
-        disp = np.concatenate([np.repeat(disp[:1], missing, axis=0), disp])
-        force = np.concatenate([np.repeat(force[:1], missing, axis=0), force])
-    return t, disp, force
+def surface_axes(layout: SurfaceLayout) -> tuple[FloatArray, list[Label]]:
+    """The surface's axes: line segments (S, 2, 3) (m) and labels. Bellow numbers 1..5 (and 1
+    again at 2π) along the front edge; time ticks every time_tick_s along the right edge, from
+    "now" back; the height axis (0..30 mm) at the back-left corner; faint lines on the base at
+    each bellow and each time tick."""
+    segments: list[Segment] = []
+    angle = _angle_axis(layout, segments)
+    time = _time_axis(layout, segments)
+    height = _height_axis(layout, segments)
+    return np.array(segments, dtype=float), [*angle, *time, *height]
+
+
+def _angle_axis(lay: SurfaceLayout, segments: list[Segment]) -> list[Label]:
+    _, y0, z0 = lay.origin_m
+    y1 = y0 + lay.depth_m
+    labels = []
+    for k in range(N_BELLOWS + 1):
+        x = lay.x_of_angle(2.0 * math.pi * k / N_BELLOWS)
+        segments.append(((x, y0, z0), (x, y1, z0)))
+        labels.append(Label(f"surface/bellow/{k}", str(k % N_BELLOWS + 1), (x, y0 - 0.008, z0)))
+    middle = lay.x_of_angle(math.pi)
+    labels.append(Label("surface/bellow_title", "bellow", (middle, y0 - 0.019, z0), TITLE_FONT_M))
+    return labels
+
+
+def _time_axis(lay: SurfaceLayout, segments: list[Segment]) -> list[Label]:
+    x0, _, z0 = lay.origin_m
+    x1 = x0 + lay.width_m
+    labels = []
+    for k in range(int(lay.window_s // lay.time_tick_s) + 1):
+        age = k * lay.time_tick_s
+        y = lay.y_of_age(age)
+        segments.append(((x0, y, z0), (x1, y, z0)))
+        text = "now" if k == 0 else f"−{age:g} s"
+        position = (x1 + 0.005, y, z0)
+        labels.append(Label(f"surface/time/{k}", text, position, TICK_FONT_M, "center-left"))
+    return labels
+
+
+def _height_axis(lay: SurfaceLayout, segments: list[Segment]) -> list[Label]:
+    x0, y0, z0 = lay.origin_m
+    y1 = y0 + lay.depth_m
+    z_top = lay.z_of_disp(TRAVEL_M)
+    segments.append(((x0, y1, z0), (x0, y1, z_top)))
+    labels = []
+    for mm in range(0, int(TRAVEL_M * 1e3) + 1, 10):
+        z = lay.z_of_disp(mm * 1e-3)
+        segments.append(((x0 - 0.002, y1, z), (x0, y1, z)))
+        position = (x0 - 0.004, y1, z)
+        labels.append(Label(f"surface/height/{mm}", str(mm), position, TICK_FONT_M, "center-right"))
+    top = (x0, y1, z_top + 0.013)
+    labels.append(Label("surface/height_title", "x (mm)", top, TITLE_FONT_M))
+    return labels

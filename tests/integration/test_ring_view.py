@@ -14,6 +14,7 @@ from websockets.sync.client import connect
 
 from backend.view import RingView
 from backend.view import geometry as geo
+from backend.view.colormap import viridis_rgb
 from backend.view.scene import WORLD_PER_M
 from hardware.closed_loop import LoopSettings, Recording, run_closed_loop
 from hardware.simulated.objects import ROUND_CONTACT_M
@@ -69,28 +70,30 @@ def test_serves_the_viser_client_and_a_websocket(view: RingView):
         assert isinstance(first, bytes) and len(first) > 0
 
 
-def test_renders_at_least_20_hz_from_a_simulated_run(view: RingView, recording: Recording):
+def test_frames_are_bounded_to_the_render_rate(view: RingView, recording: Recording):
+    """Pushed at 100 samples/s, the ring is drawn at most render_hz times a second (what keeps
+    a software renderer in the browser from starving its page), and at least at half of it."""
     view.reset_run("gelatin-round", ROUND_CONTACT_M)
     assert view.frames_rendered == 0
-    # Feed the run at 100 samples/s for about 1.5 s, wrapping with a growing clock.
     start_frames, k = view.frames_rendered, 0
     t0 = time.monotonic()
-    while time.monotonic() - t0 < 1.5:
+    while time.monotonic() - t0 < 3.0:
         _push(view, recording, k % len(recording), (k // len(recording)) * 5.0)
         k += 1
         time.sleep(0.01)
     elapsed_s = time.monotonic() - t0
     rate_hz = (view.frames_rendered - start_frames) / elapsed_s
-    assert rate_hz >= 20.0, f"{rate_hz:.1f} frames/s"
+    assert 0.5 * view.render_hz <= rate_hz <= view.render_hz * 1.05 + 1 / elapsed_s, rate_hz
     assert view.frames_rendered < k  # frames are paced, not one per push
 
 
-def test_scene_shows_the_last_pushed_sample(view: RingView, recording: Recording):
+def test_scene_shows_the_last_pushed_sample_on_the_runs_colour_range(
+    view: RingView, recording: Recording
+):
     view.reset_run("gelatin-round", [ROUND_CONTACT_M] * 5)
     last = len(recording) - 1
     for k in range(len(recording)):
         _push(view, recording, k)
-    assert _wait_until(lambda: view.frames_rendered > 0)
     scene = view._scene  # the handles are the ground truth of what clients receive
     assert scene is not None
     disp = recording["disp_m"][last]
@@ -100,22 +103,46 @@ def test_scene_shows_the_last_pushed_sample(view: RingView, recording: Recording
         return bool(np.allclose(scene.bellows[4].position, centres[4] * WORLD_PER_M, atol=1e-9))
 
     assert _wait_until(drawn)
+    peak = float(recording["force_n"].max())
+    assert 0.05 < peak < 1.0, peak
+    vmax = 1.0 if peak > 0.5 else 0.5 if peak > 0.25 else 0.25
+    assert _wait_until(lambda: scene.vmax_n == vmax)  # the range follows the run's peak
+    assert scene.labels["legend/tick/2"].text == f"{vmax:g}"
     for i in range(5):
         np.testing.assert_allclose(scene.bellows[i].position, centres[i] * WORLD_PER_M, atol=1e-9)
         assert scene.bellows[i].scale[0] == pytest.approx(lengths[i] * WORLD_PER_M)
+        colour = viridis_rgb(recording["force_n"][last][i], vmax)
+        assert tuple(scene.bellows[i].color) == tuple(int(c) for c in colour)
         ghost_centres, _ = geo.bellow_bodies_m(recording["admit_ref_m"][last])
         np.testing.assert_allclose(scene.ghosts[i].position, ghost_centres[i] * WORLD_PER_M)
         ref_tip = geo.tip_points_m(recording["ref_m"][last])[i] * WORLD_PER_M
         np.testing.assert_allclose(scene.refs[i].position, ref_tip, atol=1e-9)
-    assert scene.object.visible
+    assert scene.object.visible and scene.labels["object"].text == "gelatin-round"
     np.testing.assert_allclose(
         np.linalg.norm(scene.object.vertices, axis=1), 1.125, rtol=1e-5
     )  # 22.5 mm sphere in cm
-    assert _wait_until(lambda: scene.surface.visible)
-    assert f"{recording.t_s[last]:7.2f} s" in scene.status.text
-    # A new run without an object clears the surface and hides the object.
+    assert _wait_until(lambda: scene.surface is not None and scene.surface.visible)
+    # A new run without an object clears the surface, hides the object, restarts the range.
     view.reset_run("none", None)
     assert _wait_until(lambda: not scene.object.visible and not scene.surface.visible)
+    view.push(0.0, np.zeros(5), np.zeros(5), np.zeros(5), np.full(5, 0.01))
+    assert _wait_until(lambda: scene.vmax_n == 0.05)
+
+
+def test_a_fast_runs_batches_fill_the_surface_like_a_real_time_run(recording: Recording):
+    """push_history with whole batches (a run 50x faster than real time sends few, long ones)
+    keeps one history row per 1/history_hz of run time: the surface has no gaps."""
+    ring = RingView("127.0.0.1", 0)
+    for start in range(0, len(recording), 200):  # 200-step batches at 18 Hz: 11 s each
+        ring.push_history(
+            recording.t_s[start : start + 200],
+            recording["disp_m"][start : start + 200],
+            recording["force_n"][start : start + 200],
+        )
+    t_rows, _, _ = ring._history.snapshot()
+    steps = np.diff(t_rows)
+    assert len(t_rows) >= 0.9 * recording.t_s[-1] * ring.layout.history_hz
+    assert steps.max() <= 1 / ring.layout.history_hz + 1 / 18.0 + 1e-9
 
 
 def test_push_is_cheap_and_never_renders(view: RingView, recording: Recording):

@@ -178,26 +178,31 @@ def test_surface_shape_seam_and_bellow_columns():
     rng = np.random.default_rng(1)
     disp, force = rng.uniform(0, 20e-3, (40, 5)), rng.uniform(-0.1, 1, (40, 5))
     vertices, f_vertex = surface_geometry(lay, t, disp, force)
-    assert vertices.shape == (lay.n_rows * lay.n_cols, 3) and lay.n_rows == 30
+    assert vertices.shape == (lay.n_rows * lay.n_cols, 3) and lay.n_rows == 31
     grid = vertices.reshape(lay.n_rows, lay.n_cols, 3)
     z0 = lay.origin_m[2]
-    # The last 30 rows, oldest first; bellow i's column carries its own displacement.
+    # The rows of the last 3 s, oldest first; bellow i's column carries its own displacement.
     for i in range(5):
-        np.testing.assert_allclose(grid[:, 4 * i, 2] - z0, disp[-30:, i], atol=1e-12)
+        np.testing.assert_allclose(
+            (grid[:, 4 * i, 2] - z0) / lay.height_per_m, disp[-31:, i], atol=1e-12
+        )
     np.testing.assert_allclose(grid[:, 0, 2], grid[:, -1, 2], atol=1e-12)  # periodic seam
-    np.testing.assert_allclose(grid[-1, :, 1], lay.origin_m[1] + lay.depth_m)  # newest row
-    np.testing.assert_allclose(grid[0, :, 1], lay.origin_m[1] + lay.depth_m * (1 - 2.9 / 3.0))
+    np.testing.assert_allclose(grid[-1, :, 1], lay.origin_m[1])  # now: the front edge
+    np.testing.assert_allclose(grid[0, :, 1], lay.origin_m[1] + lay.depth_m)  # 3 s ago: the back
+    np.testing.assert_allclose(np.diff(grid[:, 0, 1]), -lay.depth_m / 30)  # evenly, by time
     np.testing.assert_allclose(grid[:, -1, 0] - grid[:, 0, 0], lay.width_m)
     assert f_vertex.min() >= 0
-    np.testing.assert_allclose(f_vertex.reshape(30, -1)[:, 8], np.maximum(force[-30:, 2], 0))
+    np.testing.assert_allclose(f_vertex.reshape(31, -1)[:, 8], np.maximum(force[-31:, 2], 0))
 
 
-def test_surface_pads_a_short_history_with_the_oldest_row():
+def test_surface_draws_only_the_rows_it_has_at_their_own_times():
     lay = SurfaceLayout(window_s=1.0, history_hz=10.0, cols_per_bellow=2)
     disp = np.array([[1e-3] * 5, [2e-3] * 5, [3e-3] * 5])
-    vertices, _ = surface_geometry(lay, [0.0, 0.1, 0.2], disp, np.zeros((3, 5)))
-    z = vertices.reshape(10, -1, 3)[:, 0, 2]
-    np.testing.assert_allclose(z, [1e-3] * 8 + [2e-3, 3e-3])
+    vertices, _ = surface_geometry(lay, [0.0, 0.1, 0.25], disp, np.zeros((3, 5)))
+    grid = vertices.reshape(3, -1, 3)  # no padding: three rows, no collapsed strips
+    np.testing.assert_allclose(grid[:, 0, 2], lay.height_per_m * np.array([1e-3, 2e-3, 3e-3]))
+    ages = np.array([0.25, 0.15, 0.0])  # a gap in time is a longer cell, not a hole
+    np.testing.assert_allclose(grid[:, 0, 1], lay.origin_m[1] + lay.depth_m * ages / 1.0)
     with pytest.raises(ValueError, match="at least one"):
         surface_geometry(lay, [], np.zeros((0, 5)), np.zeros((0, 5)))
 
