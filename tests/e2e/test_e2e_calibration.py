@@ -86,16 +86,27 @@ def test_malformed_csv_shows_the_servers_message(
     bad = tmp_path / "bad.csv"
     bad.write_text("delta_mm,force_n\n0.1,0.01\n0.2,lots\n")
     page.click("nav a[data-view='calibration']")
-    page.fill("#calib-name", "e2e bad")
     page.set_input_files("#calib-file", str(bad))
+    # an empty name: refused next to its field in plain words (not "422: name: String should ...")
+    page.fill("#calib-name", "")
     page.click("#btn-fit")
+    expect(page.locator("#calib-name-error")).to_have_text("is required")
+    expect(page.locator("#calib-message")).to_have_text("Not fitted: Name: is required")
+    page.fill("#calib-name", "e2e bad")
+    page.click("#btn-fit")
+    expect(page.locator("#calib-name-error")).to_have_count(0)
     files = {"file": ("bad.csv", bad.read_bytes(), "text/csv")}
     response = server.client.post("/api/calibrations", data={"name": "x"}, files=files)
     assert response.status_code == 422
     detail = response.json()["detail"]
+    assert detail.startswith("CsvFormatError: ")
+    # the server's words without its exception name, next to the file field and in the message
+    words = detail.removeprefix("CsvFormatError: ")
+    expect(page.locator("#calib-file-error")).to_have_text(words)
+    expect(page.locator("#calib-file")).to_have_attribute("aria-invalid", "true")
     message = page.locator("#calib-message")
-    expect(message).to_contain_text(detail)
-    expect(message).to_contain_text("line 3")
+    expect(message).to_contain_text(f"CSV file: {words}")
+    expect(message).to_have_attribute("title", f"422: {detail}")
     assert all(c["name"] != "e2e bad" for c in server.get("/api/calibrations"))
 
 

@@ -1,8 +1,9 @@
 // Calibration: fit the three-phase contact model to an uploaded CSV or to a run's samples,
 // then draw the data with the fitted model and the three baselines and list their R².
 
-import { get, post } from "./api.js";
+import { ApiError, get, post } from "./api.js";
 import { byId, el, formatTime, say, withPending } from "./dom.js";
+import { clearRefusals, showRefusals } from "./fielderrors.js";
 import { lineChart, mergeCurves } from "./plots.js";
 import { publish } from "./state.js";
 import { fmt, mm, toM } from "./units.js";
@@ -18,6 +19,14 @@ const PARAM_UNITS = {
   k_p: "N/m^n", n: "", w1_m: "mm", w2_m: "mm",
 };
 let chart = null;
+/** Where the server's refusals of a fit are shown (POST /api/calibrations). */
+const FIELDS = {
+  name: { id: "calib-name", label: "Name" },
+  run_id: { id: "calib-run", label: "Run" },
+  contact_m: { id: "calib-contact", label: "Contact point x_c", unit: { name: "mm", scale: 1e3 } },
+  file: { id: "calib-file", label: "CSV file" },
+  CsvFormatError: { id: "calib-file", label: "CSV file" },
+};
 
 /**
  * The data points and the model curves of a stored fit, in mm and N. The API's curve is
@@ -101,25 +110,37 @@ async function loadRunsForFit() {
   );
 }
 
+/** POST /api/calibrations from the form: the uploaded CSV, or the run's samples. */
+async function request(name) {
+  if (byId("calib-src-file").checked) {
+    const file = byId("calib-file").files[0];
+    if (!file) throw new ApiError(422, "choose a CSV file first", { detail: "file: choose a CSV file first" });
+    const form = new FormData();
+    form.append("name", name);
+    form.append("file", file, file.name);
+    return post("/api/calibrations", form);
+  }
+  const body = { name, run_id: Number(byId("calib-run").value) };
+  const contact = byId("calib-contact").value.trim();
+  if (contact) body.contact_m = toM(Number(contact));
+  return post("/api/calibrations", body);
+}
+
 async function fit(event) {
   event.preventDefault();
+  const form = byId("calib-form");
   const message = byId("calib-message");
   say(message, "");
+  clearRefusals(form);
   await withPending(byId("btn-fit"), message, async () => {
-    const name = byId("calib-name").value.trim();
     let calibration;
-    if (byId("calib-src-file").checked) {
-      const file = byId("calib-file").files[0];
-      if (!file) throw new Error("choose a CSV file first");
-      const form = new FormData();
-      form.append("name", name);
-      form.append("file", file, file.name);
-      calibration = await post("/api/calibrations", form);
-    } else {
-      const body = { name, run_id: Number(byId("calib-run").value) };
-      const contact = byId("calib-contact").value.trim();
-      if (contact) body.contact_m = toM(Number(contact));
-      calibration = await post("/api/calibrations", body);
+    try {
+      calibration = await request(byId("calib-name").value.trim());
+    } catch (err) {
+      if (!(err instanceof ApiError) || err.status !== 422) throw err;
+      say(message, `Not fitted: ${showRefusals(form, err, FIELDS).join("; ")}`, "error");
+      message.title = err.message;
+      return;
     }
     renderResult(calibration);
     say(message, `Stored as calibration #${calibration.id}; use it as the object "calibration:${calibration.id}".`, "ok");

@@ -1,0 +1,151 @@
+// A value the server refused, shown next to its field in plain words. The API's 422 detail is
+// either pydantic's list ({loc: ["body", "duration_s"], msg, ctx}) or one sentence that starts
+// with the field's path ("trajectory: amplitude_m must be in (0, 0.0312], got 0.05",
+// "admittance: mass_kg must be ..."). Each form maps paths to its inputs and their units.
+
+import { el } from "./dom.js";
+import { fmt } from "./units.js";
+
+const NUMBER = String.raw`[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?`;
+
+/** {path: ["trajectory", "amplitude_m"], text} for every refusal in a 422 body's detail. */
+export function refusals(body) {
+  const detail = body && typeof body === "object" ? body.detail : body;
+  if (Array.isArray(detail)) {
+    return detail.map((item) => ({
+      path: (Array.isArray(item.loc) ? item.loc : []).filter((p) => p !== "body").map(String),
+      text: String(item.msg ?? ""),
+    }));
+  }
+  if (typeof detail !== "string" || !detail) return [];
+  return [splitSentence(detail)];
+}
+
+/** "trajectory: amplitude_m must be ..." -> path [trajectory, amplitude_m], text "must be ...". */
+function splitSentence(sentence) {
+  const match = /^([A-Za-z_][\w.[\]]*):\s*(.*)$/s.exec(sentence);
+  if (!match) return { path: [], text: sentence };
+  const path = match[1].split(".");
+  let text = match[2];
+  const named = /^([a-z][a-z0-9_]*)(\[\d+\])?\s+(.*)$/s.exec(text);
+  if (named && /_/.test(named[1])) {
+    path.push(named[1]);
+    text = named[3];
+  }
+  return { path, text };
+}
+
+/** A number of the server's (SI) in the field's unit: "0.0312" in mm is "31.2 mm". */
+function inUnit(number, unit) {
+  const value = Number(number) * (unit?.scale ?? 1);
+  return `${fmt(value, 4)}${unit?.name ? ` ${unit.name}` : ""}`;
+}
+
+const PYDANTIC = [
+  [/^Input should be greater than or equal to (.+)$/, (m, u) => `must be at least ${inUnit(m[1], u)}`],
+  [/^Input should be greater than (.+)$/, (m, u) => `must be greater than ${inUnit(m[1], u)}`],
+  [/^Input should be less than or equal to (.+)$/, (m, u) => `must be at most ${inUnit(m[1], u)}`],
+  [/^Input should be less than (.+)$/, (m, u) => `must be less than ${inUnit(m[1], u)}`],
+  [/^String should have at least 1 character/, () => "must not be empty"],
+  [/^String should have at least (\d+) characters/, (m) => `needs at least ${m[1]} characters`],
+  [/^String should have at most (\d+) characters/, (m) => `is too long: at most ${m[1]} characters`],
+  [/^Field required$|^required$/, () => "is required"],
+  [/^Input should be a valid (number|integer|float)/, () => "must be a number"],
+  [/^Input should be a finite number/, () => "must be a finite number"],
+  [/^Extra inputs are not permitted/, () => "is not a setting the server knows"],
+  [/^Value error, (.*)$/s, (m) => m[1]],
+];
+
+/** The server's words about one field, made plain and put in the field's unit. */
+export function plainWords(text, unit) {
+  for (const [pattern, say] of PYDANTIC) {
+    const m = pattern.exec(text);
+    if (m) return say(m, unit);
+  }
+  const range = new RegExp(String.raw`^must be in \((${NUMBER}), (${NUMBER})\], got (${NUMBER})$`).exec(text);
+  if (range) {
+    return `must be above ${inUnit(range[1], unit)} and at most ${inUnit(range[2], unit)} (you gave ${inUnit(range[3], unit)})`;
+  }
+  const bound = new RegExp(String.raw`^must be a finite number (>=|>|<=|<) (${NUMBER}), got (.+)$`).exec(text);
+  if (bound) {
+    const words = { ">=": "at least", ">": "above", "<=": "at most", "<": "below" }[bound[1]];
+    return `must be a number ${words} ${inUnit(bound[2], unit)} (you gave ${bound[3]})`;
+  }
+  return text;
+}
+
+/**
+ * Show every refusal of an ApiError next to its field (fields: {path: {id, unit?}}, the path
+ * dotted without list indices, e.g. "trajectory.amplitude_m"); returns the plain sentences
+ * ("Amplitude (mm): must be ...") for the form's message line. A refusal of no known field is
+ * returned as it is.
+ */
+export function showRefusals(form, err, fields) {
+  clearRefusals(form);
+  const sentences = [];
+  for (const refusal of refusals(err.body)) {
+    const key = refusal.path.join(".").replace(/\[\d+\]/g, "");
+    const match = Object.keys(fields)
+      .filter((k) => key === k || key.endsWith(`.${k}`) || k.endsWith(`.${key}`))
+      .sort((p, q) => q.length - p.length)[0];
+    const field = match ? fields[match] : mentioned(refusal.text, fields);
+    if (!field) {
+      sentences.push(refusal.text);
+      continue;
+    }
+    const words = withLabels(plainWords(refusal.text, field.unit), fields);
+    mark(form, field.id, words);
+    sentences.push(`${field.label ?? labelOf(field.id)}: ${words}`);
+  }
+  return sentences;
+}
+
+/** The server's names of the form's fields in a sentence, as the form labels them
+ * ("√(stiffness_n_per_m/mass_kg)" -> "√(Stiffness K/Mass M)"). */
+function withLabels(text, fields) {
+  let out = text;
+  for (const [path, field] of Object.entries(fields)) {
+    const name = path.split(".").at(-1);
+    if (!/_/.test(name)) continue; // only snake_case names: "name" or "mode" are plain words
+    out = out.replaceAll(name, field.label ?? labelOf(field.id));
+  }
+  return out;
+}
+
+/** A field named anywhere in a sentence ("... lower stiffness_n_per_m or raise mass_kg"). */
+function mentioned(text, fields) {
+  const hits = Object.keys(fields)
+    .map((k) => [text.indexOf(k.split(".").at(-1)), k])
+    .filter(([at]) => at >= 0)
+    .sort((p, q) => p[0] - q[0]);
+  return hits.length ? fields[hits[0][1]] : null;
+}
+
+function labelOf(id) {
+  const input = document.getElementById(id);
+  const label = input?.labels?.[0];
+  const text = label ? [...label.childNodes].filter((n) => n.nodeType === Node.TEXT_NODE).map((n) => n.textContent).join("") : "";
+  return text.trim() || id;
+}
+
+function mark(form, id, words) {
+  const input = document.getElementById(id);
+  if (!input) return;
+  input.setAttribute("aria-invalid", "true");
+  const note = el("span", { class: "field-error", id: `${id}-error`, "data-field": id, role: "alert" }, words);
+  input.setAttribute("aria-describedby", note.id);
+  const row = input.closest(".slider-row");
+  const label = input.closest("label");
+  if (row) row.after(note); // under the slider row, across its width
+  else if (label) label.append(note); // under the input, inside its own label
+  else input.after(note);
+}
+
+/** Remove the marks of a previous refusal (before a new request, or when the field changes). */
+export function clearRefusals(form) {
+  for (const note of form.querySelectorAll(".field-error")) note.remove();
+  for (const input of form.querySelectorAll("[aria-invalid='true']")) {
+    input.removeAttribute("aria-invalid");
+    input.removeAttribute("aria-describedby");
+  }
+}
