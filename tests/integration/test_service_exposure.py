@@ -83,6 +83,12 @@ def test_with_a_token_reads_and_the_stream_need_it(service_factory: ServiceFacto
         assert service.client.get(path).status_code == 401, path
         assert service.client.get(path, headers={"Authorization": "Bearer nope"}).status_code == 401
     assert service.client.get("/api/runs", headers=AUTH).status_code == 200
+    # the status shows the service's settings as they are, never the token or the database URL
+    status = service.client.get("/api/status", headers=AUTH)
+    settings = status.json()["settings"]
+    assert settings["auth"] is True and settings["rate_hz"] > 0 and "stream_hz" in settings
+    assert "api_token" not in settings and "database_url" not in settings
+    assert TOKEN not in status.text
     assert service.client.get("/api/health").status_code == 200  # liveness stays open
     assert service.client.get("/").status_code == 200  # the page itself asks for the token
     ws_url = service.url.replace("http", "ws") + "/api/stream"

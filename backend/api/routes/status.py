@@ -2,12 +2,25 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi import APIRouter, Request
 
 from backend.api.deps import ManagerDep, SettingsDep
 from backend.api.schemas import StatusPublic
+from backend.settings import Settings
 
 router = APIRouter(tags=["status"])
+
+#: Settings a client must not see: the token itself, and a database URL that may hold a password.
+SECRET_SETTINGS = frozenset({"api_token", "database_url"})
+
+
+def public_settings(settings: Settings) -> dict[str, Any]:
+    """The service's settings as they are (the one Settings object, JSON values), without the
+    secrets; `auth` says whether requests need the token."""
+    public = settings.model_dump(mode="json", exclude=set(SECRET_SETTINGS))
+    return {**public, "auth": settings.api_token is not None}
 
 
 @router.get("/health")
@@ -24,15 +37,6 @@ def status(request: Request, manager: ManagerDep, settings: SettingsDep) -> Stat
         rig=loop.get("rig"),
         viser_url=request.app.state.viser_url,
         stream_clients=manager.hub.n_clients,
-        settings={
-            "rig": settings.rig,
-            "serial_port": settings.serial_port,
-            "rate_hz": settings.rate_hz,
-            "force_limit_n": settings.force_limit_n,
-            "pressure_min_pa": settings.pressure_min_pa,
-            "pressure_max_pa": settings.pressure_max_pa,
-            "stream_hz": settings.stream_hz,
-            "auth": settings.api_token is not None,
-        },
+        settings=public_settings(settings),
         **info,
     )
