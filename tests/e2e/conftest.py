@@ -2,9 +2,10 @@
 temporary SQLite database and the viser 3D view, driven by Debian's Chromium through Playwright.
 
 Fixtures: `server` (base URL, viser URL, an API helper), `browser_context` (one Chromium for the
-session, a fresh user-data-dir), and `page` (a new tab per test that records console errors,
-page errors and failed requests, saves a screenshot under test-output/screenshots/ and fails the
-test on any error it was not told to expect).
+module, a fresh user-data-dir), `other_browser` (a tab in a second Chromium with its own
+profile), and `page` (a new tab per test that records console errors, page errors and failed
+requests, saves a screenshot under test-output/screenshots/ and fails the test on any error it
+was not told to expect).
 """
 
 from __future__ import annotations
@@ -116,7 +117,7 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
 
 
 @pytest.fixture(scope="module")
-def browser_context(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
+def playwright_driver() -> Iterator[Any]:
     if not CHROMIUM.exists():
         pytest.fail(
             f"Chromium not found at {CHROMIUM}: the browser tests need Debian's Chromium. Install "
@@ -127,19 +128,45 @@ def browser_context(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as playwright:
-        context = playwright.chromium.launch_persistent_context(
-            str(tmp_path_factory.mktemp("chromium-profile")),
-            executable_path=str(CHROMIUM),
-            headless=True,
-            args=CHROMIUM_ARGS,
-            viewport={"width": 1440, "height": 900},
-            accept_downloads=True,
+        yield playwright
+
+
+@pytest.fixture(scope="module")
+def browser_context(
+    playwright_driver: Any, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[Any]:
+    context = playwright_driver.chromium.launch_persistent_context(
+        str(tmp_path_factory.mktemp("chromium-profile")),
+        executable_path=str(CHROMIUM),
+        headless=True,
+        args=CHROMIUM_ARGS,
+        viewport={"width": 1440, "height": 900},
+        accept_downloads=True,
+    )
+    context.set_default_timeout(PAGE_TIMEOUT_MS)
+    try:
+        yield context
+    finally:
+        context.close()
+
+
+@pytest.fixture
+def other_browser(playwright_driver: Any, server: Server) -> Iterator[Any]:
+    """A second Chromium with its own profile (another operator's browser): a tab on the page."""
+    browser = playwright_driver.chromium.launch(
+        executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS
+    )
+    try:
+        tab = browser.new_context(viewport={"width": 1440, "height": 900}).new_page()
+        tab.set_default_timeout(PAGE_TIMEOUT_MS)
+        tab.add_init_script(
+            "if (window === window.top) window.localStorage.setItem('antrum.view3d', 'off')"
         )
-        context.set_default_timeout(PAGE_TIMEOUT_MS)
-        try:
-            yield context
-        finally:
-            context.close()
+        tab.goto(server.base_url + "/")
+        tab.wait_for_selector("body[data-ready='true']")
+        yield tab
+    finally:
+        browser.close()
 
 
 def _request_failed(errors: PageErrors, request: Any) -> None:
@@ -170,7 +197,10 @@ def page(
     tab.on("requestfailed", lambda r: _request_failed(page_errors, r))
     # the viser view renders in software here (no GPU) and slows everything down: hidden unless
     # a test shows it with the page's own toggle
-    tab.add_init_script("window.localStorage.setItem('antrum.view3d', 'off')")
+    # (the page only: the view's own frame is another site, whose storage is not the page's)
+    tab.add_init_script(
+        "if (window === window.top) window.localStorage.setItem('antrum.view3d', 'off')"
+    )
     tab.goto(server.base_url + "/")
     tab.wait_for_selector("body[data-ready='true']")
     try:

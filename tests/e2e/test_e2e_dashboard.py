@@ -8,6 +8,7 @@ import math
 import os
 import re
 from typing import Any
+from urllib.parse import urlsplit
 
 from e2e_support import REPO_ROOT, PageErrors, Server
 from playwright.sync_api import Error as PlaywrightError
@@ -134,7 +135,8 @@ def test_live_run_updates_plots_and_view_and_takes_a_stiffness_change(
     expect(page.locator("#tune-omega")).to_have_text(f"{math.sqrt(600 / 10):.4g}")
     expect(page.locator("#tune-zeta")).to_have_text(f"{140 / (2 * math.sqrt(600 * 10)):.3g}")
     page.click("#btn-apply")
-    expect(page.locator("#tune-message")).to_contain_text(f"Gains sent to run #{run_id}")
+    expect(page.locator("#tune-message")).to_contain_text(f"Sent to run #{run_id}")
+    expect(page.locator("#tune-live")).to_contain_text("K 600 N/m", timeout=LIVE_TIMEOUT_MS)
     event = page.locator("#live-events li[data-kind='gains']")
     expect(event).to_contain_text("K 600 N/m", timeout=LIVE_TIMEOUT_MS)
     stored = server.get(f"/api/runs/{run_id}/events")
@@ -153,7 +155,11 @@ def test_live_run_updates_plots_and_view_and_takes_a_stiffness_change(
     expect(frame).to_be_hidden()
     page.check("#view3d-toggle")
     expect(frame).to_be_visible()
-    assert frame.get_attribute("src").rstrip("/") == viser_url.rstrip("/")
+    # the view from the other loopback name (another site: its own renderer process), and in
+    # software rendering at half resolution
+    src = urlsplit(frame.get_attribute("src") or "")
+    assert src.hostname == "localhost" and src.port == server.viser_port, src
+    assert "fixedDpr=0.5" in src.query, src
     expect(page.frame_locator("#view3d").locator("canvas").first).to_be_visible(
         timeout=LIVE_TIMEOUT_MS
     )
@@ -173,23 +179,39 @@ def test_live_run_updates_plots_and_view_and_takes_a_stiffness_change(
     expect(page.locator("#st-run")).to_have_text("none", timeout=LIVE_TIMEOUT_MS)
 
 
+#: Where the page shows a refused value, for each field of a request.
+FIELD_INPUT = {
+    "mass_kg": "#tune-mass-num",
+    "damping_n_s_per_m": "#tune-damping-num",
+    "stiffness_n_per_m": "#tune-stiffness-num",
+}
+
+
 def test_invalid_values_show_the_servers_message(
     page: Any, server: Server, page_errors: PageErrors
 ) -> None:
     page_errors.expect_http(422, r"/api/runs$")
     page_errors.expect_http(422, r"/api/runs/\d+/admittance$")
-    # a run refused at start: duration 0
+    # a run refused at start: duration 0, shown next to its field in plain words and units
     page.fill("#run-duration", "0")
     page.click("#btn-start")
     body = {"object": "gelatin-round", "mode": "custom", "duration_s": 0}
     expected = server_message(server, "POST", "/api/runs", body)
-    expect(page.locator("#run-message")).to_contain_text(expected)
-    expect(page.locator("#run-message")).to_contain_text("duration_s")
+    assert expected == "Input should be greater than 0"
+    expect(page.locator("#run-duration-error")).to_have_text("must be greater than 0 s")
+    expect(page.locator("#run-duration")).to_have_attribute("aria-invalid", "true")
+    expect(page.locator("#run-message")).to_have_text(
+        "Not started: Duration (s): must be greater than 0 s"
+    )
     assert server.idle()
-
-    run = server.start_run(name="e2e gains", object="gelatin-round", duration_s=120, realtime=True)
-    live_run_in_page(page, run["id"])
-    path = f"/api/runs/{run['id']}/admittance"
+    # the next request clears the mark
+    page.fill("#run-duration", "120")
+    page.click("#btn-start")
+    expect(page.locator("#run-duration-error")).to_have_count(0)
+    expect(page.locator("#run-message")).to_have_text(re.compile(r"^Run #\d+ started\.$"))
+    run_id = int(page.locator("#run-message").get_attribute("data-run") or 0)
+    live_run_in_page(page, run_id)
+    path = f"/api/runs/{run_id}/admittance"
     good = {"mass_kg": 10, "damping_n_s_per_m": 140, "stiffness_n_per_m": 1000}
     # field limits (pydantic's list of errors) and a domain check (ω_a above the Nyquist rate)
     for field, value in (("mass_kg", 0), ("damping_n_s_per_m", -5), ("stiffness_n_per_m", 1e5)):
@@ -199,45 +221,21 @@ def test_invalid_values_show_the_servers_message(
         page.fill("#tune-stiffness-num", str(values["stiffness_n_per_m"]))
         page.click("#btn-apply")
         expected = server_message(server, "PUT", path, {**values, "force_setpoint_n": 0})
+        note = page.locator(f"{FIELD_INPUT[field]}-error")
+        expect(note).to_be_visible()
+        # plain words, not pydantic's ("Input should be ...") nor a bare field path
+        assert "Input should" not in note.inner_text() and field not in note.inner_text()
+        expect(page.locator(FIELD_INPUT[field])).to_have_attribute("aria-invalid", "true")
         message = page.locator("#tune-message")
-        expect(message).to_contain_text(expected)
-        expect(message).to_contain_text(field)
+        expect(message).to_contain_text("Not applied: ")
         expect(message).to_have_class(re.compile("error"))
+        assert expected in (message.get_attribute("title") or "")  # the server's own words
         expect(page.locator("#btn-apply")).to_be_enabled()
+        expect(page.locator(".field-error")).to_have_count(1)
     expect(page.locator("#tune-zeta")).not_to_have_text("undefined")
     page.fill("#tune-mass-num", "0")
     expect(page.locator("#tune-omega")).to_have_text("undefined")
     # nothing refused reached the run
-    events = server.get(f"/api/runs/{run['id']}/events")
+    events = server.get(f"/api/runs/{run_id}/events")
     assert [e for e in events if e["kind"] == "gains"] == []
-    assert server.get(f"/api/runs/{run['id']}")["status"] == "running"
-
-
-def test_emergency_stop_aborts_the_run_and_the_alarm_stays_until_acknowledged(
-    page: Any, server: Server
-) -> None:
-    run = server.start_run(name="e2e estop", object="gelatin-round", duration_s=120, realtime=True)
-    live_run_in_page(page, run["id"])
-    page.click("#estop")
-    expect(page.locator("#estop-message")).to_contain_text("rig vented")
-    assert server.wait_run(run["id"])["status"] == "aborted"
-    alarm = page.locator("#alarm-list li", has_text=f"Run #{run['id']} aborted")
-    expect(alarm).to_be_visible(timeout=LIVE_TIMEOUT_MS)
-    # still there after several status polls, until the operator acknowledges it
-    page.wait_for_timeout(2500)
-    expect(alarm).to_be_visible()
-    expect(page.locator("#alarms")).to_be_visible()
-    alarms = page.locator("#alarm-list li")
-    assert alarms.count() >= 2  # the estop event and the aborted run
-    # a page opened afterwards still shows the unacknowledged e-stop, from the server's events
-    page.reload()
-    estop_alarm = page.locator("#alarm-list li", has_text=f"estop: run #{run['id']}")
-    expect(estop_alarm).to_be_visible(timeout=LIVE_TIMEOUT_MS)
-    while alarms.count():
-        alarms.first.get_by_role("button", name="Acknowledge").click()
-    expect(page.locator("#alarms")).to_be_hidden()
-    # acknowledged alarms stay acknowledged across a reload
-    page.reload()
-    page.wait_for_selector("body[data-ready]")
-    page.wait_for_timeout(1500)
-    expect(page.locator("#alarms")).to_be_hidden()
+    assert server.get(f"/api/runs/{run_id}")["status"] == "running"

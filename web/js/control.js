@@ -1,12 +1,35 @@
 // Run control: start a run from the form, stop it, and the emergency stop (always reachable).
+// The run message follows the run to its end: started, running, then how it ended and why.
 
-import { get, post } from "./api.js";
+import { ApiError, get, post } from "./api.js";
 import { byId, el, say, withPending } from "./dom.js";
+import { clearRefusals, showRefusals } from "./fielderrors.js";
 import { liveRunId, subscribe } from "./state.js";
 import { toM } from "./units.js";
 import { applyStatus } from "./status.js";
 
 const OPERATOR_KEY = "antrum.operator";
+const MM = { name: "mm", scale: 1e3 };
+/** Where the server's refusals of a run request are shown (POST /api/runs), in which unit. */
+const RUN_FIELDS = {
+  name: { id: "run-name" },
+  operator: { id: "run-operator" },
+  notes: { id: "run-notes" },
+  object: { id: "run-object" },
+  mode: { id: "run-mode" },
+  duration_s: { id: "run-duration", unit: { name: "s", scale: 1 } },
+  admittance: { id: "run-admittance" },
+  realtime: { id: "run-realtime", label: "Real time" },
+  "trajectory.amplitude_m": { id: "traj-amplitude", unit: MM },
+  "trajectory.frequency_hz": { id: "traj-frequency", unit: { name: "Hz", scale: 1 } },
+  "trajectory.amplitude_scale": { id: "traj-scale" },
+  "trajectory.phase_rad": { id: "traj-phase" },
+  "trajectory.asymmetric_bellow": { id: "traj-asym" },
+  "trajectory.asymmetric_amplitude_m": { id: "traj-amplitude", unit: MM },
+};
+/** The run this page reports on: the one it started, or the live one it found. */
+let followed = null;
+const ENDED_OK = new Set(["completed", "stopped"]);
 
 /** A list of five numbers from "1, 1, 0.5, 1, 1" (undefined when blank). */
 function fiveNumbers(text, name) {
@@ -52,13 +75,52 @@ async function start(event) {
   const form = byId("run-form");
   const message = byId("run-message");
   say(message, "");
+  message.removeAttribute("title");
+  clearRefusals(form);
   await withPending(byId("btn-start"), message, async () => {
     const body = runBody(form);
     if (body.operator) window.localStorage.setItem(OPERATOR_KEY, body.operator);
-    const run = await post("/api/runs", body);
+    let run;
+    try {
+      run = await post("/api/runs", body);
+    } catch (err) {
+      if (!(err instanceof ApiError) || err.status !== 422) throw err;
+      say(message, `Not started: ${showRefusals(form, err, RUN_FIELDS).join("; ")}`, "error");
+      message.title = err.message; // the server's own words
+      return;
+    }
+    followed = run.id;
     say(message, `Run #${run.id} started.`, "ok");
+    message.dataset.run = String(run.id);
+    message.dataset.status = "started";
     await applyStatus(await get("/api/status"));
   });
+}
+
+/** How a run ended, in one line: "Run #4 completed.", "Run #4 aborted: emergency stop ...". */
+export function endText(run) {
+  const reason = run.reason ? `: ${run.reason}` : "";
+  return `Run #${run.id ?? run.run_id} ${run.status}${reason}${reason.endsWith(".") ? "" : "."}`;
+}
+
+function reportEnd(run) {
+  const id = Number(run.id ?? run.run_id);
+  if (followed !== id) return;
+  const message = byId("run-message");
+  say(message, endText({ ...run, id }), ENDED_OK.has(run.status) ? "ok" : "error");
+  message.dataset.run = String(id);
+  message.dataset.status = run.status;
+}
+
+function reportLive(run) {
+  if (!run) return;
+  const message = byId("run-message");
+  if (followed !== Number(run.id)) {
+    followed = Number(run.id);
+    say(message, `Run #${run.id} is running${run.name ? ` (${run.name})` : ""}.`, "ok");
+    message.dataset.run = String(run.id);
+    message.dataset.status = "running";
+  }
 }
 
 async function stop() {
@@ -68,15 +130,19 @@ async function stop() {
     say(message, "No run is live.", "error");
     return;
   }
+  followed = id;
   await withPending(byId("btn-stop"), message, async () => {
     const run = await post(`/api/runs/${id}/stop`);
     // The server answers once the worker has ended the run (or after 2 s with it still live).
     const live = run.status === "running" || run.status === "pending";
-    say(message, live ? `Stop requested for run #${id}.` : `Run #${id} ${run.status}.`, "ok");
+    if (live) say(message, `Stop requested for run #${id}.`, "ok");
+    else reportEnd(run);
   });
 }
 
-async function estop() {
+async function estop(event) {
+  // when the click happened, on the clock the server's received_unix_s is on (this machine's)
+  const clickedUnixMs = performance.timeOrigin + event.timeStamp;
   const message = byId("estop-message");
   message.hidden = false;
   message.textContent = "Emergency stop sent…";
@@ -86,6 +152,9 @@ async function estop() {
   try {
     const result = await post("/api/estop");
     message.textContent = `Emergency stop: ${result?.message ?? "sent"}${result?.aborted_run_id ? `; run #${result.aborted_run_id} aborted` : ""}.`;
+    if (typeof result?.received_unix_s === "number") {
+      button.dataset.reachedServerMs = String(result.received_unix_s * 1e3 - clickedUnixMs);
+    }
   } catch (err) {
     message.textContent = `Emergency stop FAILED: ${err.message}`;
   } finally {
@@ -120,12 +189,20 @@ function reflectLive() {
   byId("btn-stop").disabled = !live;
 }
 
+/** A stream "run" message: the worker's word on how the live run ended. */
+function onRunMessage(message) {
+  if (message.status) reportEnd(message);
+}
+
 export function initControl() {
   byId("run-form").addEventListener("submit", start);
   byId("btn-stop").addEventListener("click", stop);
   byId("estop").addEventListener("click", estop);
   byId("run-operator").value = window.localStorage.getItem(OPERATOR_KEY) ?? "";
   subscribe("status", reflectLive);
+  subscribe("liveRun", reportLive);
+  subscribe("runMessage", onRunMessage);
+  subscribe("runEnded", reportEnd);
   subscribe("calibrations", loadObjects);
   reflectLive();
   loadObjects();

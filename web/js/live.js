@@ -1,7 +1,8 @@
 // Live view: WebSocket /api/stream -> ring buffers -> uPlot charts redrawn once per frame.
 
-import { apiToken } from "./api.js";
+import { apiToken, get } from "./api.js";
 import { byId } from "./dom.js";
+import { eventMarks } from "./plots.js";
 import { SampleRing } from "./ring.js";
 import { publish, state, subscribe } from "./state.js";
 import { buildSignalCharts, chartData } from "./signals.js";
@@ -14,11 +15,42 @@ let ringRunId = null;
 let charts = [];
 let dirty = false;
 let retryMs = 500;
+/** Gain and mode changes of the live run, marked on its plots: {runId, events}. */
+let changes = { runId: null, events: [] };
 
 function buildCharts() {
   for (const chart of charts) chart.destroy();
   charts = buildSignalCharts(byId("live-plots"), byId("live-bellow").value);
+  drawMarks();
   dirty = true;
+}
+
+function drawMarks() {
+  const marks = eventMarks(changes.events);
+  for (const chart of charts) chart.setMarks(marks);
+}
+
+/** A new live run: the changes it already had (a page opened mid-run), then the stream's. */
+async function onLiveRun(run) {
+  changes = { runId: run ? Number(run.id) : null, events: [] };
+  drawMarks();
+  if (!run) return;
+  try {
+    const stored = await get(`/api/runs/${run.id}/events`);
+    if (changes.runId !== Number(run.id)) return;
+    const seen = new Set(changes.events.map((e) => `${e.kind}@${e.t_s}`));
+    changes.events = [...stored.filter((e) => !seen.has(`${e.kind}@${e.t_s}`)), ...changes.events];
+    drawMarks();
+  } catch {
+    // the marks of changes from now on still come with the stream
+  }
+}
+
+function onEvent(event) {
+  if (event.kind !== "gains" && event.kind !== "mode") return;
+  if (changes.runId === null || Number(event.run_id) !== changes.runId) return;
+  changes.events.push(event);
+  drawMarks();
 }
 
 function redraw() {
@@ -82,6 +114,7 @@ function connect() {
     else if (message.type === "event") publish("event", message);
     else if (message.type === "status") publish("streamStatus", message);
     else if (message.type === "run") publish("runMessage", message);
+    else if (message.type === "alarms") publish("alarmsChanged", message);
   });
   socket.addEventListener("close", () => {
     state.streamConnected = false;
@@ -92,14 +125,49 @@ function connect() {
 }
 
 const VIEW3D_KEY = "antrum.view3d";
+/** The view's pixel ratio when WebGL renders in software: a quarter of the pixels to fill. */
+const SOFTWARE_DPR = 0.5;
 
-/** The viser URL as the browser reaches it (a bind-all address means "this host"). */
+/** Whether this browser's WebGL renders on the CPU (SwiftShader, llvmpipe, ...). */
+export function softwareWebgl() {
+  const gl = document.createElement("canvas").getContext("webgl");
+  if (!gl) return true;
+  const info = gl.getExtension("WEBGL_debug_renderer_info");
+  const renderer = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+  gl.getExtension("WEBGL_lose_context")?.loseContext();
+  return /swiftshader|llvmpipe|softpipe|software|basic render/i.test(renderer);
+}
+
+let software = null;
+
+/**
+ * The viser URL as the browser reaches it (a bind-all address means "this host"), on another
+ * site than the page where it can be (otherSite); in software rendering with viser's own
+ * fixedDpr parameter, so each frame costs a quarter of the pixels (the view also sends at most
+ * two frames a second: backend/view/ring_view.py).
+ */
 function viserUrl(status) {
   const url = status?.viser_url ?? null;
   if (!url) return null;
   const parsed = new URL(url, window.location.href);
   if (["0.0.0.0", "::", "[::]"].includes(parsed.hostname)) parsed.hostname = window.location.hostname;
+  if (software === null) software = softwareWebgl();
+  if (software) parsed.searchParams.set("fixedDpr", String(SOFTWARE_DPR));
+  parsed.hostname = otherSite(parsed.hostname, window.location.hostname);
   return parsed.toString();
+}
+
+/**
+ * The view's host name as another site than the page's when both are this machine's loopback
+ * (127.0.0.1 and localhost are two sites; ports do not count): the browser then runs the view
+ * in a process of its own (site isolation), so its rendering never holds up the page's main
+ * thread, the e-stop button's included. Any other host stays as it is (same process; the view
+ * still limits its frame rate).
+ */
+export function otherSite(viewHost, pageHost) {
+  const loopback = ["127.0.0.1", "localhost"];
+  if (!loopback.includes(viewHost) || !loopback.includes(pageHost)) return viewHost;
+  return pageHost === "localhost" ? "127.0.0.1" : "localhost";
 }
 
 /**
@@ -135,6 +203,8 @@ export function initLive() {
   subscribe("route", (view) => {
     if (view === "dashboard") dirty = true;
   });
+  subscribe("liveRun", onLiveRun);
+  subscribe("event", onEvent);
   buildCharts();
   connect();
   window.requestAnimationFrame(redraw);

@@ -1,5 +1,6 @@
 // Entry point: hash routing between the views, and the live event list of the dashboard.
 
+import { initAlarms } from "./alarms.js";
 import { initCalibration, showCalibration } from "./calibration.js";
 import { initCompare, showCompare } from "./compare.js";
 import { initControl } from "./control.js";
@@ -41,14 +42,22 @@ function route() {
   else if (view === "calibration") showCalibration();
 }
 
+/** The newest event on top, each with its run and run time (no numbering: it is a log). */
 function addLiveEvent(event) {
   const list = byId("live-events");
-  const when = event.t_s === null || event.t_s === undefined ? "" : `t = ${Number(event.t_s).toFixed(2)} s `;
+  const when = event.t_s === null || event.t_s === undefined ? "" : `${Number(event.t_s).toFixed(2)} s`;
   const detail = eventDetail(event);
-  const run = event.run_id === null || event.run_id === undefined ? "" : `run #${event.run_id} `;
+  const run = event.run_id === null || event.run_id === undefined ? "" : `#${event.run_id}`;
   list.prepend(
-    el("li", { "data-kind": event.kind }, `${when}${run}`, el("span", { class: "kind" }, event.kind),
-      `: ${event.message ?? ""}`, detail ? ` (${detail})` : ""),
+    el(
+      "li",
+      { "data-kind": event.kind },
+      el("span", { class: "when" }, [run, when].filter(Boolean).join(" · ")),
+      " ",
+      el("span", { class: "kind" }, event.kind),
+      `: ${event.message ?? ""}`,
+      detail ? ` (${detail})` : "",
+    ),
   );
   while (list.children.length > MAX_LIVE_EVENTS) list.lastElementChild.remove();
 }
@@ -64,6 +73,7 @@ async function onRunMessage() {
 
 function init() {
   initStatus();
+  initAlarms();
   initControl();
   initTuning();
   initLive();

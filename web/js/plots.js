@@ -20,9 +20,11 @@ export function lineChart(parent, { title, xLabel, yLabel, series, height = 190,
   parent.append(root);
   root.dataset.points = "0";
 
+  const marks = { list: [] };
   const opts = {
     width: Math.max(200, parent.clientWidth || 600),
     height,
+    plugins: [marksPlugin(marks)],
     scales: { x: { time: false } },
     cursor: { drag: { x: true, y: false } },
     legend: { live: false },
@@ -53,6 +55,13 @@ export function lineChart(parent, { title, xLabel, yLabel, series, height = 190,
       chart.setData(data);
       root.dataset.points = String(data[0].length);
       root.plotData = data; // what is drawn, in display units (read by the browser tests)
+    },
+    /** Vertical marks at run times: [{t_s, label}] (gain and mode changes); redrawn at once. */
+    setMarks(list) {
+      marks.list = list;
+      root.dataset.marks = String(list.length);
+      root.marks = list;
+      if (root.dataset.points !== "0") chart.redraw(false, true); // before data: the first draw
     },
     destroy() {
       resize.disconnect();
@@ -141,4 +150,55 @@ export function onSelectX(chart, handler) {
       handler(plot.posToVal(plot.select.left, "x"), plot.posToVal(plot.select.left + plot.select.width, "x"));
     },
   ];
+}
+
+/**
+ * A uPlot plugin that draws each mark {t_s, label} as a dashed vertical line across the plot
+ * with its label at the top, for the marks inside the x range shown.
+ */
+function marksPlugin(marks) {
+  const draw = (u) => {
+    const { ctx } = u;
+    const [lo, hi] = [u.scales.x.min, u.scales.x.max];
+    const { left, top, width, height } = u.bbox;
+    ctx.save();
+    ctx.font = `${Math.round(11 * devicePixelRatio)}px system-ui, sans-serif`;
+    ctx.textBaseline = "top";
+    let lastEnd = -Infinity;
+    for (const mark of marks.list) {
+      if (!(mark.t_s >= lo && mark.t_s <= hi)) continue;
+      const x = Math.round(u.valToPos(mark.t_s, "x", true)) + 0.5;
+      ctx.strokeStyle = "rgba(60, 60, 60, 0.75)";
+      ctx.lineWidth = devicePixelRatio;
+      ctx.setLineDash([4 * devicePixelRatio, 3 * devicePixelRatio]);
+      ctx.beginPath();
+      ctx.moveTo(x, top);
+      ctx.lineTo(x, top + height);
+      ctx.stroke();
+      const text = mark.label ?? "";
+      const w = ctx.measureText(text).width;
+      const tx = Math.min(x + 3 * devicePixelRatio, left + width - w);
+      if (tx > lastEnd) { // labels that would overlap the previous one are left out
+        ctx.fillStyle = "rgba(40, 40, 40, 0.9)";
+        ctx.fillText(text, tx, top + 2 * devicePixelRatio);
+        lastEnd = tx + w + 6 * devicePixelRatio;
+      }
+    }
+    ctx.restore();
+  };
+  return { hooks: { draw: [draw] } };
+}
+
+/** The marks of a run's events: its gain and mode changes, with short labels. */
+export function eventMarks(events) {
+  return events
+    .filter((e) => (e.kind === "gains" || e.kind === "mode") && typeof e.t_s === "number")
+    .map((e) => ({ t_s: e.t_s, kind: e.kind, label: markLabel(e) }));
+}
+
+function markLabel(event) {
+  const data = event.data ?? {};
+  if (event.kind === "mode") return `${data.mode ?? "mode"}${data.admittance_enabled === false ? " (adm. off)" : ""}`;
+  const k = typeof data.stiffness_n_per_m === "number" ? ` K ${Number(data.stiffness_n_per_m.toPrecision(4))}` : "";
+  return `gains${k}${data.enabled === false ? " (adm. off)" : ""}`;
 }

@@ -1,14 +1,30 @@
 // Tuning: admittance M, D, K and F_d as sliders with numeric fields, ω and ζ shown, applied
-// to the live run; the fasting/postprandial switch. The server validates; its message is shown.
+// to the live run; the fasting/postprandial switch. What the controls show is the live run's
+// real state: its stored configuration, then every gains and mode event (the worker's word on
+// what the run now does), whether the change came from this page, another one or a script.
 
-import { put } from "./api.js";
+import { ApiError, get, put } from "./api.js";
 import { byId, say, withPending } from "./dom.js";
+import { clearRefusals, showRefusals } from "./fielderrors.js";
 import { liveRunId, subscribe } from "./state.js";
-import { findKey } from "./status.js";
 import { fmt } from "./units.js";
 
-const PAIRS = ["tune-mass", "tune-damping", "tune-stiffness", "tune-setpoint"];
-let userEdited = false;
+const PAIRS = {
+  "tune-mass": "mass_kg",
+  "tune-damping": "damping_n_s_per_m",
+  "tune-stiffness": "stiffness_n_per_m",
+  "tune-setpoint": "force_setpoint_n",
+};
+/** Where the server's refusals of a gain change are shown (PUT /api/runs/{id}/admittance). */
+const FIELDS = {
+  mass_kg: { id: "tune-mass-num", label: "Mass M" },
+  damping_n_s_per_m: { id: "tune-damping-num", label: "Damping D" },
+  stiffness_n_per_m: { id: "tune-stiffness-num", label: "Stiffness K" },
+  force_setpoint_n: { id: "tune-setpoint-num", label: "Set-point F_d" },
+  enabled: { id: "tune-enabled", label: "Admittance" },
+};
+/** The live run's state as the server reported it: {runId, enabled, mode, gains}. */
+let live = null;
 
 function value(id) {
   return Number(byId(`${id}-num`).value);
@@ -29,98 +45,170 @@ function renderDerived() {
   byId("tune-zeta").textContent = Number.isNaN(zeta) ? "undefined" : fmt(zeta, 3);
 }
 
+function markEdited() {
+  byId("tuning-form").dataset.edited = "true";
+  renderDerived();
+}
+
 /** Keep each slider and its numeric field in step; the field may go beyond the slider range. */
 function bindPair(id) {
   const slider = byId(id);
   const number = byId(`${id}-num`);
   slider.addEventListener("input", () => {
     number.value = slider.value;
-    userEdited = true;
-    renderDerived();
+    markEdited();
   });
   number.addEventListener("input", () => {
     if (number.value !== "" && Number.isFinite(Number(number.value))) slider.value = number.value;
-    userEdited = true;
-    renderDerived();
+    markEdited();
   });
 }
 
-function setGains(gains) {
-  const values = {
-    "tune-mass": gains.mass_kg,
-    "tune-damping": gains.damping_n_s_per_m,
-    "tune-stiffness": gains.stiffness_n_per_m,
-    "tune-setpoint": gains.force_setpoint_n,
-  };
-  for (const [id, v] of Object.entries(values)) {
+/** The controls show `live` (after every change of the live run, and for a new one). */
+function showLive() {
+  const form = byId("tuning-form");
+  const text = byId("tune-live");
+  if (!live) {
+    text.textContent = "No run is live.";
+    form.dataset.live = "";
+    for (const button of document.querySelectorAll(".mode-switch button")) button.setAttribute("aria-pressed", "false");
+    return;
+  }
+  for (const [id, key] of Object.entries(PAIRS)) {
+    const v = live.gains[key];
     if (v === undefined || v === null) continue;
     byId(id).value = String(v);
     byId(`${id}-num`).value = String(v);
   }
+  byId("tune-enabled").checked = live.enabled;
+  for (const button of document.querySelectorAll(".mode-switch button")) {
+    button.setAttribute("aria-pressed", String(button.dataset.mode === live.mode));
+  }
+  const g = live.gains;
+  text.textContent = `Run #${live.runId} now: admittance ${live.enabled ? "on" : "off"} · ${live.mode} mode · `
+    + `M ${fmt(g.mass_kg)} kg, D ${fmt(g.damping_n_s_per_m)} N·s/m, K ${fmt(g.stiffness_n_per_m)} N/m, F_d ${fmt(g.force_setpoint_n)} N`;
+  form.dataset.live = String(live.runId);
+  form.dataset.edited = "false";
+  form.dataset.enabled = String(live.enabled);
+  form.dataset.mode = live.mode;
   renderDerived();
+}
+
+/** Apply a gains or mode event (its data is the resulting state) to `live`. */
+export function applyEvent(state, event) {
+  const data = event.data ?? {};
+  if (event.kind === "gains") {
+    const gains = { ...state.gains };
+    for (const key of Object.values(PAIRS)) if (typeof data[key] === "number") gains[key] = data[key];
+    return { ...state, gains, enabled: typeof data.enabled === "boolean" ? data.enabled : state.enabled };
+  }
+  if (event.kind === "mode") {
+    const enabled = typeof data.admittance_enabled === "boolean" ? data.admittance_enabled : state.enabled;
+    return { ...state, mode: data.mode ?? state.mode, enabled };
+  }
+  return state;
+}
+
+/** A new live run: its stored configuration, then the changes it has had so far. */
+async function onLiveRun(run) {
+  if (!run || !run.config) {
+    live = null;
+    showLive();
+    return;
+  }
+  const admittance = run.config.admittance ?? {};
+  let next = { runId: Number(run.id), enabled: admittance.enabled !== false, mode: run.config.mode, gains: { ...admittance.gains } };
+  live = next;
+  showLive();
+  try {
+    const events = await get(`/api/runs/${run.id}/events`);
+    if (!live || live.runId !== next.runId) return;
+    for (const event of events) next = applyEvent(next, event);
+    live = changedSince(next);
+    showLive();
+  } catch {
+    // the stream's events still follow the run from now on
+  }
+}
+
+let streamed = [];
+/** Events of the live run that came on the stream while its stored events were being read. */
+function changedSince(state) {
+  let result = state;
+  for (const event of streamed) if (Number(event.run_id) === state.runId) result = applyEvent(result, event);
+  streamed = [];
+  return result;
+}
+
+function onEvent(event) {
+  if (event.kind !== "gains" && event.kind !== "mode") return;
+  if (!live || Number(event.run_id) !== live.runId) {
+    streamed = [...streamed.slice(-50), event]; // a run the page has not read yet
+    return;
+  }
+  live = applyEvent(live, event);
+  showLive();
 }
 
 async function apply(event) {
   event.preventDefault();
+  const form = byId("tuning-form");
   const message = byId("tune-message");
   say(message, "");
+  clearRefusals(form);
   const id = liveRunId();
   if (id === null) {
     say(message, "No run is live: start a run first.", "error");
     return;
   }
-  await withPending(byId("btn-apply"), message, async () => {
-    const body = {
-      mass_kg: value("tune-mass"),
-      damping_n_s_per_m: value("tune-damping"),
-      stiffness_n_per_m: value("tune-stiffness"),
-      force_setpoint_n: value("tune-setpoint"),
-      enabled: byId("tune-enabled").checked,
-    };
-    await put(`/api/runs/${id}/admittance`, body);
-    userEdited = false;
-    say(message, `Gains sent to run #${id} (ramped in).`, "ok");
+  await withPending(byId("btn-apply"), null, async () => {
+    const body = { enabled: byId("tune-enabled").checked };
+    for (const [pair, key] of Object.entries(PAIRS)) body[key] = value(pair);
+    try {
+      await put(`/api/runs/${id}/admittance`, body);
+      say(message, `Sent to run #${id} (ramped in); the state above is the run's confirmation.`, "ok");
+    } catch (err) {
+      refused(form, message, err, "Not applied");
+    }
   });
+}
+
+function refused(form, message, err, what) {
+  const sentences = err instanceof ApiError && err.status === 422 ? showRefusals(form, err, FIELDS) : [err.message];
+  say(message, `${what}: ${sentences.join("; ")}`, "error");
+  message.title = err.message;
 }
 
 async function switchMode(button) {
+  const form = byId("tuning-form");
   const message = byId("tune-message");
   say(message, "");
+  clearRefusals(form);
   const id = liveRunId();
   if (id === null) {
     say(message, "No run is live: start a run first.", "error");
     return;
   }
-  await withPending(button, message, async () => {
-    await put(`/api/runs/${id}/mode`, { mode: button.dataset.mode });
-    markMode(button.dataset.mode);
-    say(message, `Run #${id} switched to ${button.dataset.mode}.`, "ok");
+  await withPending(button, null, async () => {
+    try {
+      await put(`/api/runs/${id}/mode`, { mode: button.dataset.mode });
+      say(message, `Switch to ${button.dataset.mode} sent to run #${id}; the state above is the run's confirmation.`, "ok");
+    } catch (err) {
+      refused(form, message, err, "Not switched");
+    }
   });
 }
 
-function markMode(mode) {
-  for (const button of document.querySelectorAll(".mode-switch button")) {
-    button.setAttribute("aria-pressed", String(button.dataset.mode === mode));
-  }
-}
-
-/** A new live run: show its gains and mode (unless the operator is mid-edit). */
-function onLiveRun(run) {
-  if (!run) return;
-  markMode(run.mode);
-  const gains = findKey(run.config, "admittance");
-  if (gains && typeof gains === "object" && !userEdited) setGains(gains);
-  const enabled = findKey(run.config, "admittance_enabled");
-  if (typeof enabled === "boolean") byId("tune-enabled").checked = enabled;
-}
-
 export function initTuning() {
-  for (const id of PAIRS) bindPair(id);
+  for (const id of Object.keys(PAIRS)) bindPair(id);
+  byId("tune-enabled").addEventListener("change", markEdited);
   byId("tuning-form").addEventListener("submit", apply);
   for (const button of document.querySelectorAll(".mode-switch button")) {
     button.setAttribute("aria-pressed", "false");
     button.addEventListener("click", () => switchMode(button));
   }
   subscribe("liveRun", onLiveRun);
+  subscribe("event", onEvent);
+  showLive();
   renderDerived();
 }

@@ -1,0 +1,157 @@
+"""State from the server, in a real browser against the real service: the tuning and mode
+controls follow the live run's events (a change from a script included), the run message follows
+the run to its end, one e-stop is one alarm, acknowledged once for every browser (stored with who
+and when), the status bar's rig and speed say what they are."""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+from e2e_support import PageErrors, Server
+from playwright.sync_api import expect
+
+LIVE_TIMEOUT_MS = 30_000
+
+
+def live_in_page(page: Any, run_id: int) -> None:
+    expect(page.locator("#st-run")).to_contain_text(f"#{run_id}", timeout=LIVE_TIMEOUT_MS)
+
+
+def test_tuning_shows_the_runs_real_state_after_every_change(page: Any, server: Server) -> None:
+    run = server.start_run(
+        name="e2e state", object="gelatin-round", mode="postprandial", duration_s=120, realtime=True
+    )
+    live_in_page(page, run["id"])
+    live = page.locator("#tune-live")
+    expect(live).to_contain_text(f"Run #{run['id']} now: admittance on · postprandial mode")
+    expect(page.locator("#tune-enabled")).to_be_checked()
+    expect(page.locator("#btn-mode-postprandial")).to_have_attribute("aria-pressed", "true")
+
+    # fasting from a script, not from this page: the run turns admittance off and the page says so
+    response = server.client.put(f"/api/runs/{run['id']}/mode", json={"mode": "fasting"})
+    assert response.status_code == 200, response.text
+    expect(live).to_contain_text("admittance off · fasting mode", timeout=LIVE_TIMEOUT_MS)
+    expect(page.locator("#tune-enabled")).not_to_be_checked()
+    expect(page.locator("#btn-mode-fasting")).to_have_attribute("aria-pressed", "true")
+    expect(page.locator("#btn-mode-postprandial")).to_have_attribute("aria-pressed", "false")
+
+    # Apply from the page with the form as shown keeps admittance off (it used to turn it on)
+    page.fill("#tune-stiffness-num", "700")
+    page.click("#btn-apply")
+    expect(live).to_contain_text("K 700 N/m", timeout=LIVE_TIMEOUT_MS)
+    expect(live).to_contain_text("admittance off")
+    gains = [e for e in server.get(f"/api/runs/{run['id']}/events") if e["kind"] == "gains"]
+    assert gains and gains[-1]["data"]["enabled"] is False, gains
+
+    # another client changes the gains: the sliders and fields show the run's new values
+    body = {"mass_kg": 12, "damping_n_s_per_m": 150, "stiffness_n_per_m": 800, "enabled": True}
+    response = server.client.put(f"/api/runs/{run['id']}/admittance", json=body)
+    assert response.status_code == 200, response.text
+    expect(live).to_contain_text("admittance on · fasting mode", timeout=LIVE_TIMEOUT_MS)
+    expect(page.locator("#tune-stiffness-num")).to_have_value("800")
+    expect(page.locator("#tune-mass-num")).to_have_value("12")
+    expect(page.locator("#tune-enabled")).to_be_checked()
+
+    # a page opened now reads the same state from the run's stored events
+    page.reload()
+    live_in_page(page, run["id"])
+    expect(live).to_contain_text("admittance on · fasting mode", timeout=LIVE_TIMEOUT_MS)
+    expect(page.locator("#tune-stiffness-num")).to_have_value("800")
+    # the plots mark the three changes (mode, gains, gains)
+    force = page.locator("#live-plots figure[data-chart='force_n']")
+    expect(force).to_have_attribute("data-marks", "3", timeout=LIVE_TIMEOUT_MS)
+
+
+def test_run_message_follows_the_run_to_its_end(page: Any, server: Server) -> None:
+    page.fill("#run-name", "e2e message")
+    page.select_option("#run-object", "gelatin-round")
+    page.fill("#run-duration", "5")
+    page.check("#run-realtime")
+    page.click("#btn-start")
+    message = page.locator("#run-message")
+    expect(message).to_have_text(re.compile(r"^Run #\d+ started\.$"))
+    run_id = int(message.get_attribute("data-run") or 0)
+    expect(message).to_have_text(f"Run #{run_id} completed.", timeout=LIVE_TIMEOUT_MS)
+    expect(message).to_have_attribute("data-status", "completed")
+
+    # a run this page found live and that an e-stop from elsewhere aborts: the message says so
+    run = server.start_run(name="e2e aborted", object="gelatin-round", duration_s=120)
+    live_in_page(page, run["id"])
+    expect(message).to_contain_text(f"Run #{run['id']} is running (e2e aborted).")
+    assert server.post("/api/estop").status_code == 200
+    expect(message).to_contain_text(f"Run #{run['id']} aborted", timeout=LIVE_TIMEOUT_MS)
+    expect(message).to_have_class(re.compile("error"))
+
+
+def test_one_estop_is_one_alarm_acknowledged_for_every_browser(
+    page: Any, other_browser: Any, server: Server, page_errors: PageErrors
+) -> None:
+    # earlier tests' alarms acknowledged first: this test counts its own
+    active = [a["key"] for a in server.get("/api/alarms")["data"] if a["acked_at"] is None]
+    if active:
+        server.post("/api/alarms/ack", {"keys": active, "operator": "e2e setup"})
+    expect(page.locator("#alarms")).to_be_hidden(timeout=LIVE_TIMEOUT_MS)
+    run = server.start_run(name="e2e estop", object="gelatin-round", duration_s=120, realtime=True)
+    live_in_page(page, run["id"])
+    page.click("#estop")
+    expect(page.locator("#estop-message")).to_contain_text("rig vented")
+    assert server.wait_run(run["id"])["status"] == "aborted"
+    alarms = page.locator("#alarm-list li")
+    expect(alarms).to_have_count(1, timeout=LIVE_TIMEOUT_MS)
+    page.wait_for_timeout(2500)  # several status polls and the run's end later: still one
+    expect(alarms).to_have_count(1)
+    text = alarms.first.locator("span").inner_text()
+    assert f"estop: run #{run['id']}" in text, text
+    # the other browser shows the same alarm, at the same (server's) time; a reload too
+    other = other_browser.locator("#alarm-list li")
+    expect(other).to_have_count(1, timeout=LIVE_TIMEOUT_MS)
+    expect(other.first.locator("span")).to_have_text(text)
+    page.reload()
+    expect(alarms).to_have_count(1, timeout=LIVE_TIMEOUT_MS)
+    expect(alarms.first.locator("span")).to_have_text(text)
+
+    # acknowledging needs a name: refused next to the field in plain words
+    page_errors.expect_http(422, r"/api/alarms/ack$")
+    page.fill("#alarms-operator", "")
+    alarms.first.get_by_role("button", name="Acknowledge").click()
+    expect(page.locator("#alarms-operator-error")).to_be_visible()
+    expect(alarms).to_have_count(1)
+    page.fill("#alarms-operator", "Dr Playwright")
+    alarms.first.get_by_role("button", name="Acknowledge").click()
+    expect(page.locator("#alarms")).to_be_hidden()
+    expect(page.locator("#alarms-operator-error")).to_have_count(0)
+    stored = [a for a in server.get("/api/alarms")["data"] if a["run_id"] == run["id"]]
+    assert len(stored) == 1 and stored[0]["acked_by"] == "Dr Playwright", stored
+    # gone in the other browser without a reload, and listed there with who acknowledged it
+    expect(other_browser.locator("#alarms")).to_be_hidden(timeout=LIVE_TIMEOUT_MS)
+    other_browser.click("nav a[data-view='runs']")
+    other_browser.locator("#alarms-acked summary").click()
+    acked = other_browser.locator(f"#alarms-acked-list li[data-alarm='{stored[0]['key']}']")
+    expect(acked).to_contain_text("acknowledged by Dr Playwright")
+    other_browser.reload()
+    other_browser.wait_for_selector("body[data-ready='true']")
+    other_browser.wait_for_timeout(1500)
+    expect(other_browser.locator("#alarms")).to_be_hidden()
+
+
+def test_status_bar_shows_rig_port_firmware_and_speed(page: Any, server: Server) -> None:
+    # as fast as the worker can go: the speed is a multiple of real time, not two rates
+    run = server.start_run(name="e2e fast", object="gelatin-round", duration_s=600, realtime=False)
+    live_in_page(page, run["id"])
+    rate = page.locator("#st-rate")
+    expect(rate).to_contain_text("× real time", timeout=LIVE_TIMEOUT_MS)
+    shown = float(rate.inner_text().split("×")[0])
+    assert shown > 1.0, rate.inner_text()
+    # rig, port and firmware only: a simulated rig has no port (its RigInfo names the object)
+    rig = page.locator("#st-rig").inner_text()
+    info = server.get("/api/status")["rig"]
+    assert rig.startswith("simulated"), rig
+    assert "gelatin-round" not in rig, rig
+    if info and info.get("firmware_version"):
+        assert rig.endswith(f"fw {info['firmware_version']}"), (rig, info)
+    server.stop_live()
+    realtime = server.start_run(name="e2e rt", object="gelatin-round", duration_s=120)
+    live_in_page(page, realtime["id"])
+    expect(rate).to_contain_text(" Hz", timeout=LIVE_TIMEOUT_MS)
+    expect(rate).not_to_contain_text("real time")
