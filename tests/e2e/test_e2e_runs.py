@@ -44,9 +44,12 @@ def test_run_in_history_with_metrics_page_and_csv(
     page.fill("#run-duration", "20")
     page.uncheck("#run-realtime")
     page.click("#btn-start")
-    expect(page.locator("#run-message")).to_contain_text("started")
-    run_id = int(re.search(r"#(\d+)", page.locator("#run-message").inner_text()).group(1))
+    # the message follows the run: started, then (fast) how it ended
+    message = page.locator("#run-message")
+    expect(message).to_have_text(re.compile(r"^Run #\d+ (started|completed)\.$"))
+    run_id = int(message.get_attribute("data-run") or 0)
     run = server.wait_run(run_id)
+    expect(message).to_have_text(f"Run #{run_id} completed.")
     assert run["status"] == "completed" and run["metrics"]
 
     page.click("nav a[data-view='runs']")
@@ -116,40 +119,92 @@ def test_run_in_history_with_metrics_page_and_csv(
 
 
 def test_compare_two_runs_shows_tables_and_force_traces(page: Any, server: Server) -> None:
-    off = fast_run(server, name="e2e off", admittance={"enabled": False})
+    # the admittance-on run first: the baseline is still the run with admittance off
     on = fast_run(server, name="e2e on", admittance={"enabled": True})
-    expected = server.get("/api/compare", a=off["id"], b=on["id"])
+    off = fast_run(server, name="e2e off", admittance={"enabled": False})
+    expected = server.get("/api/compare", a=on["id"], b=off["id"])
+    assert expected["baseline"] == off["id"]
 
     page.click("nav a[data-view='runs']")
-    for run in (off, on):
+    for run in (on, off):
         page.locator(f"#runs-table tr[data-run='{run['id']}'] input[type='checkbox']").check()
     page.click("#runs-compare")
-    expect(page).to_have_url(re.compile(rf"#/compare\?a={off['id']}&b={on['id']}$"))
+    expect(page).to_have_url(re.compile(rf"#/compare\?a={on['id']}&b={off['id']}$"))
     table = page.locator("#compare-table")
     expect(table.locator("tbody tr")).to_have_count(len(expected["metrics"]))
+    # columns labelled by what differs, the baseline first
+    expect(page.locator("#compare-col-base")).to_contain_text("admittance off")
+    expect(page.locator("#compare-col-base")).to_contain_text(f"baseline · run #{off['id']}")
+    expect(page.locator("#compare-col-other")).to_contain_text("admittance on")
+    expect(page.locator("#compare-col-paper")).to_be_visible()
     for name, metric in expected["metrics"].items():
         row = table.locator(f"tr[data-metric='{name}']")
         cells = row.locator("td")
         scale = DISPLAY_SCALE.get(name, 1.0)
-        if metric["a"] is not None:
-            assert_shown(cells.nth(0).inner_text(), metric["a"] * scale)
-        if metric["b"] is not None:
-            assert_shown(cells.nth(1).inner_text(), metric["b"] * scale)
+        if metric["baseline"] is not None:
+            assert_shown(cells.nth(0).inner_text(), metric["baseline"] * scale)
+        if metric["other"] is not None:
+            assert_shown(cells.nth(1).inner_text(), metric["other"] * scale)
         change = cells.nth(2).inner_text()
         if metric["change_pct"] is None:
             assert change == "–"
         else:
             assert change.endswith("%")
-            assert math.isclose(shown_number(change), metric["change_pct"], abs_tol=0.006)
-    # the paper's headline: the admittance loop lowers the mean force on the round gelatin
+            assert math.isclose(shown_number(change), metric["change_pct"], abs_tol=0.06)
+    # the paper's headline: the admittance loop lowers the mean force on the round gelatin,
+    # shown as a fall from the baseline (the issue's +29.6 % was the change the wrong way round)
     mean = expected["metrics"]["mean_force_n"]
     assert mean["change_pct"] < 0
-    expect(page.locator("#compare-threshold")).to_contain_text(f"run #{expected['baseline']}")
+    paper = expected["paper"]["metrics"]["mean_force_n"]
+    paper_cell = table.locator("tr[data-metric='mean_force_n'] td[data-role='paper']")
+    expect(paper_cell).to_contain_text(f"−{abs(paper['change_pct']):.1f} %")
+    cycle_cell = table.locator("tr[data-metric='cycle_freq_hz'] td[data-role='paper']")
+    expect(cycle_cell).not_to_have_text("–")
+    # one shared threshold, stated, and every threshold metric says it uses it
+    threshold = f"{expected['force_threshold_n']:.4g} N"
+    expect(page.locator("#compare-threshold")).to_contain_text(f"run #{off['id']}")
+    expect(page.locator("#compare-threshold")).to_contain_text(threshold)
+    for name in ("time_above_s", "cycle_freq_hz"):
+        label = table.locator(f"tr[data-metric='{name}'] th")
+        expect(label).to_contain_text(f"the shared threshold, {threshold}")
+    expect(page.locator("#compare-warnings li")).to_have_count(0)
     plot = page.locator("#compare-plot figure")
     expect(plot).to_have_count(1)
     assert int(plot.get_attribute("data-points")) >= min(off["n_samples"], on["n_samples"])
-    expect(plot.locator(".u-legend")).to_contain_text(f"run #{off['id']}")
-    expect(plot.locator(".u-legend")).to_contain_text(f"run #{on['id']}")
+    expect(plot.locator(".u-legend")).to_contain_text(f"admittance off (run #{off['id']})")
+    expect(plot.locator(".u-legend")).to_contain_text(f"admittance on (run #{on['id']})")
+
+    # the user marks the other run as the baseline: the change is computed from it instead
+    page.select_option("#compare-baseline", "a")
+    page.click("#btn-compare")
+    expect(page.locator("#compare-col-base")).to_contain_text(f"run #{on['id']}")
+    marked = server.get("/api/compare", a=on["id"], b=off["id"], baseline=on["id"])
+    row = table.locator("tr[data-metric='mean_force_n'] td")
+    expect(row.nth(2)).to_have_text(f"+{marked['metrics']['mean_force_n']['change_pct']:.1f} %")
+    # the pair is no longer the paper's experiment (off -> on): no paper column, a note says why
+    expect(page.locator("#compare-col-paper")).to_be_hidden()
+    expect(page.locator("#compare-paper-note")).to_contain_text("admittance off (baseline)")
+
+
+def test_a_short_run_is_compared_with_a_warning_not_a_number(page: Any, server: Server) -> None:
+    """A run stopped before its second cycle: its metrics cannot be computed from one
+    consistent window, and the page says so instead of showing a number."""
+    short = fast_run(server, name="e2e short", duration_s=12, admittance={"enabled": True})
+    full = fast_run(server, name="e2e full", admittance={"enabled": False})
+    assert short["metrics"].get("unavailable")
+    page.goto(f"{server.base_url}/#/compare?a={full['id']}&b={short['id']}")
+    warnings = page.locator("#compare-warnings li")
+    expect(warnings.first).to_contain_text(f"run #{short['id']}")
+    row = page.locator("#compare-table tr[data-metric='mean_force_n'] td")
+    expect(row.nth(1)).to_have_text("–")
+    expect(row.nth(2)).to_have_text("–")
+    # in Runs its mean force is "n/a" with the reason, not a number from another window
+    page.click("nav a[data-view='runs']")
+    cell = page.locator(f"#runs-table tr[data-run='{short['id']}'] td[data-metric='mean_force_n']")
+    expect(cell).to_have_text("n/a")
+    assert "cycle" in (cell.get_attribute("title") or "")
+    page.goto(f"{server.base_url}/#/runs/{short['id']}")
+    expect(page.locator("#run-metrics tr[data-metric='unavailable']")).to_contain_text("cycle")
 
 
 def test_a_long_runs_plots_show_every_peak_and_zoom_to_full_resolution(

@@ -3,10 +3,10 @@
 import { apiToken, del, get, query, setApiToken } from "./api.js";
 import { byId, el, formatTime, say, withPending } from "./dom.js";
 import { eventDetail } from "./events.js";
-import { fillOf, lineChart, onSelectX, windowView } from "./plots.js";
+import { eventMarks, fillOf, lineChart, onSelectX, windowView } from "./plots.js";
 import { buildSignalCharts, chartData, chartSpecs } from "./signals.js";
 import { subscribe } from "./state.js";
-import { fmt, METRIC_ORDER, metricDisplay } from "./units.js";
+import { fmt, METRIC_ORDER, metricDisplay, metricLabel } from "./units.js";
 
 const PAGE = 25;
 // Entries asked of the samples API per plot: about one min/max bucket per pixel column.
@@ -17,6 +17,7 @@ const selected = new Set();
 let runCharts = [];
 let runSamples = null;
 let runWindow = null; // {id, t0, t1} of what the plots show; t0 = t1 = null: the whole run
+let runMarks = []; // the run's gain and mode changes, marked on its plots
 
 function filters() {
   const data = new FormData(byId("runs-filter"));
@@ -61,9 +62,16 @@ function runRow(run) {
     el("td", {}, run.operator),
     el("td", {}, formatTime(run.created_at)),
     el("td", { class: "num" }, String(run.n_samples ?? "")),
-    el("td", { class: "num", "data-metric": "mean_force_n" }, fmt(run.metrics?.mean_force_n)),
+    meanForceCell(run.metrics),
     el("td", {}, box),
   );
+}
+
+/** The list's mean force, or a dash that says why there is none. */
+function meanForceCell(metrics) {
+  const why = metrics?.unavailable;
+  if (why) return el("td", { class: "num unavailable", "data-metric": "mean_force_n", title: why }, "n/a");
+  return el("td", { class: "num", "data-metric": "mean_force_n" }, fmt(metrics?.mean_force_n));
 }
 
 export async function loadRuns() {
@@ -85,21 +93,29 @@ export async function loadRuns() {
   }
 }
 
+/** The run's own metrics as stored at its end (its own threshold), or why there are none. */
 function metricsTable(metrics) {
   const body = byId("run-metrics").querySelector("tbody");
-  if (!metrics) {
-    body.replaceChildren(el("tr", {}, el("td", {}, "No metrics (the run has not ended, or was too short).")));
+  const note = byId("run-metrics-note");
+  if (!metrics || metrics.unavailable) {
+    const why = metrics?.unavailable ?? "No metrics yet: they are computed when the run ends.";
+    body.replaceChildren(el("tr", { "data-metric": "unavailable" }, el("td", {}, why)));
+    note.textContent = "";
     return;
   }
+  const which = `this run's own threshold, ${fmt(metrics.force_threshold_n)} N`;
   const names = METRIC_ORDER.filter((n) => n in metrics);
   const rows = names.map((name) => {
-    const { label, unit, scale } = metricDisplay(name);
-    return el("tr", { "data-metric": name }, el("th", { scope: "row" }, label), el("td", { class: "num" }, fmt(metrics[name] * scale)), el("td", {}, unit));
+    const { unit, scale } = metricDisplay(name);
+    return el("tr", { "data-metric": name }, el("th", { scope: "row" }, metricLabel(name, which).replace(` (${unit})`, "")), el("td", { class: "num" }, fmt(metrics[name] * scale)), el("td", {}, unit));
   });
   if (metrics.force_threshold_n !== undefined) {
-    rows.push(el("tr", { "data-metric": "force_threshold_n" }, el("th", { scope: "row" }, "Force threshold"), el("td", { class: "num" }, fmt(metrics.force_threshold_n)), el("td", {}, "N")));
+    rows.push(el("tr", { "data-metric": "force_threshold_n" }, el("th", { scope: "row" }, "Force threshold (this run's own)"), el("td", { class: "num" }, fmt(metrics.force_threshold_n)), el("td", {}, "N")));
   }
   body.replaceChildren(...rows);
+  const [t0, t1] = metrics.window_s ?? [];
+  note.textContent = t0 === undefined ? "" : `Bellow averages over ${t0.toFixed(1)}–${t1.toFixed(1)} s (the first cycle discarded); `
+    + "the threshold is half the peak of the bellow-averaged force in that window. A comparison uses one shared threshold instead.";
 }
 
 function eventsTable(events) {
@@ -144,6 +160,7 @@ function drawRunCharts() {
   runCharts = view.kind === "envelope" ? envelopeCharts(byId("run-plots"), bellow) : buildSignalCharts(byId("run-plots"), bellow);
   for (const chart of runCharts) {
     chart.setData(view.kind === "envelope" ? envelopeData(chart, view) : chartData(chart, view));
+    chart.setMarks(runMarks);
     chart.root.dataset.kind = view.kind;
     onSelectX(chart, (x0, x1) => zoomRun(x0, x1));
   }
@@ -218,8 +235,12 @@ export async function showRun(id) {
     byId("run-config").textContent = JSON.stringify(run.config, null, 2);
     byId("run-delete").dataset.run = String(run.id);
     metricsTable(run.metrics);
+    runMarks = [];
     const [events] = await Promise.all([get(`/api/runs/${id}/events`), loadRunWindow(run.id, null, null)]);
-    eventsTable(Array.isArray(events) ? events : events.data ?? []);
+    const list = Array.isArray(events) ? events : events.data ?? [];
+    eventsTable(list);
+    runMarks = eventMarks(list);
+    for (const chart of runCharts) chart.setMarks(runMarks);
     say(message, "");
   } catch (err) {
     say(message, err.message, "error");
@@ -251,7 +272,8 @@ export function initRuns() {
     loadRuns();
   });
   byId("runs-compare").addEventListener("click", () => {
-    const [a, b] = [...selected].sort((x, y) => x - y);
+    // in the order ticked; the server takes the run with admittance off as the baseline
+    const [a, b] = [...selected];
     window.location.hash = `#/compare?a=${a}&b=${b}`;
   });
   byId("run-bellow").addEventListener("change", () => {

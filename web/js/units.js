@@ -25,12 +25,25 @@ const METRIC_LABELS = {
   rms_force_n: ["RMS force", "N", 1],
   peak_force_n: ["Peak force", "N", 1],
   time_above_s: ["Time above threshold", "s", 1],
-  cycle_freq_hz: ["Force cycle frequency", "Hz", 1],
+  cycle_freq_hz: ["Force cycle frequency (upward crossings)", "Hz", 1],
   tracking_rms_m: ["Tracking RMS error vs x_d", "mm", 1e3],
   tracking_max_m: ["Tracking max error vs x_d", "mm", 1e3],
   tracking_rms_xr_m: ["Tracking RMS error vs x_r", "mm", 1e3],
   tracking_max_xr_m: ["Tracking max error vs x_r", "mm", 1e3],
 };
+
+/** Metrics computed against the force threshold: their label says which threshold. */
+export const THRESHOLD_METRICS = new Set(["time_above_s", "cycle_freq_hz"]);
+
+/**
+ * A metric's label with its unit, and for the threshold metrics which threshold it used:
+ * `which` is e.g. "this run's own threshold, 0.1039 N" or "the shared threshold, 0.1039 N".
+ */
+export function metricLabel(name, which) {
+  const { label, unit } = metricDisplay(name);
+  const base = unit ? `${label} (${unit})` : label;
+  return THRESHOLD_METRICS.has(name) && which ? `${base}, at ${which}` : base;
+}
 
 export function metricDisplay(name) {
   const known = METRIC_LABELS[name];
