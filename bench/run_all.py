@@ -11,11 +11,13 @@ SCRIPTS = [
     "bench_controller.py",
     "bench_robustness.py",
     "bench_identification.py",
+    "bench_twin.py",
     "bench_serial.py",
     "bench_hil.py",
     "bench_service.py",
     "bench_one_clock.py",
     "bench_storage.py",
+    "bench_studies.py",
 ]
 
 

@@ -25,19 +25,28 @@ from backend.api.routes import (
     alarms,
     calibrations,
     compare,
+    config,
     estop,
     events,
+    profiles,
+    replay,
     runs,
     samples,
     status,
     stream,
+    studies,
+    twin,
 )
 from backend.db.engine import check_writable, dispose_safely, make_engine, make_writer_engine
 from backend.db.migrate import REPO_ROOT, upgrade_head
 from backend.services.run_config import Limits, service_defaults
 from backend.services.run_manager import RunManager
 from backend.services.stream_hub import StreamHub
+from backend.services.twin import TwinService
 from backend.settings import Settings, sqlite_path
+from backend.studies import point_run
+from backend.studies.service import StudyService
+from backend.twin.pool import TwinPool
 from backend.worker.messages import WorkerConfig
 
 log = logging.getLogger(__name__)
@@ -102,16 +111,27 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         log.warning("runs left live by a previous server marked interrupted: %s", interrupted)
     app.state.engine, app.state.hub, app.state.manager = engine, hub, manager
     app.state.viser_url = viser_url
+    pool = TwinPool()  # its process starts with the first job (or GET /api/profiles)
+    app.state.twin = TwinService(engine, pool)
     db_path = sqlite_path(settings.database_url)
     app.state.limits = Limits(
         defaults=service_defaults(settings),
         sample_budget_steps=settings.sample_budget_steps,
         data_folder=None if db_path is None else db_path.parent,
     )
+    app.state.studies = StudyService(
+        engine, settings.database_url, settings.dask_scheduler, settings.study_workers
+    )
+    resumed = app.state.studies.resume()
+    if resumed:
+        log.warning("studies left running by a previous server resumed: %s", resumed)
     try:
         yield
     finally:
+        await asyncio.to_thread(app.state.studies.close)
+        point_run.shutdown()
         await asyncio.to_thread(manager.close)
+        pool.close()
         if view is not None:
             view.close()
         dispose_safely(engine)
@@ -125,7 +145,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     errors.install(app)
     openapi.install(app)
     api = APIRouter(prefix="/api")
-    for module in (status, runs, samples, events, alarms, estop, compare, calibrations, stream):
+    routers = (status, config, runs, replay, samples, events, alarms, estop, compare)
+    routers += (calibrations, profiles, twin, studies, stream)
+    for module in routers:
         api.include_router(module.router)
     app.include_router(api)
     app.add_middleware(ApiMethodsMiddleware, openapi=app.openapi)

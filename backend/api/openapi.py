@@ -34,6 +34,7 @@ MUTATING = {"post", "put", "patch", "delete"}
 EXTRA = {
     ("post", "/api/runs"): ("409",),
     ("post", "/api/runs/{run_id}/stop"): ("409",),
+    ("post", "/api/runs/{run_id}/replay"): ("409",),
     ("put", "/api/runs/{run_id}/admittance"): ("409",),
     ("put", "/api/runs/{run_id}/mode"): ("409",),
     ("delete", "/api/runs/{run_id}"): ("409",),
@@ -41,6 +42,9 @@ EXTRA = {
     ("get", "/api/compare"): ("404", "409"),
     ("post", "/api/alarms/ack"): ("404",),
     ("post", "/api/calibrations"): ("404", "409", "413", "422"),
+    ("post", "/api/profiles"): ("404", "409"),
+    ("get", "/api/profiles/compare"): ("404",),
+    ("get", "/api/runs/{run_id}/twin"): ("409",),
 }
 
 

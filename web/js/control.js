@@ -2,11 +2,13 @@
 // The run message follows the run to its end: started, running, then how it ended and why.
 
 import { ApiError, get, post } from "./api.js";
-import { byId, el, say, withPending } from "./dom.js";
+import { byId, say, withPending } from "./dom.js";
 import { clearRefusals, showRefusals } from "./fielderrors.js";
+import { controllerBody, initSimulation, loadObjects, SIMULATION_REFUSALS, simulationBody } from "./simulation.js";
 import { liveRunId, subscribe } from "./state.js";
 import { toM } from "./units.js";
 import { applyStatus } from "./status.js";
+import { clearNextRunGains, nextRunGains } from "./studies.js";
 
 const OPERATOR_KEY = "antrum.operator";
 const MM = { name: "mm", scale: 1e3 };
@@ -26,6 +28,7 @@ const RUN_FIELDS = {
   "trajectory.phase_rad": { id: "traj-phase" },
   "trajectory.asymmetric_bellow": { id: "traj-asym" },
   "trajectory.asymmetric_amplitude_m": { id: "traj-amplitude", unit: MM },
+  ...SIMULATION_REFUSALS,
 };
 /** The run this page reports on: the one it started, or the live one it found. */
 let followed = null;
@@ -55,6 +58,8 @@ export function runBody(form) {
   };
   const admittance = String(data.get("admittance"));
   if (admittance !== "default") body.admittance = { enabled: admittance === "on" };
+  const studyGains = nextRunGains(); // a study's gains applied while no run was live
+  if (studyGains) body.admittance = { ...(body.admittance ?? {}), ...studyGains };
   const trajectory = {};
   const amplitude = String(data.get("amplitude_mm") ?? "").trim();
   if (amplitude) trajectory.amplitude_m = toM(Number(amplitude));
@@ -67,6 +72,10 @@ export function runBody(form) {
   const asym = String(data.get("asymmetric_bellow") ?? "");
   if (asym !== "") trajectory.asymmetric_bellow = Number(asym);
   if (Object.keys(trajectory).length) body.trajectory = trajectory;
+  const simulation = simulationBody();
+  if (simulation) body.simulation = simulation;
+  const controller = controllerBody();
+  if (controller) body.controller = controller;
   return body;
 }
 
@@ -90,6 +99,7 @@ async function start(event) {
       return;
     }
     followed = run.id;
+    if (body.admittance?.stiffness_n_per_m !== undefined) clearNextRunGains();
     say(message, `Run #${run.id} started.`, "ok");
     message.dataset.run = String(run.id);
     message.dataset.status = "started";
@@ -163,27 +173,6 @@ async function estop(event) {
   }
 }
 
-/** Stored calibrations as extra objects `calibration:<id>` in the object list. */
-export async function loadObjects() {
-  const select = byId("run-object");
-  const datalist = byId("object-list");
-  let calibrations = [];
-  try {
-    const response = await get("/api/calibrations");
-    calibrations = Array.isArray(response) ? response : response?.data ?? [];
-  } catch {
-    // no calibrations available: the presets still work
-  }
-  for (const node of select.querySelectorAll("option[data-calibration]")) node.remove();
-  for (const c of calibrations) {
-    const r2 = c.r2?.three_phase;
-    const label = `calibration #${c.id}: ${c.name}${r2 !== undefined ? ` (R² ${r2.toFixed(3)})` : ""}`;
-    select.append(el("option", { value: `calibration:${c.id}`, "data-calibration": c.id }, label));
-  }
-  const names = [...select.options].map((o) => o.value);
-  datalist.replaceChildren(...names.map((value) => el("option", { value })));
-}
-
 function reflectLive() {
   const live = liveRunId() !== null;
   byId("btn-stop").disabled = !live;
@@ -194,6 +183,7 @@ function onRunMessage(message) {
   if (message.status) reportEnd(message);
 }
 
+/** Wire the form; resolves once its objects and defaults are read from the service. */
 export function initControl() {
   byId("run-form").addEventListener("submit", start);
   byId("btn-stop").addEventListener("click", stop);
@@ -203,7 +193,12 @@ export function initControl() {
   subscribe("liveRun", reportLive);
   subscribe("runMessage", onRunMessage);
   subscribe("runEnded", reportEnd);
-  subscribe("calibrations", loadObjects);
+  subscribe("calibrations", () => loadObjects().catch(() => {}));
   reflectLive();
-  loadObjects();
+  const failed = (what) => (err) =>
+    say(byId("run-message"), `Could not read the service's ${what}: ${err.message}`, "error");
+  return Promise.all([
+    initSimulation().catch(failed("defaults")),
+    loadObjects().catch(failed("objects")),
+  ]);
 }

@@ -4,12 +4,15 @@ import { initAlarms } from "./alarms.js";
 import { initCalibration, showCalibration } from "./calibration.js";
 import { initCompare, showCompare } from "./compare.js";
 import { initControl } from "./control.js";
-import { byId, el } from "./dom.js";
+import { byId, el, say } from "./dom.js";
 import { initLive } from "./live.js";
 import { initRuns, loadRuns, showRun } from "./runs.js";
+import { initStudies, showStudies } from "./studies.js";
 import { publish, subscribe } from "./state.js";
 import { applyStatus, initStatus } from "./status.js";
 import { initTuning } from "./tuning.js";
+import { initProfiles, showProfiles } from "./profiles.js";
+import { initTwin, showTwin } from "./twin.js";
 import { get } from "./api.js";
 import { eventDetail } from "./events.js";
 
@@ -21,7 +24,8 @@ export function parseRoute(hash) {
   const parts = path.split("/").filter(Boolean);
   const params = new URLSearchParams(search);
   if (parts[0] === "runs" && /^\d+$/.test(parts[1] ?? "")) return ["run", Number(parts[1]), params];
-  if (["runs", "compare", "calibration"].includes(parts[0])) return [parts[0], null, params];
+  if (parts[0] === "studies") return ["studies", /^\d+$/.test(parts[1] ?? "") ? Number(parts[1]) : null, params];
+  if (["runs", "compare", "calibration", "profiles"].includes(parts[0])) return [parts[0], null, params];
   return ["dashboard", null, params];
 }
 
@@ -37,9 +41,13 @@ function route() {
   }
   publish("route", view);
   if (view === "runs") loadRuns();
-  else if (view === "run") showRun(argument);
+  else if (view === "run") {
+    showRun(argument);
+    showTwin(argument).catch((err) => say(byId("twin-message"), err.message, "error"));
+  } else if (view === "profiles") showProfiles().catch((err) => say(byId("identify-message"), err.message, "error"));
   else if (view === "compare") showCompare(params);
   else if (view === "calibration") showCalibration();
+  else if (view === "studies") showStudies(argument);
 }
 
 /** The newest event on top, each with its run and run time (no numbering: it is a log). */
@@ -74,17 +82,22 @@ async function onRunMessage() {
 function init() {
   initStatus();
   initAlarms();
-  initControl();
+  const formLoaded = initControl(); // the run form's objects and defaults come from the service
   initTuning();
   initLive();
   initRuns();
   initCompare();
   initCalibration();
+  initProfiles();
+  initTwin();
+  initStudies();
   subscribe("event", addLiveEvent);
   subscribe("runMessage", onRunMessage);
   window.addEventListener("hashchange", route);
   route();
-  document.body.dataset.ready = "true";
+  formLoaded.finally(() => {
+    document.body.dataset.ready = "true";
+  });
 }
 
 init();
