@@ -24,10 +24,11 @@ FloatArray = NDArray[np.float64]
 RING_CENTRE_M = (0.040, 0.052, 0.0)
 #: Bellow numbers sit this far out from the bellow bases (m).
 BELLOW_LABEL_GAP_M = 0.009
-#: The force colour bar: x from..to, y from..to (m), left of the ring (the top-left corner is
-#: where the browser's "software rendering" notice first shows).
+#: The force colour bar: x from..to, y from..to (m), left of the ring and low enough that its
+#: title clears the top-left corner, where viser's "software rendering" notice shows (about
+#: 280 x 135 px of a 600 px panel) until the user closes it.
 LEGEND_X_M = (-0.052, -0.046)
-LEGEND_Y_M = (0.015, 0.085)
+LEGEND_Y_M = (-0.003, 0.044)
 LEGEND_STEPS = 16
 #: Font heights in the scene (m): tick labels and titles.
 TICK_FONT_M = 0.0055

@@ -52,6 +52,7 @@ def save_docs_screenshot(page: Any) -> None:
         notice = page.frame_locator("#view3d").locator(".mantine-Notification-closeButton")
         notice.first.evaluate("(button) => button.click()", timeout=10_000)
     page.set_viewport_size({"width": 1440, "height": 1400})
+    page.evaluate("() => window.scrollTo(0, 0)")
     page.wait_for_timeout(8000)
     page.screenshot(path=str(REPO_ROOT / "docs" / "screenshot-dashboard.png"))
     page.set_viewport_size({"width": 1440, "height": 900})

@@ -164,6 +164,7 @@ function marksPlugin(marks) {
     ctx.save();
     ctx.font = `${Math.round(11 * devicePixelRatio)}px system-ui, sans-serif`;
     ctx.textBaseline = "top";
+    ctx.textAlign = "left"; // uPlot leaves the context as its last axis drew (right-aligned)
     let lastEnd = -Infinity;
     for (const mark of marks.list) {
       if (!(mark.t_s >= lo && mark.t_s <= hi)) continue;
