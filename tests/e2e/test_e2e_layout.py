@@ -13,7 +13,7 @@ from conftest import SCREENSHOTS
 from e2e_support import Server
 from playwright.sync_api import expect
 
-VIEWS = ("dashboard", "runs", "compare", "calibration")
+VIEWS = ("dashboard", "runs", "compare", "calibration", "profiles", "studies")
 
 # Rectangles of the elements that must not overlap, and what sticks out of its own box.
 LAYOUT_JS = """() => {
