@@ -28,7 +28,7 @@ compare: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/mypy controller hardware
+	$(BIN)/mypy controller hardware backend
 
 # The browser tests need Debian's Chromium, the deployment test docker-compose (no engine), the
 # firmware test the AVR toolchain and Arduino core, the hardware-in-the-loop tests simavr (its

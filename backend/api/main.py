@@ -23,6 +23,7 @@ from backend.api import errors, openapi
 from backend.api.guard import GuardConfig, GuardMiddleware
 from backend.api.methods import ApiMethodsMiddleware
 from backend.api.routes import (
+    alarms,
     calibrations,
     compare,
     config,
@@ -145,18 +146,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     errors.install(app)
     openapi.install(app)
     api = APIRouter(prefix="/api")
-    routers: tuple[ModuleType, ...] = (
-        status,
-        config,
-        runs,
-        replay,
-        samples,
-        events,
-        estop,
-        compare,
-        calibrations,
-    )
-    routers += (profiles, twin, studies, stream)
+    routers: tuple[ModuleType, ...] = (status, config, runs, replay, samples, events, alarms)
+    routers += (estop, compare, calibrations, profiles, twin, studies, stream)
     for module in routers:
         api.include_router(module.router)
     app.include_router(api)

@@ -11,7 +11,7 @@ import re
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
 
 from backend.runconfig.model import Mode
 from backend.runconfig.request import GainsIn, Text, TrajectoryIn
@@ -98,17 +98,50 @@ class StatusPublic(BaseModel):
 
 
 class CompareMetric(BaseModel):
+    """One metric of both runs (bellow average, SI) and the change from the baseline (%)."""
+
     a: float | None
     b: float | None
+    baseline: float | None
+    other: float | None
     change_pct: float | None
 
 
+class CompareRun(BaseModel):
+    """One column of a comparison: the run, its label (what differs), its kept window (s) and
+    the cycles in it, its live changes (gains and mode events), why its metrics are missing."""
+
+    id: int
+    name: str
+    status: str
+    object: str
+    label: str
+    admittance_enabled: bool | None
+    live_changes: list[dict[str, Any]]
+    unavailable: str | None
+    window_s: list[float] | None
+    cycles: float | None
+
+
 class ComparePublic(BaseModel):
+    """GET /api/compare: the paper's Table 3/4 for two runs (backend.services.comparison).
+
+    force_threshold_n (N) is the baseline's, over its kept window threshold_window_s; None when
+    the baseline's metrics cannot be computed. paper: the paper's figures for its objects
+    (applies false, with a note, when the pair is not admittance off -> on)."""
+
     a: int
     b: int
     baseline: int
-    force_threshold_n: float
+    other: int
+    force_threshold_n: float | None
+    hysteresis_n: float | None
+    threshold_window_s: list[float] | None
+    differs: list[str]
+    runs: dict[Literal["baseline", "other"], CompareRun]
     metrics: dict[str, CompareMetric]
+    paper: dict[str, Any] | None
+    warnings: list[str]
 
 
 class SamplesPublic(BaseModel):
@@ -139,3 +172,41 @@ class SamplesPublic(BaseModel):
     force_n: list[list[float]] | None = None
     pressure_cmd_pa: list[list[float]] | None = None
     pressure_pa: list[list[float]] | None = None
+
+
+def _someone(name: str) -> str:
+    name = name.strip()
+    if not name:
+        raise ValueError("say who acknowledges: the name is empty")
+    return name
+
+
+AlarmKey = Annotated[str, Field(pattern=r"^(event|run):[1-9][0-9]{0,17}$", max_length=24)]
+
+
+class AlarmAckIn(BaseModel):
+    """POST /api/alarms/ack: the alarms to acknowledge ("event:<id>" or "run:<id>", from GET
+    /api/alarms) and who acknowledges them."""
+
+    model_config = _STRICT
+    keys: list[AlarmKey] = Field(min_length=1, max_length=500)
+    operator: Annotated[Text, AfterValidator(_someone)] = Field(max_length=200)
+
+
+class AlarmPublic(BaseModel):
+    """One alarm: its key, kind (event kind, or the run's status), run, run time (s), message,
+    when it was raised, and who acknowledged it when (None: not yet)."""
+
+    key: str
+    kind: str
+    run_id: int | None
+    t_s: float | None
+    message: str
+    at: datetime
+    acked_by: str | None
+    acked_at: datetime | None
+
+
+class AlarmsPublic(BaseModel):
+    data: list[AlarmPublic]
+    active: int

@@ -3,7 +3,7 @@ study and point index; a point's run made on demand is kept if the study is dele
 point forgets it if the run is deleted).
 
 Revision ID: 0006_studies
-Revises: 0004_sample_blocks
+Revises: 0005_acks
 Create Date: 2026-12-16 04:32:22.744432
 """
 
@@ -14,7 +14,7 @@ import sqlmodel
 from alembic import op
 
 revision: str = "0006_studies"
-down_revision: str | None = "0004_sample_blocks"
+down_revision: str | None = "0005_acks"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 

@@ -105,8 +105,9 @@ def test_a_study_from_the_page_to_a_run_and_applied_gains(page: Any, server: Ser
     page.fill("#run-duration", "5")
     page.uncheck("#run-realtime")
     page.click("#btn-start")
-    expect(page.locator("#run-message")).to_contain_text("started")
-    started = int(re.search(r"#(\d+)", page.locator("#run-message").inner_text()).group(1))
+    # the message follows the run: started, then (a fast 5 s run) how it ended
+    expect(page.locator("#run-message")).to_have_text(re.compile(r"^Run #\d+ (started|completed)"))
+    started = int(page.locator("#run-message").get_attribute("data-run") or 0)
     config = server.wait_run(started)["config"]
     assert config["admittance"]["gains"]["stiffness_n_per_m"] == stiffness
     expect(page.locator("#run-study-gains")).to_be_hidden()

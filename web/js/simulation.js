@@ -33,6 +33,14 @@ const FIELDS = [
 
 let defaults = null;
 
+/** Where the server's refusals of these fields are shown (web/js/fielderrors.js), by path. */
+export const SIMULATION_REFUSALS = {
+  ...Object.fromEntries(FIELDS.map((f) => [`simulation.${f.path.join(".")}`, { id: f.id, unit: { name: f.unit, scale: f.scale } }])),
+  "simulation.options.valve": { id: "sim-valve" },
+  "simulation.profile_id": { id: "sim-profile" },
+  "controller.profile_id": { id: "run-controller-profile" },
+};
+
 const at = (object, path) => path.reduce((o, key) => (o == null ? undefined : o[key]), object);
 
 /** Bounds of a field from the service's limits, in the page's unit. */
