@@ -24,9 +24,8 @@ from typing import Any
 
 import httpx
 import pytest
-from e2e_support import REPO_ROOT, PageErrors, Server
+from e2e_support import SCREENSHOTS, PageErrors, Server
 
-SCREENSHOTS = REPO_ROOT / "test-output" / "screenshots"
 CHROMIUM = Path(os.environ.get("ANTRUM_CHROMIUM", "/usr/bin/chromium"))
 CHROMIUM_ARGS = [
     "--headless",

@@ -9,8 +9,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from conftest import SCREENSHOTS
-from e2e_support import Server
+from e2e_support import SCREENSHOTS, Server
 from playwright.sync_api import expect
 
 VIEWS = ("dashboard", "runs", "compare", "calibration", "profiles", "studies")

@@ -8,10 +8,8 @@ import re
 import time
 from typing import Any
 
-from e2e_support import REPO_ROOT, Server
+from e2e_support import SCREENSHOTS, Server
 from playwright.sync_api import expect
-
-SCREENSHOTS = REPO_ROOT / "test-output" / "screenshots"
 
 
 def wait_study(server: Server, study_id: int, timeout_s: float = 180.0) -> dict[str, Any]:
