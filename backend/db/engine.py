@@ -76,20 +76,22 @@ def check_shm(db_file: Path | None) -> None:
     """Raise sqlite3.OperationalError when the database's -shm file exists but cannot be
     written. SQLite maps -shm and writes into the mapping (readers too, for their read marks):
     a page of a file that became read-only under it (chattr +i, a remount) kills the whole
-    process with SIGBUS, no exception and no log line. Opening it for writing first costs a
-    few microseconds and turns that into an error the caller handles (a 503, or the journal)."""
+    process with SIGBUS, no exception and no log line. Asking first turns that into an error
+    the caller handles (a 503, or the journal).
+
+    It asks with access(2), which the kernel answers for root too (EPERM for an immutable
+    file, EROFS for a read-only mount), and never opens the file: closing any descriptor of a
+    file drops every POSIX lock this process holds on it, SQLite's -shm locks included. Without
+    them another process opening the database takes itself for the first, truncates -shm and
+    the mapping here faults (SIGBUS in the writer, seen after a worker was killed)."""
     if db_file is None:
         return
     shm = db_file.with_name(db_file.name + "-shm")
-    try:
-        fd = os.open(shm, os.O_RDWR)
-    except FileNotFoundError:
+    if os.access(shm, os.W_OK):
         return
-    except OSError as exc:
-        raise sqlite3.OperationalError(
-            f"{shm} is not writable ({exc.strerror}); not touching the database"
-        ) from exc
-    os.close(fd)
+    if not os.path.lexists(shm):
+        return
+    raise sqlite3.OperationalError(f"{shm} is not writable; not touching the database")
 
 
 def guard_shm(engine: Engine) -> None:
