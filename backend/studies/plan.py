@@ -22,6 +22,7 @@ from backend.runconfig.model import RunConfig
 from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import Lookups, ServiceDefaults, readable, resolve
 from backend.studies.spec import PARAMETERS, ParameterRange, StudySpec, Variation
+from controller.metrics import kept_window_start
 from controller.params import BellowParams
 
 Params = dict[str, float]
@@ -145,6 +146,13 @@ class CachedLookups:
         return self._profiles[profile_id]
 
 
+def _check_scorable(config: RunConfig) -> None:
+    """A point is scored over its run after the first reference cycle (hardware.experiment
+    .score): refuse, before anything runs, a duration that keeps less than one full cycle."""
+    n = config.n_steps
+    kept_window_start(0.0, (n - 1) / config.rate_hz, n, config.trajectory.period_s)
+
+
 def point_config(
     spec: StudySpec,
     scenario: Scenario,
@@ -156,7 +164,9 @@ def point_config(
     ValueError naming the point when it is refused."""
     try:
         request = point_request(spec, scenario, params)
-        return resolve(request, dataclasses.replace(defaults, rig="sim"), lookups)
+        config = resolve(request, dataclasses.replace(defaults, rig="sim"), lookups)
+        _check_scorable(config)
+        return config
     except ValidationError as exc:
         problem = readable(exc)
     except ValueError as exc:

@@ -44,7 +44,7 @@ def test_unstable_points_are_not_run_and_points_with_valves_run_alone() -> None:
     spec = StudySpec.model_validate(
         {
             "space": {"stiffness_n_per_m": {"values": [600.0, 1200.0]}},
-            "base": {"duration_s": 6, "controller": {"law": "paper"}},
+            "base": {"duration_s": 20, "controller": {"law": "paper"}},
             "variations": [
                 # the paper law at its declared delay of one period: radius 1.06 (README)
                 {"label": "delayed", "simulation": {"options": {"delay_steps": 1}}},
