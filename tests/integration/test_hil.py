@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ctrl_c import default_sigint
 from hil_support import StartHil
 
 from hardware.errors import RigError
@@ -139,6 +140,7 @@ def test_antrum_hil_prints_the_port_first_and_stops_on_ctrl_c(hil_binary: Path) 
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=default_sigint,
     )
     try:
         assert proc.stdout is not None

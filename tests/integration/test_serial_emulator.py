@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ctrl_c import default_sigint
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
@@ -156,6 +157,7 @@ def test_emulator_main_prints_the_port_first_and_stops_on_ctrl_c(emulator_binary
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=default_sigint,
     )
     try:
         assert proc.stdout is not None
