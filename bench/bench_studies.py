@@ -198,7 +198,8 @@ def main() -> None:
         live_loop(10.0, grid_spec(10, 2, 2, 20.0))
         return
     one_core(200, DURATION_S)
-    scaling(grid_spec(20, 5, 2, DURATION_S))  # 402 points
+    # 1002 points: on a smaller study the cluster's start-up (a few seconds) hides the scaling
+    scaling(grid_spec(25, 5, 4, DURATION_S))
     big_study(grid_spec(25, 5, 8, DURATION_S))  # 2002 points
     live_loop(30.0, grid_spec(25, 5, 8, DURATION_S))
 
