@@ -92,7 +92,32 @@ def _warnings(base: _Side, other: _Side, changes: dict[int, list[dict[str, Any]]
             )
         if run.data_incomplete:
             out.append(f"run #{run.id} has gaps in its stored data (see its gap events)")
+    window = _window_mismatch(base, other)
+    if window:
+        out.append(window)
     return out
+
+
+#: Kept windows whose lengths differ by more than this fraction are said to differ.
+WINDOW_TOLERANCE = 0.02
+
+
+def _window_mismatch(base: _Side, other: _Side) -> str:
+    """A warning when the two runs' metrics cover windows of different length (a run stopped
+    early keeps less): time above threshold, cycle frequency and the means then weigh
+    different parts of the cycle, so their change is partly the window's."""
+    if base.metrics is None or other.metrics is None:
+        return ""
+    lengths = [m.window_s[1] - m.window_s[0] for m in (base.metrics, other.metrics)]
+    if abs(lengths[0] - lengths[1]) <= WINDOW_TOLERANCE * max(lengths):
+        return ""
+    return (
+        f"the metrics cover windows of different length: run #{base.run.id} "
+        f"{lengths[0]:.1f} s ({base.metrics.window_s[0]:.1f}-{base.metrics.window_s[1]:.1f} s), "
+        f"run #{other.run.id} {lengths[1]:.1f} s ({other.metrics.window_s[0]:.1f}-"
+        f"{other.metrics.window_s[1]:.1f} s): part of each change is the window's, not the "
+        "controller's; compare runs of equal length"
+    )
 
 
 def _rows(base: RunMetrics | None, other: RunMetrics | None, base_is_a: bool) -> dict[str, Any]:
