@@ -19,6 +19,8 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 TRAIN_FRACTION = 0.7
+#: Fewest control steps an identification takes (10 s at 100 Hz; 60 s at 100 Hz is best).
+MIN_IDENTIFY_STEPS = 1000
 MAX_RELATIVE_CI = 0.10
 Z_95 = 1.959963984540054
 

@@ -10,6 +10,7 @@ the stored RunConfig alone rebuilds the run. Raises ValueError with the field's 
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -21,6 +22,7 @@ from controller.admittance import AdmittanceGains
 from controller.contact import ThreePhaseParams
 from controller.design import DEFAULT_RATE_HZ
 from controller.excitation import identification_wave
+from controller.id_common import MIN_IDENTIFY_STEPS
 from controller.params import BellowParams
 from controller.trajectory import MODE_ADMITTANCE_DEFAULT, Wave, preset
 from hardware.closed_loop import DEFAULT_FORCE_LIMIT_N
@@ -177,9 +179,23 @@ def resolve(request: RunCreate, defaults: ServiceDefaults, lookups: Lookups) -> 
         },
     }
     try:
-        return RunConfig.model_validate(data)
+        config = RunConfig.model_validate(data)
     except ValidationError as exc:
         raise ValueError(readable(exc)) from None
+    _check_identifiable(config)
+    return config
+
+
+def _check_identifiable(config: RunConfig) -> None:
+    """Refuse an identify run too short to be identified, before it runs (not after)."""
+    if config.mode != "identify" or config.n_steps >= MIN_IDENTIFY_STEPS:
+        return
+    least_s = math.ceil(MIN_IDENTIFY_STEPS / config.rate_hz)
+    raise ValueError(
+        f"duration_s: an identify run needs at least {MIN_IDENTIFY_STEPS} control steps to be "
+        f"identified, and {config.duration_s:g} s at {config.rate_hz:g} Hz is {config.n_steps}: "
+        f"run it for at least {least_s} s at {config.rate_hz:g} Hz (best: 60 s at 100 Hz)"
+    )
 
 
 def readable(exc: ValidationError) -> str:

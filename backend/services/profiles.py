@@ -22,9 +22,7 @@ from backend.services.read_slots import heavy_read
 from backend.services.twin import pressure_measured
 from backend.twin.pool import Job, TwinPool
 from backend.twin.tasks import identify_task
-
-#: Fewest control steps an identification needs (10 s at 100 Hz).
-MIN_STEPS = 1000
+from controller.id_common import MIN_IDENTIFY_STEPS
 
 
 class ProfileError(ValueError):
@@ -50,10 +48,10 @@ def start_identification(
         _, _, fields = crud.read_samples(session.connection(), run_id=run_id)
         measured = pressure_measured(session, run_id, config)
     steps = fields["disp_m"].shape[0]
-    if steps < MIN_STEPS:
+    if steps < MIN_IDENTIFY_STEPS:
         raise ProfileError(
             f"run {run_id} has {steps} stored steps; an identification needs at least "
-            f"{MIN_STEPS} (run mode 'identify' for 60 s at 100 Hz)"
+            f"{MIN_IDENTIFY_STEPS} (run mode 'identify' for 60 s at 100 Hz)"
         )
     note = (
         ""

@@ -1,6 +1,7 @@
-"""Compare says when its two runs' metrics cover windows of different length (a run stopped
-early keeps less of the cycle): found by a new user, whose −35 % cycle frequency was the
-window's, not the controller's. Runs of equal length get no such warning."""
+"""What a new user found (issue 13 and 11 review): compare says when its two runs' metrics
+cover windows of different length (a run stopped early keeps less of the cycle: a −35 % cycle
+frequency was the window's, not the controller's), and an identify run too short to be
+identified is refused when it is started."""
 
 from __future__ import annotations
 
