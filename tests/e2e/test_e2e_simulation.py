@@ -11,7 +11,9 @@ from playwright.sync_api import expect
 
 
 def started_run(page: Any, server: Server) -> dict[str, Any]:
-    expect(page.locator("#run-message")).to_contain_text("started")
+    # the message follows the run to its end: a short simulated run may already be "completed"
+    shown = re.compile(r"Run #\d+ (started|completed)")
+    expect(page.locator("#run-message")).to_contain_text(shown)
     run_id = int(re.search(r"#(\d+)", page.locator("#run-message").inner_text()).group(1))
     return server.wait_run(run_id)
 
