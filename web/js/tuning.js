@@ -41,10 +41,8 @@ export function omegaZeta(massKg, dampingNsPerM, stiffnessNPerM) {
 
 function renderDerived() {
   const { omega, zeta } = omegaZeta(value("tune-mass"), value("tune-damping"), value("tune-stiffness"));
-  // Outside their domain they are not numbers: say what they need instead of "undefined".
-  const needs = "– (needs M > 0 and K > 0)";
-  byId("tune-omega").textContent = Number.isNaN(omega) ? needs : fmt(omega, 4);
-  byId("tune-zeta").textContent = Number.isNaN(zeta) ? needs : fmt(zeta, 3);
+  byId("tune-omega").textContent = Number.isNaN(omega) ? "undefined" : fmt(omega, 4);
+  byId("tune-zeta").textContent = Number.isNaN(zeta) ? "undefined" : fmt(zeta, 3);
 }
 
 function markEdited() {
