@@ -121,6 +121,22 @@ def _raw_buckets(
     return envelope.reduce_steps(steps, matrix, size)
 
 
+def _reduce_runs(
+    ids: IntArray, count: IntArray, lo: FloatArray, hi: FloatArray
+) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+    """Consecutive rows of equal bucket id (ids sorted) as one bucket: counts summed, lo the
+    minimum, hi the maximum (NaN-ignoring)."""
+    if ids.size == 0:
+        return ids, count, lo, hi
+    starts = np.flatnonzero(np.concatenate([[True], ids[1:] != ids[:-1]]))
+    return (
+        ids[starts],
+        np.add.reduceat(count, starts),
+        np.fmin.reduceat(lo, starts, axis=0),
+        np.fmax.reduceat(hi, starts, axis=0),
+    )
+
+
 def _level_buckets(
     conn: Connection, run_id: int, level: int, first: int, end: int, size: int, cols: list[int]
 ) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
@@ -133,15 +149,7 @@ def _level_buckets(
     keep = stored.count > 0
     ids, count = ids[keep], stored.count[keep]
     lo, hi = stored.lo[keep][:, cols], stored.hi[keep][:, cols]
-    if ids.size == 0:
-        return ids, count, lo, hi
-    starts = np.flatnonzero(np.concatenate([[True], ids[1:] != ids[:-1]]))
-    return (
-        ids[starts],
-        np.add.reduceat(count, starts),
-        np.fmin.reduceat(lo, starts, axis=0),
-        np.fmax.reduceat(hi, starts, axis=0),
-    )
+    return _reduce_runs(ids, count, lo, hi)
 
 
 def _merge(
@@ -154,15 +162,7 @@ def _merge(
     count = np.concatenate([p[1] for p in parts])[order]
     lo = np.concatenate([p[2] for p in parts])[order]
     hi = np.concatenate([p[3] for p in parts])[order]
-    if ids.size == 0:
-        return ids, count, lo, hi
-    starts = np.flatnonzero(np.concatenate([[True], ids[1:] != ids[:-1]]))
-    return (
-        ids[starts],
-        np.add.reduceat(count, starts),
-        np.fmin.reduceat(lo, starts, axis=0),
-        np.fmax.reduceat(hi, starts, axis=0),
-    )
+    return _reduce_runs(ids, count, lo, hi)
 
 
 def _envelope(
