@@ -53,7 +53,7 @@ system-tools:
 	fi
 
 test: $(STAMP) lint system-tools
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q --durations=25
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py

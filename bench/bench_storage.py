@@ -16,7 +16,9 @@ one through the real SampleWriter thread. Then:
 - old layout: the same operations with revision 0001's code (kept here: the page's strided
   `every` read, its JSON, compare by three whole-run loads, per-row CSV formatting), each in a
   fresh process whose peak resident memory is reported.
-Prints figures; asserts nothing. Usage: python bench/bench_storage.py [--hours H] [--quick]
+Exports are streamed three times (median) and also given per server CPU-second, a figure that
+depends less on what else runs on the machine. Prints figures;
+asserts nothing. Usage: python bench/bench_storage.py [--hours H] [--quick]
 """
 
 from __future__ import annotations
@@ -62,6 +64,7 @@ RATE_HZ = 100.0
 SEGMENT_S = 200.0  # 10 periods of the postprandial wave (3 per minute)
 BATCH = 64
 PERIOD_S = 20.0
+STREAM_REPEATS = 3  # each export streamed this many times; the median is printed
 
 
 def run_config(admittance: bool) -> dict[str, Any]:
@@ -273,13 +276,25 @@ def timed(fn: Any, repeat: int = 3) -> tuple[float, Any]:
     return best, result
 
 
-def stream_rate(service: Service, path: str, n_steps: int) -> tuple[float, int]:
-    start = time.perf_counter()
-    size = 0
-    with service.client.stream("GET", path) as response:
-        for chunk in response.iter_raw(1 << 20):
-            size += len(chunk)
-    return n_steps / (time.perf_counter() - start), size
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far (/proc/PID/stat), in seconds."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def stream_rate(service: Service, path: str, n_steps: int, pid: int) -> tuple[float, int, float]:
+    """(rows/s, bytes, rows per server CPU-second) of one streamed export, the median of
+    STREAM_REPEATS: the wall rate depends on what else runs on this shared machine, the
+    server's CPU per row much less."""
+    rates, cpu_rates, size = [], [], 0
+    for _ in range(STREAM_REPEATS):
+        start, cpu0, size = time.perf_counter(), cpu_seconds(pid), 0
+        with service.client.stream("GET", path) as response:
+            for chunk in response.iter_raw(1 << 20):
+                size += len(chunk)
+        rates.append(n_steps / (time.perf_counter() - start))
+        cpu_rates.append(n_steps / max(cpu_seconds(pid) - cpu0, 1e-9))
+    return float(np.median(rates)), size, float(np.median(cpu_rates))
 
 
 def new_reads(db: Path, n_steps: int) -> dict[str, Any]:
@@ -305,8 +320,10 @@ def new_reads(db: Path, n_steps: int) -> dict[str, Any]:
             body = response.json()
             figures[key] = (seconds, len(response.content), body.get("kind"), vm_hwm_mb(pid))
         for key, suffix in (("csv", "csv"), ("parquet", "parquet")):
-            rate, size = stream_rate(service, f"/api/runs/1/samples.{suffix}", n_steps)
-            figures[key] = (rate, size, vm_hwm_mb(pid))
+            rate, size, cpu_rate = stream_rate(
+                service, f"/api/runs/1/samples.{suffix}", n_steps, pid
+            )
+            figures[key] = (rate, size, vm_hwm_mb(pid), cpu_rate)
     finally:
         service.stop()
     return figures
@@ -370,8 +387,10 @@ def report(hours: float, old: dict[str, Any], new: dict[str, Any], n_steps: int)
         f"{old['compare']['seconds'] * 1e3:.0f} ms",
     )
     row("CSV export (rows/s)", f"{r['csv'][0]:,.0f}", f"{n_steps / old['csv']['seconds']:,.0f}")
+    row("  rows per server CPU-second", f"{r['csv'][3]:,.0f}", "")
     row("  CSV size", f"{r['csv'][1] / mb:.0f} MB", f"{old['csv']['bytes'] / mb:.0f} MB")
     row("Parquet export (rows/s)", f"{r['parquet'][0]:,.0f}", "(none)")
+    row("  rows per server CPU-second", f"{r['parquet'][3]:,.0f}", "")
     row("  Parquet size", f"{r['parquet'][1] / mb:.0f} MB", "")
     row("server peak memory (VmHWM)", f"{r['parquet'][2]:.0f} MB", "")
     row("  idle after start", f"{r['idle_mb']:.0f} MB", "")
