@@ -45,4 +45,8 @@ void Bench::step(double t_s, double dt_s) {
   bus_->update(t_s);
 }
 
+void Bench::coast(double dropped_s, double h_s) {
+  for (double done_s = 0.0; done_s + 0.5 * h_s < dropped_s; done_s += h_s) plant_.step(h_s);
+}
+
 }  // namespace hil

@@ -20,6 +20,9 @@ class Bench {
   Bench(const Options& opts, const BoardCalibration& cal, ValvePins* valves, I2cBus* bus);
 
   void step(double t_s, double dt_s);  // valves -> plant -> sensors, one plant step
+  // The plant alone through wall time the AVR did not see (the pacer dropped it), in steps of
+  // h_s on the valves' outputs as they are: a bellow does not stop when the harness does.
+  void coast(double dropped_s, double h_s);
   const emu::Plant& plant() const { return plant_; }
 
  private:

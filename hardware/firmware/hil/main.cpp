@@ -56,7 +56,8 @@ struct Board {
 };
 
 // One plant step at a time: the AVR runs its cycles, then the bench (valves, plant, sensors)
-// and the line catch up, then the pacer waits for the wall clock. Returns the exit status.
+// and the line catch up, then the pacer waits for the wall clock; wall time it drops (the
+// harness was not scheduled) the plant still lives through. Returns the exit status.
 int run(const hil::Options& o, const Board& b, const hil::Events& events) {
   const hil::SimClock clock = b.mcu->clock();
   const double h_s = 1.0 / o.plant_rate_hz;
@@ -75,7 +76,8 @@ int run(const hil::Options& o, const Board& b, const hil::Events& events) {
       hung = b.mcu->hang();
       events.emit("hang_injected", hil::kNoBellow, hung ? 1 : 0);
     }
-    b.pacer->pace(t_s);
+    const double dropped_s = b.pacer->pace(t_s);
+    if (dropped_s > 0.0) b.bench->coast(dropped_s, h_s);
   }
   return 0;
 }

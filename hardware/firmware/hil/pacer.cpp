@@ -21,15 +21,17 @@ double Pacer::wall_s() const {
          1e-9 * static_cast<double>(now.tv_nsec - start_.tv_nsec) - offset_s_;
 }
 
-void Pacer::pace(double sim_s) {
+double Pacer::pace(double sim_s) {
   if (sim_start_s_ < 0.0) sim_start_s_ = sim_s;
   last_sim_s_ = sim_s;
   const double ahead_s = (sim_s - sim_start_s_) - wall_s();
+  double dropped_s = 0.0;
   if (ahead_s > kAheadS) {
     const timespec nap = {0, static_cast<long>(ahead_s * 1e9)};
     nanosleep(&nap, nullptr);
   } else if (-ahead_s > kReanchorS) {
-    offset_s_ += -ahead_s;
+    dropped_s = -ahead_s;
+    offset_s_ += dropped_s;
     ++reanchors_;
     if (sim_s >= next_behind_s_) {  // at most once a second; the totals go in "pace"
       events_.emitf("pace_dropped", kNoBellow, lround(-ahead_s * 1e3),
@@ -42,6 +44,7 @@ void Pacer::pace(double sim_s) {
     if (next_report_s_ > 0.0) report();
     next_report_s_ = sim_s + kReportEveryS;
   }
+  return dropped_s;
 }
 
 double Pacer::ratio() const {

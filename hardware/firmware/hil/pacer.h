@@ -5,8 +5,10 @@
 // reference moves, the AVR simply did not see that time pass), because racing through it
 // would stretch the host's gaps as the firmware sees them: a 100 ms pause of the harness,
 // caught up at 3x, turns a 55 ms gap between two COMMANDs into 255 ms of simulated time, and
-// the firmware's 250 ms watchdog vents. The ratio of simulated to wall time, the longest lag,
-// and the time dropped are reported.
+// the firmware's 250 ms watchdog vents. The time dropped is the AVR's only: pace() returns it,
+// and the bench runs the plant through it on the valves' last outputs (Bench::coast), as a
+// real bellow keeps moving and as the emulator's plant does after a late wake-up. The ratio of
+// simulated to wall time, the longest lag, and the time dropped are reported.
 #pragma once
 
 #include <time.h>
@@ -19,7 +21,9 @@ class Pacer {
  public:
   explicit Pacer(const Events& events);
 
-  void pace(double sim_s);   // call every step: sleeps while the simulation is ahead
+  // Call every step: sleeps while the simulation is ahead. Returns the wall time dropped by
+  // this call (s; 0 unless the lag was over the limit).
+  double pace(double sim_s);
   void report() const;       // a "pace" event with the figures so far
   double ratio() const;      // simulated over wall seconds since the start
   double max_lag_s() const { return max_lag_s_; }
