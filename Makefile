@@ -68,9 +68,9 @@ firmware-avr:
 # The firmware's portable core built on the host into a pty emulator (no Arduino toolchain).
 EMULATOR := hardware/firmware/build/antrum-emulator
 emulator: $(EMULATOR)
-$(EMULATOR): $(wildcard hardware/firmware/core/*.cpp hardware/firmware/core/*.h hardware/firmware/emulator/*.cpp hardware/firmware/emulator/*.h)
+$(EMULATOR): $(wildcard hardware/firmware/core/*.cpp hardware/firmware/core/*.h hardware/firmware/emulator/*.cpp hardware/firmware/emulator/*.h) hardware/firmware/antrum/valve_pins.h
 	mkdir -p $(dir $@)
-	g++ -std=c++17 -O2 -Wall -Wextra -Werror -Ihardware/firmware/core \
+	g++ -std=c++17 -O2 -Wall -Wextra -Werror -Ihardware/firmware/core -Ihardware/firmware/antrum \
 		hardware/firmware/core/*.cpp hardware/firmware/emulator/*.cpp -o $@ -lutil -lm
 
 # The Mega 2560 build run on simavr with the board's sensors, valves and the bellow plant (the

@@ -31,12 +31,13 @@ class EmulatorError(RuntimeError):
 
 
 def _sources() -> list[Path]:
-    return sorted(
+    found = (
         p
         for sub in ("core", "emulator")
         for pattern in ("*.cpp", "*.h")
         for p in (FIRMWARE_DIR / sub).glob(pattern)
     )
+    return sorted([*found, FIRMWARE_DIR / "antrum" / "valve_pins.h"])  # --board-valves
 
 
 def build_dir() -> Path:
@@ -91,7 +92,7 @@ def build_native(
 
 def build_emulator(*, force: bool = False) -> Path:
     """Path of an up-to-date emulator binary, compiling it first if needed (~5 s)."""
-    flags = [f"-I{FIRMWARE_DIR / 'core'}", "-lutil", "-lm"]
+    flags = [f"-I{FIRMWARE_DIR / 'core'}", f"-I{FIRMWARE_DIR / 'antrum'}", "-lutil", "-lm"]
     return build_native(BINARY_NAME, _sources(), flags, force=force)
 
 

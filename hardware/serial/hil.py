@@ -35,6 +35,13 @@ PACKAGES = "simavr libsimavr-dev libsimavrparts1 gcc-avr avr-libc arduino-core-a
 INSTALL = f"apt-get install -y {PACKAGES}"
 BUILD_SCRIPT = FIRMWARE_DIR / "build_avr.sh"
 PROBES_DEFINE = "-DANTRUM_HIL_PROBES"
+#: The emulator configured as the board the harness runs: the sketch's stream rate and no
+#: pressure sensor (board.h, make_config), its valves' PWM steps through PwmValves' duty map,
+#: and the VCNL4040's new reading every 5 ms at the sketch's PS_CONF (duty 1/40, 1T). Not
+#: modelled: the five channels read one after the other (about 0.6 ms apart).
+BOARD_EMULATOR_FLAGS = (
+    "--stream-hz", "100", "--no-pressure-sensor", "--board-valves", "--prox-period-ms", "5",
+)  # fmt: skip
 
 
 class HilError(EmulatorError):

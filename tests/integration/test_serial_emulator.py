@@ -3,6 +3,7 @@ docs/model.md section 2 running in real time behind a 115200-baud line."""
 
 from __future__ import annotations
 
+import itertools
 import signal
 import subprocess
 import sys
@@ -149,6 +150,24 @@ def test_no_pressure_sensor_means_no_pressure(start_emulator: StartEmulator) -> 
     with SerialRig(emu.port) as rig:
         assert rig.hello.has_pressure is False
         assert rig.read().pressure_pa is None
+
+
+def test_board_valves_and_proximity_sensor_as_the_board(start_emulator: StartEmulator) -> None:
+    """--board-valves: the set-point in the board's PWM steps (4000 of 150 kPa: 37.5 Pa), so
+    3770 Pa (100.53 steps) becomes 101 steps, 3787.5 Pa; 30 kPa is 800 steps exactly; 10 Pa is
+    under half a step, every valve shut: the chamber holds its 0 Pa. --prox-period-ms 5: the
+    displacement, streamed at 1000 Hz, changes only every 5 ms."""
+    flags = ("--board-valves", "--prox-period-ms", "5", "--stream-hz", "1000", "--no-baud-limit")
+    emu = start_emulator(*flags)
+    u = np.array([3770.0, 30e3, 30e3, -50e3, 10.0])
+    with SerialRig(emu.port) as rig:
+        readings, _ = _record(rig, u, 2.4)  # 12 tau_p: settled to under 0.1 Pa
+    expected_pa = [3787.5, 30e3, 30e3, -50e3, 0.0]
+    assert np.allclose(readings[-1].pressure_pa, expected_pa, atol=8.0), readings[-1].pressure_pa
+    moving = [r for r in readings if 0.1 < r.t_s - readings[0].t_s < 0.6]
+    changed_s = [b.t_s for a, b in itertools.pairwise(moving) if b.disp_m[2] != a.disp_m[2]]
+    assert len(changed_s) > 50
+    assert np.median(np.diff(changed_s)) == pytest.approx(5e-3, abs=0.5e-3)
 
 
 def test_emulator_main_prints_the_port_first_and_stops_on_ctrl_c(emulator_binary: Path) -> None:

@@ -205,7 +205,7 @@ inline void start_valve_pwm() {
 
 // Proportional valve duty from the set-point; the duty-to-pressure map is part of the lab
 // calibration (command_pa_per_count): inflate duty = p / pressure_max, vacuum duty = p /
-// pressure_min. Zero opens the exhaust.
+// pressure_min (valve_steps, valve_pins.h). Zero opens the exhaust.
 class PwmValves final : public antrum::Valves {
  public:
   explicit PwmValves(const antrum::DeviceConfig& cfg) : cfg_(cfg) {}
@@ -220,11 +220,11 @@ class PwmValves final : public antrum::Valves {
 
   void set_pressure(uint8_t i, int16_t counts) override {
     const float pa = static_cast<float>(counts) * cfg_.command_pa_per_count;
-    const float up = pa > 0 ? pa / static_cast<float>(cfg_.pressure_max_pa) : 0.0f;
-    const float down = pa < 0 ? pa / static_cast<float>(cfg_.pressure_min_pa) : 0.0f;
+    const ValveSteps s = valve_steps(pa, static_cast<float>(cfg_.pressure_min_pa),
+                                     static_cast<float>(cfg_.pressure_max_pa));
     digitalWrite(kExhaustPin[i], counts == 0 ? HIGH : LOW);
-    inflate_[i].write(steps(up));
-    vacuum_[i].write(steps(down));
+    inflate_[i].write(s.inflate);
+    vacuum_[i].write(s.vacuum);
   }
 
   void vent_all() override {
@@ -236,10 +236,6 @@ class PwmValves final : public antrum::Valves {
   }
 
  private:
-  static uint16_t steps(float fraction) {  // already within 0..1: the core clamps set-points
-    return static_cast<uint16_t>(static_cast<float>(kValvePwmSteps) * fraction + 0.5f);
-  }
-
   const antrum::DeviceConfig& cfg_;
   PwmOut inflate_[kBellows] = {};
   PwmOut vacuum_[kBellows] = {};

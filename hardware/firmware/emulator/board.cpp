@@ -4,6 +4,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "valve_pins.h"
+
 namespace emu {
 
 namespace {
@@ -63,9 +65,16 @@ PlantParams make_plant_params(const Options& opts) {
   return p;
 }
 
-PlantSensors::PlantSensors(const Plant& plant, const antrum::DeviceConfig& cfg,
-                           const Options& opts)
-    : plant_(plant), cfg_(cfg), opts_(opts) {}
+void ProxSampler::sense(double plant_s) {
+  if (period_s_ <= 0.0 || plant_s < next_s_) return;
+  for (int i = 0; i < kBellows; ++i) held_m_[i] = plant_.disp_m(i);
+  next_s_ = next_s_ < 0.0 ? plant_s + period_s_ : next_s_ + period_s_;
+  if (next_s_ <= plant_s) next_s_ = plant_s + period_s_;  // after a skip
+}
+
+PlantSensors::PlantSensors(const Plant& plant, const ProxSampler& prox,
+                           const antrum::DeviceConfig& cfg, const Options& opts)
+    : plant_(plant), prox_(prox), cfg_(cfg), opts_(opts) {}
 
 int PlantSensors::read(antrum::SensorSample* out) {
   memset(out, 0, sizeof *out);
@@ -73,7 +82,7 @@ int PlantSensors::read(antrum::SensorSample* out) {
     const antrum::BellowCalibration& c = cfg_.cal[i];
     double force_n = plant_.contact_force_n(i);
     if (opts_.force_bias_bellow < 0 || opts_.force_bias_bellow == i) force_n += opts_.force_bias_n;
-    out->disp[i] = to_i16(plant_.disp_m(i) / c.disp_m_per_count + c.disp_offset);
+    out->disp[i] = to_i16(prox_.disp_m(i) / c.disp_m_per_count + c.disp_offset);
     out->force[i] = to_i16(force_n / c.force_n_per_count + c.force_offset);
     out->pressure[i] = to_i16(plant_.pressure_pa(i) / c.pressure_pa_per_count + c.pressure_offset);
   }
@@ -81,7 +90,22 @@ int PlantSensors::read(antrum::SensorSample* out) {
 }
 
 void PlantValves::set_pressure(uint8_t bellow, int16_t counts) {
-  plant_->set_command(bellow, static_cast<double>(counts) * cfg_.command_pa_per_count);
+  const double pa = static_cast<double>(counts) * cfg_.command_pa_per_count;
+  plant_->set_command(bellow, steps_ > 0 ? board_pa(bellow, counts) : pa);
+}
+
+// The set-point the regulators see from the board's valves, as the harness reads their pins
+// (hil/valves.cpp): PwmValves' duty map in whole steps (board::valve_steps), inflate duty x
+// pressure_max + vacuum duty x pressure_min; zero opens the exhaust (atmosphere); a set-point
+// under half a step shuts every valve, and the chamber holds its pressure.
+double PlantValves::board_pa(uint8_t bellow, int16_t counts) const {
+  if (counts == 0) return 0.0;
+  const float pa = static_cast<float>(counts) * cfg_.command_pa_per_count;
+  const board::ValveSteps s = board::valve_steps(pa, static_cast<float>(cfg_.pressure_min_pa),
+                                                 static_cast<float>(cfg_.pressure_max_pa));
+  if (s.inflate == 0 && s.vacuum == 0) return plant_->pressure_pa(bellow);
+  const double n = static_cast<double>(steps_);
+  return s.inflate / n * cfg_.pressure_max_pa + s.vacuum / n * cfg_.pressure_min_pa;
 }
 
 void StderrEvents::on_event(const char* name, uint8_t bellow, int32_t value) {

@@ -45,8 +45,8 @@ bool in_outage(const emu::Options& o, const emu::StderrEvents& events, double no
 }
 
 // One pass a loop: plant to wall-clock time in fixed steps, line in, firmware tick, line out.
-void run(const emu::Options& o, emu::PtyPort* port, emu::Plant* plant, antrum::Device* device,
-         const emu::MonotonicClock& clock, emu::StderrEvents* events) {
+void run(const emu::Options& o, emu::PtyPort* port, emu::Plant* plant, emu::ProxSampler* prox,
+         antrum::Device* device, const emu::MonotonicClock& clock, emu::StderrEvents* events) {
   const double h_s = 1.0 / o.plant_rate_hz;
   double plant_s = clock.seconds();
   bool outage = false;
@@ -65,6 +65,7 @@ void run(const emu::Options& o, emu::PtyPort* port, emu::Plant* plant, antrum::D
     while (plant_s + h_s <= now_s) {
       plant->step(h_s);
       plant_s += h_s;
+      prox->sense(plant_s);
     }
     const bool dead = in_outage(o, *events, now_s);
     if (dead != outage) events->on_event(dead ? "outage_begin" : "outage_end", antrum::kNoBellow, 0);
@@ -96,12 +97,13 @@ int main(int argc, char** argv) {
   const antrum::DeviceConfig cfg = emu::make_config(opts);
   emu::Plant plant(emu::make_plant_params(opts), cfg.n_bellows);
   emu::MonotonicClock clock;
-  emu::PlantSensors sensors(plant, cfg, opts);
-  emu::PlantValves valves(&plant, cfg);
+  emu::ProxSampler prox(plant, 1e-3 * opts.prox_period_ms);
+  emu::PlantSensors sensors(plant, prox, cfg, opts);
+  emu::PlantValves valves(&plant, cfg, opts.valve_pwm_steps);
   emu::StderrEvents events(clock, opts.log_commands);
   antrum::Device device(cfg, clock, port, sensors, valves, &events);
   device.begin();
-  run(opts, &port, &plant, &device, clock, &events);
+  run(opts, &port, &plant, &prox, &device, clock, &events);
   events.on_event("exit", antrum::kNoBellow, 0);
   return 0;
 }

@@ -4,6 +4,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "valve_pins.h"
+
 namespace emu {
 
 namespace {
@@ -45,6 +47,7 @@ bool apply(Options* o, const char* name, const char* value) {
   else if (strcmp(name, "--watchdog-ms") == 0) o->watchdog_ms = static_cast<int>(v);
   else if (strcmp(name, "--force-limit-n") == 0) o->force_limit_n = v;
   else if (strcmp(name, "--plant-rate-hz") == 0) o->plant_rate_hz = v;
+  else if (strcmp(name, "--prox-period-ms") == 0) o->prox_period_ms = v;
   else if (strcmp(name, "--contact-stiffness-n-per-m") == 0) o->contact_stiffness_n_per_m = v;
   else if (strcmp(name, "--force-bias-n") == 0) o->force_bias_n = v;
   else if (strcmp(name, "--force-bias-bellow") == 0) o->force_bias_bellow = static_cast<int>(v);
@@ -64,6 +67,7 @@ const char* validate(const Options& o) {
   if (!in_range(o.protocol_version, 0, 255)) return "--protocol-version must be in 0..255";
   if (!in_range(o.watchdog_ms, 1, 60000)) return "--watchdog-ms must be in 1..60000";
   if (!in_range(o.plant_rate_hz, 1000.0, 1e6)) return "--plant-rate-hz must be >= 1000";
+  if (!in_range(o.prox_period_ms, 0.0, 1000.0)) return "--prox-period-ms must be in 0..1000";
   if (o.n_contacts > 1 && o.n_contacts != 5) return "--contact-at-mm takes 1 or 5 values";
   if (o.n_contacts > 0 && o.contact_stiffness_n_per_m < 0.0) {
     return "--contact-at-mm needs --contact-stiffness-n-per-m K (K >= 0)";
@@ -86,6 +90,7 @@ void print_usage() {
           "  --stream-hz HZ (200)  --baud B (115200)  --no-baud-limit  --protocol-version N (1)\n"
           "  --watchdog-ms MS (250)  --no-pressure-sensor  --force-limit-n N (6.0)\n"
           "  --plant-rate-hz HZ (4000)  --contact-at-mm X[,X,X,X,X]\n"
+          "  --board-valves (the board's PWM steps)  --prox-period-ms MS (0: every sample)\n"
           "  --contact-stiffness-n-per-m K  --force-bias-n N  --force-bias-bellow I (-1: all)\n"
           "  --garbage-rate P  --bitflip-rate P  --truncate-rate P  --seed S\n"
           "  --outage-after-s T --outage-for-s D  --log-commands  --self-test  --help\n");
@@ -96,6 +101,7 @@ bool parse_options(int argc, char** argv, Options* opts) {
     const char* a = argv[i];
     if (strcmp(a, "--no-baud-limit") == 0) opts->baud_limit = false;
     else if (strcmp(a, "--no-pressure-sensor") == 0) opts->has_pressure = false;
+    else if (strcmp(a, "--board-valves") == 0) opts->valve_pwm_steps = board::kValvePwmSteps;
     else if (strcmp(a, "--log-commands") == 0) opts->log_commands = true;
     else if (strcmp(a, "--self-test") == 0) opts->self_test = true;
     else if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {

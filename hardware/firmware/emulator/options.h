@@ -15,6 +15,12 @@ struct Options {
   bool has_pressure = true;
   double force_limit_n = 6.0;
   double plant_rate_hz = 4000.0;
+  // The board's sensing and actuation (off by default): the valves' PWM steps of PwmValves
+  // (--board-valves: antrum/valve_pins.h's kValvePwmSteps; 0 applies the set-point as sent),
+  // and the displacement held between readings of the proximity sensor (0: read at each
+  // sample), as the VCNL4040 makes a new PS_DATA every 5 ms at the sketch's PS_CONF.
+  int valve_pwm_steps = 0;
+  double prox_period_ms = 0.0;
   // Contact spring (off unless --contact-at-mm is given).
   int n_contacts = 0;  // 0: none, 1: same for every bellow, n: one per bellow
   double contact_at_mm[antrum::kMaxBellows] = {};
