@@ -169,6 +169,15 @@ class EmulatorProcess:
         with self._cond:
             return [ln.rstrip("\n") for ln in self._lines if ln.startswith("event ")]
 
+    def event_fields(self, name: str) -> list[dict[str, str]]:
+        """Every `name` event so far as its key=value fields (bellow, value, t_s, ...)."""
+        out = []
+        for line in self.event_lines():
+            parts = line.split()
+            if parts[1] == name:
+                out.append(dict(p.split("=", 1) for p in parts[2:] if "=" in p))
+        return out
+
     def wait_for_event(self, name: str, timeout_s: float = 2.0, *, count: int = 1) -> bool:
         """Whether event `name` has occurred `count` times (in all) within timeout_s."""
         end = time.monotonic() + timeout_s

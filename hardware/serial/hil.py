@@ -142,15 +142,6 @@ class HilProcess(EmulatorProcess):
             return [str(binary), *flags]
         return [str(binary), "--elf", str(self._elf or firmware_elf()), *flags]
 
-    def event_fields(self, name: str) -> list[dict[str, str]]:
-        """Every `name` event so far as its key=value fields (bellow, value, t_s, ...)."""
-        out = []
-        for line in self.event_lines():
-            parts = line.split()
-            if parts[1] == name:
-                out.append(dict(p.split("=", 1) for p in parts[2:] if "=" in p))
-        return out
-
 
 def hil_main(argv: list[str] | None = None) -> int:
     """`antrum hil [flags]`: build the harness and the firmware if needed, start it on the

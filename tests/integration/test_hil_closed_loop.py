@@ -1,15 +1,16 @@
 """Closed loops through the real firmware binary: `antrum simulate --rig serial` on the harness's
 pty runs the paper's trajectory (full 20.8 mm stroke at 0.1 Hz) at 18 and 50 Hz, beside the same
-run on the host-built emulator configured as the board is (100 Hz stream, no pressure sensor).
+run on the host-built emulator configured as the board is (BOARD_EMULATOR_FLAGS: 100 Hz stream,
+no pressure sensor, the valves' PWM steps, the proximity sensor's 5 ms readings).
 The two runs go one after the other: each is real time, and two controllers at once on a loaded
 two-core machine miss deadlines that neither misses alone.
 
-The issue asks for tracking within 20 % of the emulator's. Not asserted (not met): with the
-controller on main the emulator tracks to 0.005..0.02 mm RMS; at that scale the board's own
-sensing and actuation can matter (a VCNL4040 reading every 5 ms, the five channels read one
-after the other, the valves' PWM steps), none of which the emulator has, and the figure moves by
-a factor of two between runs with the load of this shared machine. Both figures are printed;
-hardware/firmware/README.md has the measurements."""
+The issue asks for tracking within 20 % of the emulator's; asserted for a run in which the
+harness was scheduled throughout (its `pace` events report no dropped time) and so was the
+emulator (no `late_wakeup` event). When either was not, the plant lived through that time but
+the firmware did not, so the pair does not compare the firmware: that test is skipped with both
+figures. bench/bench_hil_tracking.py repeats the
+pairs; hardware/firmware/README.md has the measurements."""
 
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from typing import Any
 import pytest
 
 from hardware.serial.emulator import EmulatorProcess, build_emulator
-from hardware.serial.hil import HilProcess, build_hil, firmware_elf
+from hardware.serial.hil import BOARD_EMULATOR_FLAGS, HilProcess, build_hil, firmware_elf
 
 DURATION_S = 20.0  # two reference cycles; the metrics discard the first
 
@@ -44,6 +45,7 @@ class Runs:
     hil: dict[str, Any]
     emulator: dict[str, Any]
     harness: HilProcess
+    emulator_late_ms: list[int]  # its late wake-ups: the process was not scheduled
 
 
 @pytest.fixture(scope="module", params=[18.0, 50.0], ids=["18Hz", "50Hz"])
@@ -51,12 +53,15 @@ def runs(request: pytest.FixtureRequest) -> Iterator[Runs]:
     rate_hz = float(request.param)
     with HilProcess(build_hil(), firmware_elf()).start() as hil:
         on_hil = simulate(hil.port, rate_hz)
-    board_like = ("--stream-hz", "100", "--no-pressure-sensor")
-    with EmulatorProcess(build_emulator()).start(*board_like) as emu:
+    with EmulatorProcess(build_emulator()).start(*BOARD_EMULATOR_FLAGS) as emu:
         on_emu = simulate(emu.port, rate_hz)
+    late_ms = [int(f["value"]) for f in emu.event_fields("late_wakeup")]
     figures = {k: (on_hil[k], on_emu[k]) for k in ("achieved_rate_hz", "tracking_rms_m")}
-    print(f"\n{rate_hz:g} Hz (hil, emulator): {figures}; harness {hil.event_fields('pace')[-1]}")
-    yield Runs(rate_hz, on_hil, on_emu, hil)
+    print(
+        f"\n{rate_hz:g} Hz (hil, emulator): {figures}; harness {hil.event_fields('pace')[-1]}; "
+        f"emulator's late wake-ups {late_ms} ms"
+    )
+    yield Runs(rate_hz, on_hil, on_emu, hil, late_ms)
 
 
 @pytest.mark.slow
@@ -79,3 +84,18 @@ def test_the_papers_trajectory_through_the_real_binary(runs: Runs) -> None:
     assert s["hellos"] == "1"
     streamed_s = float(s["t_s"]) - float(runs.harness.event_fields("device_hello")[0]["t_s"])
     assert int(s["sensors"]) / streamed_s == pytest.approx(100.0, rel=0.01)
+
+
+@pytest.mark.slow
+def test_tracking_within_20_percent_of_the_emulator(runs: Runs) -> None:
+    hil_m, emu_m = runs.hil["tracking_rms_m"], runs.emulator["tracking_rms_m"]
+    pace = runs.harness.event_fields("pace")[-1]
+    figures = f"binary {hil_m * 1e3:.4f} mm, emulator {emu_m * 1e3:.4f} mm RMS"
+    if float(pace["dropped_ms"]) > 0.0:
+        pytest.skip(f"the harness was not scheduled for {pace['dropped_ms']} ms of the run (load): "
+                    f"{figures}")  # fmt: skip
+    if runs.emulator_late_ms:
+        pytest.skip(f"the emulator was not scheduled for {runs.emulator_late_ms} ms (load): "
+                    f"{figures}")  # fmt: skip
+    assert runs.emulator["achieved_rate_hz"] == pytest.approx(runs.rate_hz, rel=0.01)
+    assert hil_m == pytest.approx(emu_m, rel=0.2), (hil_m, emu_m)

@@ -44,6 +44,10 @@ bool in_outage(const emu::Options& o, const emu::StderrEvents& events, double no
   return since >= 0.0 && since < o.outage_for_s;
 }
 
+// A wake-up this late (the process was not scheduled) is reported as "late_wakeup" (ms), the
+// limit past which the HIL harness's pacer drops time (hil/pacer.cpp).
+constexpr double kLateWakeupS = 0.050;
+
 // One pass a loop: plant to wall-clock time in fixed steps, line in, firmware tick, line out.
 void run(const emu::Options& o, emu::PtyPort* port, emu::Plant* plant, emu::ProxSampler* prox,
          antrum::Device* device, const emu::MonotonicClock& clock, emu::StderrEvents* events) {
@@ -61,6 +65,10 @@ void run(const emu::Options& o, emu::PtyPort* port, emu::Plant* plant, emu::Prox
     if (now_s - plant_s > 2.0) {
       events->on_event("plant_skip", antrum::kNoBellow, static_cast<int32_t>(1e3 * (now_s - plant_s)));
       plant_s = now_s - h_s;
+    } else if (now_s - plant_s > kLateWakeupS) {
+      // The plant catches up, but the firmware core did not run for that long, as no board's
+      // loop() stalls: a run with these says more about the machine's load than the firmware.
+      events->on_event("late_wakeup", antrum::kNoBellow, static_cast<int32_t>(1e3 * (now_s - plant_s)));
     }
     while (plant_s + h_s <= now_s) {
       plant->step(h_s);
