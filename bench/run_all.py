@@ -14,6 +14,7 @@ SCRIPTS = [
     "bench_twin.py",
     "bench_serial.py",
     "bench_hil.py",
+    "bench_hil_tracking.py",
     "bench_service.py",
     "bench_one_clock.py",
     "bench_storage.py",
