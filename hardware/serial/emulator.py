@@ -31,12 +31,13 @@ class EmulatorError(RuntimeError):
 
 
 def _sources() -> list[Path]:
-    return sorted(
+    found = (
         p
         for sub in ("core", "emulator")
         for pattern in ("*.cpp", "*.h")
         for p in (FIRMWARE_DIR / sub).glob(pattern)
     )
+    return sorted([*found, FIRMWARE_DIR / "antrum" / "valve_pins.h"])  # --board-valves
 
 
 def build_dir() -> Path:
@@ -91,7 +92,7 @@ def build_native(
 
 def build_emulator(*, force: bool = False) -> Path:
     """Path of an up-to-date emulator binary, compiling it first if needed (~5 s)."""
-    flags = [f"-I{FIRMWARE_DIR / 'core'}", "-lutil", "-lm"]
+    flags = [f"-I{FIRMWARE_DIR / 'core'}", f"-I{FIRMWARE_DIR / 'antrum'}", "-lutil", "-lm"]
     return build_native(BINARY_NAME, _sources(), flags, force=force)
 
 
@@ -167,6 +168,15 @@ class EmulatorProcess:
     def event_lines(self) -> list[str]:
         with self._cond:
             return [ln.rstrip("\n") for ln in self._lines if ln.startswith("event ")]
+
+    def event_fields(self, name: str) -> list[dict[str, str]]:
+        """Every `name` event so far as its key=value fields (bellow, value, t_s, ...)."""
+        out = []
+        for line in self.event_lines():
+            parts = line.split()
+            if parts[1] == name:
+                out.append(dict(p.split("=", 1) for p in parts[2:] if "=" in p))
+        return out
 
     def wait_for_event(self, name: str, timeout_s: float = 2.0, *, count: int = 1) -> bool:
         """Whether event `name` has occurred `count` times (in all) within timeout_s."""

@@ -44,9 +44,13 @@ bool in_outage(const emu::Options& o, const emu::StderrEvents& events, double no
   return since >= 0.0 && since < o.outage_for_s;
 }
 
+// A wake-up this late (the process was not scheduled) is reported as "late_wakeup" (ms), the
+// limit past which the HIL harness's pacer drops time (hil/pacer.cpp).
+constexpr double kLateWakeupS = 0.050;
+
 // One pass a loop: plant to wall-clock time in fixed steps, line in, firmware tick, line out.
-void run(const emu::Options& o, emu::PtyPort* port, emu::Plant* plant, antrum::Device* device,
-         const emu::MonotonicClock& clock, emu::StderrEvents* events) {
+void run(const emu::Options& o, emu::PtyPort* port, emu::Plant* plant, emu::ProxSampler* prox,
+         antrum::Device* device, const emu::MonotonicClock& clock, emu::StderrEvents* events) {
   const double h_s = 1.0 / o.plant_rate_hz;
   double plant_s = clock.seconds();
   bool outage = false;
@@ -61,10 +65,15 @@ void run(const emu::Options& o, emu::PtyPort* port, emu::Plant* plant, antrum::D
     if (now_s - plant_s > 2.0) {
       events->on_event("plant_skip", antrum::kNoBellow, static_cast<int32_t>(1e3 * (now_s - plant_s)));
       plant_s = now_s - h_s;
+    } else if (now_s - plant_s > kLateWakeupS) {
+      // The plant catches up, but the firmware core did not run for that long, as no board's
+      // loop() stalls: a run with these says more about the machine's load than the firmware.
+      events->on_event("late_wakeup", antrum::kNoBellow, static_cast<int32_t>(1e3 * (now_s - plant_s)));
     }
     while (plant_s + h_s <= now_s) {
       plant->step(h_s);
       plant_s += h_s;
+      prox->sense(plant_s);
     }
     const bool dead = in_outage(o, *events, now_s);
     if (dead != outage) events->on_event(dead ? "outage_begin" : "outage_end", antrum::kNoBellow, 0);
@@ -96,12 +105,13 @@ int main(int argc, char** argv) {
   const antrum::DeviceConfig cfg = emu::make_config(opts);
   emu::Plant plant(emu::make_plant_params(opts), cfg.n_bellows);
   emu::MonotonicClock clock;
-  emu::PlantSensors sensors(plant, cfg, opts);
-  emu::PlantValves valves(&plant, cfg);
+  emu::ProxSampler prox(plant, 1e-3 * opts.prox_period_ms);
+  emu::PlantSensors sensors(plant, prox, cfg, opts);
+  emu::PlantValves valves(&plant, cfg, opts.valve_pwm_steps);
   emu::StderrEvents events(clock, opts.log_commands);
   antrum::Device device(cfg, clock, port, sensors, valves, &events);
   device.begin();
-  run(opts, &port, &plant, &device, clock, &events);
+  run(opts, &port, &plant, &prox, &device, clock, &events);
   events.on_event("exit", antrum::kNoBellow, 0);
   return 0;
 }
