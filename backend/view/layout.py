@@ -20,22 +20,21 @@ from backend.view.geometry import BASE_RADIUS_M, N_BELLOWS, bellow_angles_rad
 
 FloatArray = NDArray[np.float64]
 
-#: Where the ring's centre (the lumen's axis) sits in the world (m).
-RING_CENTRE_M = (0.040, 0.052, 0.0)
+#: Where the ring's centre (the lumen's axis) sits in the world (m): behind the surface (+y),
+#: so it is seen above it, clear of the surface's height axis, and right of the colour bar.
+RING_CENTRE_M = (0.010, 0.05, 0.0)
 #: Bellow numbers sit this far out from the bellow bases (m).
-BELLOW_LABEL_GAP_M = 0.009
-#: The force colour bar: x from..to, y from..to (m), left of the ring and low enough that its
-#: title clears the top-left corner, where viser's "software rendering" notice shows (about
-#: 280 x 135 px of a 600 px panel) until the user closes it.
-LEGEND_X_M = (-0.052, -0.046)
-LEGEND_Y_M = (-0.003, 0.044)
+BELLOW_LABEL_GAP_M = 0.008
+#: The force colour bar: x from..to, y from..to (m), left of the ring at its height.
+LEGEND_X_M = (-0.062, -0.056)
+LEGEND_Y_M = (0.022, 0.068)
 LEGEND_STEPS = 16
 #: Font heights in the scene (m): tick labels and titles.
-TICK_FONT_M = 0.0055
-TITLE_FONT_M = 0.0062
+TICK_FONT_M = 0.0046
+TITLE_FONT_M = 0.0052
 #: The camera: its elevation above the horizon, looking along +y; vertical field of view.
 CAMERA_ELEVATION_RAD = math.radians(56.0)
-CAMERA_FOV_RAD = math.radians(32.0)
+CAMERA_FOV_RAD = math.radians(20.0)
 #: How much of the panel (each half-extent, in normalised device coordinates) the view fills.
 FILL = 0.92
 #: The panel's width over its height: square, less viser's panel strip at its right edge.

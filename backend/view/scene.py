@@ -21,8 +21,16 @@ from numpy.typing import NDArray
 
 from backend.view import geometry as geo
 from backend.view import layout as lay
-from backend.view.colormap import viridis_rgb
-from backend.view.spacetime import SurfaceLayout, surface_axes, surface_faces, surface_geometry
+from backend.view.colormap import MIN_RANGE_N, viridis_rgb
+from backend.view.spacetime import (
+    SurfaceLayout,
+    data_span_s,
+    surface_axes,
+    surface_faces,
+    surface_geometry,
+    time_axis,
+    with_front_skirt,
+)
 
 FloatArray = geo.FloatArray
 WORLD_PER_M = 100.0
@@ -30,6 +38,8 @@ MIN_BODY_M = 1e-4
 OBJECT_COLOURS = {"balloon": (215, 70, 80), "gelatin-round": (240, 190, 90)}
 DEFAULT_OBJECT_COLOUR = (230, 170, 110)
 AXIS_COLOUR = (90, 96, 104)
+#: What the ring shows between runs: the rig idle, vented, every bellow at rest (x = 0, no force).
+IDLE_TEXT = "idle · vented"
 LABEL_ROOT = "/labels"
 #: Lines a fixed number of pixels wide (viser's world-unit lines take a second blended pass).
 FRAME_LINE_PX = 2.0  # line widths in screen pixels
@@ -45,6 +55,11 @@ class Frame:
     admit_ref_m: FloatArray
     disp_m: FloatArray
     force_n: FloatArray
+
+
+#: The rig at rest: every bellow at x = 0 with no force, reference and admittance target at 0.
+REST = Frame(0.0, np.zeros(geo.N_BELLOWS), np.zeros(geo.N_BELLOWS), np.zeros(geo.N_BELLOWS),
+             np.zeros(geo.N_BELLOWS))  # fmt: skip
 
 
 def _w(value_m: FloatArray | float | tuple[float, ...]) -> FloatArray:
@@ -65,6 +80,8 @@ def framing_points_m(layout: SurfaceLayout) -> FloatArray:
     """Points the camera must keep in the panel: every label, the ring and the surface box."""
     labels = [*lay.ring_labels("gelatin-irregular"), *lay.legend_ticks(0.25)]
     labels += surface_axes(layout)[1]
+    for span in layout.spans_s:
+        labels += time_axis(layout, span)[1]
     points = [label.position_m for label in labels]
     for angle in np.linspace(0, 2 * np.pi, 16, endpoint=False):
         points.append(lay.ring_point_m(geo.BASE_RADIUS_M, float(angle)))
@@ -94,6 +111,7 @@ class RingScene:
         self._build_legend(scene)
         self._build_surface(scene)
         self._frame_camera(server)
+        self.show_idle()
 
     # -- building -------------------------------------------------------------------------
 
@@ -165,7 +183,30 @@ class RingScene:
         )
         for label in labels:
             self._label(scene, label)
+        self.span_s = self.layout.spans_s[0]
+        segments, labels = time_axis(self.layout, self.span_s)
+        self.time_axis = scene.add_line_segments(
+            "/spacetime/time_axis",
+            _w(segments),
+            AXIS_COLOUR,
+            thickness=THIN_LINE_PX,
+            thickness_units="screen",
+        )
+        for label in labels:
+            self._label(scene, label)
         self.surface: viser.GlbHandle | None = None
+
+    def set_span(self, span_s: float) -> None:
+        """The time axis's span (s): its tick lines and labels move (only when it changes)."""
+        if span_s == self.span_s:
+            return
+        self.span_s = span_s
+        segments, labels = time_axis(self.layout, span_s)
+        self.time_axis.points = _w32(segments)
+        for label in labels:
+            handle = self.labels[label.name]
+            handle.text = label.text
+            handle.position = tuple(_w(label.position_m))
 
     def _frame_camera(self, server: viser.ViserServer) -> None:
         look_at, distance = lay.frame_points(framing_points_m(self.layout), lay.PANEL_ASPECT)
@@ -187,6 +228,16 @@ class RingScene:
         self.object.vertices = _w32(vertices)
         self.object.color = OBJECT_COLOURS.get(name, DEFAULT_OBJECT_COLOUR)
         self.object.visible = True
+
+    def show_idle(self) -> None:
+        """The rig between runs (idle, vented, at rest): bellows at x = 0 without force, no
+        object, no surface, the shortest time axis and the least colour range."""
+        self.labels["object"].text = IDLE_TEXT
+        self.object.visible = False
+        self.clear_surface()
+        self.set_span(self.layout.spans_s[0])
+        self.set_range(MIN_RANGE_N)
+        self.draw(REST)
 
     def set_range(self, vmax_n: float) -> None:
         """The top of the force colour range (N): the legend's ticks follow."""
@@ -216,14 +267,18 @@ class RingScene:
 
     def draw_surface(self, t_s: FloatArray, disp_m: FloatArray, force_n: FloatArray) -> None:
         """The space-time surface from the history rows (oldest first), one GLB mesh."""
-        vertices, force = surface_geometry(self.layout, t_s, disp_m, force_n)
-        rows = len(vertices) // self.layout.n_cols
-        if rows < 2:
+        span_s = data_span_s(self.layout, t_s)
+        vertices, force = surface_geometry(self.layout, t_s, disp_m, force_n, span_s)
+        if len(vertices) < 2 * self.layout.n_cols:
             return
+        self.set_span(span_s)
+        vertices, force = with_front_skirt(self.layout, vertices, force)
+        rows = len(vertices) // self.layout.n_cols
         colours = np.concatenate(
             [viridis_rgb(force, self.vmax_n), np.full((len(force), 1), 255, np.uint8)], axis=1
         )
-        # Rows run oldest (back, +y) to newest (front): reversed winding faces up (+z).
+        # Rows run oldest (back, +y) to newest (front), then down the skirt: reversed winding
+        # faces the surface up (+z) and the skirt to the front (−y), towards the camera.
         faces = surface_faces(rows, self.layout.n_cols)[:, ::-1]
         mesh = trimesh.Trimesh(_w(vertices), faces, vertex_colors=colours, process=False)
         with io.BytesIO() as buffer:

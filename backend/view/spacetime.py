@@ -3,10 +3,13 @@
 Like the paper's Fig. 7: a sliding window of the last `window_s` seconds of the pushed samples,
 kept at `history_hz` rows a second (of run time), interpolated periodically in angle between
 the five bellows. Across (x) is the angle 0..2π, bellow 1 at both edges; from the front edge
-(y = origin, now) to the back (y = origin + depth, window_s ago) is time; height (z) is the
-displacement. Only the rows there are are drawn (no padding, no collapsed strips), each at
-its own time, so a run simulated faster than real time shows the same surface, without gaps.
-`surface_axes` gives the axis lines, ticks and their labels.
+(y = origin, now) to the back (y = origin + depth, span_s ago) is time; height (z) is the
+displacement. The time axis covers the data: its span is the shortest of window_s · (1/6, 1/3,
+2/3, 1) that holds the rows there are (5, 10, 20, 30 s for a 30 s window), so early in a run
+the surface fills the base instead of being a strip at its front edge. Only the rows there are
+are drawn (no padding, no collapsed strips), each at its own time, so a run simulated faster
+than real time shows the same surface, without gaps. `surface_axes` gives the fixed axes
+(angle, height) and `time_axis` the time axis of a span, its ticks and their labels.
 """
 
 from __future__ import annotations
@@ -22,6 +25,10 @@ from backend.view.layout import TICK_FONT_M, TITLE_FONT_M, Label
 
 #: The travel a height axis covers (m): one bellow may close the lumen.
 TRAVEL_M = 31.2e-3
+#: The time axis spans these fractions of the window, the shortest that holds the data.
+SPAN_FRACTIONS = (1 / 6, 1 / 3, 2 / 3, 1.0)
+#: At most this many time ticks (now included) on any span.
+MAX_TIME_TICKS = 6
 Segment = tuple[tuple[float, float, float], tuple[float, float, float]]
 
 
@@ -29,18 +36,17 @@ Segment = tuple[tuple[float, float, float], tuple[float, float, float]]
 class SurfaceLayout:
     """Where the surface sits in the world (m) and how it is sampled.
 
-    x spans the angle 0..2π over width_m from origin; y spans the window from origin (now) to
-    origin + depth_m (window_s ago); z = origin + height_per_m · displacement.
+    x spans the angle 0..2π over width_m from origin; y spans the time axis from origin (now)
+    to origin + depth_m (span_s ago, at most window_s); z = origin + height_per_m · displacement.
     """
 
     window_s: float = 30.0
     history_hz: float = 4.0
     cols_per_bellow: int = 8
-    origin_m: tuple[float, float, float] = (-0.09, -0.112, 0.0)
-    width_m: float = 0.18
-    depth_m: float = 0.09
-    height_per_m: float = 1.5
-    time_tick_s: float = 10.0
+    origin_m: tuple[float, float, float] = (-0.058, -0.07, 0.0)
+    width_m: float = 0.116
+    depth_m: float = 0.052
+    height_per_m: float = 1.1
 
     def __post_init__(self) -> None:
         for name in ("window_s", "history_hz", "width_m", "depth_m", "height_per_m"):
@@ -68,8 +74,20 @@ class SurfaceLayout:
     def x_of_angle(self, angle_rad: float) -> float:
         return self.origin_m[0] + self.width_m * angle_rad / (2.0 * math.pi)
 
-    def y_of_age(self, age_s: float) -> float:
-        return self.origin_m[1] + self.depth_m * age_s / self.window_s
+    def y_of_age(self, age_s: float, span_s: float) -> float:
+        return self.origin_m[1] + self.depth_m * age_s / span_s
+
+    @property
+    def spans_s(self) -> tuple[float, ...]:
+        """The spans the time axis may take (s), shortest first, the last the whole window."""
+        return tuple(self.window_s * f for f in SPAN_FRACTIONS)
+
+    def span_for(self, age_s: float) -> float:
+        """The time axis's span (s) for rows reaching age_s back: the shortest that holds them."""
+        for span in self.spans_s:
+            if age_s <= span * (1 + 1e-9):
+                return span
+        return self.window_s
 
     def z_of_disp(self, disp_m: float) -> float:
         return self.origin_m[2] + self.height_per_m * disp_m
@@ -138,17 +156,30 @@ def surface_faces(n_rows: int, n_cols: int) -> NDArray[np.uint32]:
     )
 
 
+def data_span_s(layout: SurfaceLayout, t_s: ArrayLike) -> float:
+    """The time axis's span (s) for the history times t_s (oldest first): span_for their age
+    (the whole window for rows older than it)."""
+    t = np.asarray(t_s, dtype=float)
+    return layout.span_for(float(t[-1] - t[0]) if t.size else 0.0)
+
+
 def surface_geometry(
-    layout: SurfaceLayout, t_s: ArrayLike, disp_m: ArrayLike, force_n: ArrayLike
+    layout: SurfaceLayout,
+    t_s: ArrayLike,
+    disp_m: ArrayLike,
+    force_n: ArrayLike,
+    span_s: float | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Vertices (rows·n_cols, 3) (m) and the force at each vertex (N) of the history rows
     within the window (oldest first; the newest always): row k at y = origin + depth·age_k /
-    window, age_k = t_newest − t_k. Height and force are interpolated periodically between the
-    bellows (periodic_weights); a negative force reads as none."""
+    span, age_k = t_newest − t_k, span the time axis's (data_span_s by default). Height and
+    force are interpolated periodically between the bellows (periodic_weights); a negative
+    force reads as none."""
     t = np.asarray(t_s, dtype=float)
     if t.size == 0:
         raise ValueError("surface_geometry needs at least one history row")
     keep = t >= t[-1] - layout.window_s * (1 + 1e-9)
+    span = data_span_s(layout, t[keep]) if span_s is None else span_s
     disp_rows = np.asarray(disp_m, dtype=float)[keep]
     force_rows = np.asarray(force_n, dtype=float)[keep]
     W = periodic_weights(N_BELLOWS, layout.col_angles_rad)
@@ -156,22 +187,33 @@ def surface_geometry(
     force = np.maximum(force_rows @ W.T, 0.0)
     x0, y0, z0 = layout.origin_m
     x = x0 + layout.width_m * layout.col_angles_rad / (2.0 * math.pi)
-    y = y0 + layout.depth_m * (t[-1] - t[keep]) / layout.window_s
+    y = y0 + layout.depth_m * (t[-1] - t[keep]) / span
     grid_x, grid_y = np.meshgrid(x, y)
     vertices = np.stack([grid_x, grid_y, z0 + layout.height_per_m * height], axis=-1)
     return vertices.reshape(-1, 3), force.ravel()
 
 
+def with_front_skirt(
+    layout: SurfaceLayout, vertices_m: FloatArray, force_n: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """The surface grid with one more row: the newest row (the front edge) again, down on the
+    base (z = origin). Its cells are a wall from the front edge to the base, in the front row's
+    colours, so a surface lifted by the displacement reads as a solid standing on its base
+    (the "now" line) rather than floating over an empty strip of the time axis."""
+    n = layout.n_cols
+    skirt = vertices_m[-n:].copy()
+    skirt[:, 2] = layout.origin_m[2]
+    return np.vstack([vertices_m, skirt]), np.concatenate([force_n, force_n[-n:]])
+
+
 def surface_axes(layout: SurfaceLayout) -> tuple[FloatArray, list[Label]]:
-    """The surface's axes: line segments (S, 2, 3) (m) and labels. Bellow numbers 1..5 (and 1
-    again at 2π) along the front edge; time ticks every time_tick_s along the right edge, from
-    "now" back; the height axis (0..30 mm) at the back-left corner; faint lines on the base at
-    each bellow and each time tick."""
+    """The surface's fixed axes: line segments (S, 2, 3) (m) and labels. Bellow numbers 1..5
+    (and 1 again at 2π) along the front edge, with faint lines on the base at each bellow; the
+    height axis (0..30 mm) at the back-left corner. The time axis moves: time_axis."""
     segments: list[Segment] = []
     angle = _angle_axis(layout, segments)
-    time = _time_axis(layout, segments)
     height = _height_axis(layout, segments)
-    return np.array(segments, dtype=float), [*angle, *time, *height]
+    return np.array(segments, dtype=float), [*angle, *height]
 
 
 def _angle_axis(lay: SurfaceLayout, segments: list[Segment]) -> list[Label]:
@@ -181,24 +223,42 @@ def _angle_axis(lay: SurfaceLayout, segments: list[Segment]) -> list[Label]:
     for k in range(N_BELLOWS + 1):
         x = lay.x_of_angle(2.0 * math.pi * k / N_BELLOWS)
         segments.append(((x, y0, z0), (x, y1, z0)))
-        labels.append(Label(f"surface/bellow/{k}", str(k % N_BELLOWS + 1), (x, y0 - 0.008, z0)))
+        labels.append(Label(f"surface/bellow/{k}", str(k % N_BELLOWS + 1), (x, y0 - 0.007, z0)))
     middle = lay.x_of_angle(math.pi)
-    labels.append(Label("surface/bellow_title", "bellow", (middle, y0 - 0.019, z0), TITLE_FONT_M))
+    labels.append(Label("surface/bellow_title", "bellow", (middle, y0 - 0.017, z0), TITLE_FONT_M))
     return labels
 
 
-def _time_axis(lay: SurfaceLayout, segments: list[Segment]) -> list[Label]:
+def time_tick_s(span_s: float) -> float:
+    """The time axis's tick step (s): the smallest of 1, 2, 5 × 10^k giving at most
+    MAX_TIME_TICKS ticks (now included) over span_s."""
+    least = span_s / (MAX_TIME_TICKS - 1)
+    decade = 10.0 ** math.floor(math.log10(least))
+    for step in (1.0, 2.0, 5.0, 10.0):
+        if step * decade >= least * (1 - 1e-9):
+            return step * decade
+    return 10.0 * decade  # pragma: no cover - the steps end at 10
+
+
+def time_axis(lay: SurfaceLayout, span_s: float) -> tuple[FloatArray, list[Label]]:
+    """The time axis of a span (s): a line across the base at each tick, from "now" at the
+    front edge back to span_s ago, each labelled at the right edge. Always MAX_TIME_TICKS
+    segments and labels (surface/time/k), the ones past the span at its back edge with empty
+    text, so the scene keeps its nodes and only moves them."""
     x0, _, z0 = lay.origin_m
     x1 = x0 + lay.width_m
+    step = time_tick_s(span_s)
+    segments: list[Segment] = []
     labels = []
-    for k in range(int(lay.window_s // lay.time_tick_s) + 1):
-        age = k * lay.time_tick_s
-        y = lay.y_of_age(age)
+    for k in range(MAX_TIME_TICKS):
+        age = k * step
+        shown = age <= span_s * (1 + 1e-9)
+        y = lay.y_of_age(min(age, span_s), span_s)
         segments.append(((x0, y, z0), (x1, y, z0)))
-        text = "now" if k == 0 else f"−{age:g} s"
-        position = (x1 + 0.005, y, z0)
+        text = ("now" if k == 0 else f"−{age:g} s") if shown else ""
+        position = (x1 + 0.004, y, z0)
         labels.append(Label(f"surface/time/{k}", text, position, TICK_FONT_M, "center-left"))
-    return labels
+    return np.array(segments, dtype=float), labels
 
 
 def _height_axis(lay: SurfaceLayout, segments: list[Segment]) -> list[Label]:
@@ -212,6 +272,6 @@ def _height_axis(lay: SurfaceLayout, segments: list[Segment]) -> list[Label]:
         segments.append(((x0 - 0.002, y1, z), (x0, y1, z)))
         position = (x0 - 0.004, y1, z)
         labels.append(Label(f"surface/height/{mm}", str(mm), position, TICK_FONT_M, "center-right"))
-    top = (x0, y1, z_top + 0.013)
+    top = (x0, y1, z_top + 0.011)
     labels.append(Label("surface/height_title", "x (mm)", top, TITLE_FONT_M))
     return labels

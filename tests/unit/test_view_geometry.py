@@ -16,8 +16,10 @@ from backend.view.colormap import viridis_rgb
 from backend.view.spacetime import (
     SampleHistory,
     SurfaceLayout,
+    data_span_s,
     surface_faces,
     surface_geometry,
+    with_front_skirt,
 )
 
 DISP = arrays(np.float64, 5, elements=st.floats(-3e-3, 31.2e-3))
@@ -202,9 +204,28 @@ def test_surface_draws_only_the_rows_it_has_at_their_own_times():
     grid = vertices.reshape(3, -1, 3)  # no padding: three rows, no collapsed strips
     np.testing.assert_allclose(grid[:, 0, 2], lay.height_per_m * np.array([1e-3, 2e-3, 3e-3]))
     ages = np.array([0.25, 0.15, 0.0])  # a gap in time is a longer cell, not a hole
-    np.testing.assert_allclose(grid[:, 0, 1], lay.origin_m[1] + lay.depth_m * ages / 1.0)
+    # 0.25 s of rows: the time axis spans a third of the 1 s window (the data, not the window)
+    assert data_span_s(lay, [0.0, 0.1, 0.25]) == pytest.approx(1 / 3)
+    np.testing.assert_allclose(grid[:, 0, 1], lay.origin_m[1] + lay.depth_m * ages * 3.0)
+    full, _ = surface_geometry(lay, [0.0, 0.1, 0.25], disp, np.zeros((3, 5)), span_s=1.0)
+    np.testing.assert_allclose(
+        full.reshape(3, -1, 3)[:, 0, 1], lay.origin_m[1] + lay.depth_m * ages
+    )
     with pytest.raises(ValueError, match="at least one"):
         surface_geometry(lay, [], np.zeros((0, 5)), np.zeros((0, 5)))
+
+
+def test_the_front_skirt_stands_the_newest_row_on_the_base():
+    lay = SurfaceLayout(window_s=1.0, history_hz=10.0, cols_per_bellow=2)
+    disp = np.array([[1e-3] * 5, [4e-3] * 5])
+    force = np.array([[0.1] * 5, [0.3] * 5])
+    vertices, f_vertex = surface_geometry(lay, [0.0, 0.1], disp, force)
+    walled, f_walled = with_front_skirt(lay, vertices, f_vertex)
+    grid, f_grid = walled.reshape(3, lay.n_cols, 3), f_walled.reshape(3, lay.n_cols)
+    np.testing.assert_allclose(grid[:2], vertices.reshape(2, lay.n_cols, 3))  # the surface
+    np.testing.assert_allclose(grid[2, :, :2], grid[1, :, :2])  # under the front edge ...
+    np.testing.assert_allclose(grid[2, :, 2], lay.origin_m[2])  # ... down on the base
+    np.testing.assert_allclose(f_grid[2], f_grid[1])  # in the front row's colours
 
 
 def test_surface_faces_cover_the_grid_once_and_face_up():

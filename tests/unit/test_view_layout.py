@@ -14,14 +14,16 @@ from backend.view import layout as lay
 from backend.view.colormap import MIN_RANGE_N, nice_range
 from backend.view.geometry import BASE_RADIUS_M, bellow_angles_rad
 from backend.view.scene import framing_points_m
-from backend.view.spacetime import SurfaceLayout, surface_axes
+from backend.view.spacetime import SurfaceLayout, surface_axes, time_axis, time_tick_s
 
 PANEL_PX = 600.0
 
 
-def all_labels(object_name: str, vmax_n: float) -> list[lay.Label]:
+def all_labels(object_name: str, vmax_n: float, span_s: float) -> list[lay.Label]:
+    """Every label with text (the time axis's unused ticks have none) for a time axis span."""
     layout = SurfaceLayout()
-    return [*lay.ring_labels(object_name), *lay.legend_ticks(vmax_n), *surface_axes(layout)[1]]
+    labels = [*lay.ring_labels(object_name), *lay.legend_ticks(vmax_n), *surface_axes(layout)[1]]
+    return [*labels, *(label for label in time_axis(layout, span_s)[1] if label.text)]
 
 
 def test_the_camera_frames_every_point_and_fills_the_panel() -> None:
@@ -35,10 +37,15 @@ def test_the_camera_frames_every_point_and_fills_the_panel() -> None:
     np.testing.assert_allclose(ndc.max(axis=0) + ndc.min(axis=0), 0.0, atol=1e-3)  # centred
 
 
-@pytest.mark.parametrize("object_name", ["gelatin-irregular", "calibration:123456", "none"])
+@pytest.mark.parametrize("span_s", SurfaceLayout().spans_s)
+@pytest.mark.parametrize(
+    "object_name", ["gelatin-irregular", "calibration:123456", "idle · vented"]
+)
 @pytest.mark.parametrize("vmax_n", [0.05, 0.25, 2.5, 50.0])
-def test_no_label_overlaps_another_in_the_framed_view(object_name: str, vmax_n: float) -> None:
-    labels = all_labels(object_name, vmax_n)
+def test_no_label_overlaps_another_in_the_framed_view(
+    object_name: str, vmax_n: float, span_s: float
+) -> None:
+    labels = all_labels(object_name, vmax_n, span_s)
     look_at, distance = lay.frame_points(framing_points_m(SurfaceLayout()), lay.PANEL_ASPECT)
     boxes = lay.label_boxes_px(labels, look_at, distance, PANEL_PX)
     gap_px = 2.0
@@ -70,9 +77,31 @@ def test_time_and_height_axes_have_ticks() -> None:
     layout = SurfaceLayout()
     segments, labels = surface_axes(layout)
     texts = [label.text for label in labels]
-    assert texts[texts.index("now") :][:4] == ["now", "−10 s", "−20 s", "−30 s"]
     assert {"0", "10", "20", "30", "x (mm)", "bellow"} <= set(texts)
     assert segments.shape[1:] == (2, 3) and np.isfinite(segments).all()
+    expected = {
+        5.0: ["now", "−1 s", "−2 s", "−3 s", "−4 s", "−5 s"],
+        10.0: ["now", "−2 s", "−4 s", "−6 s", "−8 s", "−10 s"],
+        20.0: ["now", "−5 s", "−10 s", "−15 s", "−20 s", ""],
+        30.0: ["now", "−10 s", "−20 s", "−30 s", "", ""],
+    }
+    assert layout.spans_s == pytest.approx(tuple(expected))
+    for span, ticks in expected.items():
+        segments, labels = time_axis(layout, span)
+        assert [label.text for label in labels] == ticks
+        # "now" at the front edge, the span's end at the back edge; unused ticks there too
+        ys = segments[:, 0, 1]
+        assert ys[0] == pytest.approx(layout.origin_m[1])
+        assert ys.max() == pytest.approx(layout.origin_m[1] + layout.depth_m)
+        assert (np.diff(ys) >= -1e-12).all() and segments.shape == (6, 2, 3)
+        assert time_tick_s(span) * (len([t for t in ticks if t]) - 1) == pytest.approx(span)
+
+
+def test_the_time_axis_covers_the_data() -> None:
+    layout = SurfaceLayout()
+    assert layout.span_for(0.0) == layout.span_for(5.0) == 5.0
+    assert layout.span_for(5.01) == 10.0 and layout.span_for(19.0) == 20.0
+    assert layout.span_for(29.9) == layout.span_for(300.0) == 30.0
 
 
 def test_the_colour_range_follows_the_run_in_readable_steps() -> None:
