@@ -30,6 +30,8 @@ class View(Protocol):
 
     def push_history(self, t_s: Any, disp_m: Any, force_n: Any) -> None: ...
 
+    def end_run(self) -> None: ...
+
 
 def decimate(t_s: NDArray[np.float64], next_t_s: float, dt_s: float) -> tuple[list[int], float]:
     """Indices of the samples to stream, and the time the next kept sample must reach."""
@@ -81,3 +83,12 @@ def reset_view(view: View, object_name: str, config: RunConfig) -> None:
         view.reset_run(object_name, contact)
     except Exception:
         log.exception("3D view reset failed")
+
+
+def end_view(view: View) -> None:
+    """The run ended and the rig is vented: the view shows it idle, at rest (the live rig only,
+    not the ended run's last frame)."""
+    try:
+        view.end_run()
+    except Exception:
+        log.exception("3D view end failed")

@@ -32,7 +32,7 @@ from backend.db.write_ops import EndOp, EventOp
 from backend.runconfig.model import RunConfig
 from backend.runconfig.timeline import TimelineChange
 from backend.services import estop as estop_service
-from backend.services.live_output import View, reset_view
+from backend.services.live_output import View, end_view, reset_view
 from backend.services.run_config import software_version
 from backend.services.run_end import store_end
 from backend.services.stream_hub import StreamHub
@@ -267,6 +267,8 @@ class RunManager:
         self.writer.put(EndOp(run_id, status, reason, steps, utc_now()))
         self.writer.call(lambda: self._free(run_id))
         self.output.publish_run(run_id, status, reason, steps)
+        if self.view is not None and (live is None or live.run_id == run_id):
+            end_view(self.view)  # the live rig only: idle, vented, at rest
 
     def _free(self, run_id: int) -> None:
         with self._lock:

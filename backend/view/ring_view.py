@@ -11,6 +11,10 @@ which in software rendering (no GPU) is what keeps the page around the view resp
 
 The force colour range follows the run: its top is nice_range() of the largest force pushed
 since the run began; when it moves up a step the legend and the surface are redrawn.
+
+The view shows the live rig only: from reset_run() (a run starts) to end_run() (it ended, the
+rig is vented) it draws the pushed samples; outside a run it shows the rig idle, vented, at
+rest, and ignores pushes (a late batch of an ended run, a study point's re-simulation).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 from numpy.typing import ArrayLike
+from viser._messages import RemoveNotificationMessage
 
 from backend.view.colormap import MIN_RANGE_N, nice_range
 from backend.view.geometry import N_BELLOWS
@@ -40,6 +45,20 @@ SURFACE_HZ = 0.5
 class _PendingRun:
     object_name: str
     contact_m: list[float] | float | None
+
+
+#: The id of the notice viser's client shows over the scene's top-left corner, until closed,
+#: when WebGL renders in software (viser/client/src/BrowserWarning.tsx, viser 1.1).
+SOFTWARE_NOTICE_ID = "webgl-software-rendering"
+
+
+def _dismiss_software_notice(client: viser.ClientHandle) -> None:
+    """Hide the client's "Software WebGL rendering detected" notice: the dashboard already says
+    so (the Show toggle's title) and the view limits its own frame rate for it, while the notice
+    would cover the colour bar. viser has no option or query parameter for it; its client hides
+    any notification by id on a RemoveNotificationMessage, which is what a notification handle's
+    remove() sends (a no-op when the client shows no such notice, e.g. on a GPU)."""
+    client._websock_connection.queue_message(RemoveNotificationMessage(SOFTWARE_NOTICE_ID))
 
 
 def _five(name: str, value: ArrayLike) -> np.ndarray:
@@ -78,6 +97,8 @@ class RingView:
         self._peak_n = 0.0
         self._history = SampleHistory(self.layout.n_rows, 1.0 / self.layout.history_hz)
         self._pending_run: _PendingRun | None = None
+        self._live = False
+        self._pending_idle = False
         self._clear_surface = False
         self._frames = 0
         self._surfaces = 0
@@ -118,6 +139,7 @@ class RingView:
         server.gui.configure_theme(show_logo=False, show_share_button=False)
         server.gui.main_panel.dock_right()
         server.gui.main_panel.minimize()
+        server.on_client_connect(_dismiss_software_notice)
         try:
             with server.atomic():
                 self._scene = RingScene(server, self.layout, MIN_RANGE_N)
@@ -149,10 +171,25 @@ class RingView:
                 raise ValueError(f"contact_m: expected 1 or {N_BELLOWS} values, got {contact_m}")
         with self._lock:
             self._pending_run = _PendingRun(object_name, contact_m)
-            self._history.clear()
-            self._clear_surface = True
-            self._latest = None
-            self._peak_n = 0.0
+            self._pending_idle = False
+            self._live = True
+            self._forget_run()
+
+    def end_run(self) -> None:
+        """The run ended (the rig is vented): show the rig idle and at rest until the next
+        reset_run(), and ignore pushes until then. O(1), thread-safe, never renders."""
+        with self._lock:
+            self._pending_run = None
+            self._pending_idle = True
+            self._live = False
+            self._forget_run()
+
+    def _forget_run(self) -> None:
+        """Under the lock: the history (the surface clears), the latest sample, the range."""
+        self._history.clear()
+        self._clear_surface = True
+        self._latest = None
+        self._peak_n = 0.0
 
     def push(
         self,
@@ -171,6 +208,8 @@ class RingView:
             _five("force_n", force_n),
         )
         with self._lock:
+            if not self._live:
+                return
             self._latest = frame
             self._sample_count += 1
             self._history.offer(frame.t_s, frame.disp_m, frame.force_n)
@@ -184,6 +223,8 @@ class RingView:
         disp = np.asarray(disp_m, dtype=float).reshape(t.size, N_BELLOWS)
         force = np.asarray(force_n, dtype=float).reshape(t.size, N_BELLOWS)
         with self._lock:
+            if not self._live:
+                return
             for k in range(t.size):
                 self._history.offer(float(t[k]), disp[k], force[k])
             if t.size:
@@ -211,6 +252,7 @@ class RingView:
         """Draw what changed since `state` (and update it)."""
         with self._lock:
             pending, self._pending_run = self._pending_run, None
+            idle, self._pending_idle = self._pending_idle, False
             clear, self._clear_surface = self._clear_surface, False
             frame, count = self._latest, self._sample_count
             vmax = nice_range(self._peak_n)
@@ -222,6 +264,9 @@ class RingView:
         if scene is None or server is None:
             return
         with server.atomic():
+            if idle:
+                scene.show_idle()
+                state.vmax = scene.vmax_n
             if pending is not None:
                 scene.show_object(pending.object_name, pending.contact_m)
             if clear:

@@ -14,8 +14,8 @@ from websockets.sync.client import connect
 
 from backend.view import RingView
 from backend.view import geometry as geo
-from backend.view.colormap import viridis_rgb
-from backend.view.scene import WORLD_PER_M
+from backend.view.colormap import MIN_RANGE_N, viridis_rgb
+from backend.view.scene import IDLE_TEXT, WORLD_PER_M
 from hardware.closed_loop import LoopSettings, Recording, run_closed_loop
 from hardware.simulated.objects import ROUND_CONTACT_M
 from hardware.simulated.rig import SimulatedRig
@@ -133,6 +133,7 @@ def test_a_fast_runs_batches_fill_the_surface_like_a_real_time_run(recording: Re
     """push_history with whole batches (a run 50x faster than real time sends few, long ones)
     keeps one history row per 1/history_hz of run time: the surface has no gaps."""
     ring = RingView("127.0.0.1", 0)
+    ring.reset_run("gelatin-round", ROUND_CONTACT_M)
     for start in range(0, len(recording), 200):  # 200-step batches at 18 Hz: 11 s each
         ring.push_history(
             recording.t_s[start : start + 200],
@@ -174,3 +175,36 @@ def test_close_is_idempotent_and_frees_the_port():
         s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         s.bind(("127.0.0.1", port))
         s.listen()
+
+
+def test_an_ended_run_leaves_the_idle_rig_and_later_pushes_are_ignored(
+    view: RingView, recording: Recording
+):
+    """The view shows the live rig only: after end_run() the rig idle, vented, at rest (no
+    object, no surface, the least colour range), and a late batch of the ended run (or a
+    re-simulated study point's) does not bring its frames back."""
+    scene = view._scene
+    assert scene is not None
+    rest_centres, _ = geo.bellow_bodies_m(np.zeros(5))
+    view.reset_run("gelatin-round", ROUND_CONTACT_M)
+    for k in range(len(recording)):
+        _push(view, recording, k)
+    view.push_history(recording.t_s, recording["disp_m"], recording["force_n"])
+    assert _wait_until(lambda: scene.surface is not None and scene.surface.visible)
+    assert scene.labels["object"].text == "gelatin-round" and scene.span_s == 5.0
+    view.end_run()
+    frames = view.frames_rendered
+    _push(view, recording, len(recording) - 1)
+    view.push_history(recording.t_s, recording["disp_m"], recording["force_n"])
+
+    def idle() -> bool:
+        return bool(np.allclose(scene.bellows[0].position, rest_centres[0] * WORLD_PER_M))
+
+    assert _wait_until(idle)
+    time.sleep(3 / view.render_hz)  # a late push would be drawn by now
+    assert view.frames_rendered == frames and idle()
+    assert scene.labels["object"].text == IDLE_TEXT and not scene.object.visible
+    assert not scene.surface.visible and scene.vmax_n == MIN_RANGE_N
+    low = tuple(int(c) for c in viridis_rgb(0.0, MIN_RANGE_N))
+    assert all(tuple(body.color) == low for body in scene.bellows)
+    assert len(view._history) == 0
