@@ -38,6 +38,8 @@ MIN_BODY_M = 1e-4
 OBJECT_COLOURS = {"balloon": (215, 70, 80), "gelatin-round": (240, 190, 90)}
 DEFAULT_OBJECT_COLOUR = (230, 170, 110)
 AXIS_COLOUR = (90, 96, 104)
+#: The surface's front wall (with_front_skirt): a neutral grey, no force colour.
+SKIRT_COLOUR = (196, 202, 210)
 #: What the ring shows between runs: the rig idle, vented, every bellow at rest (x = 0, no force).
 IDLE_TEXT = "idle · vented"
 LABEL_ROOT = "/labels"
@@ -274,9 +276,9 @@ class RingScene:
         self.set_span(span_s)
         vertices, force = with_front_skirt(self.layout, vertices, force)
         rows = len(vertices) // self.layout.n_cols
-        colours = np.concatenate(
-            [viridis_rgb(force, self.vmax_n), np.full((len(force), 1), 255, np.uint8)], axis=1
-        )
+        rgb = viridis_rgb(force, self.vmax_n)
+        rgb[np.isnan(force)] = SKIRT_COLOUR
+        colours = np.concatenate([rgb, np.full((len(force), 1), 255, np.uint8)], axis=1)
         # Rows run oldest (back, +y) to newest (front), then down the skirt: reversed winding
         # faces the surface up (+z) and the skirt to the front (−y), towards the camera.
         faces = surface_faces(rows, self.layout.n_cols)[:, ::-1]

@@ -196,14 +196,18 @@ def surface_geometry(
 def with_front_skirt(
     layout: SurfaceLayout, vertices_m: FloatArray, force_n: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
-    """The surface grid with one more row: the newest row (the front edge) again, down on the
-    base (z = origin). Its cells are a wall from the front edge to the base, in the front row's
-    colours, so a surface lifted by the displacement reads as a solid standing on its base
-    (the "now" line) rather than floating over an empty strip of the time axis."""
+    """The surface grid with two more rows: the newest row (the front edge) again, and again
+    down on the base (z = origin). Their cells are a wall from the front edge to the base, so a
+    surface lifted by the displacement reads as a solid standing on its base (the "now" line)
+    rather than floating over an empty strip of the time axis. The wall's vertices carry NaN
+    force (no measurement: the scene draws them in a neutral colour); the first skirt row
+    makes the cells between it and the front edge flat, so no colour blends into the wall."""
     n = layout.n_cols
-    skirt = vertices_m[-n:].copy()
-    skirt[:, 2] = layout.origin_m[2]
-    return np.vstack([vertices_m, skirt]), np.concatenate([force_n, force_n[-n:]])
+    top = vertices_m[-n:].copy()
+    base = top.copy()
+    base[:, 2] = layout.origin_m[2]
+    no_force = np.full(2 * n, np.nan)
+    return np.vstack([vertices_m, top, base]), np.concatenate([force_n, no_force])
 
 
 def surface_axes(layout: SurfaceLayout) -> tuple[FloatArray, list[Label]]:

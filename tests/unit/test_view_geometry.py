@@ -221,11 +221,13 @@ def test_the_front_skirt_stands_the_newest_row_on_the_base():
     force = np.array([[0.1] * 5, [0.3] * 5])
     vertices, f_vertex = surface_geometry(lay, [0.0, 0.1], disp, force)
     walled, f_walled = with_front_skirt(lay, vertices, f_vertex)
-    grid, f_grid = walled.reshape(3, lay.n_cols, 3), f_walled.reshape(3, lay.n_cols)
+    grid, f_grid = walled.reshape(4, lay.n_cols, 3), f_walled.reshape(4, lay.n_cols)
     np.testing.assert_allclose(grid[:2], vertices.reshape(2, lay.n_cols, 3))  # the surface
-    np.testing.assert_allclose(grid[2, :, :2], grid[1, :, :2])  # under the front edge ...
-    np.testing.assert_allclose(grid[2, :, 2], lay.origin_m[2])  # ... down on the base
-    np.testing.assert_allclose(f_grid[2], f_grid[1])  # in the front row's colours
+    np.testing.assert_allclose(f_grid[:2], f_vertex.reshape(2, lay.n_cols))
+    np.testing.assert_allclose(grid[2], grid[1])  # from the front edge ...
+    np.testing.assert_allclose(grid[3, :, :2], grid[1, :, :2])  # ... straight down ...
+    np.testing.assert_allclose(grid[3, :, 2], lay.origin_m[2])  # ... to the base
+    assert np.isnan(f_grid[2:]).all()  # the wall is no measurement
 
 
 def test_surface_faces_cover_the_grid_once_and_face_up():
