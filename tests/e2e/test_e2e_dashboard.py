@@ -3,7 +3,6 @@ plots and 3D view, live tuning, the server's refusal of invalid gains, and the e
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import re
@@ -11,7 +10,6 @@ from typing import Any
 from urllib.parse import urlsplit
 
 from e2e_support import REPO_ROOT, PageErrors, Server
-from playwright.sync_api import Error as PlaywrightError
 from playwright.sync_api import expect
 
 FORCE_PLOT = "#live-plots figure[data-chart='force_n']"
@@ -47,10 +45,8 @@ def server_message(server: Server, method: str, path: str, body: dict[str, Any])
 
 def save_docs_screenshot(page: Any) -> None:
     """docs/screenshot-dashboard.png for the README (only with ANTRUM_DOCS_SCREENSHOT=1):
-    the dashboard with a few seconds more of the run, without viser's software-GL notice."""
-    with contextlib.suppress(PlaywrightError):
-        notice = page.frame_locator("#view3d").locator(".mantine-Notification-closeButton")
-        notice.first.evaluate("(button) => button.click()", timeout=10_000)
+    the dashboard with a few seconds more of the run (the view hides viser's software-GL notice
+    itself: backend/view/ring_view.py)."""
     page.set_viewport_size({"width": 1440, "height": 1400})
     page.evaluate("() => window.scrollTo(0, 0)")
     page.wait_for_timeout(8000)
@@ -157,10 +153,10 @@ def test_live_run_updates_plots_and_view_and_takes_a_stiffness_change(
     page.check("#view3d-toggle")
     expect(frame).to_be_visible()
     # the view from the other loopback name (another site: its own renderer process), and in
-    # software rendering at half resolution
+    # software rendering at three quarters of the resolution
     src = urlsplit(frame.get_attribute("src") or "")
     assert src.hostname == "localhost" and src.port == server.viser_port, src
-    assert "fixedDpr=0.5" in src.query, src
+    assert "fixedDpr=0.75" in src.query, src
     expect(page.frame_locator("#view3d").locator("canvas").first).to_be_visible(
         timeout=LIVE_TIMEOUT_MS
     )

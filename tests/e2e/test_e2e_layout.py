@@ -156,4 +156,5 @@ def test_with_the_view_shown_the_page_stays_responsive(page: Any, server: Server
     print("view shown, 100 Hz run:", figures)
     assert p95 < 50.0, figures
     assert 0.0 <= reached_ms < 100.0, figures
+    page.wait_for_timeout(2000)  # the view draws the idle rig (at most 2 frames a second)
     page.locator("#view3d").screenshot(path=str(SCREENSHOTS / "view3d_after_estop.png"))

@@ -125,8 +125,13 @@ function connect() {
 }
 
 const VIEW3D_KEY = "antrum.view3d";
-/** The view's pixel ratio when WebGL renders in software: a quarter of the pixels to fill. */
-const SOFTWARE_DPR = 0.5;
+/**
+ * The view's pixel ratio when WebGL renders in software: 0.75, a little over half the pixels of
+ * full resolution to fill. Measured with the responsiveness test on the shared 2-core machine
+ * (tests/e2e/test_e2e_layout.py, two runs each, load ~10): at 1 the page's lag p95 was 58 and
+ * 85 ms (over the 50 ms limit), at 0.75 25 and 29 ms, at 0.5 (blurry) 23 and 37 ms.
+ */
+const SOFTWARE_DPR = 0.75;
 
 /** Whether this browser's WebGL renders on the CPU (SwiftShader, llvmpipe, ...). */
 export function softwareWebgl() {
@@ -143,7 +148,7 @@ let software = null;
 /**
  * The viser URL as the browser reaches it (a bind-all address means "this host"), on another
  * site than the page where it can be (otherSite); in software rendering with viser's own
- * fixedDpr parameter, so each frame costs a quarter of the pixels (the view also sends at most
+ * fixedDpr parameter, so each frame costs about half the pixels (the view also sends at most
  * two frames a second: backend/view/ring_view.py).
  */
 function viserUrl(status) {
