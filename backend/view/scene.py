@@ -25,11 +25,11 @@ from backend.view.colormap import MIN_RANGE_N, viridis_rgb
 from backend.view.spacetime import (
     SurfaceLayout,
     data_span_s,
+    front_wall,
     surface_axes,
     surface_faces,
     surface_geometry,
     time_axis,
-    with_front_skirt,
 )
 
 FloatArray = geo.FloatArray
@@ -38,7 +38,7 @@ MIN_BODY_M = 1e-4
 OBJECT_COLOURS = {"balloon": (215, 70, 80), "gelatin-round": (240, 190, 90)}
 DEFAULT_OBJECT_COLOUR = (230, 170, 110)
 AXIS_COLOUR = (90, 96, 104)
-#: The surface's front wall (with_front_skirt): a neutral grey, no force colour.
+#: The surface's front wall (front_wall): a neutral grey, no force colour.
 SKIRT_COLOUR = (196, 202, 210)
 #: What the ring shows between runs: the rig idle, vented, every bellow at rest (x = 0, no force).
 IDLE_TEXT = "idle · vented"
@@ -197,6 +197,18 @@ class RingScene:
         for label in labels:
             self._label(scene, label)
         self.surface: viser.GlbHandle | None = None
+        # the wall's vertices change with every surface; its faces never do
+        n = self.layout.n_cols
+        self.front = scene.add_mesh_simple(
+            "/spacetime/front",
+            np.zeros((2 * n, 3), np.float32),
+            surface_faces(2, n)[:, ::-1],
+            color=SKIRT_COLOUR,
+            side="double",
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+        self.front.visible = False
 
     def set_span(self, span_s: float) -> None:
         """The time axis's span (s): its tick lines and labels move (only when it changes)."""
@@ -248,6 +260,7 @@ class RingScene:
             self.labels[label.name].text = label.text
 
     def clear_surface(self) -> None:
+        self.front.visible = False
         if self.surface is not None:
             self.surface.visible = False
 
@@ -267,6 +280,11 @@ class RingScene:
             ghost.scale = (float(_w(max(ghost_lengths[i], MIN_BODY_M))), 1.0, 1.0)
             self.refs[i].position = _w(ref_tips[i])
 
+    def _draw_front_wall(self, surface_m: FloatArray) -> None:
+        """The wall under the surface's front edge, one grey mesh (front_wall)."""
+        self.front.vertices = _w32(front_wall(self.layout, surface_m))
+        self.front.visible = True
+
     def draw_surface(self, t_s: FloatArray, disp_m: FloatArray, force_n: FloatArray) -> None:
         """The space-time surface from the history rows (oldest first), one GLB mesh."""
         span_s = data_span_s(self.layout, t_s)
@@ -274,13 +292,12 @@ class RingScene:
         if len(vertices) < 2 * self.layout.n_cols:
             return
         self.set_span(span_s)
-        vertices, force = with_front_skirt(self.layout, vertices, force)
+        self._draw_front_wall(vertices)
         rows = len(vertices) // self.layout.n_cols
-        rgb = viridis_rgb(force, self.vmax_n)
-        rgb[np.isnan(force)] = SKIRT_COLOUR
-        colours = np.concatenate([rgb, np.full((len(force), 1), 255, np.uint8)], axis=1)
-        # Rows run oldest (back, +y) to newest (front), then down the skirt: reversed winding
-        # faces the surface up (+z) and the skirt to the front (−y), towards the camera.
+        colours = np.concatenate(
+            [viridis_rgb(force, self.vmax_n), np.full((len(force), 1), 255, np.uint8)], axis=1
+        )
+        # Rows run oldest (back, +y) to newest (front): reversed winding faces up (+z).
         faces = surface_faces(rows, self.layout.n_cols)[:, ::-1]
         mesh = trimesh.Trimesh(_w(vertices), faces, vertex_colors=colours, process=False)
         with io.BytesIO() as buffer:

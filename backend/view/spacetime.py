@@ -193,21 +193,16 @@ def surface_geometry(
     return vertices.reshape(-1, 3), force.ravel()
 
 
-def with_front_skirt(
-    layout: SurfaceLayout, vertices_m: FloatArray, force_n: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """The surface grid with two more rows: the newest row (the front edge) again, and again
-    down on the base (z = origin). Their cells are a wall from the front edge to the base, so a
-    surface lifted by the displacement reads as a solid standing on its base (the "now" line)
-    rather than floating over an empty strip of the time axis. The wall's vertices carry NaN
-    force (no measurement: the scene draws them in a neutral colour); the first skirt row
-    makes the cells between it and the front edge flat, so no colour blends into the wall."""
-    n = layout.n_cols
-    top = vertices_m[-n:].copy()
+def front_wall(layout: SurfaceLayout, vertices_m: FloatArray) -> FloatArray:
+    """The surface's front wall: its newest row (the front edge) and the same row down on the
+    base (z = origin), vertices (2·n_cols, 3) (m), a grid of surface_faces(2, n_cols). A surface
+    lifted by the displacement then reads as a solid standing on its base (the "now" line)
+    rather than floating over an empty strip of the time axis. The wall is no measurement:
+    the scene draws it in one neutral colour."""
+    top = vertices_m[-layout.n_cols :]
     base = top.copy()
     base[:, 2] = layout.origin_m[2]
-    no_force = np.full(2 * n, np.nan)
-    return np.vstack([vertices_m, top, base]), np.concatenate([force_n, no_force])
+    return np.vstack([top, base])
 
 
 def surface_axes(layout: SurfaceLayout) -> tuple[FloatArray, list[Label]]:

@@ -17,9 +17,9 @@ from backend.view.spacetime import (
     SampleHistory,
     SurfaceLayout,
     data_span_s,
+    front_wall,
     surface_faces,
     surface_geometry,
-    with_front_skirt,
 )
 
 DISP = arrays(np.float64, 5, elements=st.floats(-3e-3, 31.2e-3))
@@ -215,19 +215,15 @@ def test_surface_draws_only_the_rows_it_has_at_their_own_times():
         surface_geometry(lay, [], np.zeros((0, 5)), np.zeros((0, 5)))
 
 
-def test_the_front_skirt_stands_the_newest_row_on_the_base():
+def test_the_front_wall_stands_the_newest_row_on_the_base():
     lay = SurfaceLayout(window_s=1.0, history_hz=10.0, cols_per_bellow=2)
     disp = np.array([[1e-3] * 5, [4e-3] * 5])
-    force = np.array([[0.1] * 5, [0.3] * 5])
-    vertices, f_vertex = surface_geometry(lay, [0.0, 0.1], disp, force)
-    walled, f_walled = with_front_skirt(lay, vertices, f_vertex)
-    grid, f_grid = walled.reshape(4, lay.n_cols, 3), f_walled.reshape(4, lay.n_cols)
-    np.testing.assert_allclose(grid[:2], vertices.reshape(2, lay.n_cols, 3))  # the surface
-    np.testing.assert_allclose(f_grid[:2], f_vertex.reshape(2, lay.n_cols))
-    np.testing.assert_allclose(grid[2], grid[1])  # from the front edge ...
-    np.testing.assert_allclose(grid[3, :, :2], grid[1, :, :2])  # ... straight down ...
-    np.testing.assert_allclose(grid[3, :, 2], lay.origin_m[2])  # ... to the base
-    assert np.isnan(f_grid[2:]).all()  # the wall is no measurement
+    vertices, _ = surface_geometry(lay, [0.0, 0.1], disp, np.zeros((2, 5)))
+    wall = front_wall(lay, vertices).reshape(2, lay.n_cols, 3)
+    front = vertices.reshape(2, lay.n_cols, 3)[-1]
+    np.testing.assert_allclose(wall[0], front)  # from the front edge ...
+    np.testing.assert_allclose(wall[1, :, :2], front[:, :2])  # ... straight down ...
+    np.testing.assert_allclose(wall[1, :, 2], lay.origin_m[2])  # ... to the base
 
 
 def test_surface_faces_cover_the_grid_once_and_face_up():
