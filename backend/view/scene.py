@@ -21,8 +21,16 @@ from numpy.typing import NDArray
 
 from backend.view import geometry as geo
 from backend.view import layout as lay
-from backend.view.colormap import viridis_rgb
-from backend.view.spacetime import SurfaceLayout, surface_axes, surface_faces, surface_geometry
+from backend.view.colormap import MIN_RANGE_N, viridis_rgb
+from backend.view.spacetime import (
+    SurfaceLayout,
+    data_span_s,
+    front_wall,
+    surface_axes,
+    surface_faces,
+    surface_geometry,
+    time_axis,
+)
 
 FloatArray = geo.FloatArray
 WORLD_PER_M = 100.0
@@ -30,6 +38,10 @@ MIN_BODY_M = 1e-4
 OBJECT_COLOURS = {"balloon": (215, 70, 80), "gelatin-round": (240, 190, 90)}
 DEFAULT_OBJECT_COLOUR = (230, 170, 110)
 AXIS_COLOUR = (90, 96, 104)
+#: The surface's front wall (front_wall): a neutral grey, no force colour.
+SKIRT_COLOUR = (196, 202, 210)
+#: What the ring shows between runs: the rig idle, vented, every bellow at rest (x = 0, no force).
+IDLE_TEXT = "idle · vented"
 LABEL_ROOT = "/labels"
 #: Lines a fixed number of pixels wide (viser's world-unit lines take a second blended pass).
 FRAME_LINE_PX = 2.0  # line widths in screen pixels
@@ -45,6 +57,11 @@ class Frame:
     admit_ref_m: FloatArray
     disp_m: FloatArray
     force_n: FloatArray
+
+
+#: The rig at rest: every bellow at x = 0 with no force, reference and admittance target at 0.
+REST = Frame(0.0, np.zeros(geo.N_BELLOWS), np.zeros(geo.N_BELLOWS), np.zeros(geo.N_BELLOWS),
+             np.zeros(geo.N_BELLOWS))  # fmt: skip
 
 
 def _w(value_m: FloatArray | float | tuple[float, ...]) -> FloatArray:
@@ -65,6 +82,8 @@ def framing_points_m(layout: SurfaceLayout) -> FloatArray:
     """Points the camera must keep in the panel: every label, the ring and the surface box."""
     labels = [*lay.ring_labels("gelatin-irregular"), *lay.legend_ticks(0.25)]
     labels += surface_axes(layout)[1]
+    for span in layout.spans_s:
+        labels += time_axis(layout, span)[1]
     points = [label.position_m for label in labels]
     for angle in np.linspace(0, 2 * np.pi, 16, endpoint=False):
         points.append(lay.ring_point_m(geo.BASE_RADIUS_M, float(angle)))
@@ -94,6 +113,7 @@ class RingScene:
         self._build_legend(scene)
         self._build_surface(scene)
         self._frame_camera(server)
+        self.show_idle()
 
     # -- building -------------------------------------------------------------------------
 
@@ -165,7 +185,42 @@ class RingScene:
         )
         for label in labels:
             self._label(scene, label)
+        self.span_s = self.layout.spans_s[0]
+        segments, labels = time_axis(self.layout, self.span_s)
+        self.time_axis = scene.add_line_segments(
+            "/spacetime/time_axis",
+            _w(segments),
+            AXIS_COLOUR,
+            thickness=THIN_LINE_PX,
+            thickness_units="screen",
+        )
+        for label in labels:
+            self._label(scene, label)
         self.surface: viser.GlbHandle | None = None
+        # the wall's vertices change with every surface; its faces never do
+        n = self.layout.n_cols
+        self.front = scene.add_mesh_simple(
+            "/spacetime/front",
+            np.zeros((2 * n, 3), np.float32),
+            surface_faces(2, n)[:, ::-1],
+            color=SKIRT_COLOUR,
+            side="double",
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+        self.front.visible = False
+
+    def set_span(self, span_s: float) -> None:
+        """The time axis's span (s): its tick lines and labels move (only when it changes)."""
+        if span_s == self.span_s:
+            return
+        self.span_s = span_s
+        segments, labels = time_axis(self.layout, span_s)
+        self.time_axis.points = _w32(segments)
+        for label in labels:
+            handle = self.labels[label.name]
+            handle.text = label.text
+            handle.position = tuple(_w(label.position_m))
 
     def _frame_camera(self, server: viser.ViserServer) -> None:
         look_at, distance = lay.frame_points(framing_points_m(self.layout), lay.PANEL_ASPECT)
@@ -188,6 +243,16 @@ class RingScene:
         self.object.color = OBJECT_COLOURS.get(name, DEFAULT_OBJECT_COLOUR)
         self.object.visible = True
 
+    def show_idle(self) -> None:
+        """The rig between runs (idle, vented, at rest): bellows at x = 0 without force, no
+        object, no surface, the shortest time axis and the least colour range."""
+        self.labels["object"].text = IDLE_TEXT
+        self.object.visible = False
+        self.clear_surface()
+        self.set_span(self.layout.spans_s[0])
+        self.set_range(MIN_RANGE_N)
+        self.draw(REST)
+
     def set_range(self, vmax_n: float) -> None:
         """The top of the force colour range (N): the legend's ticks follow."""
         self.vmax_n = vmax_n
@@ -195,6 +260,7 @@ class RingScene:
             self.labels[label.name].text = label.text
 
     def clear_surface(self) -> None:
+        self.front.visible = False
         if self.surface is not None:
             self.surface.visible = False
 
@@ -214,12 +280,20 @@ class RingScene:
             ghost.scale = (float(_w(max(ghost_lengths[i], MIN_BODY_M))), 1.0, 1.0)
             self.refs[i].position = _w(ref_tips[i])
 
+    def _draw_front_wall(self, surface_m: FloatArray) -> None:
+        """The wall under the surface's front edge, one grey mesh (front_wall)."""
+        self.front.vertices = _w32(front_wall(self.layout, surface_m))
+        self.front.visible = True
+
     def draw_surface(self, t_s: FloatArray, disp_m: FloatArray, force_n: FloatArray) -> None:
         """The space-time surface from the history rows (oldest first), one GLB mesh."""
-        vertices, force = surface_geometry(self.layout, t_s, disp_m, force_n)
-        rows = len(vertices) // self.layout.n_cols
-        if rows < 2:
+        span_s = data_span_s(self.layout, t_s)
+        vertices, force = surface_geometry(self.layout, t_s, disp_m, force_n, span_s)
+        if len(vertices) < 2 * self.layout.n_cols:
             return
+        self.set_span(span_s)
+        self._draw_front_wall(vertices)
+        rows = len(vertices) // self.layout.n_cols
         colours = np.concatenate(
             [viridis_rgb(force, self.vmax_n), np.full((len(force), 1), 255, np.uint8)], axis=1
         )
