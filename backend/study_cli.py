@@ -33,10 +33,10 @@ from backend.db.engine import make_engine
 from backend.db.migrate import upgrade_head
 from backend.db.study_models import Study
 from backend.runconfig.resolve import readable
+from backend.services.run_config import DatabaseLookups, software_version
 from backend.services.run_config import service_defaults as defaults_of
-from backend.services.run_config import software_version
 from backend.settings import Settings
-from backend.studies import export, store
+from backend.studies import export, plan, store
 from backend.studies.execute import lower_priority
 from backend.studies.pareto import ALL_OBJECTS
 from backend.studies.runner import StudyRunner
@@ -167,6 +167,7 @@ def _duration(seconds: float) -> str:
 
 def _create(engine: Any, spec: StudySpec, settings: Settings) -> int:
     with Session(engine) as session:
+        plan.check_plannable(spec, defaults_of(settings), DatabaseLookups(session))
         row = Study(
             name=spec.name,
             spec=spec.to_dict(),

@@ -147,7 +147,8 @@ class AdmittanceFilter:
         if isinstance(n_bellows, bool) or not isinstance(n_bellows, int) or n_bellows < 1:
             raise ValueError(f"n_bellows must be an int >= 1, got {n_bellows!r}")
         check.non_negative("ramp_s", ramp_s)
-        gains.validate_for_rate(1.0 / dt_s)
+        if enabled:  # a law that is off never reaches x_r: checked when it is turned on
+            gains.validate_for_rate(1.0 / dt_s)
         self._dt_s = float(dt_s)
         self._n = n_bellows
         self._ramp_s = float(ramp_s)
@@ -215,9 +216,12 @@ class AdmittanceFilter:
         self._ramp_steps = 0
 
     def set_enabled(self, enabled: bool, ramp_s: float | None = None) -> None:
-        """Fade the law in or out over ramp_s (default the filter's; 0 switches at once)."""
+        """Fade the law in or out over ramp_s (default the filter's; 0 switches at once).
+        Turning it on validates its gains against the control rate first."""
         ramp = self._ramp_s if ramp_s is None else ramp_s
         check.non_negative("ramp_s", ramp)
+        if enabled:
+            self._target.validate_for_rate(1.0 / self._dt_s)
         self._enabled = bool(enabled)
         target = 1.0 if enabled else 0.0
         if ramp == 0:

@@ -31,8 +31,9 @@ class AdmittanceBank:
         dt_s: float,
         per_point: int = 5,
     ) -> None:
-        for g in gains:
-            g.validate_for_rate(1.0 / dt_s)
+        for g, on in zip(gains, enabled, strict=True):
+            if on:  # a law that is off (a study's baseline) never reaches x_r
+                g.validate_for_rate(1.0 / dt_s)
         maps = {g: zoh_matrices(g, dt_s) for g in set(gains)}
         rep = lambda values: np.repeat(np.asarray(values, dtype=float), per_point)  # noqa: E731
         self._PhiT = np.repeat(np.stack([maps[g][0].T for g in gains]), per_point, axis=0)

@@ -21,6 +21,7 @@ from pydantic import ValidationError
 from backend.runconfig.model import RunConfig
 from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import Lookups, ServiceDefaults, readable, resolve
+from backend.services.run_config import check_gains
 from backend.studies.spec import PARAMETERS, ParameterRange, StudySpec, Variation
 from controller.metrics import kept_window_start
 from controller.params import BellowParams
@@ -176,3 +177,61 @@ def point_config(
         f"{what} on {scenario.object}, {scenario.mode}, {scenario.variation_label}, seed "
         f"{scenario.seed}: {problem}"
     )
+
+
+def admittance_refusal(config: RunConfig) -> str | None:
+    """Why a point's admittance filter cannot run at its rate (the check POST /api/runs makes;
+    a grid can hold such a combination of gains), or None. A baseline runs with admittance off:
+    its gains are never used, so they are never checked."""
+    if not config.admittance.enabled:
+        return None
+    try:
+        check_gains(config.admittance.gains, config.rate_hz)
+    except ValueError as exc:
+        return f"admittance: {exc}"
+    return None
+
+
+def planned_candidates(spec: StudySpec) -> list[Params]:
+    """The candidates a grid or random search will run; for optuna, the grid of its ranges
+    (each range's low and high included). The filter's checks (ω_a = √(K/M) below Nyquist, a
+    damped ZOH discretisation) are passed most easily at a range's end (low K, high M, high D),
+    so an optuna space none of whose grid points can run has no runnable point inside."""
+    if spec.search.kind == "random":
+        return random_candidates(spec.space, spec.n_candidates, spec.search.seed)
+    return grid_candidates(spec.space)
+
+
+def check_runnable(spec: StudySpec, baselines: list[RunConfig]) -> None:
+    """ValueError unless at least one candidate's admittance filter can run in some scenario:
+    a study none of whose candidates can run has nothing to recommend, so it is refused when it
+    is planned, not run to a "completed" with no answer. baselines: each scenario's resolved
+    baseline; a candidate's gains are its baseline's with the candidate's values over them."""
+    base_gains = {dataclasses.astuple(c.admittance.gains): c for c in baselines}
+    first = ""
+    for params in planned_candidates(spec):
+        values = {k: v for k, v in params.items() if PARAMETERS[k] == "admittance"}
+        for config in base_gains.values():
+            try:
+                gains = dataclasses.replace(config.admittance.gains, **values)  # type: ignore[arg-type]
+                check_gains(gains, config.rate_hz)
+                return
+            except ValueError as exc:
+                first = first or f"candidate {params}: {exc}"
+    raise ValueError(
+        f"no candidate of this study can run: every one is refused by the admittance filter's "
+        f"check at {spec.base.rate_hz:g} Hz (the first: {first}); change the gains' ranges or "
+        "raise base.rate_hz"
+    )
+
+
+def check_plannable(spec: StudySpec, defaults: ServiceDefaults, lookups: Lookups) -> None:
+    """ValueError, naming the point, unless every scenario's baseline and a first candidate
+    resolve (objects, calibrations and profiles exist, the options are valid) and some
+    candidate can run (check_runnable): refused now rather than a failed or empty study later."""
+    cached = CachedLookups(lookups)
+    every = scenarios(spec)
+    baselines = [point_config(spec, s, None, defaults, cached) for s in every]
+    first = {name: r.grid()[0] for name, r in spec.space.items()}
+    point_config(spec, every[0], first, defaults, cached)
+    check_runnable(spec, baselines)

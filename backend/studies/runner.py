@@ -31,9 +31,8 @@ from sqlmodel import Session
 from backend.db.engine import make_engine
 from backend.db.models import utc_now
 from backend.db.study_models import StudyPoint
-from backend.runconfig.model import RunConfig
 from backend.runconfig.resolve import ServiceDefaults
-from backend.services.run_config import DatabaseLookups, check_gains
+from backend.services.run_config import DatabaseLookups
 from backend.studies import plan, store
 from backend.studies.adaptive import NsgaSearch
 from backend.studies.cluster import ClusterInfo, chunks, open_cluster, run_tasks
@@ -136,7 +135,8 @@ class StudyRunner:
             for c, params, generation in candidates:
                 for s in self.scenarios:
                     config = plan.point_config(self.spec, s, params, self.defaults, lookups)
-                    refused = _refusal(config)
+                    refusal = plan.admittance_refusal(config)
+                    refused = {} if refusal is None else {"status": "refused", "reason": refusal}
                     baseline = c < 0
                     index = s.index if baseline else plan.candidate_index(self.spec, c, s.index)
                     rows.append(
@@ -261,16 +261,6 @@ class StudyRunner:
         for c in sorted(candidates):
             params, generation = candidates[c]
             search.tell(c, params, generation, objectives.get(c))
-
-
-def _refusal(config: RunConfig) -> dict[str, Any]:
-    """A point whose admittance filter cannot run at its rate is stored refused, not run (the
-    check POST /api/runs makes; a grid can hold such a combination of gains)."""
-    try:
-        check_gains(config.admittance.gains, config.rate_hz)
-    except ValueError as exc:
-        return {"status": "refused", "reason": f"admittance: {exc}"[:2000]}
-    return {}
 
 
 def _parent_gone(parent: int) -> Callable[[], bool]:

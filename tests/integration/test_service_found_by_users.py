@@ -5,6 +5,7 @@ identified is refused when it is started."""
 
 from __future__ import annotations
 
+import time
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -35,3 +36,38 @@ def test_compare_warns_when_the_windows_differ(service_factory: ServiceFactory) 
     assert f"run #{off}" in warning and f"run #{on_short}" in warning
     assert "(10.0-24.9 s)" in warning and "(10.0-20.9 s)" in warning
     assert _window_warnings(service, off, on_equal) == []
+
+
+def _study(service: Any, body: dict[str, Any], timeout_s: float = 120.0) -> dict[str, Any]:
+    created = service.client.post("/api/studies", json=body)
+    assert created.status_code == 201, created.text
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        study = service.client.get(f"/api/studies/{created.json()['id']}").json()
+        if study["status"] not in ("pending", "running"):
+            return dict(study)
+        time.sleep(0.25)
+    raise AssertionError(f"study still {study['status']} after {timeout_s} s")
+
+
+def test_a_study_none_of_whose_candidates_can_run_is_refused(
+    service_factory: ServiceFactory,
+) -> None:
+    """At 1 Hz the Nyquist rate is π rad/s: ω_a = √(K/M) of K 300 and 1000 N/m (M 10 kg) is
+    above it, of K 3 N/m below. The baseline runs admittance off, so its gains are not checked."""
+    service = service_factory()
+    base = {"rate_hz": 1, "duration_s": 25}
+    none = {"space": {"stiffness_n_per_m": {"values": [300, 1000]}}, "base": base}
+    refused = service.client.post("/api/studies", json=none)
+    assert refused.status_code == 422, refused.text
+    assert "no candidate of this study can run" in refused.text
+    assert "Nyquist" in refused.text and "raise base.rate_hz" in refused.text
+    assert service.client.get("/api/studies").json()["count"] == 0
+
+    one = _study(service, {"space": {"stiffness_n_per_m": {"values": [3, 1000]}}, "base": base})
+    assert one["status"] == "completed", one["reason"]
+    points = service.client.get(f"/api/studies/{one['id']}/points").json()
+    assert [(p["kind"], p["status"]) for p in points] == [
+        ("baseline", "done"), ("candidate", "done"), ("candidate", "refused")
+    ]  # fmt: skip
+    assert one["summary"]["recommended"]["params"] == {"stiffness_n_per_m": 3.0}

@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
 from controller.admittance import AdmittanceFilter, AdmittanceGains, zoh_matrices
+from controller.admittance_bank import AdmittanceBank
 
 DT_S = 1.0 / 18.0  # the paper's control rate
 
@@ -291,6 +292,19 @@ def test_gains_must_be_below_nyquist() -> None:
     with pytest.raises(ValueError, match="Nyquist"):
         filt.set_gains(stiff)
     assert filt.target_gains == AdmittanceGains()  # a refused change leaves the filter alone
+
+
+def test_a_law_that_is_off_is_checked_against_nyquist_when_turned_on() -> None:
+    """A study's baseline runs admittance off: its gains never reach x_r, so they are not
+    refused; turning the law on checks them."""
+    stiff = AdmittanceGains(mass_kg=1.0, stiffness_n_per_m=4000.0)  # ω = 63 rad/s > π·18
+    off = AdmittanceFilter(stiff, DT_S, enabled=False)
+    with pytest.raises(ValueError, match="Nyquist"):
+        off.set_enabled(True)
+    assert not off.enabled
+    AdmittanceBank([stiff], [False], DT_S)
+    with pytest.raises(ValueError, match="Nyquist"):
+        AdmittanceBank([stiff], [True], DT_S)
 
 
 @pytest.mark.parametrize(

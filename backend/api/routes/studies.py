@@ -86,15 +86,9 @@ def _public(session: Session, study: Study, summary: bool) -> StudyPublic:
 
 
 def _check_resolvable(session: Session, spec: StudySpec, limits: Any) -> None:
-    """Every scenario's baseline and a first candidate resolve (objects, calibrations and
-    profiles exist, the options are valid): a 422 now rather than a failed study later."""
-    lookups = plan.CachedLookups(DatabaseLookups(session))
-    scenarios = plan.scenarios(spec)
-    first = {name: r.grid()[0] for name, r in spec.space.items()}
+    """plan.check_plannable: a 422 now rather than a failed or empty study later."""
     try:
-        for s in scenarios:
-            plan.point_config(spec, s, None, limits.defaults, lookups)
-        plan.point_config(spec, scenarios[0], first, limits.defaults, lookups)
+        plan.check_plannable(spec, limits.defaults, DatabaseLookups(session))
     except ValueError as exc:
         raise HTTPException(422, detail=str(exc)[:2000]) from exc
 
