@@ -8,7 +8,7 @@ import re
 import time
 from typing import Any
 
-from e2e_support import SCREENSHOTS, Server
+from e2e_support import SCREENSHOTS, PageErrors, Server
 from playwright.sync_api import expect
 
 
@@ -40,13 +40,37 @@ def candidate_pixel(page: Any, candidate: int) -> tuple[float, float]:
     )
 
 
-def test_a_study_from_the_page_to_a_run_and_applied_gains(page: Any, server: Server) -> None:
+def refused_fields(page: Any, page_errors: PageErrors) -> None:
+    """Every value the server refuses is shown beside its field in plain words, not only the
+    first one under Start study; the next request clears the marks."""
+    page_errors.expect_http(422, r"/api/studies$")
+    page.fill("#study-duration", "0")
+    page.fill("#study-seeds", "-1")
+    page.fill("#study-stiffness_n_per_m-steps", "0")
+    page.click("#btn-study-start")
+    expect(page.locator("#study-duration-error")).to_have_text("must be greater than 0 s")
+    expect(page.locator("#study-seeds-error")).to_have_text("must be at least 0")
+    expect(page.locator("#study-stiffness_n_per_m-steps-error")).to_have_text("must be at least 1")
+    expect(page.locator("#study-form .field-error")).to_have_count(3)
+    message = page.locator("#study-message")
+    expect(message).to_contain_text("Not started: ")
+    expect(message).to_contain_text("K steps: must be at least 1")
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    page.locator("#study-form").screenshot(path=str(SCREENSHOTS / "studies_refused_fields.png"))
+    page.fill("#study-seeds", "1")
+
+
+def test_a_study_from_the_page_to_a_run_and_applied_gains(
+    page: Any, server: Server, page_errors: PageErrors
+) -> None:
     page.click("nav a[data-view='studies']")
     page.fill("#study-name", "e2e study")
     page.uncheck("tr[data-param='damping_n_s_per_m'] input[name='vary']")
+    refused_fields(page, page_errors)
     page.fill("tr[data-param='stiffness_n_per_m'] input[name='steps']", "4")
     page.fill("#study-duration", "20")
     page.click("#btn-study-start")
+    expect(page.locator("#study-form .field-error")).to_have_count(0)
     expect(page.locator("#study-message")).to_contain_text("started: 10 points")
     study_id = int(re.search(r"#(\d+)", page.locator("#study-message").inner_text()).group(1))
     expect(page).to_have_url(re.compile(rf"#/studies/{study_id}$"))

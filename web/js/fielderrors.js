@@ -76,7 +76,8 @@ export function plainWords(text, unit) {
 
 /**
  * Show every refusal of an ApiError next to its field (fields: {path: {id, unit?}}, the path
- * dotted without list indices, e.g. "trajectory.amplitude_m"); returns the plain sentences
+ * dotted without list indices, e.g. "trajectory.amplitude_m"; a field may be a fieldset or a
+ * table, the note then goes after it); returns the plain sentences
  * ("Amplitude (mm): must be ...") for the form's message line. A refusal of no known field is
  * returned as it is.
  */
@@ -84,7 +85,8 @@ export function showRefusals(form, err, fields) {
   clearRefusals(form);
   const sentences = [];
   for (const refusal of refusals(err.body)) {
-    const key = refusal.path.join(".").replace(/\[\d+\]/g, "");
+    // list indices ("seeds.0", "scale[2]") name the list's field
+    const key = refusal.path.filter((p) => !/^\d+$/.test(p)).join(".").replace(/\[\d+\]/g, "");
     const match = Object.keys(fields)
       .filter((k) => key === k || key.endsWith(`.${k}`) || k.endsWith(`.${key}`))
       .sort((p, q) => q.length - p.length)[0];
@@ -115,6 +117,7 @@ function withLabels(text, fields) {
 /** A field named anywhere in a sentence ("... lower stiffness_n_per_m or raise mass_kg"). */
 function mentioned(text, fields) {
   const hits = Object.keys(fields)
+    .filter((k) => /_/.test(k.split(".").at(-1))) // "low" or "name" are also plain words
     .map((k) => [text.indexOf(k.split(".").at(-1)), k])
     .filter(([at]) => at >= 0)
     .sort((p, q) => p[0] - q[0]);

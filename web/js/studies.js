@@ -1,8 +1,9 @@
 // Gain studies: start one, its live progress, the front of force change against tracking error
 // (hover shows a candidate's gains and figures, a click opens its point's run), and Apply.
 
-import { get, post } from "./api.js";
+import { ApiError, get, post } from "./api.js";
 import { byId, el, formatTime, say, withPending } from "./dom.js";
+import { clearRefusals, showRefusals } from "./fielderrors.js";
 import uPlot from "../vendor/uplot/uPlot.esm.js";
 import { liveRunId } from "./state.js";
 import { fmt, mm } from "./units.js";
@@ -12,6 +13,30 @@ const GAINS = ["mass_kg", "damping_n_s_per_m", "stiffness_n_per_m", "force_setpo
 const LABELS = {
   mass_kg: "M (kg)", damping_n_s_per_m: "D (N·s/m)", stiffness_n_per_m: "K (N/m)",
   force_setpoint_n: "F_d (N)", q_position_per_m2: "Q_x", q_velocity_s2_per_m2: "Q_v", r_per_pa2: "R",
+};
+const SHORT = {
+  mass_kg: ["M", "kg"], damping_n_s_per_m: ["D", "N·s/m"], stiffness_n_per_m: ["K", "N/m"],
+  force_setpoint_n: ["F_d", "N"],
+};
+/** Where the server's refusals of a study (POST /api/studies) are shown. */
+const STUDY_FIELDS = {
+  name: { id: "study-name" },
+  objects: { id: "study-objects", label: "Objects" },
+  modes: { id: "study-modes", label: "Modes" },
+  seeds: { id: "study-seeds", label: "Seeds" },
+  "base.duration_s": { id: "study-duration", label: "Duration per point (s)", unit: { name: "s" } },
+  space: { id: "study-space", label: "Gains to vary" },
+  "search.kind": { id: "study-search", label: "Search" },
+  "search.n_candidates": { id: "study-candidates", label: "Candidates" },
+  ...Object.fromEntries(Object.entries(SHORT).flatMap(([param, [name, unit]]) => [
+    [`space.${param}`, { id: `study-${param}-low`, label: `${name} range (${unit})` }],
+    ...["low", "high", "steps"].map((end) => [
+      `space.${param}.${end}`,
+      end === "steps"
+        ? { id: `study-${param}-steps`, label: `${name} steps` }
+        : { id: `study-${param}-${end}`, label: `${name} ${end} (${unit})`, unit: { name: unit } },
+    ]),
+  ])),
 };
 const POLL_MS = 1000;
 const HOVER_PX = 14;
@@ -59,10 +84,21 @@ export function studyBody(form) {
 
 async function start(event) {
   event.preventDefault();
+  const form = byId("study-form");
   const message = byId("study-message");
   say(message, "");
+  message.removeAttribute("title");
+  clearRefusals(form);
   await withPending(byId("btn-study-start"), message, async () => {
-    const study = await post("/api/studies", studyBody(byId("study-form")));
+    let study;
+    try {
+      study = await post("/api/studies", studyBody(form));
+    } catch (err) {
+      if (!(err instanceof ApiError) || err.status !== 422) throw err;
+      say(message, `Not started: ${showRefusals(form, err, STUDY_FIELDS).join("; ")}`, "error");
+      message.title = err.message; // the server's own words
+      return;
+    }
     say(message, `Study #${study.id} started: ${study.n_points} points.`, "ok");
     window.location.hash = `#/studies/${study.id}`;
   });
