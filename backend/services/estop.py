@@ -29,8 +29,9 @@ WATCHDOG_NOTE = "the firmware watchdog vents within 250 ms of the last command"
 
 @dataclass(frozen=True)
 class EstopResult:
-    """What the operator is told. vent_confirmed: the worker reported rig.vent() returned (or
-    that no rig was open); worker_killed: it did not confirm in time and was killed."""
+    """What the operator is told. vent_confirmed: the worker reported that rig.vent() returned
+    (a measurement: False when no rig was open, outcome "no_rig", as nothing was vented);
+    worker_killed: it did not confirm in time and was killed."""
 
     vent_confirmed: bool
     worker_killed: bool
@@ -138,8 +139,8 @@ async def signal_worker(
         if outcome == "vented":
             return result(True, False, outcome, f"rig vented: the worker confirmed in {ms:.1f} ms")
         if outcome == "no_rig":
-            text = f"no rig was open, nothing to vent (the worker confirmed in {ms:.1f} ms)"
-            return result(True, False, outcome, text)
+            text = f"no rig was open, nothing to vent (the worker answered in {ms:.1f} ms)"
+            return result(False, False, outcome, text)
         text = "the worker could not vent the rig (see the server log)"
         if rig == "serial":
             text += f"; {WATCHDOG_NOTE}"

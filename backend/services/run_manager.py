@@ -63,6 +63,8 @@ class LiveRun:
     run_id: int
     rate_hz: float
     steps_received: int = 0
+    #: the run time (the loop's clock, s) of the last step received, None before the first
+    last_t_s: float | None = None
     next_stream_t_s: float = 0.0
     #: (status, reason) the server decided, used if the worker dies before saying (e-stop kill,
     #: storage abort)
@@ -230,9 +232,12 @@ class RunManager:
         result = await estop_service.signal_worker(
             self.worker, self.worker_config.rig, run_id, before_kill
         )
+        # the run time of the last step before the vent (0 before the first), as other events
+        # carry theirs; None only when no run was live
+        t_s = None if live is None else (live.last_t_s or 0.0)
         text = f"emergency stop: {result.message}"
-        self.writer.put(EventOp(run_id, "estop", text, None, result.public()))
-        self.output.publish_event(run_id, "estop", result.message, result.public())
+        self.writer.put(EventOp(run_id, "estop", text, t_s, result.public()))
+        self.output.publish_event(run_id, "estop", result.message, result.public(), t_s)
         return result
 
     def _send(self, command: Command) -> None:

@@ -41,6 +41,7 @@ class WorkerOutput:
         live = manager.live
         if live is not None and live.run_id == run_id:
             live.steps_received = start + batch.shape[0]
+            live.last_t_s = float(batch[-1, 0])
             keep, live.next_stream_t_s = decimate(
                 batch[:, 0], live.next_stream_t_s, self.stream_dt_s
             )

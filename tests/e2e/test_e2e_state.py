@@ -8,7 +8,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from e2e_support import PageErrors, Server
+from e2e_support import SCREENSHOTS, PageErrors, Server
 from playwright.sync_api import expect
 
 LIVE_TIMEOUT_MS = 30_000
@@ -102,7 +102,7 @@ def test_one_estop_is_one_alarm_acknowledged_for_every_browser(
     page.wait_for_timeout(2500)  # several status polls and the run's end later: still one
     expect(alarms).to_have_count(1)
     text = alarms.first.locator("span").inner_text()
-    assert f"estop: run #{run['id']}" in text, text
+    assert re.search(rf"estop: run #{run['id']} at \d+\.\d s: emergency stop", text), text
     # the other browser shows the same alarm, at the same (server's) time; a reload too
     other = other_browser.locator("#alarm-list li")
     expect(other).to_have_count(1, timeout=LIVE_TIMEOUT_MS)
@@ -133,6 +133,17 @@ def test_one_estop_is_one_alarm_acknowledged_for_every_browser(
     other_browser.wait_for_selector("body[data-ready='true']")
     other_browser.wait_for_timeout(1500)
     expect(other_browser.locator("#alarms")).to_be_hidden()
+
+    # an e-stop with no run: nothing vented, no run time, and the page says so in words
+    page.click("#estop")
+    expect(page.locator("#estop-message")).to_contain_text("no rig was open, nothing to vent")
+    expect(page.locator("#estop-message")).to_contain_text("no run was live")
+    expect(alarms).to_have_count(1, timeout=LIVE_TIMEOUT_MS)
+    expect(alarms.first.locator("span")).to_contain_text("estop: no run live: emergency stop")
+    expect(page.locator("#live-events li[data-kind='estop']").first).to_contain_text("no run")
+    page.locator("#alarms").screenshot(path=str(SCREENSHOTS / "estop_no_run_alarm.png"))
+    alarms.first.get_by_role("button", name="Acknowledge").click()
+    expect(page.locator("#alarms")).to_be_hidden()
 
 
 def test_status_bar_shows_rig_port_firmware_and_speed(page: Any, server: Server) -> None:

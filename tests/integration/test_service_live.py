@@ -4,6 +4,7 @@ stored samples) and are recorded as events; stop, emergency stop, 409s, concurre
 from __future__ import annotations
 
 import threading
+import time
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -151,9 +152,18 @@ def test_emergency_stop_aborts_the_live_run(service: Service) -> None:
     assert ended["status"] == "aborted" and "emergency stop" in ended["reason"]
     (estop,) = events(service, run["id"], "estop")  # recorded once, with what happened
     assert estop["data"]["vent_confirmed"] is True
-    # idle on the simulated rig: no rig is open, the worker says so, no run to abort
+    # at the run time of the last step before the vent, as the run's other events
+    assert (10 - 1) / RATE_HZ <= estop["t_s"] <= ended["n_samples"] / RATE_HZ
+    # idle on the simulated rig: no rig is open, the worker says so, nothing vented, no run
     idle = service.client.post("/api/estop").json()
     assert idle["aborted_run_id"] is None and idle["outcome"] == "no_rig"
+    assert idle["vent_confirmed"] is False and not idle["worker_killed"]
+    deadline = time.monotonic() + 5
+    newest = estop
+    while newest["id"] == estop["id"] and time.monotonic() < deadline:
+        time.sleep(0.05)
+        newest = service.client.get("/api/events", params={"kind": "estop"}).json()[0]
+    assert newest["run_id"] is None and newest["t_s"] is None  # no run: no run time
     # a page opened later finds the alarm among the events of every run
     found = service.client.get("/api/events", params={"kind": ["estop", "safety"]}).json()
     assert any(e["run_id"] == run["id"] and e["kind"] == "estop" for e in found)

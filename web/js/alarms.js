@@ -15,7 +15,7 @@ const ACKED_SHOWN = 50;
 let pending = null;
 
 function where(alarm) {
-  if (alarm.run_id === null || alarm.run_id === undefined) return "";
+  if (alarm.run_id === null || alarm.run_id === undefined) return "no run live: ";
   const at = alarm.t_s === null || alarm.t_s === undefined ? "" : ` at ${Number(alarm.t_s).toFixed(1)} s`;
   return `run #${alarm.run_id}${at}: `;
 }

@@ -161,7 +161,8 @@ async function estop(event) {
   button.classList.add("pending");
   try {
     const result = await post("/api/estop");
-    message.textContent = `Emergency stop: ${result?.message ?? "sent"}${result?.aborted_run_id ? `; run #${result.aborted_run_id} aborted` : ""}.`;
+    const run = result?.aborted_run_id ? `; run #${result.aborted_run_id} aborted` : "; no run was live";
+    message.textContent = `Emergency stop: ${result?.message ?? "sent"}${run}.`;
     if (typeof result?.received_unix_s === "number") {
       button.dataset.reachedServerMs = String(result.received_unix_s * 1e3 - clickedUnixMs);
     }

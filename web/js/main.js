@@ -55,7 +55,7 @@ function addLiveEvent(event) {
   const list = byId("live-events");
   const when = event.t_s === null || event.t_s === undefined ? "" : `${Number(event.t_s).toFixed(2)} s`;
   const detail = eventDetail(event);
-  const run = event.run_id === null || event.run_id === undefined ? "" : `#${event.run_id}`;
+  const run = event.run_id === null || event.run_id === undefined ? "no run" : `#${event.run_id}`;
   list.prepend(
     el(
       "li",

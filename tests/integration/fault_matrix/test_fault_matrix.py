@@ -115,7 +115,10 @@ def fill_row(
 
 
 def assert_vented_alive(answered_ms: float, body: dict[str, Any]) -> None:
-    assert body["vent_confirmed"] is True and body["worker_killed"] is False, body
+    """The worker answered in time: it vented the rig, or (the simulated rig, idle) had none
+    open, and vent_confirmed says which."""
+    assert body["outcome"] in ("vented", "no_rig") and body["worker_killed"] is False, body
+    assert body["vent_confirmed"] is (body["outcome"] == "vented"), body
     assert body["elapsed_ms"] < ALIVE_BOUND_MS and answered_ms < ALIVE_BOUND_MS, body
 
 
@@ -346,7 +349,7 @@ def test_killed_worker(service_factory: ServiceFactory, matrix_row: dict[str, An
     kept = stored_steps(service, run["id"])
     fill_row(matrix_row, "worker SIGKILLed mid-run, then e-stop", answered_ms, body, ended, kept,
              ">= 25 (worker gone)", "run failed; the new worker confirms")  # fmt: skip
-    assert body["vent_confirmed"] and body["elapsed_ms"] < ALIVE_BOUND_MS
+    assert_vented_alive(answered_ms, body)
     assert ended["status"] == "failed" and kept == ended["n_samples"] >= 25
     next_run_completes(service)
 
