@@ -115,20 +115,33 @@ def test_a_study_from_the_page_to_a_run_and_applied_gains(
     expect(page.locator("#study-candidate")).to_have_attribute(
         "data-candidate", str(round_front[0])
     )
+    # across objects a candidate has two points: a click selects it (a K inside the log grid,
+    # 493.2424... or 1216.6..., not an end)
+    page.select_option("#study-group", "all objects")
+    inside = [c for c in across["candidates"] if 201 < c["params"]["stiffness_n_per_m"] < 2999]
+    chosen = inside[0]
+    x, y = candidate_pixel(page, chosen["candidate"])
+    page.mouse.click(x, y)
+    expect(page.locator("#study-candidate")).to_have_attribute(
+        "data-candidate", str(chosen["candidate"])
+    )
     page.click("#btn-study-apply")
     message = page.locator("#study-apply-message")
     expect(message).to_contain_text("No run is live: the next run started from the Dashboard")
-    expect(message).to_contain_text(f"uses the gains of candidate {round_front[0]}")
+    expect(message).to_contain_text(f"uses the gains of candidate {chosen['candidate']}")
     page.click("nav a[data-view='dashboard']")
     expect(page.locator("#run-study-gains")).to_contain_text(f"study #{study_id}")
-    chosen = next(c for c in across["candidates"] if c["candidate"] == round_front[0])
     stiffness = chosen["gains"]["stiffness_n_per_m"]
-    assert float(page.locator("#tune-stiffness-num").input_value()) == stiffness
+    # shown rounded like the other fields (a log grid's K is 493.2424...), sent exact
+    shown = page.locator("#tune-stiffness-num").input_value()
+    assert float(shown) == float(f"{stiffness:.4g}") and len(shown.replace(".", "")) <= 4, shown
     page.fill("#run-duration", "5")
     page.uncheck("#run-realtime")
     page.click("#btn-start")
     # the message follows the run: started, then (a fast 5 s run) how it ended
-    expect(page.locator("#run-message")).to_have_text(re.compile(r"^Run #\d+ (started|completed)"))
+    expect(page.locator("#run-message")).to_have_text(
+        re.compile(r"^Run #\d+ (started|completed)"), timeout=20_000
+    )  # the start's pre-run check, on a loaded machine
     started = int(page.locator("#run-message").get_attribute("data-run") or 0)
     config = server.wait_run(started)["config"]
     assert config["admittance"]["gains"]["stiffness_n_per_m"] == stiffness

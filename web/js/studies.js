@@ -6,6 +6,7 @@ import { byId, el, formatTime, say, withPending } from "./dom.js";
 import { clearRefusals, showRefusals } from "./fielderrors.js";
 import uPlot from "../vendor/uplot/uPlot.esm.js";
 import { liveRunId } from "./state.js";
+import { showGains } from "./tuning.js";
 import { fmt, mm } from "./units.js";
 
 const ALL = "all objects";
@@ -329,12 +330,8 @@ function keepForNextRun(candidate, gains) {
   note.hidden = false;
   note.textContent = `Next run: gains of study #${current.id} candidate ${candidate} (` +
     GAINS.map((k) => `${LABELS[k]} ${fmt(gains[k])}`).join(", ") + ")";
-  const fields = ["tune-mass-num", "tune-damping-num", "tune-stiffness-num", "tune-setpoint-num"];
-  GAINS.forEach((k, i) => {
-    const field = byId(fields[i]);
-    field.value = String(gains[k]);
-    field.dispatchEvent(new Event("input", { bubbles: true }));
-  });
+  showGains(gains);
+  byId("tuning-form").dataset.edited = "true";
 }
 
 async function stop() {

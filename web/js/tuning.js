@@ -26,8 +26,28 @@ const FIELDS = {
 /** The live run's state as the server reported it: {runId, enabled, mode, gains}. */
 let live = null;
 
+/** A field's value: what was typed, or, unless edited since, the exact value the server sent
+ * (shown rounded, like every other field's). */
 function value(id) {
-  return Number(byId(`${id}-num`).value);
+  const number = byId(`${id}-num`);
+  if (number.dataset.exact !== undefined && number.value === number.dataset.shown) return Number(number.dataset.exact);
+  return Number(number.value);
+}
+
+/** Show gains (SI, e.g. a study candidate's K of 493.2424…) in the fields, rounded to four
+ * significant figures for display; the exact values are what Apply sends. */
+export function showGains(gains) {
+  for (const [id, key] of Object.entries(PAIRS)) {
+    const v = gains[key];
+    if (v === undefined || v === null) continue;
+    const number = byId(`${id}-num`);
+    const shown = fmt(v, 4);
+    byId(id).value = String(v);
+    number.value = shown;
+    number.dataset.shown = shown;
+    number.dataset.exact = String(v);
+  }
+  renderDerived();
 }
 
 /** ω = √(K/M) (rad/s) and ζ = D/(2√(KM)); undefined outside their domain (M, K <= 0). */
@@ -74,12 +94,7 @@ function showLive() {
     for (const button of document.querySelectorAll(".mode-switch button")) button.setAttribute("aria-pressed", "false");
     return;
   }
-  for (const [id, key] of Object.entries(PAIRS)) {
-    const v = live.gains[key];
-    if (v === undefined || v === null) continue;
-    byId(id).value = String(v);
-    byId(`${id}-num`).value = String(v);
-  }
+  showGains(live.gains);
   byId("tune-enabled").checked = live.enabled;
   for (const button of document.querySelectorAll(".mode-switch button")) {
     button.setAttribute("aria-pressed", String(button.dataset.mode === live.mode));
