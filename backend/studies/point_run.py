@@ -31,8 +31,9 @@ from backend.runconfig.build import loop_settings, simulated_rig
 from backend.runconfig.model import RunConfig
 from backend.services.run_config import software_version
 from backend.services.run_end import store_end
-from backend.studies import store
+from backend.studies import plan, store
 from backend.studies.execute import lower_priority
+from backend.studies.spec import StudySpec
 from hardware.closed_loop import SAMPLE_FIELDS, ClosedLoop, Recording, Sample
 from hardware.errors import SafetyLimitError
 
@@ -79,6 +80,18 @@ def shutdown() -> None:
         _EXECUTOR = None
 
 
+def point_name(session: Session, study_id: int, candidate: int | None, scenario: int) -> str:
+    """A point's run named as the Studies tab numbers it: by its candidate (or the baseline)
+    and its scenario, "study 1 candidate 3 · gelatin-round, custom, base, seed 1"."""
+    study = store.get_study(session, study_id=study_id)
+    kind = "baseline" if candidate is None else f"candidate {candidate}"
+    where = ""
+    if study is not None and study.spec is not None:
+        s = plan.scenarios(StudySpec.model_validate(study.spec))[scenario]
+        where = f" · {s.object}, {s.mode}, {s.variation_label}, seed {s.seed}"
+    return f"study {study_id} {kind}{where}"[:200]
+
+
 def point_run(engine: Engine, study_id: int, point_index: int) -> int:
     """The id of the point's run, simulating and storing it the first time (LookupError for an
     unknown point, ValueError for one that has not run: unstable, refused, failed, pending)."""
@@ -96,13 +109,14 @@ def _point_run(engine: Engine, study_id: int, point_index: int) -> int:
         if point.status not in ("done", "aborted"):
             raise ValueError(f"point {point_index} is {point.status}: it has no run to show")
         config = dict(point.config or {})
-        kind = "baseline" if point.candidate is None else f"candidate {point.candidate}"
+        name = point_name(session, study_id, point.candidate, point.scenario)
     batch, aborted = _executor().submit(simulate, config).result()
     run_config = RunConfig.from_dict(config)
     with Session(engine) as session:
         row = Run(
-            name=f"study {study_id} point {point_index}",
-            notes=f"{kind} of study {study_id}, simulated again from the point's configuration",
+            name=name,
+            notes=f"{name} (point {point_index} of GET /api/studies/{study_id}/points), simulated "
+            "again from the point's configuration",
             object=run_config.object_name,
             mode=run_config.mode,
             status="running",

@@ -107,8 +107,10 @@ def test_a_study_from_the_page_to_a_run_and_applied_gains(
     expect(page).to_have_url(re.compile(r"#/runs/\d+$"), timeout=60_000)
     run_id = int(page.url.rsplit("/", 1)[1])
     run = server.get(f"/api/runs/{run_id}")
-    assert run["name"].startswith(f"study {study_id} point ")
-    expect(page.locator("#run-title")).to_contain_text(str(run_id))
+    # one numbering: the run is named by the candidate the plot showed, and where it ran
+    name = f"study {study_id} candidate {round_front[0]} · gelatin-round, custom, base, seed 1"
+    assert run["name"] == name
+    expect(page.locator("#run-title")).to_have_text(f"Run #{run_id}: {name}")
 
     # Apply the clicked candidate with no run live: the next run from the dashboard uses it
     page.go_back()

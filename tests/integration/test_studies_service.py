@@ -100,6 +100,8 @@ def test_a_study_through_the_api(service_factory: ServiceFactory) -> None:
     assert again.json()["run_id"] == run_id  # simulated once
     run = client.get(f"/api/runs/{run_id}").json()
     assert run["status"] == "completed" and run["n_samples"] == 20 * 18
+    where = f"{candidate['object']}, custom, base, seed 1"
+    assert run["name"] == f"study {study_id} candidate {candidate['candidate']} · {where}"
     metrics = run["metrics"]
     assert metrics["mean_force_n"] == pytest.approx(candidate["mean_force_n"], rel=1e-9)
     assert metrics["peak_force_n"] == pytest.approx(candidate["peak_force_n"], rel=1e-9)

@@ -261,12 +261,20 @@ async function click(event) {
   const c = nearest(event);
   if (c === null || !current) return;
   selectCandidate(c);
-  if (c.points.length === 1) await openPoint(c.points[0]);
+  if (c.points.length === 1) await openPoint(c.points[0], c.candidate);
 }
 
-async function openPoint(index) {
+/** Where a point runs, as its run is named: "gelatin-round, custom, base, seed 1". */
+function scenarioOf(index) {
+  const scenarios = current.summary.scenarios;
+  const s = scenarios[index % scenarios.length];
+  return `${s.object}, ${s.mode}, ${s.variation}, seed ${s.seed}`;
+}
+
+/** Open a point (by its index in the API) as a run; the page names it by its candidate. */
+async function openPoint(index, candidate) {
   const message = byId("study-apply-message");
-  say(message, `Simulating point ${index} as a run…`);
+  say(message, `Simulating candidate ${candidate} on ${scenarioOf(index)} as a run…`);
   try {
     const made = await post(`/api/studies/${current.id}/points/${index}/run`);
     window.location.hash = `#/runs/${made.run_id}`;
@@ -284,9 +292,9 @@ function selectCandidate(c) {
   const rows = c.points.map((index) => {
     const s = scenarios[index % n];
     return el("tr", { "data-point": index },
-      el("td", {}, String(index)), el("td", {}, s.object), el("td", {}, s.mode),
+      el("td", {}, s.object), el("td", {}, s.mode),
       el("td", {}, s.variation), el("td", {}, String(s.seed)),
-      el("td", {}, el("button", { type: "button", onclick: () => openPoint(index) }, "Open run")));
+      el("td", {}, el("button", { type: "button", onclick: () => openPoint(index, c.candidate) }, "Open run")));
   });
   byId("study-candidate-title").textContent = describe(c);
   byId("study-points").querySelector("tbody").replaceChildren(...rows);
