@@ -10,7 +10,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from e2e_support import Server
+from e2e_support import SCREENSHOTS, Server
 from playwright.sync_api import expect
 
 from controller.metrics import METRIC_NAMES
@@ -126,6 +126,14 @@ def test_compare_two_runs_shows_tables_and_force_traces(page: Any, server: Serve
     assert expected["baseline"] == off["id"]
 
     page.click("nav a[data-view='runs']")
+    # the table says which run had admittance on, which the comparison turns on
+    header = page.locator("#runs-table thead th").all_inner_texts()
+    for run, enabled in ((on, "on"), (off, "off")):
+        row = page.locator(f"#runs-table tr[data-run='{run['id']}']")
+        cell = row.locator("td").nth(header.index("Admittance"))
+        expect(cell).to_have_text(enabled)
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    page.locator("#runs-table").screenshot(path=str(SCREENSHOTS / "runs_admittance_column.png"))
     for run in (on, off):
         page.locator(f"#runs-table tr[data-run='{run['id']}'] input[type='checkbox']").check()
     page.click("#runs-compare")

@@ -40,6 +40,13 @@ function statusCell(status) {
   return el("td", { class: `status-${status}` }, status);
 }
 
+/** Admittance off or on as the run started (what a comparison of two runs turns on). */
+function admittanceCell(config) {
+  const enabled = config?.admittance?.enabled;
+  const text = enabled === true ? "on" : enabled === false ? "off" : "–";
+  return el("td", { "data-admittance": text }, text);
+}
+
 function runRow(run) {
   const box = el("input", {
     type: "checkbox",
@@ -59,6 +66,7 @@ function runRow(run) {
     statusCell(run.status),
     el("td", {}, run.object),
     el("td", {}, run.mode),
+    admittanceCell(run.config),
     el("td", {}, run.operator),
     el("td", {}, formatTime(run.created_at)),
     el("td", { class: "num" }, String(run.n_samples ?? "")),
