@@ -33,6 +33,13 @@ def iso_only(value: Any) -> Any:
 IsoDatetime = Annotated[datetime, BeforeValidator(iso_only)]
 
 
+class StopRequest(BaseModel):
+    """Who stops a run (optional): kept in the run's `stop` event and its reason."""
+
+    model_config = ConfigDict(extra="forbid")
+    operator: Text = Field("", max_length=200)
+
+
 class AdmittanceUpdate(GainsIn):  # type: ignore[misc, valid-type]
     """PUT /api/runs/{id}/admittance: new gains (a missing one takes its default), ramped over
     ramp_s (default the run's); enabled turns the law on or off (faded over the run's ramp)."""

@@ -200,9 +200,10 @@ class RunManager:
             raise RunConflictError(f"run {run_id} is not live; only the live run can be changed")
         return live
 
-    def stop_run(self, run_id: int) -> None:
+    def stop_run(self, run_id: int, operator: str = "") -> None:
         self.live_run(run_id)
-        self._send(StopRun(run_id, requested_s=time.monotonic()))
+        reason = f"stopped by {operator}" if operator else "stopped by the operator"
+        self._send(StopRun(run_id, reason, time.monotonic(), operator))
 
     def set_gains(self, command: SetGains) -> LiveRun:
         live = self.live_run(command.run_id)

@@ -78,6 +78,7 @@ class StopRun:
     run_id: int
     reason: str = "stopped by the operator"
     requested_s: float | None = None
+    operator: str = ""  # who asked ("" when the request named no one), kept in the stop event
 
 
 @dataclass(frozen=True)

@@ -136,8 +136,12 @@ class Worker:
                 self.send(Ended(spec.run_id, "aborted", why, 0))
             case StartRun(spec=spec):
                 self.start(spec)
-            case StopRun(run_id=run_id, reason=reason, requested_s=asked) if self._is_live(run_id):
-                self.end("stopped", reason, stop_requested_s=asked)
+            case StopRun(run_id=run_id, reason=reason, requested_s=asked, operator=who) if (
+                self._is_live(run_id)
+            ):
+                # an event like every other operator action: who, at which run time
+                stop = {"operator": who}
+                self.end("stopped", reason, "stop", stop_requested_s=asked, event_data=stop)
             case AbortRun(run_id=run_id, reason=reason, event_kind=kind) if self._is_live(run_id):
                 self.end("aborted", reason, kind)
             case SetMode() if self._is_live(command.run_id):
@@ -303,6 +307,7 @@ class Worker:
         reason: str,
         event_kind: str | None = None,
         stop_requested_s: float | None = None,
+        event_data: dict[str, Any] | None = None,
     ) -> None:
         live = self.live
         assert live is not None
@@ -315,7 +320,7 @@ class Worker:
             log.exception("venting at the end of run %s failed", live.spec.run_id)
         run_id, t_s = live.spec.run_id, live.loop.t_s
         if event_kind is not None:
-            self.event(run_id, event_kind, reason, t_s)
+            self.event(run_id, event_kind, reason, t_s, event_data)
         self.last_run = {"run_id": run_id, "status": status, "scheduler": self.scheduler}
         self.last_run.update(loop_stats(live))
         if stop_requested_s is not None:  # from the request to the vent, one clock for both

@@ -177,6 +177,10 @@ def test_live_run_updates_plots_and_view_and_takes_a_stiffness_change(
     page.click("#btn-stop")
     expect(page.locator("#run-message")).to_contain_text(f"Run #{run_id} stopped")
     assert server.wait_run(run_id)["status"] == "stopped"
+    # the operator's Stop is an event like the others: who, at which run time
+    stop_event = page.locator("#live-events li[data-kind='stop']")
+    expect(stop_event).to_contain_text("stopped by playwright")
+    expect(stop_event.locator(".when")).to_have_text(re.compile(rf"^#{run_id} · \d+\.\d\d s$"))
     expect(page.locator("#st-run")).to_have_text("none", timeout=LIVE_TIMEOUT_MS)
 
 

@@ -122,12 +122,17 @@ def test_mode_change_switches_the_reference_live(service: Service) -> None:
 def test_stop_and_changes_to_a_run_that_is_not_live(service: Service) -> None:
     run = service.start_run(**LIVE, duration_s=30.0)
     service.wait_steps(run["id"], 10)
-    stopped = service.client.post(f"/api/runs/{run['id']}/stop")
+    stopped = service.client.post(f"/api/runs/{run['id']}/stop", json={"operator": "Dr Stop"})
     assert stopped.status_code == 200
     assert stopped.json()["status"] == "stopped"  # the answer is the run after the stop
     ended = service.wait_run(run["id"])
-    assert ended["status"] == "stopped" and "operator" in ended["reason"]
+    assert ended["status"] == "stopped" and ended["reason"] == "stopped by Dr Stop"
     assert 10 <= ended["n_samples"] < 30 * RATE_HZ
+    # an event like the other operator actions: who, and when (run time and wall time)
+    (stop,) = events(service, run["id"], "stop")
+    assert stop["message"] == "stopped by Dr Stop" and stop["data"] == {"operator": "Dr Stop"}
+    assert (10 - 1) / RATE_HZ <= stop["t_s"] <= ended["n_samples"] / RATE_HZ
+    assert stop["wall_time"] is not None
     assert ended["n_samples"] * 5 == service.stored_samples(run["id"])
     gains = {"mass_kg": 10.0, "damping_n_s_per_m": 140.0, "stiffness_n_per_m": 1000.0}
     for method, path, body in (

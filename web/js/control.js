@@ -142,7 +142,8 @@ async function stop() {
   }
   followed = id;
   await withPending(byId("btn-stop"), message, async () => {
-    const run = await post(`/api/runs/${id}/stop`);
+    // who stops it goes into the run's stop event (the run form's operator, if given)
+    const run = await post(`/api/runs/${id}/stop`, { operator: byId("run-operator").value.trim() });
     // The server answers once the worker has ended the run (or after 2 s with it still live).
     const live = run.status === "running" || run.status === "pending";
     if (live) say(message, `Stop requested for run #${id}.`, "ok");

@@ -10,7 +10,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session
 
 from backend.api.deps import LimitsDep, ManagerDep, RunId, SessionDep
-from backend.api.schemas import AdmittanceUpdate, IsoDatetime, ModeUpdate
+from backend.api.schemas import AdmittanceUpdate, IsoDatetime, ModeUpdate, StopRequest
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES, RUN_STATUSES, EventPublic, Run, RunPublic, RunsPublic
 from backend.runconfig.request import RunCreate, given
@@ -86,11 +86,14 @@ STOP_WAIT_S = 2.0
 
 
 @router.post("/{run_id}/stop", response_model=RunPublic)
-def stop_run(run_id: RunId, session: SessionDep, manager: ManagerDep) -> Run:
-    """Ask the worker to end the run; answers with the run once it has ended (normally within
-    a control period), or as it stands after STOP_WAIT_S."""
+def stop_run(
+    run_id: RunId, session: SessionDep, manager: ManagerDep, body: StopRequest | None = None
+) -> Run:
+    """Ask the worker to end the run (recorded as a `stop` event: who, at which run time);
+    answers with the run once it has ended (normally within a control period), or as it stands
+    after STOP_WAIT_S."""
     _get(session, run_id)
-    manager.stop_run(run_id)
+    manager.stop_run(run_id, (body.operator.strip() if body else ""))
     deadline = time.monotonic() + STOP_WAIT_S
     while True:
         session.expire_all()  # read what the writer committed, not this session's cache
