@@ -10,7 +10,7 @@ import re
 from typing import Any
 from urllib.parse import urlsplit
 
-from e2e_support import REPO_ROOT, PageErrors, Server
+from e2e_support import REPO_ROOT, SCREENSHOTS, PageErrors, Server
 from playwright.sync_api import Error as PlaywrightError
 from playwright.sync_api import expect
 
@@ -244,3 +244,15 @@ def test_invalid_values_show_the_servers_message(
     events = server.get(f"/api/runs/{run_id}/events")
     assert [e for e in events if e["kind"] == "gains"] == []
     assert server.get(f"/api/runs/{run_id}")["status"] == "running"
+    # the run ends: "Not applied: ..." and the marks were about it, so they go
+    page.fill("#tune-mass-num", "10")
+    page.fill("#tune-stiffness-num", "1e5")
+    page.click("#btn-apply")
+    expect(page.locator("#tune-message")).to_contain_text("Not applied: ")
+    expect(page.locator(".field-error")).to_have_count(1)
+    server.post(f"/api/runs/{run_id}/stop")
+    expect(page.locator("#st-run")).to_have_text("none", timeout=LIVE_TIMEOUT_MS)
+    expect(page.locator("#tune-message")).to_have_text("")
+    expect(page.locator("#tuning-form .field-error")).to_have_count(0)
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    page.locator("#tuning-form").screenshot(path=str(SCREENSHOTS / "tuning_after_run_end.png"))

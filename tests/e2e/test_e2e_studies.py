@@ -57,7 +57,10 @@ def refused_fields(page: Any, page_errors: PageErrors) -> None:
     expect(message).to_contain_text("K steps: must be at least 1")
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     page.locator("#study-form").screenshot(path=str(SCREENSHOTS / "studies_refused_fields.png"))
-    page.fill("#study-seeds", "1")
+    page.fill("#study-seeds", "1")  # a field changed: its note no longer describes it
+    expect(page.locator("#study-seeds-error")).to_have_count(0)
+    expect(page.locator("#study-seeds")).not_to_have_attribute("aria-invalid", "true")
+    expect(page.locator("#study-duration-error")).to_be_visible()
 
 
 def test_a_study_from_the_page_to_a_run_and_applied_gains(
@@ -77,6 +80,10 @@ def test_a_study_from_the_page_to_a_run_and_applied_gains(
     study = wait_study(server, study_id)
     assert study["status"] == "completed", study["reason"]
     expect(page.locator("#study-progress-text")).to_contain_text("completed: 10/10 points")
+    # the start message follows the study to its end rather than stay "started"
+    expect(page.locator("#study-message")).to_have_text(
+        f"Study #{study_id} completed: 10/10 points."
+    )
 
     # the front the page draws is the API's
     across = study["summary"]["groups"]["all objects"]
@@ -117,6 +124,7 @@ def test_a_study_from_the_page_to_a_run_and_applied_gains(
     expect(page.locator("#study-candidate")).to_have_attribute(
         "data-candidate", str(round_front[0])
     )
+    expect(page.locator("#study-apply-message")).to_have_text("")  # not "Simulating ..."
     # across objects a candidate has two points: a click selects it (a K inside the log grid,
     # 493.2424... or 1216.6..., not an end)
     page.select_option("#study-group", "all objects")
@@ -148,3 +156,5 @@ def test_a_study_from_the_page_to_a_run_and_applied_gains(
     config = server.wait_run(started)["config"]
     assert config["admittance"]["gains"]["stiffness_n_per_m"] == stiffness
     expect(page.locator("#run-study-gains")).to_be_hidden()
+    # the next run has the gains: "the next run ... uses the gains of ..." is past
+    expect(page.locator("#study-apply-message")).to_have_text("")

@@ -127,6 +127,7 @@ function reportLive(run) {
   const message = byId("run-message");
   if (followed !== Number(run.id)) {
     followed = Number(run.id);
+    clearRefusals(byId("run-form")); // a refusal of an earlier request no longer applies
     say(message, `Run #${run.id} is running${run.name ? ` (${run.name})` : ""}.`, "ok");
     message.dataset.run = String(run.id);
     message.dataset.status = "running";

@@ -142,6 +142,14 @@ function mark(form, id, words) {
   if (row) row.after(note); // under the slider row, across its width
   else if (label) label.append(note); // under the input, inside its own label
   else input.after(note);
+  // the note is about the value refused: once the field changes it no longer describes it
+  const unmark = () => {
+    note.remove();
+    input.removeAttribute("aria-invalid");
+    input.removeAttribute("aria-describedby");
+  };
+  input.addEventListener("input", unmark, { once: true });
+  input.addEventListener("change", unmark, { once: true });
 }
 
 /** Remove the marks of a previous refusal (before a new request, or when the field changes). */

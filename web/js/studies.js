@@ -5,7 +5,7 @@ import { ApiError, get, post } from "./api.js";
 import { byId, el, formatTime, say, withPending } from "./dom.js";
 import { clearRefusals, showRefusals } from "./fielderrors.js";
 import uPlot from "../vendor/uplot/uPlot.esm.js";
-import { liveRunId } from "./state.js";
+import { liveRunId, subscribe } from "./state.js";
 import { showGains } from "./tuning.js";
 import { fmt, mm } from "./units.js";
 
@@ -55,6 +55,34 @@ export function nextRunGains() {
 export function clearNextRunGains() {
   nextGains = null;
   byId("run-study-gains").hidden = true;
+  const message = byId("study-apply-message");
+  if (message.dataset.about === "next-run") say(message, ""); // the next run has them now
+}
+
+/** The apply message is about a live run or the next run: cleared once that is past. */
+function sayApplied(text, about) {
+  const message = byId("study-apply-message");
+  say(message, text, "ok");
+  message.dataset.about = about;
+}
+
+function onLiveRun(run) {
+  const message = byId("study-apply-message");
+  if (message.dataset.about?.startsWith("run:") && message.dataset.about !== `run:${run?.id}`) {
+    say(message, "");
+    delete message.dataset.about;
+  }
+}
+
+/** The start message says how the study it started stands, to its end. */
+function followStudy(study) {
+  const message = byId("study-message");
+  if (message.dataset.study !== String(study.id)) return;
+  const live = study.status === "pending" || study.status === "running";
+  const text = live
+    ? `Study #${study.id} ${study.status}: ${study.n_done}/${study.n_points} points.`
+    : `Study #${study.id} ${study.status}: ${study.n_done}/${study.n_points} points${study.reason ? ` (${study.reason})` : ""}.`;
+  say(message, text, study.status === "failed" ? "error" : "ok");
 }
 
 /** The POST /api/studies body from the form (SI units throughout). */
@@ -101,6 +129,7 @@ async function start(event) {
       return;
     }
     say(message, `Study #${study.id} started: ${study.n_points} points.`, "ok");
+    message.dataset.study = String(study.id);
     window.location.hash = `#/studies/${study.id}`;
   });
 }
@@ -117,6 +146,12 @@ function studyRow(study) {
 export async function loadStudies() {
   const list = await get("/api/studies");
   byId("studies-table").querySelector("tbody").replaceChildren(...list.data.map(studyRow));
+  for (const study of list.data) followStudy(study);
+  const message = byId("study-message");
+  if (message.dataset.study && !list.data.some((s) => String(s.id) === message.dataset.study)) {
+    say(message, ""); // the study it was about is deleted
+    delete message.dataset.study;
+  }
 }
 
 /** Show #/studies (id null) or #/studies/<id>, polling while it runs. */
@@ -137,9 +172,12 @@ async function refresh(id) {
     current = await get(`/api/studies/${id}`);
   } catch (err) {
     say(byId("study-apply-message"), err.message, "error");
+    // a busy server (503) does not end the study: keep following it, or the page goes stale
+    if (window.location.hash === `#/studies/${id}`) poll = window.setTimeout(() => refresh(id), POLL_MS);
     return;
   }
   drawStudy(current);
+  followStudy(current);
   const live = current.status === "pending" || current.status === "running";
   if (live && window.location.hash === `#/studies/${id}`) {
     poll = window.setTimeout(() => refresh(id), POLL_MS);
@@ -277,6 +315,7 @@ async function openPoint(index, candidate) {
   say(message, `Simulating candidate ${candidate} on ${scenarioOf(index)} as a run…`);
   try {
     const made = await post(`/api/studies/${current.id}/points/${index}/run`);
+    say(message, ""); // done: the run's page is opening
     window.location.hash = `#/runs/${made.run_id}`;
   } catch (err) {
     say(message, err.message, "error");
@@ -322,12 +361,12 @@ async function apply() {
   await withPending(byId("btn-study-apply"), message, async () => {
     if (liveRunId() !== null) {
       const done = await post(`/api/studies/${current.id}/apply`, { candidate });
-      say(message, `Gains of candidate ${candidate} applied to run #${done.run_id} (ramped).`, "ok");
+      sayApplied(`Gains of candidate ${candidate} applied to run #${done.run_id} (ramped).`, `run:${done.run_id}`);
       return;
     }
     const figures = current.summary.groups[ALL].candidates.find((c) => c.candidate === candidate);
     keepForNextRun(candidate, figures.gains);
-    say(message, `No run is live: the next run started from the Dashboard uses the gains of candidate ${candidate}.`, "ok");
+    sayApplied(`No run is live: the next run started from the Dashboard uses the gains of candidate ${candidate}.`, "next-run");
   });
 }
 
@@ -351,6 +390,7 @@ async function stop() {
 
 export function initStudies() {
   byId("study-form").addEventListener("submit", start);
+  subscribe("liveRun", onLiveRun);
   byId("study-group").addEventListener("change", () => {
     byId("study-candidate").hidden = true;
     if (current) drawFront(current, byId("study-group").value);

@@ -126,6 +126,11 @@ export function applyEvent(state, event) {
 
 /** A new live run: its stored configuration, then the changes it has had so far. */
 async function onLiveRun(run) {
+  if (Number(run?.id ?? -1) !== (live?.runId ?? -1)) {
+    // "Sent to run #3", a refusal, "No run is live": about a run that is no longer the live one
+    say(byId("tune-message"), "");
+    clearRefusals(byId("tuning-form"));
+  }
   if (!run || !run.config) {
     live = null;
     showLive();
