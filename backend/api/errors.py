@@ -1,11 +1,18 @@
 """Map domain errors to HTTP statuses: RunConflictError 409; worker gone or busy, and a
 database that refuses (locked, full, read-only), 503 with what to do. Every error body is
 JSON-safe: a 422 that echoes NaN, infinity, bytes or a lone surrogate from the request says
-what it was instead of failing to serialise itself (which was a 500)."""
+what it was instead of failing to serialise itself (which was a 500).
+
+Every 422 has one shape, pydantic's: `{"detail": [{"loc": [...], "msg": ..., "type": ...}]}`.
+A domain refusal raised as one sentence ("admittance: mass_kg must be > 0") becomes one item
+whose loc names the field the sentence starts with (["body", "admittance", "mass_kg"]) and
+whose msg is the rest ("must be > 0"); pydantic's own "Value error, " prefix is dropped the same
+way, so a msg is always the plain words about the field its loc names."""
 
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -36,19 +43,65 @@ def json_safe(value: Any) -> Any:
     return json_safe(str(value))
 
 
+#: "trajectory.scale: ..." or "admittance: mass_kg must ...": the path a sentence starts with,
+#: then a snake_case field name that starts its words.
+_PATH = re.compile(r"^([A-Za-z_][\w.]*):\s+(.*)$", re.S)
+_NAMED = re.compile(r"^([a-z][a-z0-9]*_[a-z0-9_]*)\s+(.*)$", re.S)
+_PREFIXES = ("Value error, ", "Assertion failed, ")
+
+
+def split_sentence(sentence: str) -> tuple[list[str], str]:
+    """(path, words) of a refusal: "admittance: mass_kg must be > 0" -> (["admittance",
+    "mass_kg"], "must be > 0"); a sentence that names no field -> ([], sentence)."""
+    match = _PATH.match(sentence)
+    if match is None:
+        return [], sentence
+    path, words = match[1].split("."), match[2]
+    named = _NAMED.match(words)
+    if named is not None:
+        path.append(named[1])
+        words = named[2]
+    return path, words
+
+
+def field_error(loc: list[Any], msg: str, kind: str) -> dict[str, Any]:
+    """One item of a 422's detail: loc extended by the field the msg names, msg plain."""
+    for prefix in _PREFIXES:
+        msg = msg.removeprefix(prefix)
+    path, words = split_sentence(msg)
+    return {"loc": [*loc, *path], "msg": words, "type": kind}
+
+
+def refusal_items(detail: Any, method: str) -> list[dict[str, Any]]:
+    """A 422's detail in the one shape (module docstring); a sentence is about the body of a
+    request that has one, else about its query."""
+    if isinstance(detail, list):
+        return [
+            {**item, **field_error(list(item.get("loc", [])), str(item.get("msg", "")),
+                                   str(item.get("type", "value_error")))}
+            for item in detail
+        ]  # fmt: skip
+    where = "body" if method in ("POST", "PUT", "PATCH") else "query"
+    return [field_error([where], str(detail), "value_error")]
+
+
 def install(app: FastAPI) -> None:
     @app.exception_handler(RequestValidationError)
-    async def invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:
+    async def invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
         errors = [{k: v for k, v in e.items() if k != "url"} for e in exc.errors()]
-        return JSONResponse({"detail": json_safe(jsonable_encoder(errors, custom_encoder={
+        items = refusal_items(errors, request.method)
+        return JSONResponse({"detail": json_safe(jsonable_encoder(items, custom_encoder={
             float: lambda x: x, bytes: lambda b: b.decode("utf-8", "backslashreplace")}))},
             status_code=422)  # fmt: skip
 
     @app.exception_handler(StarletteHTTPException)
-    async def http_error(_request: Request, exc: StarletteHTTPException) -> JSONResponse:
+    async def http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         headers = getattr(exc, "headers", None)
+        detail: Any = exc.detail
+        if exc.status_code == 422:
+            detail = refusal_items(detail, request.method)
         return JSONResponse(
-            {"detail": json_safe(exc.detail)}, status_code=exc.status_code, headers=headers
+            {"detail": json_safe(detail)}, status_code=exc.status_code, headers=headers
         )
 
     @app.exception_handler(RunConflictError)
@@ -70,7 +123,3 @@ def install(app: FastAPI) -> None:
             "in the journal meanwhile. Retry when the database is writable again"
         )
         return JSONResponse({"detail": detail}, status_code=503, headers={"Retry-After": "2"})
-
-
-def unprocessable(message: str) -> JSONResponse:
-    return JSONResponse({"detail": message}, status_code=422)

@@ -1,6 +1,7 @@
 """The OpenAPI document says what the routes really answer: every status code a route can give
 (the guard's 400/401/403/415, 404 for an unknown id, 409 for a live-run conflict, 413, 503),
-and 422 bodies whose `detail` is a message or a list of field errors, as they are."""
+and 422 bodies in their one shape: `detail` a list of field errors {loc, msg, type}
+(backend.api.errors)."""
 
 from __future__ import annotations
 
@@ -17,6 +18,38 @@ ERROR_SCHEMA = {
     "properties": {"detail": {"type": "string"}},
     "required": ["detail"],
 }
+#: Every 422's body (backend.api.errors.refusal_items), for pydantic's refusals and the domain's.
+VALIDATION_ERROR = {
+    "title": "ValidationError",
+    "type": "object",
+    "properties": {
+        "loc": {
+            "title": "Location",
+            "description": "where: body, query or path, then the field's path",
+            "type": "array",
+            "items": {"anyOf": [{"type": "string"}, {"type": "integer"}]},
+        },
+        "msg": {
+            "title": "Message",
+            "description": "what is wrong, in plain words",
+            "type": "string",
+        },
+        "type": {"title": "Error Type", "type": "string"},
+    },
+    "required": ["loc", "msg", "type"],
+}
+HTTP_VALIDATION_ERROR = {
+    "title": "HTTPValidationError",
+    "type": "object",
+    "properties": {
+        "detail": {
+            "title": "Detail",
+            "type": "array",
+            "items": {"$ref": "#/components/schemas/ValidationError"},
+        }
+    },
+    "required": ["detail"],
+}
 DESCRIPTIONS = {
     "400": "Host header not served here, or a body that cannot be read",
     "401": "the API token is missing or wrong (with ANTRUM_API_TOKEN set)",
@@ -26,7 +59,8 @@ DESCRIPTIONS = {
     "409": "conflicts with the live run",
     "413": "request body above ANTRUM_UPLOAD_MAX_BYTES",
     "415": "content type not accepted",
-    "422": "invalid input: a message, or the list of field errors",
+    "422": "invalid input: detail is a list of {loc, msg, type}, loc naming the field and msg "
+    "saying in plain words what is wrong with it",
     "503": "the worker or the database cannot take this now; retry",
 }
 MUTATING = {"post", "put", "patch", "delete"}
@@ -63,12 +97,8 @@ def document(app: FastAPI) -> dict[str, Any]:
     components["Error"] = ERROR_SCHEMA
     # Bodies a route reads itself (the calibration upload takes JSON or a form).
     components.setdefault("CalibrationFromRun", CalibrationFromRun.model_json_schema())
-    if "HTTPValidationError" in components:
-        detail = components["HTTPValidationError"]["properties"]["detail"]
-        components["HTTPValidationError"]["properties"]["detail"] = {
-            "title": "Detail",
-            "anyOf": [{"type": "string"}, {k: v for k, v in detail.items() if k != "title"}],
-        }
+    components["ValidationError"] = VALIDATION_ERROR
+    components["HTTPValidationError"] = HTTP_VALIDATION_ERROR
     error = {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}
     invalid = {"application/json": {"schema": {"$ref": "#/components/schemas/HTTPValidationError"}}}
     for path, item in schema.get("paths", {}).items():

@@ -102,15 +102,15 @@ def test_malformed_csv_shows_the_servers_message(
     files = {"file": ("bad.csv", bad.read_bytes(), "text/csv")}
     response = server.client.post("/api/calibrations", data={"name": "x"}, files=files)
     assert response.status_code == 422
-    detail = response.json()["detail"]
-    assert detail.startswith("CsvFormatError: ")
-    # the server's words without its exception name, next to the file field and in the message
-    words = detail.removeprefix("CsvFormatError: ")
+    (item,) = response.json()["detail"]
+    assert item["loc"] == ["body", "file"]
+    # the server's words (no exception name), next to the file field and in the message
+    words = item["msg"]
     expect(page.locator("#calib-file-error")).to_have_text(words)
     expect(page.locator("#calib-file")).to_have_attribute("aria-invalid", "true")
     message = page.locator("#calib-message")
     expect(message).to_contain_text(f"CSV file: {words}")
-    expect(message).to_have_attribute("title", f"422: {detail}")
+    expect(message).to_have_attribute("title", f"422: file: {words}")
     assert all(c["name"] != "e2e bad" for c in server.get("/api/calibrations"))
 
 

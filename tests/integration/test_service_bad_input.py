@@ -55,7 +55,47 @@ def test_invalid_run_is_422_naming_the_field_and_writes_nothing(
     response = service.client.post("/api/runs", json={**GOOD, **change})
     assert response.status_code == 422, response.text
     assert named in response.text
+    assert_one_shape(response.json())
     assert counts(service) == before
+
+
+def assert_one_shape(body: dict[str, Any]) -> None:
+    """Every 422: {"detail": [{"loc": [...], "msg": ..., "type": ...}]}, msg in plain words."""
+    assert isinstance(body["detail"], list) and body["detail"], body
+    for item in body["detail"]:
+        assert {"loc", "msg", "type"} <= set(item), item
+        assert item["loc"][0] in ("body", "query", "path"), item
+        assert item["msg"] and not item["msg"].startswith("Value error"), item
+
+
+def test_every_422_has_one_shape_naming_the_field(service: Service) -> None:
+    """pydantic's refusals, a model validator's, the domain's sentences (a run, a gain change,
+    a study, a query) all come as the list OpenAPI documents, loc naming the field."""
+    client = service.client
+    cases = [
+        (client.post("/api/runs", json={**GOOD, "duration_s": 0}), ["body", "duration_s"]),
+        (client.post("/api/runs", json={**GOOD, "trajectory": {"amplitude_mm": 10,
+         "amplitude_m": 0.01}}), ["body", "trajectory"]),
+        (client.post("/api/runs", json={**GOOD, "object": "calibration:999"}), ["body"]),
+        (client.post("/api/studies", json={"space": {"mass_kg": {"low": 2, "high": 1}}}),
+         ["body", "space", "mass_kg"]),
+        (client.post("/api/studies", json={"space": {"stiffness": {"values": [1]}}}),
+         ["body", "space"]),
+        (client.get("/api/events", params={"since": "soon"}), ["query", "since"]),
+    ]  # fmt: skip
+    for response, loc in cases:
+        assert response.status_code == 422, response.text
+        body = response.json()
+        assert_one_shape(body)
+        assert body["detail"][0]["loc"][: len(loc)] == loc, body
+    nyquist = client.post(
+        "/api/runs", json={**GOOD, "admittance": {"mass_kg": 0.001, "stiffness_n_per_m": 1e6}}
+    ).json()["detail"]
+    assert nyquist[0]["loc"] == ["body", "admittance"] and "Nyquist" in nyquist[0]["msg"]
+    schema = client.get("/openapi.json").json()["components"]["schemas"]
+    detail = schema["HTTPValidationError"]["properties"]["detail"]
+    assert detail["type"] == "array" and detail["items"]["$ref"].endswith("/ValidationError")
+    assert schema["ValidationError"]["required"] == ["loc", "msg", "type"]
 
 
 CSV_CASES = [
@@ -76,7 +116,8 @@ def test_malformed_calibration_csv_is_422_with_line_and_column(
     files = {"file": ("cal.csv", text.encode(), "text/csv")}
     response = service.client.post("/api/calibrations", data={"name": "bad"}, files=files)
     assert response.status_code == 422, response.text
-    assert named in response.json()["detail"]
+    (item,) = response.json()["detail"]
+    assert named in item["msg"]
     assert counts(service) == before
 
 

@@ -67,7 +67,7 @@ def test_gains_the_filter_cannot_take_are_422_at_start(
     before = counts(service)
     response = service.client.post("/api/runs", json={**GOOD, "admittance": gains})
     assert response.status_code == 422, response.text
-    assert "admittance" in response.json()["detail"]
+    assert response.json()["detail"][0]["loc"][:2] == ["body", "admittance"]
     assert counts(service) == before
     no_tracebacks(service)
 
@@ -126,7 +126,7 @@ def test_csv_values_out_of_range_are_422(service: Service, text: str | bytes, na
     before = counts(service)
     response = upload(service, text)
     assert response.status_code == 422, response.text
-    assert named in response.json()["detail"]
+    assert named in response.json()["detail"][0]["msg"]
     assert counts(service) == before
 
 
@@ -177,6 +177,6 @@ def test_uploads_past_the_limit_are_413(service_factory: ServiceFactory) -> None
 def test_a_run_beyond_the_sample_budget_is_422(service_factory: ServiceFactory) -> None:
     service = service_factory(env={"ANTRUM_SAMPLE_BUDGET_STEPS": "1000"})
     response = service.client.post("/api/runs", json={**GOOD, "duration_s": 60, "rate_hz": 100})
-    assert response.status_code == 422 and "sample budget" in response.json()["detail"]
+    assert response.status_code == 422 and "sample budget" in response.text
     assert service.count("run") == 0
     assert service.client.post("/api/runs", json={**GOOD, "duration_s": 5}).status_code == 201

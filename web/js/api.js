@@ -22,15 +22,17 @@ export function setApiToken(token) {
 }
 
 /**
- * The human message of an error body. FastAPI sends {"detail": "text"} for domain errors and
- * {"detail": [{"loc": [...], "msg": "..."}]} for validation errors; both name the field.
+ * The human message of an error body: {"detail": "text"} for 4xx and 5xx other than 422, and for
+ * every 422 (backend.api.errors) {"detail": [{"loc": ["body", "field"], "msg": "...", "type"}]}.
  */
+const WHERE = new Set(["body", "query", "path"]);
+
 export function errorText(status, body) {
   const detail = body && typeof body === "object" ? body.detail : body;
   if (typeof detail === "string" && detail) return `${status}: ${detail}`;
   if (Array.isArray(detail)) {
     const parts = detail.map((item) => {
-      const loc = Array.isArray(item.loc) ? item.loc.filter((p) => p !== "body").join(".") : "";
+      const loc = Array.isArray(item.loc) ? item.loc.filter((p) => !WHERE.has(p)).join(".") : "";
       return loc ? `${loc}: ${item.msg}` : String(item.msg ?? JSON.stringify(item));
     });
     return `${status}: ${parts.join("; ")}`;

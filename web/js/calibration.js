@@ -25,7 +25,6 @@ const FIELDS = {
   run_id: { id: "calib-run", label: "Run" },
   contact_m: { id: "calib-contact", label: "Contact point x_c", unit: { name: "mm", scale: 1e3 } },
   file: { id: "calib-file", label: "CSV file" },
-  CsvFormatError: { id: "calib-file", label: "CSV file" },
 };
 
 /**
@@ -125,7 +124,10 @@ async function loadRunsForFit() {
 async function request(name) {
   if (byId("calib-src-file").checked) {
     const file = byId("calib-file").files[0];
-    if (!file) throw new ApiError(422, "choose a CSV file first", { detail: "file: choose a CSV file first" });
+    if (!file) {
+      const detail = [{ loc: ["body", "file"], msg: "choose a CSV file first", type: "missing" }];
+      throw new ApiError(422, "choose a CSV file first", { detail });
+    }
     const form = new FormData();
     form.append("name", name);
     form.append("file", file, file.name);

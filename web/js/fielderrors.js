@@ -1,38 +1,22 @@
-// A value the server refused, shown next to its field in plain words. The API's 422 detail is
-// either pydantic's list ({loc: ["body", "duration_s"], msg, ctx}) or one sentence that starts
-// with the field's path ("trajectory: amplitude_m must be in (0, 0.0312], got 0.05",
-// "admittance: mass_kg must be ..."). Each form maps paths to its inputs and their units.
+// A value the server refused, shown next to its field in plain words. Every 422 of the API has
+// one shape (backend.api.errors): {"detail": [{loc: ["body", "trajectory", "amplitude_m"], msg,
+// type}]}, loc naming the field and msg the plain words about it. Each form maps paths to its
+// inputs and their units.
 
 import { el } from "./dom.js";
 import { fmt } from "./units.js";
 
 const NUMBER = String.raw`[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?`;
+const WHERE = new Set(["body", "query", "path"]);
 
 /** {path: ["trajectory", "amplitude_m"], text} for every refusal in a 422 body's detail. */
 export function refusals(body) {
-  const detail = body && typeof body === "object" ? body.detail : body;
-  if (Array.isArray(detail)) {
-    return detail.map((item) => ({
-      path: (Array.isArray(item.loc) ? item.loc : []).filter((p) => p !== "body").map(String),
-      text: String(item.msg ?? ""),
-    }));
-  }
-  if (typeof detail !== "string" || !detail) return [];
-  return [splitSentence(detail)];
-}
-
-/** "trajectory: amplitude_m must be ..." -> path [trajectory, amplitude_m], text "must be ...". */
-function splitSentence(sentence) {
-  const match = /^([A-Za-z_][\w.[\]]*):\s*(.*)$/s.exec(sentence);
-  if (!match) return { path: [], text: sentence };
-  const path = match[1].split(".");
-  let text = match[2];
-  const named = /^([a-z][a-z0-9_]*)(\[\d+\])?\s+(.*)$/s.exec(text);
-  if (named && /_/.test(named[1])) {
-    path.push(named[1]);
-    text = named[3];
-  }
-  return { path, text };
+  const detail = body && typeof body === "object" ? body.detail : null;
+  if (!Array.isArray(detail)) return [];
+  return detail.map((item) => ({
+    path: (Array.isArray(item.loc) ? item.loc : []).filter((p) => !WHERE.has(p)).map(String),
+    text: String(item.msg ?? ""),
+  }));
 }
 
 /** A number of the server's (SI) in the field's unit: "0.0312" in mm is "31.2 mm". */

@@ -110,8 +110,10 @@ def _from_csv(engine: Engine, name: str, text: str, contact: Any) -> Calibration
         delta, force = cal.parse_csv(text)
         contact_m = _contact_list(contact) or cal.default_contact_m()
         fit = fit_three_phase(delta, force)
+    except cal.CsvFormatError as exc:
+        raise HTTPException(422, detail=f"file: {exc}"[:500]) from exc
     except FIT_ERRORS as exc:
-        raise HTTPException(422, detail=f"{type(exc).__name__}: {exc}"[:500]) from exc
+        raise HTTPException(422, detail=_fit_failed(exc)) from exc
     curve = cal.curve_points(fit, delta, force, loading_only=False)
     fields = cal.stored_fields(fit, contact_m, curve)
     return _store(engine, name, "csv", fields)
@@ -131,10 +133,15 @@ def _from_run(engine: Engine, body: CalibrationFromRun) -> Calibration:
         contact = np.array(given) if given else cal.estimate_contact_m(disp, force)
         fit = cal.fit_run(disp, force, contact)
     except FIT_ERRORS as exc:
-        raise HTTPException(422, detail=f"{type(exc).__name__}: {exc}"[:500]) from exc
+        raise HTTPException(422, detail=_fit_failed(exc)) from exc
     curve = cal.curve_points(fit, disp - contact[None, :], force, loading_only=True)
     stored = cal.stored_fields(fit, contact.tolist(), curve)
     return _store(engine, body.name, f"run:{body.run_id}", stored)
+
+
+def _fit_failed(exc: Exception) -> str:
+    """A fit the data cannot make, in words (a sentence about the data, no exception name)."""
+    return f"the three-phase fit failed on these data: {exc}"[:500]
 
 
 def _contact_list(value: Any) -> list[float] | None:
