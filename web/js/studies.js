@@ -80,7 +80,7 @@ function followStudy(study) {
   if (message.dataset.study !== String(study.id)) return;
   const live = study.status === "pending" || study.status === "running";
   const text = live
-    ? `Study #${study.id} ${study.status}: ${study.n_done}/${study.n_points} points.`
+    ? `Study #${study.id} started: ${study.n_points} points (${study.n_done} done).`
     : `Study #${study.id} ${study.status}: ${study.n_done}/${study.n_points} points${study.reason ? ` (${study.reason})` : ""}.`;
   say(message, text, study.status === "failed" ? "error" : "ok");
 }
