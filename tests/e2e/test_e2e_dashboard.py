@@ -7,6 +7,7 @@ import contextlib
 import math
 import os
 import re
+import time
 from typing import Any
 from urllib.parse import urlsplit
 
@@ -35,6 +36,14 @@ def live_run_in_page(page: Any, run_id: int) -> None:
     expect(page.locator("#st-run")).to_contain_text(f"#{run_id}", timeout=LIVE_TIMEOUT_MS)
 
 
+def wait_running(server: Server, run_id: int, timeout_s: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while (status := server.get(f"/api/runs/{run_id}")["status"]) == "pending":
+        assert time.monotonic() < deadline, f"run {run_id} still pending after {timeout_s} s"
+        time.sleep(0.1)
+    assert status == "running", status
+
+
 def server_message(server: Server, method: str, path: str, body: dict[str, Any]) -> str:
     """The server's own words for a refused request (what the page must show)."""
     response = server.client.request(method, path, json=body)
@@ -61,7 +70,8 @@ def save_docs_screenshot(page: Any) -> None:
 def test_page_loads_with_its_assets_and_labelled_controls(page: Any, server: Server) -> None:
     expect(page.locator("#st-rig")).to_contain_text("simulated")
     expect(page.locator("#st-stream")).to_have_text("live")
-    expect(page.locator("#st-loop")).to_have_text("idle")
+    # the worker process of a fresh server imports for seconds on a loaded machine
+    expect(page.locator("#st-loop")).to_have_text("idle", timeout=LIVE_TIMEOUT_MS)
     expect(page.locator("#estop")).to_be_visible()
     # every asset from the app itself (no CDN; the iframe is the service's own viser port)
     origins = page.evaluate(
@@ -104,7 +114,8 @@ def test_live_run_updates_plots_and_view_and_takes_a_stiffness_change(
     page.fill("#run-duration", "120")
     page.check("#run-realtime")
     page.click("#btn-start")
-    expect(page.locator("#run-message")).to_contain_text("started")
+    # the first start of a server runs its first pre-run check: seconds on a loaded machine
+    expect(page.locator("#run-message")).to_contain_text("started", timeout=LIVE_TIMEOUT_MS)
     run_id = int(re.search(r"#(\d+)", page.locator("#run-message").inner_text()).group(1))
     live_run_in_page(page, run_id)
     expect(page.locator("#btn-start")).to_be_enabled()
@@ -213,9 +224,16 @@ def test_invalid_values_show_the_servers_message(
     page.fill("#run-duration", "120")
     page.click("#btn-start")
     expect(page.locator("#run-duration-error")).to_have_count(0)
-    expect(page.locator("#run-message")).to_have_text(re.compile(r"^Run #\d+ started\.$"))
+    # the first start of a server (this test alone) runs the first pre-run check: seconds
+    expect(page.locator("#run-message")).to_have_text(
+        re.compile(r"^Run #\d+ started\.$"), timeout=LIVE_TIMEOUT_MS
+    )
     run_id = int(page.locator("#run-message").get_attribute("data-run") or 0)
     live_run_in_page(page, run_id)
+    # The run is live from its start request (pending) and running once the worker says so;
+    # on a cold server (this test alone) that comes seconds later: wait for it, so the check
+    # below that no refused value ended the run compares like with like.
+    wait_running(server, run_id)
     path = f"/api/runs/{run_id}/admittance"
     good = {"mass_kg": 10, "damping_n_s_per_m": 140, "stiffness_n_per_m": 1000}
     # field limits (pydantic's list of errors) and a domain check (ω_a above the Nyquist rate)
@@ -237,9 +255,14 @@ def test_invalid_values_show_the_servers_message(
         assert expected in (message.get_attribute("title") or "")  # the server's own words
         expect(page.locator("#btn-apply")).to_be_enabled()
         expect(page.locator(".field-error")).to_have_count(1)
-    expect(page.locator("#tune-zeta")).not_to_have_text("undefined")
+    expect(page.locator("#tune-zeta")).to_have_text(re.compile(r"^\d"))
     page.fill("#tune-mass-num", "0")
-    expect(page.locator("#tune-omega")).to_have_text("undefined")
+    expect(page.locator("#tune-omega")).to_have_text("needs M > 0")
+    expect(page.locator("#tune-zeta")).to_have_text("needs M > 0")
+    page.fill("#tune-stiffness-num", "0")
+    expect(page.locator("#tune-omega")).to_have_text("needs M > 0 and K > 0")
+    page.fill("#tune-mass-num", "10")
+    expect(page.locator("#tune-zeta")).to_have_text("needs K > 0")
     # nothing refused reached the run
     events = server.get(f"/api/runs/{run_id}/events")
     assert [e for e in events if e["kind"] == "gains"] == []

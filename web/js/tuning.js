@@ -59,10 +59,18 @@ export function omegaZeta(massKg, dampingNsPerM, stiffnessNPerM) {
   };
 }
 
+/** What ω and ζ need when they are not defined: "needs M > 0", "needs M > 0 and K > 0". */
+function needs(massKg, stiffnessNPerM) {
+  const missing = [!(massKg > 0) && "M > 0", !(stiffnessNPerM > 0) && "K > 0"].filter(Boolean);
+  return `needs ${missing.join(" and ")}`;
+}
+
 function renderDerived() {
-  const { omega, zeta } = omegaZeta(value("tune-mass"), value("tune-damping"), value("tune-stiffness"));
-  byId("tune-omega").textContent = Number.isNaN(omega) ? "undefined" : fmt(omega, 4);
-  byId("tune-zeta").textContent = Number.isNaN(zeta) ? "undefined" : fmt(zeta, 3);
+  const [m, d, k] = [value("tune-mass"), value("tune-damping"), value("tune-stiffness")];
+  const { omega, zeta } = omegaZeta(m, d, k);
+  // outside their domain they are no number: say what they need instead of "undefined"
+  byId("tune-omega").textContent = Number.isNaN(omega) ? needs(m, k) : fmt(omega, 4);
+  byId("tune-zeta").textContent = Number.isNaN(zeta) ? needs(m, k) : fmt(zeta, 3);
 }
 
 function markEdited() {
