@@ -348,7 +348,7 @@ def test_killed_worker(service_factory: ServiceFactory, matrix_row: dict[str, An
     answered_ms, body = estop(service)  # reaches the replacement worker
     kept = stored_steps(service, run["id"])
     fill_row(matrix_row, "worker SIGKILLed mid-run, then e-stop", answered_ms, body, ended, kept,
-             ">= 25 (worker gone)", "run failed; the new worker confirms")  # fmt: skip
+             ">= 25 (worker gone)", "run failed; the new worker answers (no rig open)")  # fmt: skip
     assert_vented_alive(answered_ms, body)
     assert ended["status"] == "failed" and kept == ended["n_samples"] >= 25
     next_run_completes(service)
