@@ -46,7 +46,8 @@ def test_run_in_history_with_metrics_page_and_csv(
     page.click("#btn-start")
     # the message follows the run: started, then (fast) how it ended
     message = page.locator("#run-message")
-    expect(message).to_have_text(re.compile(r"^Run #\d+ (started|completed)\.$"))
+    # the first start of a fresh server runs its first pre-run check: seconds on a loaded machine
+    expect(message).to_have_text(re.compile(r"^Run #\d+ (started|completed)\.$"), timeout=30_000)
     run_id = int(message.get_attribute("data-run") or 0)
     run = server.wait_run(run_id)
     expect(message).to_have_text(f"Run #{run_id} completed.")
