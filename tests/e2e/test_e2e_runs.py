@@ -10,7 +10,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from e2e_support import Server
+from e2e_support import SCREENSHOTS, Server
 from playwright.sync_api import expect
 
 from controller.metrics import METRIC_NAMES
@@ -46,7 +46,8 @@ def test_run_in_history_with_metrics_page_and_csv(
     page.click("#btn-start")
     # the message follows the run: started, then (fast) how it ended
     message = page.locator("#run-message")
-    expect(message).to_have_text(re.compile(r"^Run #\d+ (started|completed)\.$"))
+    # the first start of a fresh server runs its first pre-run check: seconds on a loaded machine
+    expect(message).to_have_text(re.compile(r"^Run #\d+ (started|completed)\.$"), timeout=30_000)
     run_id = int(message.get_attribute("data-run") or 0)
     run = server.wait_run(run_id)
     expect(message).to_have_text(f"Run #{run_id} completed.")
@@ -126,6 +127,14 @@ def test_compare_two_runs_shows_tables_and_force_traces(page: Any, server: Serve
     assert expected["baseline"] == off["id"]
 
     page.click("nav a[data-view='runs']")
+    # the table says which run had admittance on, which the comparison turns on
+    header = page.locator("#runs-table thead th").all_inner_texts()
+    for run, enabled in ((on, "on"), (off, "off")):
+        row = page.locator(f"#runs-table tr[data-run='{run['id']}']")
+        cell = row.locator("td").nth(header.index("Admittance"))
+        expect(cell).to_have_text(enabled)
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    page.locator("#runs-table").screenshot(path=str(SCREENSHOTS / "runs_admittance_column.png"))
     for run in (on, off):
         page.locator(f"#runs-table tr[data-run='{run['id']}'] input[type='checkbox']").check()
     page.click("#runs-compare")

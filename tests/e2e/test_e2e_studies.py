@@ -8,7 +8,7 @@ import re
 import time
 from typing import Any
 
-from e2e_support import SCREENSHOTS, Server
+from e2e_support import SCREENSHOTS, PageErrors, Server
 from playwright.sync_api import expect
 
 
@@ -40,19 +40,50 @@ def candidate_pixel(page: Any, candidate: int) -> tuple[float, float]:
     )
 
 
-def test_a_study_from_the_page_to_a_run_and_applied_gains(page: Any, server: Server) -> None:
+def refused_fields(page: Any, page_errors: PageErrors) -> None:
+    """Every value the server refuses is shown beside its field in plain words, not only the
+    first one under Start study; the next request clears the marks."""
+    page_errors.expect_http(422, r"/api/studies$")
+    page.fill("#study-duration", "0")
+    page.fill("#study-seeds", "-1")
+    page.fill("#study-stiffness_n_per_m-steps", "0")
+    page.click("#btn-study-start")
+    expect(page.locator("#study-duration-error")).to_have_text("must be greater than 0 s")
+    expect(page.locator("#study-seeds-error")).to_have_text("must be at least 0")
+    expect(page.locator("#study-stiffness_n_per_m-steps-error")).to_have_text("must be at least 1")
+    expect(page.locator("#study-form .field-error")).to_have_count(3)
+    message = page.locator("#study-message")
+    expect(message).to_contain_text("Not started: ")
+    expect(message).to_contain_text("K steps: must be at least 1")
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    page.locator("#study-form").screenshot(path=str(SCREENSHOTS / "studies_refused_fields.png"))
+    page.fill("#study-seeds", "1")  # a field changed: its note no longer describes it
+    expect(page.locator("#study-seeds-error")).to_have_count(0)
+    expect(page.locator("#study-seeds")).not_to_have_attribute("aria-invalid", "true")
+    expect(page.locator("#study-duration-error")).to_be_visible()
+
+
+def test_a_study_from_the_page_to_a_run_and_applied_gains(
+    page: Any, server: Server, page_errors: PageErrors
+) -> None:
     page.click("nav a[data-view='studies']")
     page.fill("#study-name", "e2e study")
     page.uncheck("tr[data-param='damping_n_s_per_m'] input[name='vary']")
+    refused_fields(page, page_errors)
     page.fill("tr[data-param='stiffness_n_per_m'] input[name='steps']", "4")
     page.fill("#study-duration", "20")
     page.click("#btn-study-start")
+    expect(page.locator("#study-form .field-error")).to_have_count(0)
     expect(page.locator("#study-message")).to_contain_text("started: 10 points")
     study_id = int(re.search(r"#(\d+)", page.locator("#study-message").inner_text()).group(1))
     expect(page).to_have_url(re.compile(rf"#/studies/{study_id}$"))
     study = wait_study(server, study_id)
     assert study["status"] == "completed", study["reason"]
     expect(page.locator("#study-progress-text")).to_contain_text("completed: 10/10 points")
+    # the start message follows the study to its end rather than stay "started"
+    expect(page.locator("#study-message")).to_have_text(
+        f"Study #{study_id} completed: 10/10 points."
+    )
 
     # the front the page draws is the API's
     across = study["summary"]["groups"]["all objects"]
@@ -83,29 +114,47 @@ def test_a_study_from_the_page_to_a_run_and_applied_gains(page: Any, server: Ser
     expect(page).to_have_url(re.compile(r"#/runs/\d+$"), timeout=60_000)
     run_id = int(page.url.rsplit("/", 1)[1])
     run = server.get(f"/api/runs/{run_id}")
-    assert run["name"].startswith(f"study {study_id} point ")
-    expect(page.locator("#run-title")).to_contain_text(str(run_id))
+    # one numbering: the run is named by the candidate the plot showed, and where it ran
+    name = f"study {study_id} candidate {round_front[0]} · gelatin-round, custom, base, seed 1"
+    assert run["name"] == name
+    expect(page.locator("#run-title")).to_have_text(f"Run #{run_id}: {name}")
 
     # Apply the clicked candidate with no run live: the next run from the dashboard uses it
     page.go_back()
     expect(page.locator("#study-candidate")).to_have_attribute(
         "data-candidate", str(round_front[0])
     )
+    expect(page.locator("#study-apply-message")).to_have_text("")  # not "Simulating ..."
+    # across objects a candidate has two points: a click selects it (a K inside the log grid,
+    # 493.2424... or 1216.6..., not an end)
+    page.select_option("#study-group", "all objects")
+    inside = [c for c in across["candidates"] if 201 < c["params"]["stiffness_n_per_m"] < 2999]
+    chosen = inside[0]
+    x, y = candidate_pixel(page, chosen["candidate"])
+    page.mouse.click(x, y)
+    expect(page.locator("#study-candidate")).to_have_attribute(
+        "data-candidate", str(chosen["candidate"])
+    )
     page.click("#btn-study-apply")
     message = page.locator("#study-apply-message")
     expect(message).to_contain_text("No run is live: the next run started from the Dashboard")
-    expect(message).to_contain_text(f"uses the gains of candidate {round_front[0]}")
+    expect(message).to_contain_text(f"uses the gains of candidate {chosen['candidate']}")
     page.click("nav a[data-view='dashboard']")
     expect(page.locator("#run-study-gains")).to_contain_text(f"study #{study_id}")
-    chosen = next(c for c in across["candidates"] if c["candidate"] == round_front[0])
     stiffness = chosen["gains"]["stiffness_n_per_m"]
-    assert float(page.locator("#tune-stiffness-num").input_value()) == stiffness
+    # shown rounded like the other fields (a log grid's K is 493.2424...), sent exact
+    shown = page.locator("#tune-stiffness-num").input_value()
+    assert float(shown) == float(f"{stiffness:.4g}") and len(shown.replace(".", "")) <= 4, shown
     page.fill("#run-duration", "5")
     page.uncheck("#run-realtime")
     page.click("#btn-start")
     # the message follows the run: started, then (a fast 5 s run) how it ended
-    expect(page.locator("#run-message")).to_have_text(re.compile(r"^Run #\d+ (started|completed)"))
+    expect(page.locator("#run-message")).to_have_text(
+        re.compile(r"^Run #\d+ (started|completed)"), timeout=20_000
+    )  # the start's pre-run check, on a loaded machine
     started = int(page.locator("#run-message").get_attribute("data-run") or 0)
     config = server.wait_run(started)["config"]
     assert config["admittance"]["gains"]["stiffness_n_per_m"] == stiffness
     expect(page.locator("#run-study-gains")).to_be_hidden()
+    # the next run has the gains: "the next run ... uses the gains of ..." is past
+    expect(page.locator("#study-apply-message")).to_have_text("")

@@ -4,6 +4,7 @@ stored samples) and are recorded as events; stop, emergency stop, 409s, concurre
 from __future__ import annotations
 
 import threading
+import time
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -121,12 +122,17 @@ def test_mode_change_switches_the_reference_live(service: Service) -> None:
 def test_stop_and_changes_to_a_run_that_is_not_live(service: Service) -> None:
     run = service.start_run(**LIVE, duration_s=30.0)
     service.wait_steps(run["id"], 10)
-    stopped = service.client.post(f"/api/runs/{run['id']}/stop")
+    stopped = service.client.post(f"/api/runs/{run['id']}/stop", json={"operator": "Dr Stop"})
     assert stopped.status_code == 200
     assert stopped.json()["status"] == "stopped"  # the answer is the run after the stop
     ended = service.wait_run(run["id"])
-    assert ended["status"] == "stopped" and "operator" in ended["reason"]
+    assert ended["status"] == "stopped" and ended["reason"] == "stopped by Dr Stop"
     assert 10 <= ended["n_samples"] < 30 * RATE_HZ
+    # an event like the other operator actions: who, and when (run time and wall time)
+    (stop,) = events(service, run["id"], "stop")
+    assert stop["message"] == "stopped by Dr Stop" and stop["data"] == {"operator": "Dr Stop"}
+    assert (10 - 1) / RATE_HZ <= stop["t_s"] <= ended["n_samples"] / RATE_HZ
+    assert stop["wall_time"] is not None
     assert ended["n_samples"] * 5 == service.stored_samples(run["id"])
     gains = {"mass_kg": 10.0, "damping_n_s_per_m": 140.0, "stiffness_n_per_m": 1000.0}
     for method, path, body in (
@@ -151,9 +157,18 @@ def test_emergency_stop_aborts_the_live_run(service: Service) -> None:
     assert ended["status"] == "aborted" and "emergency stop" in ended["reason"]
     (estop,) = events(service, run["id"], "estop")  # recorded once, with what happened
     assert estop["data"]["vent_confirmed"] is True
-    # idle on the simulated rig: no rig is open, the worker says so, no run to abort
+    # at the run time of the last step before the vent, as the run's other events
+    assert (10 - 1) / RATE_HZ <= estop["t_s"] <= ended["n_samples"] / RATE_HZ
+    # idle on the simulated rig: no rig is open, the worker says so, nothing vented, no run
     idle = service.client.post("/api/estop").json()
     assert idle["aborted_run_id"] is None and idle["outcome"] == "no_rig"
+    assert idle["vent_confirmed"] is False and not idle["worker_killed"]
+    deadline = time.monotonic() + 5
+    newest = estop
+    while newest["id"] == estop["id"] and time.monotonic() < deadline:
+        time.sleep(0.05)
+        newest = service.client.get("/api/events", params={"kind": "estop"}).json()[0]
+    assert newest["run_id"] is None and newest["t_s"] is None  # no run: no run time
     # a page opened later finds the alarm among the events of every run
     found = service.client.get("/api/events", params={"kind": ["estop", "safety"]}).json()
     assert any(e["run_id"] == run["id"] and e["kind"] == "estop" for e in found)

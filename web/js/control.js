@@ -127,6 +127,7 @@ function reportLive(run) {
   const message = byId("run-message");
   if (followed !== Number(run.id)) {
     followed = Number(run.id);
+    clearRefusals(byId("run-form")); // a refusal of an earlier request no longer applies
     say(message, `Run #${run.id} is running${run.name ? ` (${run.name})` : ""}.`, "ok");
     message.dataset.run = String(run.id);
     message.dataset.status = "running";
@@ -142,7 +143,8 @@ async function stop() {
   }
   followed = id;
   await withPending(byId("btn-stop"), message, async () => {
-    const run = await post(`/api/runs/${id}/stop`);
+    // who stops it goes into the run's stop event (the run form's operator, if given)
+    const run = await post(`/api/runs/${id}/stop`, { operator: byId("run-operator").value.trim() });
     // The server answers once the worker has ended the run (or after 2 s with it still live).
     const live = run.status === "running" || run.status === "pending";
     if (live) say(message, `Stop requested for run #${id}.`, "ok");
@@ -161,7 +163,8 @@ async function estop(event) {
   button.classList.add("pending");
   try {
     const result = await post("/api/estop");
-    message.textContent = `Emergency stop: ${result?.message ?? "sent"}${result?.aborted_run_id ? `; run #${result.aborted_run_id} aborted` : ""}.`;
+    const run = result?.aborted_run_id ? `; run #${result.aborted_run_id} aborted` : "; no run was live";
+    message.textContent = `Emergency stop: ${result?.message ?? "sent"}${run}.`;
     if (typeof result?.received_unix_s === "number") {
       button.dataset.reachedServerMs = String(result.received_unix_s * 1e3 - clickedUnixMs);
     }

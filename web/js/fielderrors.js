@@ -1,38 +1,22 @@
-// A value the server refused, shown next to its field in plain words. The API's 422 detail is
-// either pydantic's list ({loc: ["body", "duration_s"], msg, ctx}) or one sentence that starts
-// with the field's path ("trajectory: amplitude_m must be in (0, 0.0312], got 0.05",
-// "admittance: mass_kg must be ..."). Each form maps paths to its inputs and their units.
+// A value the server refused, shown next to its field in plain words. Every 422 of the API has
+// one shape (backend.api.errors): {"detail": [{loc: ["body", "trajectory", "amplitude_m"], msg,
+// type}]}, loc naming the field and msg the plain words about it. Each form maps paths to its
+// inputs and their units.
 
 import { el } from "./dom.js";
 import { fmt } from "./units.js";
 
 const NUMBER = String.raw`[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?`;
+const WHERE = new Set(["body", "query", "path"]);
 
 /** {path: ["trajectory", "amplitude_m"], text} for every refusal in a 422 body's detail. */
 export function refusals(body) {
-  const detail = body && typeof body === "object" ? body.detail : body;
-  if (Array.isArray(detail)) {
-    return detail.map((item) => ({
-      path: (Array.isArray(item.loc) ? item.loc : []).filter((p) => p !== "body").map(String),
-      text: String(item.msg ?? ""),
-    }));
-  }
-  if (typeof detail !== "string" || !detail) return [];
-  return [splitSentence(detail)];
-}
-
-/** "trajectory: amplitude_m must be ..." -> path [trajectory, amplitude_m], text "must be ...". */
-function splitSentence(sentence) {
-  const match = /^([A-Za-z_][\w.[\]]*):\s*(.*)$/s.exec(sentence);
-  if (!match) return { path: [], text: sentence };
-  const path = match[1].split(".");
-  let text = match[2];
-  const named = /^([a-z][a-z0-9_]*)(\[\d+\])?\s+(.*)$/s.exec(text);
-  if (named && /_/.test(named[1])) {
-    path.push(named[1]);
-    text = named[3];
-  }
-  return { path, text };
+  const detail = body && typeof body === "object" ? body.detail : null;
+  if (!Array.isArray(detail)) return [];
+  return detail.map((item) => ({
+    path: (Array.isArray(item.loc) ? item.loc : []).filter((p) => !WHERE.has(p)).map(String),
+    text: String(item.msg ?? ""),
+  }));
 }
 
 /** A number of the server's (SI) in the field's unit: "0.0312" in mm is "31.2 mm". */
@@ -76,7 +60,8 @@ export function plainWords(text, unit) {
 
 /**
  * Show every refusal of an ApiError next to its field (fields: {path: {id, unit?}}, the path
- * dotted without list indices, e.g. "trajectory.amplitude_m"); returns the plain sentences
+ * dotted without list indices, e.g. "trajectory.amplitude_m"; a field may be a fieldset or a
+ * table, the note then goes after it); returns the plain sentences
  * ("Amplitude (mm): must be ...") for the form's message line. A refusal of no known field is
  * returned as it is.
  */
@@ -84,7 +69,8 @@ export function showRefusals(form, err, fields) {
   clearRefusals(form);
   const sentences = [];
   for (const refusal of refusals(err.body)) {
-    const key = refusal.path.join(".").replace(/\[\d+\]/g, "");
+    // list indices ("seeds.0", "scale[2]") name the list's field
+    const key = refusal.path.filter((p) => !/^\d+$/.test(p)).join(".").replace(/\[\d+\]/g, "");
     const match = Object.keys(fields)
       .filter((k) => key === k || key.endsWith(`.${k}`) || k.endsWith(`.${key}`))
       .sort((p, q) => q.length - p.length)[0];
@@ -115,6 +101,7 @@ function withLabels(text, fields) {
 /** A field named anywhere in a sentence ("... lower stiffness_n_per_m or raise mass_kg"). */
 function mentioned(text, fields) {
   const hits = Object.keys(fields)
+    .filter((k) => /_/.test(k.split(".").at(-1))) // "low" or "name" are also plain words
     .map((k) => [text.indexOf(k.split(".").at(-1)), k])
     .filter(([at]) => at >= 0)
     .sort((p, q) => p[0] - q[0]);
@@ -139,6 +126,14 @@ function mark(form, id, words) {
   if (row) row.after(note); // under the slider row, across its width
   else if (label) label.append(note); // under the input, inside its own label
   else input.after(note);
+  // the note is about the value refused: once the field changes it no longer describes it
+  const unmark = () => {
+    note.remove();
+    input.removeAttribute("aria-invalid");
+    input.removeAttribute("aria-describedby");
+  };
+  input.addEventListener("input", unmark, { once: true });
+  input.addEventListener("change", unmark, { once: true });
 }
 
 /** Remove the marks of a previous refusal (before a new request, or when the field changes). */

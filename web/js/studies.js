@@ -1,10 +1,12 @@
 // Gain studies: start one, its live progress, the front of force change against tracking error
 // (hover shows a candidate's gains and figures, a click opens its point's run), and Apply.
 
-import { get, post } from "./api.js";
+import { ApiError, get, post } from "./api.js";
 import { byId, el, formatTime, say, withPending } from "./dom.js";
+import { clearRefusals, showRefusals } from "./fielderrors.js";
 import uPlot from "../vendor/uplot/uPlot.esm.js";
-import { liveRunId } from "./state.js";
+import { liveRunId, subscribe } from "./state.js";
+import { showGains } from "./tuning.js";
 import { fmt, mm } from "./units.js";
 
 const ALL = "all objects";
@@ -12,6 +14,30 @@ const GAINS = ["mass_kg", "damping_n_s_per_m", "stiffness_n_per_m", "force_setpo
 const LABELS = {
   mass_kg: "M (kg)", damping_n_s_per_m: "D (N·s/m)", stiffness_n_per_m: "K (N/m)",
   force_setpoint_n: "F_d (N)", q_position_per_m2: "Q_x", q_velocity_s2_per_m2: "Q_v", r_per_pa2: "R",
+};
+const SHORT = {
+  mass_kg: ["M", "kg"], damping_n_s_per_m: ["D", "N·s/m"], stiffness_n_per_m: ["K", "N/m"],
+  force_setpoint_n: ["F_d", "N"],
+};
+/** Where the server's refusals of a study (POST /api/studies) are shown. */
+const STUDY_FIELDS = {
+  name: { id: "study-name" },
+  objects: { id: "study-objects", label: "Objects" },
+  modes: { id: "study-modes", label: "Modes" },
+  seeds: { id: "study-seeds", label: "Seeds" },
+  "base.duration_s": { id: "study-duration", label: "Duration per point (s)", unit: { name: "s" } },
+  space: { id: "study-space", label: "Gains to vary" },
+  "search.kind": { id: "study-search", label: "Search" },
+  "search.n_candidates": { id: "study-candidates", label: "Candidates" },
+  ...Object.fromEntries(Object.entries(SHORT).flatMap(([param, [name, unit]]) => [
+    [`space.${param}`, { id: `study-${param}-low`, label: `${name} range (${unit})` }],
+    ...["low", "high", "steps"].map((end) => [
+      `space.${param}.${end}`,
+      end === "steps"
+        ? { id: `study-${param}-steps`, label: `${name} steps` }
+        : { id: `study-${param}-${end}`, label: `${name} ${end} (${unit})`, unit: { name: unit } },
+    ]),
+  ])),
 };
 const POLL_MS = 1000;
 const HOVER_PX = 14;
@@ -29,6 +55,34 @@ export function nextRunGains() {
 export function clearNextRunGains() {
   nextGains = null;
   byId("run-study-gains").hidden = true;
+  const message = byId("study-apply-message");
+  if (message.dataset.about === "next-run") say(message, ""); // the next run has them now
+}
+
+/** The apply message is about a live run or the next run: cleared once that is past. */
+function sayApplied(text, about) {
+  const message = byId("study-apply-message");
+  say(message, text, "ok");
+  message.dataset.about = about;
+}
+
+function onLiveRun(run) {
+  const message = byId("study-apply-message");
+  if (message.dataset.about?.startsWith("run:") && message.dataset.about !== `run:${run?.id}`) {
+    say(message, "");
+    delete message.dataset.about;
+  }
+}
+
+/** The start message says how the study it started stands, to its end. */
+function followStudy(study) {
+  const message = byId("study-message");
+  if (message.dataset.study !== String(study.id)) return;
+  const live = study.status === "pending" || study.status === "running";
+  const text = live
+    ? `Study #${study.id} started: ${study.n_points} points (${study.n_done} done).`
+    : `Study #${study.id} ${study.status}: ${study.n_done}/${study.n_points} points${study.reason ? ` (${study.reason})` : ""}.`;
+  say(message, text, study.status === "failed" ? "error" : "ok");
 }
 
 /** The POST /api/studies body from the form (SI units throughout). */
@@ -59,11 +113,23 @@ export function studyBody(form) {
 
 async function start(event) {
   event.preventDefault();
+  const form = byId("study-form");
   const message = byId("study-message");
   say(message, "");
+  message.removeAttribute("title");
+  clearRefusals(form);
   await withPending(byId("btn-study-start"), message, async () => {
-    const study = await post("/api/studies", studyBody(byId("study-form")));
+    let study;
+    try {
+      study = await post("/api/studies", studyBody(form));
+    } catch (err) {
+      if (!(err instanceof ApiError) || err.status !== 422) throw err;
+      say(message, `Not started: ${showRefusals(form, err, STUDY_FIELDS).join("; ")}`, "error");
+      message.title = err.message; // the server's own words
+      return;
+    }
     say(message, `Study #${study.id} started: ${study.n_points} points.`, "ok");
+    message.dataset.study = String(study.id);
     window.location.hash = `#/studies/${study.id}`;
   });
 }
@@ -80,6 +146,12 @@ function studyRow(study) {
 export async function loadStudies() {
   const list = await get("/api/studies");
   byId("studies-table").querySelector("tbody").replaceChildren(...list.data.map(studyRow));
+  for (const study of list.data) followStudy(study);
+  const message = byId("study-message");
+  if (message.dataset.study && !list.data.some((s) => String(s.id) === message.dataset.study)) {
+    say(message, ""); // the study it was about is deleted
+    delete message.dataset.study;
+  }
 }
 
 /** Show #/studies (id null) or #/studies/<id>, polling while it runs. */
@@ -100,9 +172,12 @@ async function refresh(id) {
     current = await get(`/api/studies/${id}`);
   } catch (err) {
     say(byId("study-apply-message"), err.message, "error");
+    // a busy server (503) does not end the study: keep following it, or the page goes stale
+    if (window.location.hash === `#/studies/${id}`) poll = window.setTimeout(() => refresh(id), POLL_MS);
     return;
   }
   drawStudy(current);
+  followStudy(current);
   const live = current.status === "pending" || current.status === "running";
   if (live && window.location.hash === `#/studies/${id}`) {
     poll = window.setTimeout(() => refresh(id), POLL_MS);
@@ -224,14 +299,23 @@ async function click(event) {
   const c = nearest(event);
   if (c === null || !current) return;
   selectCandidate(c);
-  if (c.points.length === 1) await openPoint(c.points[0]);
+  if (c.points.length === 1) await openPoint(c.points[0], c.candidate);
 }
 
-async function openPoint(index) {
+/** Where a point runs, as its run is named: "gelatin-round, custom, base, seed 1". */
+function scenarioOf(index) {
+  const scenarios = current.summary.scenarios;
+  const s = scenarios[index % scenarios.length];
+  return `${s.object}, ${s.mode}, ${s.variation}, seed ${s.seed}`;
+}
+
+/** Open a point (by its index in the API) as a run; the page names it by its candidate. */
+async function openPoint(index, candidate) {
   const message = byId("study-apply-message");
-  say(message, `Simulating point ${index} as a run…`);
+  say(message, `Simulating candidate ${candidate} on ${scenarioOf(index)} as a run…`);
   try {
     const made = await post(`/api/studies/${current.id}/points/${index}/run`);
+    say(message, ""); // done: the run's page is opening
     window.location.hash = `#/runs/${made.run_id}`;
   } catch (err) {
     say(message, err.message, "error");
@@ -247,9 +331,9 @@ function selectCandidate(c) {
   const rows = c.points.map((index) => {
     const s = scenarios[index % n];
     return el("tr", { "data-point": index },
-      el("td", {}, String(index)), el("td", {}, s.object), el("td", {}, s.mode),
+      el("td", {}, s.object), el("td", {}, s.mode),
       el("td", {}, s.variation), el("td", {}, String(s.seed)),
-      el("td", {}, el("button", { type: "button", onclick: () => openPoint(index) }, "Open run")));
+      el("td", {}, el("button", { type: "button", onclick: () => openPoint(index, c.candidate) }, "Open run")));
   });
   byId("study-candidate-title").textContent = describe(c);
   byId("study-points").querySelector("tbody").replaceChildren(...rows);
@@ -277,12 +361,12 @@ async function apply() {
   await withPending(byId("btn-study-apply"), message, async () => {
     if (liveRunId() !== null) {
       const done = await post(`/api/studies/${current.id}/apply`, { candidate });
-      say(message, `Gains of candidate ${candidate} applied to run #${done.run_id} (ramped).`, "ok");
+      sayApplied(`Gains of candidate ${candidate} applied to run #${done.run_id} (ramped).`, `run:${done.run_id}`);
       return;
     }
     const figures = current.summary.groups[ALL].candidates.find((c) => c.candidate === candidate);
     keepForNextRun(candidate, figures.gains);
-    say(message, `No run is live: the next run started from the Dashboard uses the gains of candidate ${candidate}.`, "ok");
+    sayApplied(`No run is live: the next run started from the Dashboard uses the gains of candidate ${candidate}.`, "next-run");
   });
 }
 
@@ -293,12 +377,8 @@ function keepForNextRun(candidate, gains) {
   note.hidden = false;
   note.textContent = `Next run: gains of study #${current.id} candidate ${candidate} (` +
     GAINS.map((k) => `${LABELS[k]} ${fmt(gains[k])}`).join(", ") + ")";
-  const fields = ["tune-mass-num", "tune-damping-num", "tune-stiffness-num", "tune-setpoint-num"];
-  GAINS.forEach((k, i) => {
-    const field = byId(fields[i]);
-    field.value = String(gains[k]);
-    field.dispatchEvent(new Event("input", { bubbles: true }));
-  });
+  showGains(gains);
+  byId("tuning-form").dataset.edited = "true";
 }
 
 async function stop() {
@@ -310,6 +390,7 @@ async function stop() {
 
 export function initStudies() {
   byId("study-form").addEventListener("submit", start);
+  subscribe("liveRun", onLiveRun);
   byId("study-group").addEventListener("change", () => {
     byId("study-candidate").hidden = true;
     if (current) drawFront(current, byId("study-group").value);

@@ -26,8 +26,28 @@ const FIELDS = {
 /** The live run's state as the server reported it: {runId, enabled, mode, gains}. */
 let live = null;
 
+/** A field's value: what was typed, or, unless edited since, the exact value the server sent
+ * (shown rounded, like every other field's). */
 function value(id) {
-  return Number(byId(`${id}-num`).value);
+  const number = byId(`${id}-num`);
+  if (number.dataset.exact !== undefined && number.value === number.dataset.shown) return Number(number.dataset.exact);
+  return Number(number.value);
+}
+
+/** Show gains (SI, e.g. a study candidate's K of 493.2424…) in the fields, rounded to four
+ * significant figures for display; the exact values are what Apply sends. */
+export function showGains(gains) {
+  for (const [id, key] of Object.entries(PAIRS)) {
+    const v = gains[key];
+    if (v === undefined || v === null) continue;
+    const number = byId(`${id}-num`);
+    const shown = fmt(v, 4);
+    byId(id).value = String(v);
+    number.value = shown;
+    number.dataset.shown = shown;
+    number.dataset.exact = String(v);
+  }
+  renderDerived();
 }
 
 /** ω = √(K/M) (rad/s) and ζ = D/(2√(KM)); undefined outside their domain (M, K <= 0). */
@@ -39,10 +59,18 @@ export function omegaZeta(massKg, dampingNsPerM, stiffnessNPerM) {
   };
 }
 
+/** What ω and ζ need when they are not defined: "needs M > 0", "needs M > 0 and K > 0". */
+function needs(massKg, stiffnessNPerM) {
+  const missing = [!(massKg > 0) && "M > 0", !(stiffnessNPerM > 0) && "K > 0"].filter(Boolean);
+  return `needs ${missing.join(" and ")}`;
+}
+
 function renderDerived() {
-  const { omega, zeta } = omegaZeta(value("tune-mass"), value("tune-damping"), value("tune-stiffness"));
-  byId("tune-omega").textContent = Number.isNaN(omega) ? "undefined" : fmt(omega, 4);
-  byId("tune-zeta").textContent = Number.isNaN(zeta) ? "undefined" : fmt(zeta, 3);
+  const [m, d, k] = [value("tune-mass"), value("tune-damping"), value("tune-stiffness")];
+  const { omega, zeta } = omegaZeta(m, d, k);
+  // outside their domain they are no number: say what they need instead of "undefined"
+  byId("tune-omega").textContent = Number.isNaN(omega) ? needs(m, k) : fmt(omega, 4);
+  byId("tune-zeta").textContent = Number.isNaN(zeta) ? needs(m, k) : fmt(zeta, 3);
 }
 
 function markEdited() {
@@ -74,12 +102,7 @@ function showLive() {
     for (const button of document.querySelectorAll(".mode-switch button")) button.setAttribute("aria-pressed", "false");
     return;
   }
-  for (const [id, key] of Object.entries(PAIRS)) {
-    const v = live.gains[key];
-    if (v === undefined || v === null) continue;
-    byId(id).value = String(v);
-    byId(`${id}-num`).value = String(v);
-  }
+  showGains(live.gains);
   byId("tune-enabled").checked = live.enabled;
   for (const button of document.querySelectorAll(".mode-switch button")) {
     button.setAttribute("aria-pressed", String(button.dataset.mode === live.mode));
@@ -111,6 +134,11 @@ export function applyEvent(state, event) {
 
 /** A new live run: its stored configuration, then the changes it has had so far. */
 async function onLiveRun(run) {
+  if (Number(run?.id ?? -1) !== (live?.runId ?? -1)) {
+    // "Sent to run #3", a refusal, "No run is live": about a run that is no longer the live one
+    say(byId("tune-message"), "");
+    clearRefusals(byId("tuning-form"));
+  }
   if (!run || !run.config) {
     live = null;
     showLive();
