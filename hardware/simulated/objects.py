@@ -49,21 +49,22 @@ class NoObject:
         return np.zeros_like(disp_m)
 
 
+# The grid and the tables stay writeable, though nothing writes them: np.interp asks numpy for
+# a writeable contiguous array and so copies a read-only table (480 kB here) at every call,
+# which made the contact force 15 µs a substep instead of 1 µs (a third of a twin's time).
 _GRID_M = np.linspace(0.0, 30e-3, 30_001)
-_GRID_M.setflags(write=False)
 _TABLES: dict[ThreePhaseParams, FloatArray] = {}
 _MAX_TABLES = 64
 
 
 def _table(params: ThreePhaseParams) -> FloatArray:
-    """The force table of a law on _GRID_M, computed once per law and shared read-only (a
-    study builds thousands of rigs holding the same gel)."""
+    """The force table of a law on _GRID_M, computed once per law and shared, never written,
+    by every rig holding it (a study builds thousands of rigs holding the same gel)."""
     table = _TABLES.get(params)
     if table is None:
         if len(_TABLES) >= _MAX_TABLES:
             _TABLES.clear()
         table = force_smooth(params, _GRID_M)
-        table.setflags(write=False)
         _TABLES[params] = table
     return table
 
