@@ -27,6 +27,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from controller.grid_table import GridTable
 from controller.params import BellowParams
 
 FloatArray = NDArray[np.float64]
@@ -131,23 +132,12 @@ class ZohTable:
         plant = plant_arrays(models)
         grid = np.broadcast_to(self.grid_m[:, None], (n_points, len(models)))
         Phi, G_u, G_f = tangent_zoh(plant, grid, h_s)
-        # One flat table of 15 numbers per (model, grid point): one gather serves all three.
+        # One row of 15 numbers per (model, grid point): one gather serves all three.
         table = np.concatenate([Phi.reshape(n_points, len(models), 9), G_u, G_f], axis=2)
-        self._table = np.ascontiguousarray(np.swapaxes(table, 0, 1))  # (models, points, 15)
-        self._table.flags.writeable = False  # shared between controllers (zoh_table)
-        self._last = n_points - 2
-        self._single = len(models) == 1
+        # Never written: shared between controllers (zoh_table).
+        self._table = GridTable(lo, self._step, np.swapaxes(table, 0, 1))  # (models, points, 15)
 
     def at(self, disp_m: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Interpolated Φ (n, 3, 3), Γ_u (n, 3), Γ_f (n, 3) at x₀ = disp_m (n,)."""
-        pos = (disp_m - self._lo) / self._step
-        i = np.clip(pos.astype(np.int64), 0, self._last)
-        frac = np.clip(pos - i, 0.0, 1.0)[:, None]
-        n = disp_m.shape[0]
-        if self._single:
-            table = self._table[0]
-            rows = table[i] * (1.0 - frac) + table[i + 1] * frac
-        else:
-            b = np.arange(n)
-            rows = self._table[b, i] * (1.0 - frac) + self._table[b, i + 1] * frac
-        return rows[:, :9].reshape(n, 3, 3), rows[:, 9:12], rows[:, 12:15]
+        rows = self._table.rows(disp_m)
+        return rows[:, :9].reshape(-1, 3, 3), rows[:, 9:12], rows[:, 12:15]

@@ -41,6 +41,7 @@ from controller.discrete_model import (
     tangent_zoh,
     zoh_table,
 )
+from controller.grid_table import GridTable
 
 FloatArray = NDArray[np.float64]
 
@@ -195,26 +196,18 @@ class DelayedObserver:
     def n_states(self) -> int:
         return 5 if self.pressure else 4
 
-    def _gains(self) -> FloatArray:
-        """L per model at GAIN_POINTS displacements: (models, points, n_states, outputs)."""
+    def _gains(self) -> GridTable:
+        """L per model at GAIN_POINTS displacements over the table's grid, as rows of
+        n_states · outputs numbers."""
         grid = self.full_table.grid_m
-        self._gain_grid_m = np.linspace(grid[0], grid[-1], GAIN_POINTS)
-        return _gain_table(self.models, self.dt_s, self.pressure, self.tuning)
+        step = (grid[-1] - grid[0]) / (GAIN_POINTS - 1)
+        table = _gain_table(self.models, self.dt_s, self.pressure, self.tuning)
+        return GridTable(grid[0], step, table.reshape(*table.shape[:2], -1))
 
     def gain_at(self, disp_m: FloatArray) -> FloatArray:
         """Kalman gain (n, n_states, outputs) interpolated at x₀ = disp_m (n,), bellow i with
         model i (or the one model)."""
-        grid = self._gain_grid_m
-        pos = np.interp(disp_m, grid, np.arange(grid.size))
-        i = np.minimum(pos.astype(np.int64), grid.size - 2)
-        frac = (pos - i)[:, None, None]
-        table = self._gain_table
-        b = (
-            np.zeros(disp_m.shape[0], dtype=np.int64)
-            if table.shape[0] == 1
-            else np.arange(disp_m.shape[0])
-        )
-        return table[b, i] * (1 - frac) + table[b, i + 1] * frac
+        return self._gain_table.rows(disp_m).reshape(disp_m.shape[0], self.n_states, -1)
 
     def reset(self) -> None:
         """Every bellow at rest, no disturbance learned, no command sent yet."""

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from controller.discrete_model import GRID_MARGIN_M, GRID_POINTS
 from controller.ftsdre import FiniteHorizonProblem, StableBasis
+from controller.grid_table import GridTable
 from controller.params import BellowParams
 from controller.sdc import state_matrix
 
@@ -38,16 +39,9 @@ class RiccatiTable:
         basis = StableBasis(A, problem.E, problem.V)
         P = problem.riccati(basis, np.full((GRID_POINTS, len(models)), tau_s))
         table = P.reshape(GRID_POINTS, len(models), 9)
-        self._table = np.ascontiguousarray(np.swapaxes(table, 0, 1))  # (models, points, 9)
-        self._last = GRID_POINTS - 2
+        self._table = GridTable(lo, self._step, np.swapaxes(table, 0, 1))  # (models, points, 9)
 
     def at(self, disp_m: FloatArray) -> FloatArray:
         """P (n, 3, 3) at each displacement of disp_m (n,), bellow i with model i (or the one
         model), clamped to the grid."""
-        pos = (disp_m - self._lo) / self._step
-        i = np.clip(pos.astype(np.int64), 0, self._last)
-        frac = np.clip(pos - i, 0.0, 1.0)[:, None]
-        n = disp_m.shape[0]
-        b = np.zeros(n, dtype=np.int64) if self._table.shape[0] == 1 else np.arange(n)
-        rows = self._table[b, i] * (1.0 - frac) + self._table[b, i + 1] * frac
-        return rows.reshape(n, 3, 3)
+        return self._table.rows(disp_m).reshape(-1, 3, 3)
