@@ -275,7 +275,7 @@ class AdmittanceFilter:
         excess = force - self._effective.force_setpoint_n
         if self._effective.dead_zone:
             excess = np.maximum(excess, 0.0)
-        self._input = np.broadcast_to(-excess, (self._n,)).astype(float)
+        self._input = -excess if excess.shape else np.full(self._n, -excess)
         self._state = self._state @ self._PhiT + self._input[:, None] * self._Gamma
 
     def _acceleration(self, state: FloatArray) -> FloatArray:

@@ -129,18 +129,23 @@ def design_problem(
     return FiniteHorizonProblem(B, C_OUT, w.Q, w.R, w.terminal, terminal_state_weight=S_x)
 
 
-def to_command(u_effective_pa: FloatArray, models: tuple[BellowParams, ...]) -> FloatArray:
-    """The command u that makes each bellow's regulator aim at u_eff: u = (u_eff − b)/g."""
-    gain = np.array([m.regulator_gain for m in models])
-    offset = np.array([m.regulator_offset_pa for m in models])
-    return np.asarray((u_effective_pa - offset) / gain)
+class Regulators:
+    """Each bellow model's regulator, u_eff = g u + b: what it aims at for a command u (Pa).
 
+    The gains and offsets are gathered once, not at every control step.
+    """
 
-def to_effective(u_pa: FloatArray, models: tuple[BellowParams, ...]) -> FloatArray:
-    """What the regulator aims at for a command u: u_eff = g u + b."""
-    gain = np.array([m.regulator_gain for m in models])
-    offset = np.array([m.regulator_offset_pa for m in models])
-    return np.asarray(gain * u_pa + offset)
+    def __init__(self, models: tuple[BellowParams, ...]) -> None:
+        self.gain = np.array([m.regulator_gain for m in models])
+        self.offset_pa = np.array([m.regulator_offset_pa for m in models])
+
+    def to_command(self, u_effective_pa: FloatArray) -> FloatArray:
+        """The command u that makes each regulator aim at u_eff: u = (u_eff − b)/g."""
+        return np.asarray((u_effective_pa - self.offset_pa) / self.gain)
+
+    def to_effective(self, u_pa: FloatArray) -> FloatArray:
+        """What each regulator aims at for a command u: u_eff = g u + b."""
+        return np.asarray(self.gain * u_pa + self.offset_pa)
 
 
 def check_reading(disp_m: FloatArray, force_n: FloatArray, pressure_pa: FloatArray | None) -> None:

@@ -26,12 +26,11 @@ import numpy as np
 from controller.design import (
     ControllerConfig,
     FloatArray,
+    Regulators,
     Solver,
     check_reading,
     design_problem,
     saturate,
-    to_command,
-    to_effective,
 )
 from controller.discrete_model import plant_arrays
 from controller.ftsdre import StableBasis
@@ -47,6 +46,7 @@ class OffsetFreeLaw:
         self.config = config
         self._models = config.shared_model
         self._plant = plant_arrays(self._models)
+        self._regulators = Regulators(self._models)
         self._problem = design_problem(config)
         self._solver = solver
         self._feedforward = Feedforward(self._plant, config.dt_s)
@@ -136,9 +136,11 @@ class OffsetFreeLaw:
         p_now = reference_pressure_pa(self._plant, ref_now, force_n, d_force)
         p_next = reference_pressure_pa(self._plant, ref_next, force_n, d_force)
         u_ff = self._feedforward.command_pa(p_now, p_next, d_pressure)
-        deviation = X - np.stack([ref_now.disp_m, ref_now.vel_m_s, p_now], axis=1)
+        reference = np.empty_like(X)  # X_ref = [x_r, ẋ_r, p_ref] per bellow
+        reference[:, 0], reference[:, 1], reference[:, 2] = ref_now.disp_m, ref_now.vel_m_s, p_now
+        deviation = X - reference
         P = self.riccati(X, self._horizon.time_to_go(step, X.shape[0]))
         feedback = (self._problem.R_inv_Bt @ (P @ deviation[:, :, None]))[:, 0, 0]
-        self.u_pa = saturate(to_command(u_ff - feedback, self._models), self.config.bellow)
-        observer.sent(to_effective(self.u_pa, self._models))
+        self.u_pa = saturate(self._regulators.to_command(u_ff - feedback), self.config.bellow)
+        observer.sent(self._regulators.to_effective(self.u_pa))
         return self.u_pa

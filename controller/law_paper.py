@@ -22,12 +22,11 @@ import numpy as np
 from controller.design import (
     ControllerConfig,
     FloatArray,
+    Regulators,
     Solver,
     check_reading,
     design_problem,
     saturate,
-    to_command,
-    to_effective,
 )
 from controller.discrete_model import plant_arrays
 from controller.reference import ReferencePoint
@@ -40,6 +39,7 @@ class PaperLaw:
         self.config = config
         self._models = config.shared_model
         self._plant = plant_arrays(self._models)
+        self._regulators = Regulators(self._models)
         self._problem = design_problem(config)
         self._solver = solver
         self._p_decay = np.exp(-config.dt_s / self._plant.pressure_lag_s)
@@ -124,8 +124,8 @@ class PaperLaw:
         else:
             P, g, _ = self._problem.solve(A, z, w, tau, self._x_terminal)
         u_eff = (self._problem.R_inv_Bt @ (g[..., None] - P @ X))[:, 0, 0]
-        self.u_pa = saturate(to_command(u_eff, self._models), self.config.bellow)
+        self.u_pa = saturate(self._regulators.to_command(u_eff), self.config.bellow)
         # The model pressure estimate advances with the command now held for one period.
-        applied = to_effective(self.u_pa, self._models)
+        applied = self._regulators.to_effective(self.u_pa)
         self._p_hat = self._p_decay * p_hat + (1.0 - self._p_decay) * applied
         return self.u_pa

@@ -226,12 +226,13 @@ class DelayedObserver:
         """Correct the prior with a reading (taken D ago) and its contact force."""
         xi = self.prior
         L = self.gain_at(xi[:, 0])
-        innovation = [disp_m - xi[:, 0]]
+        innovation = np.empty((xi.shape[0], L.shape[2], 1))
+        innovation[:, 0, 0] = disp_m - xi[:, 0]
         if self.pressure:
             if pressure_pa is None:
                 raise ValueError("pressure_pa: this observer was built for a measured pressure")
-            innovation.append(pressure_pa - xi[:, 2])
-        self.posterior = xi + (L @ np.stack(innovation, axis=1)[:, :, None])[:, :, 0]
+            innovation[:, 1, 0] = pressure_pa - xi[:, 2]
+        self.posterior = xi + (L @ innovation)[:, :, 0]
         self._force = np.asarray(force_n, dtype=float)
 
     def now(self) -> FloatArray:

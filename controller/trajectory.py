@@ -138,9 +138,11 @@ class Trajectory:
         The acceleration steps from 0 to ½ A_i (2π f)² when a bellow starts (a raised cosine
         leaves rest with zero velocity but not zero acceleration).
         """
-        t = np.asarray(t_s, dtype=float)
         omega_rad_s = 2 * math.pi * self.frequency_hz
-        theta = omega_rad_s * t[..., None] - self._phase_array
+        if isinstance(t_s, float):  # the control step's case: no 0-d array to build
+            theta = omega_rad_s * t_s - self._phase_array
+        else:
+            theta = omega_rad_s * np.asarray(t_s, dtype=float)[..., None] - self._phase_array
         half_amplitude = self._half_amplitude_m
         running = theta > 0.0
         cos_theta = np.cos(theta)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+from numpy._core.multiarray import interp as _compiled_interp
 from numpy.typing import NDArray
 
 from controller.contact import (
@@ -75,7 +76,9 @@ class ThreePhaseObject:
 
     The law is tabulated once on a fine grid of compression (1 µm up to 30 mm) and interpolated
     linearly at each substep: the table's error is below 1e-4 of the force and it costs one
-    `np.interp` instead of four exponentials per bellow at 1 kHz.
+    interpolation instead of four exponentials per bellow at 1 kHz. It calls the compiled
+    function behind `np.interp` (numpy < 3 is pinned; a test checks it against np.interp):
+    the wrapper's type checks cost twice the interpolation itself, ten times a control step.
     """
 
     params: ThreePhaseParams
@@ -91,7 +94,8 @@ class ThreePhaseObject:
 
     def force(self, disp_m: FloatArray, vel_m_s: FloatArray) -> FloatArray:
         delta = disp_m - self.contact_m
-        return np.interp(delta, self._grid_m, self._table_n, left=0.0)
+        force: FloatArray = _compiled_interp(delta, self._grid_m, self._table_n, 0.0, None)
+        return force
 
 
 @dataclass(frozen=True)

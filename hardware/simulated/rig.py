@@ -211,7 +211,7 @@ class SimulatedRig:
     def command(self, pressure_pa: FloatArray) -> None:
         """Set-points, clamped to the pressure limits; each regulator aims at g u + b."""
         d = self.design
-        u = np.clip(np.asarray(pressure_pa, dtype=float), d.pressure_min_pa, d.pressure_max_pa)
+        u = np.minimum(np.maximum(pressure_pa, d.pressure_min_pa), d.pressure_max_pa)
         self._u_pa = self.regulator_gain * u + self.regulator_offset_pa
 
     def vent(self) -> None:
@@ -245,13 +245,17 @@ class SimulatedRig:
         drive = G_u * self._u_pa[:, None]
         touching = not isinstance(self.object, NoObject)
         contact = self.force_n
+        # Views and a buffer made once: a substep is a dozen operations on 25 numbers, so
+        # what each one allocates counts (60 000 substeps in a minute of run).
+        x, v, Z_col, state = Z[:, 0], Z[:, 1], Z[:, :, None], Z[:, :3]
+        advanced = np.empty((N_BELLOWS, 3, 1))
         for _ in range(n_sub):
-            x = Z[:, 0]
             np.multiply(x, x * x, out=Z[:, 3])
             if touching:
-                contact = self.object.force(x, Z[:, 1])
+                contact = self.object.force(x, v)
                 Z[:, 4] = contact
-            Z[:, :3] = (M @ Z[:, :, None])[:, :, 0] + drive
+            np.matmul(M, Z_col, out=advanced)
+            np.add(advanced[:, :, 0], drive, out=state)
         self._end_stops(Z)
         self.force_n = contact
         self.t_s += dt_s

@@ -158,3 +158,15 @@ def test_bad_options_are_refused():
         SimulationOptions(substep_s=2e-3)
     with pytest.raises(ValueError, match="object must be one of"):
         SimulatedRig("jelly")
+
+
+def test_three_phase_force_is_np_interp_of_its_table():
+    """The contact force calls the compiled interpolation behind np.interp directly (its
+    wrapper cost more than the work): the same numbers, below, inside and beyond the table,
+    and a table left writeable (np.interp copies a read-only one at every call)."""
+    obj = make_object("gelatin-round")
+    disp_m = np.array([-1e-3, 14.75e-3, 15.3e-3, 19.123456e-3, 60e-3])
+    expected = np.interp(disp_m - obj.contact_m, obj._grid_m, obj._table_n, left=0.0)
+    np.testing.assert_array_equal(obj.force(disp_m, np.zeros(5)), expected)
+    assert expected[0] == 0.0 and expected[2] > 0.0
+    assert obj._table_n.flags.writeable and obj._grid_m.flags.writeable
