@@ -57,17 +57,24 @@ class DesiredMotion:
         #: Run time at which the current trajectory's clock reads zero.
         self.origin_s = 0.0
         self._blend: _Blend | None = None
+        # The last point asked for: a control step asks for t + T, the next one for (k + 1) T,
+        # the same float seven times in ten, so the wave is evaluated once for both.
+        self._last: tuple[float, ReferencePoint] | None = None
 
     def at(self, t_s: float) -> ReferencePoint:
+        if self._last is not None and self._last[0] == t_s:
+            return self._last[1]
         x, v, a = self.trajectory.motion(t_s - self.origin_s)
         point = ReferencePoint(x, v, a)
         if self._blend is not None:
             point = point.shifted(self._blend.offsets(t_s))
+        self._last = (t_s, point)
         return point
 
     def switch(self, trajectory: Wave, t_s: float) -> None:
         """Continue with `trajectory` from run time t_s without a jump (module docstring)."""
         now = self.at(t_s)
+        self._last = None
         self.trajectory = trajectory
         self.origin_s = t_s - trajectory.clock_at(
             float(now.disp_m[0]), rising=float(now.vel_m_s[0]) >= 0.0

@@ -42,9 +42,10 @@ class GridTable:
 
     def index(self, disp_m: FloatArray) -> tuple[IntArray, FloatArray]:
         """Row j of each bellow's model in the flat table, and s (n, 1), for x = disp_m (n,)."""
-        pos = (disp_m - self._lo) / self._step
-        i = np.minimum(np.maximum(pos.astype(np.int64), 0), self._last)
-        frac = np.minimum(np.maximum(pos - i, 0.0), 1.0)[:, None]
+        # Clamping the position to [0, points − 1] first clamps j and s as above, in one pass.
+        pos = np.minimum(np.maximum((disp_m - self._lo) / self._step, 0.0), self._last + 1.0)
+        i = np.minimum(pos.astype(np.int64), self._last)
+        frac = (pos - i)[:, None]
         return i + self._model_base(disp_m.shape[0]), frac
 
     def rows(self, disp_m: FloatArray) -> FloatArray:
@@ -55,7 +56,9 @@ class GridTable:
     def blend(self, row: IntArray, frac: FloatArray) -> FloatArray:
         """row_j (1 − s) + row_{j+1} s for flat rows j and fractions s from `index`."""
         flat = self._flat
-        return flat.take(row, axis=0) * (1.0 - frac) + flat.take(row + 1, axis=0) * frac
+        # mode="clip": a NaN displacement (a diverged estimate) gives NaN rows, not an IndexError.
+        after = flat.take(row + 1, axis=0, mode="clip")
+        return flat.take(row, axis=0, mode="clip") * (1.0 - frac) + after * frac
 
     def _model_base(self, n: int) -> IntArray:
         """The first flat row of each bellow's model: 0 for one model, i · points else."""
