@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+from numpy._core.multiarray import interp as _compiled_interp
 from numpy.typing import NDArray
 
 from controller.contact import (
@@ -49,21 +50,22 @@ class NoObject:
         return np.zeros_like(disp_m)
 
 
+# The grid and the tables stay writeable, though nothing writes them: np.interp asks numpy for
+# a writeable contiguous array and so copies a read-only table (480 kB here) at every call,
+# which made the contact force 15 µs a substep instead of 1 µs (a third of a twin's time).
 _GRID_M = np.linspace(0.0, 30e-3, 30_001)
-_GRID_M.setflags(write=False)
 _TABLES: dict[ThreePhaseParams, FloatArray] = {}
 _MAX_TABLES = 64
 
 
 def _table(params: ThreePhaseParams) -> FloatArray:
-    """The force table of a law on _GRID_M, computed once per law and shared read-only (a
-    study builds thousands of rigs holding the same gel)."""
+    """The force table of a law on _GRID_M, computed once per law and shared, never written,
+    by every rig holding it (a study builds thousands of rigs holding the same gel)."""
     table = _TABLES.get(params)
     if table is None:
         if len(_TABLES) >= _MAX_TABLES:
             _TABLES.clear()
         table = force_smooth(params, _GRID_M)
-        table.setflags(write=False)
         _TABLES[params] = table
     return table
 
@@ -74,7 +76,9 @@ class ThreePhaseObject:
 
     The law is tabulated once on a fine grid of compression (1 µm up to 30 mm) and interpolated
     linearly at each substep: the table's error is below 1e-4 of the force and it costs one
-    `np.interp` instead of four exponentials per bellow at 1 kHz.
+    interpolation instead of four exponentials per bellow at 1 kHz. It calls the compiled
+    function behind `np.interp` (numpy < 3 is pinned; a test checks it against np.interp):
+    the wrapper's type checks cost twice the interpolation itself, ten times a control step.
     """
 
     params: ThreePhaseParams
@@ -90,7 +94,8 @@ class ThreePhaseObject:
 
     def force(self, disp_m: FloatArray, vel_m_s: FloatArray) -> FloatArray:
         delta = disp_m - self.contact_m
-        return np.interp(delta, self._grid_m, self._table_n, left=0.0)
+        force: FloatArray = _compiled_interp(delta, self._grid_m, self._table_n, 0.0, None)
+        return force
 
 
 @dataclass(frozen=True)
