@@ -173,11 +173,13 @@ def small_tmpfs() -> Iterator[Path]:
 
 
 def fill_disk(folder: Path) -> Path:
+    """Fill the tmpfs to its last byte. Unbuffered: a buffered file kept the part of its last
+    write the disk refused and raised ENOSPC again when closed, outside the suppress (whenever
+    the free space was not a multiple of the 64 KiB written)."""
     filler = folder / "filler"
-    with filler.open("wb") as f, contextlib.suppress(OSError):
+    with filler.open("wb", buffering=0) as f, contextlib.suppress(OSError):
         while True:
             f.write(b"\0" * 65536)
-            f.flush()
     return filler
 
 
