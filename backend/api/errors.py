@@ -7,7 +7,8 @@ Every 422 has one shape, pydantic's: `{"detail": [{"loc": [...], "msg": ..., "ty
 A domain refusal raised as one sentence ("admittance: mass_kg must be > 0") becomes one item
 whose loc names the field the sentence starts with (["body", "admittance", "mass_kg"]) and
 whose msg is the rest ("must be > 0"); pydantic's own "Value error, " prefix is dropped the same
-way, so a msg is always the plain words about the field its loc names."""
+way, so a msg is always the plain words about the field its loc names. Nothing else: pydantic's
+"input" (which echoed a whole 10,000-character field, or the whole body) and "ctx" are dropped."""
 
 from __future__ import annotations
 
@@ -75,10 +76,10 @@ def field_error(loc: list[Any], msg: str, kind: str) -> dict[str, Any]:
 def refusal_items(detail: Any, method: str) -> list[dict[str, Any]]:
     """A 422's detail in the one shape (module docstring); a sentence is about the body of a
     request that has one, else about its query."""
-    if isinstance(detail, list):
+    if isinstance(detail, list):  # pydantic's items lose "input" and "ctx": no echo of the body
         return [
-            {**item, **field_error(list(item.get("loc", [])), str(item.get("msg", "")),
-                                   str(item.get("type", "value_error")))}
+            field_error(list(item.get("loc", [])), str(item.get("msg", "")),
+                        str(item.get("type", "value_error")))
             for item in detail
         ]  # fmt: skip
     where = "body" if method in ("POST", "PUT", "PATCH") else "query"

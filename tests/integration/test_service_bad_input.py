@@ -60,10 +60,11 @@ def test_invalid_run_is_422_naming_the_field_and_writes_nothing(
 
 
 def assert_one_shape(body: dict[str, Any]) -> None:
-    """Every 422: {"detail": [{"loc": [...], "msg": ..., "type": ...}]}, msg in plain words."""
+    """Every 422: {"detail": [{"loc": [...], "msg": ..., "type": ...}]}, msg in plain words, and
+    nothing else (pydantic's "input" echoed the refused value, however long, and "ctx")."""
     assert isinstance(body["detail"], list) and body["detail"], body
     for item in body["detail"]:
-        assert {"loc", "msg", "type"} <= set(item), item
+        assert set(item) == {"loc", "msg", "type"}, item
         assert item["loc"][0] in ("body", "query", "path"), item
         assert item["msg"] and not item["msg"].startswith("Value error"), item
 
@@ -82,12 +83,15 @@ def test_every_422_has_one_shape_naming_the_field(service: Service) -> None:
         (client.post("/api/studies", json={"space": {"stiffness": {"values": [1]}}}),
          ["body", "space"]),
         (client.get("/api/events", params={"since": "soon"}), ["query", "since"]),
+        (client.post("/api/runs", json={**GOOD, "name": "x" * 10_000}), ["body", "name"]),
+        (client.post("/api/studies", json={"space": {"banana": {"values": [1]}}}), ["body"]),
     ]  # fmt: skip
     for response, loc in cases:
         assert response.status_code == 422, response.text
         body = response.json()
         assert_one_shape(body)
         assert body["detail"][0]["loc"][: len(loc)] == loc, body
+        assert len(response.content) < 2000, "a refusal does not echo the request back"
     nyquist = client.post(
         "/api/runs", json={**GOOD, "admittance": {"mass_kg": 0.001, "stiffness_n_per_m": 1e6}}
     ).json()["detail"]
