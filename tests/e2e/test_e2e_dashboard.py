@@ -140,7 +140,7 @@ def test_live_run_updates_plots_and_view_and_takes_a_stiffness_change(
     page.fill("#tune-mass-num", "10")
     page.fill("#tune-damping-num", "140")
     page.fill("#tune-stiffness-num", "600")
-    expect(page.locator("#tune-omega")).to_have_text(f"{math.sqrt(600 / 10):.4g}")
+    expect(page.locator("#tune-omega")).to_have_text(f"{math.sqrt(600 / 10):.4g} rad/s")
     expect(page.locator("#tune-zeta")).to_have_text(f"{140 / (2 * math.sqrt(600 * 10)):.3g}")
     page.click("#btn-apply")
     expect(page.locator("#tune-message")).to_contain_text(f"Sent to run #{run_id}")

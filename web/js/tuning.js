@@ -68,8 +68,9 @@ function needs(massKg, stiffnessNPerM) {
 function renderDerived() {
   const [m, d, k] = [value("tune-mass"), value("tune-damping"), value("tune-stiffness")];
   const { omega, zeta } = omegaZeta(m, d, k);
-  // outside their domain they are no number: say what they need instead of "undefined"
-  byId("tune-omega").textContent = Number.isNaN(omega) ? needs(m, k) : fmt(omega, 4);
+  // outside their domain they are no number: say what they need instead of "undefined" (the
+  // unit goes with the number only)
+  byId("tune-omega").textContent = Number.isNaN(omega) ? needs(m, k) : `${fmt(omega, 4)} rad/s`;
   byId("tune-zeta").textContent = Number.isNaN(zeta) ? needs(m, k) : fmt(zeta, 3);
 }
 
