@@ -82,16 +82,20 @@ class ParameterRange(BaseModel):
         return self
 
     def grid(self) -> list[float]:
-        """The grid values: `values`, or `steps` points from low to high (log-spaced if log)."""
+        """The grid values: `values`, or `steps` points from low to high (log-spaced if log),
+        whose ends are low and high exactly (exp(log(3000)) is 2999.9999999999977)."""
         if self.values is not None:
             return list(self.values)
         assert self.low is not None and self.high is not None
         if self.steps == 1 or self.low == self.high:
             return [self.low]
+        n = self.steps - 1
         if self.log:
             a, b = math.log(self.low), math.log(self.high)
-            return [math.exp(a + (b - a) * i / (self.steps - 1)) for i in range(self.steps)]
-        return [self.low + (self.high - self.low) * i / (self.steps - 1) for i in range(self.steps)]
+            inner = [math.exp(a + (b - a) * i / n) for i in range(1, n)]
+        else:
+            inner = [self.low + (self.high - self.low) * i / n for i in range(1, n)]
+        return [self.low, *inner, self.high]
 
 
 class VariationController(BaseModel):

@@ -123,3 +123,14 @@ def test_the_adaptive_search_is_deterministic_with_its_seed_and_accepts_resumed_
     next_generation = resumed.ask(list(range(6, 12)))
     assert [g for _, _, g in next_generation] == [1] * 6
     assert all(200 <= p["stiffness_n_per_m"] <= 2000 for _, p, _ in next_generation)
+
+
+@pytest.mark.parametrize("log", [True, False])
+def test_a_grid_ends_exactly_at_its_range_ends(log: bool) -> None:
+    """exp(log(3000)) is 2999.9999999999977: the ends are the values given, not recomputed."""
+    spec = StudySpec.model_validate(
+        {"space": {"stiffness_n_per_m": {"low": 200, "high": 3000, "steps": 4, "log": log}}}
+    )
+    grid = spec.space["stiffness_n_per_m"].grid()
+    assert grid[0] == 200 and grid[-1] == 3000 and len(grid) == 4
+    assert grid == sorted(grid) and len(set(grid)) == 4
