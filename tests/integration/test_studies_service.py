@@ -118,6 +118,9 @@ def test_a_study_through_the_api(service_factory: ServiceFactory) -> None:
         time.sleep(0.2)
         kinds = {e["kind"] for e in client.get(f"/api/runs/{live['id']}/events").json()}
     assert {"study", "gains"} <= kinds
+    events = client.get(f"/api/runs/{live['id']}/events").json()
+    (study_event,) = [e for e in events if e["kind"] == "study"]
+    assert study_event["t_s"] is not None and study_event["t_s"] >= 0  # the run time it came at
     client.post(f"/api/runs/{live['id']}/stop")
     service.wait_run(live["id"])
     idle = client.post(f"/api/studies/{study_id}/apply", json={"candidate": 0})
