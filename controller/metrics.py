@@ -74,6 +74,7 @@ def kept_window_start(t_first_s: float, t_last_s: float, n_samples: int, period_
     step_s = span_s / (n_samples - 1) if n_samples >= 2 else 0.0
     kept_s = span_s + step_s - period_s
     if n_samples < 2 or kept_s < period_s * (1.0 - WINDOW_ROUNDING):
+        kept_s = round(kept_s, 9)  # a run of exactly one period keeps 0 s, not 3.553e-15 s
         raise MetricsWindowError(
             f"metrics cannot be computed: the run lasted {span_s + step_s:.4g} s, and after "
             f"the discarded first cycle ({period_s:.4g} s) it keeps {max(kept_s, 0.0):.4g} s, "

@@ -292,3 +292,11 @@ def test_a_short_record_says_what_it_kept() -> None:
     assert "lasted 12.61 s" in text and "keeps 2.611 s" in text and "20 s" in text
     with pytest.raises(MetricsWindowError):
         kept_window_start(0.0, 0.0, 1, 10.0)
+
+
+def test_a_record_of_exactly_one_period_keeps_zero_seconds_not_rounding_noise() -> None:
+    """An identify run of one period: the kept time is 0 s, not 3.553e-15 s."""
+    t = np.arange(2000) * (1.0 / 100.0) + 0.37  # 20 s at 100 Hz: one 20 s period
+    with pytest.raises(MetricsWindowError) as caught:
+        kept_window_start(float(t[0]), float(t[-1]), t.size, 20.0)
+    assert "keeps 0 s" in str(caught.value), caught.value
