@@ -113,6 +113,16 @@ class Service:
             time.sleep(0.05)
         raise AssertionError(f"run {run_id} still {run['status']} after {timeout_s} s")
 
+    def wait_study(self, study_id: int, timeout_s: float = 180.0) -> dict[str, Any]:
+        """Poll until the study has ended (neither pending nor running); returns it."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            study = self.client.get(f"/api/studies/{study_id}").json()
+            if study["status"] not in ("pending", "running"):
+                return dict(study)
+            time.sleep(0.25)
+        raise AssertionError(f"study {study_id} still {study['status']} after {timeout_s} s")
+
     def wait_steps(self, run_id: int, steps: int, timeout_s: float = 30.0) -> None:
         """Poll the worker status until the live run has done `steps` steps."""
         deadline = time.monotonic() + timeout_s

@@ -5,7 +5,6 @@ identified is refused when it is started."""
 
 from __future__ import annotations
 
-import time
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -38,16 +37,10 @@ def test_compare_warns_when_the_windows_differ(service_factory: ServiceFactory) 
     assert _window_warnings(service, off, on_equal) == []
 
 
-def _study(service: Any, body: dict[str, Any], timeout_s: float = 120.0) -> dict[str, Any]:
+def _study(service: Any, body: dict[str, Any]) -> dict[str, Any]:
     created = service.client.post("/api/studies", json=body)
     assert created.status_code == 201, created.text
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        study = service.client.get(f"/api/studies/{created.json()['id']}").json()
-        if study["status"] not in ("pending", "running"):
-            return dict(study)
-        time.sleep(0.25)
-    raise AssertionError(f"study still {study['status']} after {timeout_s} s")
+    return dict(service.wait_study(created.json()["id"], timeout_s=120.0))
 
 
 def test_a_study_none_of_whose_candidates_can_run_is_refused(

@@ -9,7 +9,7 @@ import io
 import os
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import pyarrow.parquet as pq
 import pytest
@@ -17,7 +17,7 @@ import pytest
 from backend.db.sample_layout import PRECISION
 
 if TYPE_CHECKING:
-    from service_fixtures import Service, ServiceFactory
+    from service_fixtures import ServiceFactory
 
 pytest_plugins = ["service_fixtures"]
 
@@ -27,16 +27,6 @@ STUDY = {
     "objects": ["gelatin-round", "gelatin-irregular"],
     "base": {"duration_s": 20},
 }
-
-
-def wait_study(service: Service, study_id: int, timeout_s: float = 180.0) -> dict[str, Any]:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        study = service.client.get(f"/api/studies/{study_id}").json()
-        if study["status"] not in ("pending", "running"):
-            return dict(study)
-        time.sleep(0.25)
-    raise AssertionError(f"study {study_id} still {study['status']} after {timeout_s} s")
 
 
 def runners_of(db_path: Path) -> list[int]:
@@ -69,7 +59,7 @@ def test_a_study_through_the_api(service_factory: ServiceFactory) -> None:
     assert created.status_code == 201, created.text
     study_id = created.json()["id"]
     assert client.post("/api/studies", json=STUDY).status_code == 409  # one at a time
-    study = wait_study(service, study_id)
+    study = service.wait_study(study_id)
     assert study["status"] == "completed", study["reason"]
     assert study["n_done"] == study["n_points"] == 2 * (1 + 4)
     assert client.get(f"/api/runs/{live['id']}").json()["status"] == "running"  # undisturbed
@@ -163,7 +153,7 @@ def test_a_study_cut_by_a_server_kill_resumes_its_missing_points(
     assert 6 <= len(before) < total and status == "running"
 
     second = service_factory()  # the same database
-    study = wait_study(second, study_id)
+    study = second.wait_study(study_id)
     assert study["status"] == "completed", study["reason"]
     assert study["n_done"] == study["n_points"] == total
     with second.db() as conn:
