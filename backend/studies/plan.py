@@ -23,7 +23,7 @@ from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import Lookups, ServiceDefaults, readable, resolve
 from backend.services.run_config import check_gains
 from backend.studies.spec import PARAMETERS, ParameterRange, StudySpec, Variation
-from controller.metrics import kept_window_start
+from controller.metrics import MetricsWindowError, kept_window_start
 from controller.params import BellowParams
 
 Params = dict[str, float]
@@ -162,7 +162,9 @@ def point_config(
     lookups: Lookups,
 ) -> RunConfig:
     """The RunConfig of one point on the simulated rig (a study never drives the real one);
-    ValueError naming the point when it is refused."""
+    ValueError naming the point when it is refused; a duration too short to score starts with
+    the field it is about ("base.duration_s: ..."), so a form can show it beside that field."""
+    field = ""
     try:
         request = point_request(spec, scenario, params)
         config = resolve(request, dataclasses.replace(defaults, rig="sim"), lookups)
@@ -170,12 +172,14 @@ def point_config(
         return config
     except ValidationError as exc:
         problem = readable(exc)
+    except MetricsWindowError as exc:
+        field, problem = "base.duration_s: ", str(exc)
     except ValueError as exc:
         problem = str(exc)
     what = "baseline" if params is None else f"candidate {params}"
     raise ValueError(
-        f"{what} on {scenario.object}, {scenario.mode}, {scenario.variation_label}, seed "
-        f"{scenario.seed}: {problem}"
+        f"{field}{what} on {scenario.object}, {scenario.mode}, {scenario.variation_label}, "
+        f"seed {scenario.seed}: {problem}"
     )
 
 

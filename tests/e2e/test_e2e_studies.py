@@ -61,6 +61,11 @@ def refused_fields(page: Any, page_errors: PageErrors) -> None:
     expect(page.locator("#study-seeds-error")).to_have_count(0)
     expect(page.locator("#study-seeds")).not_to_have_attribute("aria-invalid", "true")
     expect(page.locator("#study-duration-error")).to_be_visible()
+    page.fill("#study-duration", "5")  # refused by the plan (one cycle is 20 s), not a limit
+    page.fill("#study-stiffness_n_per_m-steps", "4")
+    page.click("#btn-study-start")
+    expect(page.locator("#study-duration-error")).to_contain_text("less than one full cycle")
+    expect(page.locator("#study-form .field-error")).to_have_count(1)
 
 
 def test_a_study_from_the_page_to_a_run_and_applied_gains(

@@ -85,6 +85,8 @@ def test_every_422_has_one_shape_naming_the_field(service: Service) -> None:
         (client.get("/api/events", params={"since": "soon"}), ["query", "since"]),
         (client.post("/api/runs", json={**GOOD, "name": "x" * 10_000}), ["body", "name"]),
         (client.post("/api/studies", json={"space": {"banana": {"values": [1]}}}), ["body"]),
+        (client.post("/api/studies", json={"space": {"mass_kg": {"values": [10]}},
+         "base": {"duration_s": 5}}), ["body", "base", "duration_s"]),
     ]  # fmt: skip
     for response, loc in cases:
         assert response.status_code == 422, response.text
