@@ -197,13 +197,19 @@ def admittance_refusal(config: RunConfig) -> str | None:
 
 
 def planned_candidates(spec: StudySpec) -> list[Params]:
-    """The candidates a grid or random search will run; for optuna, the grid of its ranges
-    (each range's low and high included). The filter's checks (ω_a = √(K/M) below Nyquist, a
+    """The candidates a grid or random search will run; for optuna, the corners of its space
+    (each range's lowest and highest value). The filter's checks (ω_a = √(K/M) below Nyquist, a
     damped ZOH discretisation) are passed most easily at a range's end (low K, high M, high D),
-    so an optuna space none of whose grid points can run has no runnable point inside."""
+    so an optuna space none of whose corners can run has no runnable point inside. Corners, not
+    its grid: an optuna space's grid is not bounded by MAX_POINTS (1000 steps on four gains is
+    10^12 points), the corners are at most 2^4."""
     if spec.search.kind == "random":
         return random_candidates(spec.space, spec.n_candidates, spec.search.seed)
-    return grid_candidates(spec.space)
+    if spec.search.kind == "grid":
+        return grid_candidates(spec.space)
+    grids = {name: r.grid() for name, r in spec.space.items()}  # each at most 1000 values
+    corners = [sorted({min(g), max(g)}) for g in grids.values()]
+    return [dict(zip(grids, c, strict=True)) for c in itertools.product(*corners)]
 
 
 def check_runnable(spec: StudySpec, baselines: list[RunConfig]) -> None:

@@ -134,3 +134,18 @@ def test_a_grid_ends_exactly_at_its_range_ends(log: bool) -> None:
     grid = spec.space["stiffness_n_per_m"].grid()
     assert grid[0] == 200 and grid[-1] == 3000 and len(grid) == 4
     assert grid == sorted(grid) and len(set(grid)) == 4
+
+
+def test_an_optuna_space_is_checked_at_its_corners_not_its_whole_grid() -> None:
+    """1000 steps on four gains is 10^12 grid points; the plannability check takes the 16
+    corners (each range's lowest and highest value)."""
+    big = {"low": 1, "high": 1000, "steps": 1000}
+    space = {name: dict(big) for name in ("mass_kg", "damping_n_s_per_m", "stiffness_n_per_m")}
+    space["force_setpoint_n"] = {"values": [0.1, 0.0, 0.05]}
+    spec = StudySpec.model_validate(
+        {"space": space, "search": {"kind": "optuna", "n_candidates": 10}}
+    )
+    corners = plan.planned_candidates(spec)
+    assert len(corners) == 16
+    assert {c["mass_kg"] for c in corners} == {1, 1000}
+    assert {c["force_setpoint_n"] for c in corners} == {0.0, 0.1}
