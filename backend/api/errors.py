@@ -1,7 +1,7 @@
 """Map domain errors to HTTP statuses: RunConflictError 409; worker gone or busy, and a
 database that refuses (locked, full, read-only), 503 with what to do. Every error body is
-JSON-safe: a 422 that echoes NaN, infinity, bytes or a lone surrogate from the request says
-what it was instead of failing to serialise itself (which was a 500).
+JSON-safe: a refusal that names a lone surrogate, bytes or a non-finite number from the request
+says what it was instead of failing to serialise itself (which was a 500).
 
 Every 422 has one shape, pydantic's: `{"detail": [{"loc": [...], "msg": ..., "type": ...}]}`.
 A domain refusal raised as one sentence ("admittance: mass_kg must be > 0") becomes one item
@@ -17,7 +17,6 @@ import re
 from typing import Any
 
 from fastapi import FastAPI, Request
-from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from sqlalchemy.exc import OperationalError
@@ -45,23 +44,25 @@ def json_safe(value: Any) -> Any:
 
 
 #: "trajectory.scale: ..." or "admittance: mass_kg must ...": the path a sentence starts with,
-#: then a snake_case field name that starts its words.
+#: then a snake_case field name that starts its words, with its list index if it has one
+#: ("trajectory: phase_rad[2] must ..." -> loc [..., "trajectory", "phase_rad", 2]).
 _PATH = re.compile(r"^([A-Za-z_][\w.]*):\s+(.*)$", re.S)
-_NAMED = re.compile(r"^([a-z][a-z0-9]*_[a-z0-9_]*)\s+(.*)$", re.S)
+_NAMED = re.compile(r"^([a-z][a-z0-9]*_[a-z0-9_]*)(?:\[(\d+)\])?\s+(.*)$", re.S)
 _PREFIXES = ("Value error, ", "Assertion failed, ")
 
 
-def split_sentence(sentence: str) -> tuple[list[str], str]:
+def split_sentence(sentence: str) -> tuple[list[str | int], str]:
     """(path, words) of a refusal: "admittance: mass_kg must be > 0" -> (["admittance",
     "mass_kg"], "must be > 0"); a sentence that names no field -> ([], sentence)."""
     match = _PATH.match(sentence)
     if match is None:
         return [], sentence
-    path, words = match[1].split("."), match[2]
+    path: list[str | int] = list(match[1].split("."))
+    words = match[2]
     named = _NAMED.match(words)
     if named is not None:
-        path.append(named[1])
-        words = named[2]
+        path += [named[1]] if named[2] is None else [named[1], int(named[2])]
+        words = named[3]
     return path, words
 
 
@@ -89,11 +90,9 @@ def refusal_items(detail: Any, method: str) -> list[dict[str, Any]]:
 def install(app: FastAPI) -> None:
     @app.exception_handler(RequestValidationError)
     async def invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
-        errors = [{k: v for k, v in e.items() if k != "url"} for e in exc.errors()]
-        items = refusal_items(errors, request.method)
-        return JSONResponse({"detail": json_safe(jsonable_encoder(items, custom_encoder={
-            float: lambda x: x, bytes: lambda b: b.decode("utf-8", "backslashreplace")}))},
-            status_code=422)  # fmt: skip
+        # items keep loc, msg and type only: json_safe is left for a lone surrogate in them
+        items = refusal_items(list(exc.errors()), request.method)
+        return JSONResponse({"detail": json_safe(items)}, status_code=422)
 
     @app.exception_handler(StarletteHTTPException)
     async def http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:

@@ -83,6 +83,10 @@ def test_every_422_has_one_shape_naming_the_field(service: Service) -> None:
         (client.post("/api/studies", json={"space": {"stiffness": {"values": [1]}}}),
          ["body", "space"]),
         (client.get("/api/events", params={"since": "soon"}), ["query", "since"]),
+        (client.post("/api/runs", json={**GOOD, "mode": "identify", "duration_s": 20,
+         "rate_hz": 18}), ["body", "duration_s"]),
+        (client.post("/api/runs", json={**GOOD, "trajectory": {"phase_rad": [0, 0, 7, 0, 0]}}),
+         ["body", "trajectory", "phase_rad", 2]),
         (client.post("/api/runs", json={**GOOD, "name": "x" * 10_000}), ["body", "name"]),
         (client.post("/api/studies", json={"space": {"banana": {"values": [1]}}}), ["body"]),
         (client.post("/api/studies", json={"space": {"mass_kg": {"values": [10]}},
@@ -94,6 +98,10 @@ def test_every_422_has_one_shape_naming_the_field(service: Service) -> None:
         assert_one_shape(body)
         assert body["detail"][0]["loc"][: len(loc)] == loc, body
         assert len(response.content) < 2000, "a refusal does not echo the request back"
+    short = client.post(
+        "/api/runs", json={**GOOD, "mode": "identify", "duration_s": 20, "rate_hz": 18}
+    ).json()["detail"][0]["msg"]
+    assert "at least 1000 control steps" in short and "at least 56 s" in short, short
     nyquist = client.post(
         "/api/runs", json={**GOOD, "admittance": {"mass_kg": 0.001, "stiffness_n_per_m": 1e6}}
     ).json()["detail"]
