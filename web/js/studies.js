@@ -172,8 +172,12 @@ async function refresh(id) {
     current = await get(`/api/studies/${id}`);
   } catch (err) {
     say(byId("study-apply-message"), err.message, "error");
-    // a busy server (503) does not end the study: keep following it, or the page goes stale
-    if (window.location.hash === `#/studies/${id}`) poll = window.setTimeout(() => refresh(id), POLL_MS);
+    // a busy server (503, or a lost connection) does not end the study: keep following it, or
+    // the page goes stale; a 4xx (the study was deleted) does end it
+    const busy = !(err instanceof ApiError) || err.status >= 500;
+    if (busy && window.location.hash === `#/studies/${id}`) {
+      poll = window.setTimeout(() => refresh(id), POLL_MS);
+    }
     return;
   }
   drawStudy(current);
