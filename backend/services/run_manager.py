@@ -72,6 +72,12 @@ class LiveRun:
     ended: bool = False
     done: threading.Event | None = None
 
+    @property
+    def run_time_s(self) -> float:
+        """The run time (s) an event made now carries: that of the last step received, 0 before
+        the first."""
+        return self.last_t_s or 0.0
+
 
 class RunManager:
     def __init__(
@@ -235,7 +241,7 @@ class RunManager:
         )
         # the run time of the last step before the vent (0 before the first), as other events
         # carry theirs; None only when no run was live
-        t_s = None if live is None else (live.last_t_s or 0.0)
+        t_s = None if live is None else live.run_time_s
         text = f"emergency stop: {result.message}"
         self.writer.put(EventOp(run_id, "estop", text, t_s, result.public()))
         self.output.publish_event(run_id, "estop", result.message, result.public(), t_s)

@@ -228,8 +228,7 @@ def apply_gains(
     manager.set_gains(SetGains(live.run_id, **gains, ramp_s=body.ramp_s))
     message = f"gains of study {study_id} candidate {candidate} applied"
     data = {"study_id": study_id, "candidate": candidate, **gains}
-    t_s = live.last_t_s or 0.0  # the run time of the last step received, as the e-stop's event
-    manager.writer.put(EventOp(live.run_id, "study", message, t_s, data))
+    manager.writer.put(EventOp(live.run_id, "study", message, live.run_time_s, data))
     return {"run_id": live.run_id, "study_id": study_id, "candidate": candidate, "gains": gains}
 
 
