@@ -114,11 +114,12 @@ def fill_row(
     )
 
 
-def assert_vented_alive(answered_ms: float, body: dict[str, Any]) -> None:
-    """The worker answered in time: it vented the rig, or (the simulated rig, idle) had none
-    open, and vent_confirmed says which."""
-    assert body["outcome"] in ("vented", "no_rig") and body["worker_killed"] is False, body
-    assert body["vent_confirmed"] is (body["outcome"] == "vented"), body
+def assert_vented_alive(answered_ms: float, body: dict[str, Any], outcome: str = "vented") -> None:
+    """The worker answered in time with `outcome`: "vented" when a run was live, "no_rig" for a
+    new worker with no run or one whose run the writer aborted (the abort closed the rig);
+    vent_confirmed is true only when it vented."""
+    assert body["outcome"] == outcome and body["worker_killed"] is False, body
+    assert body["vent_confirmed"] is (outcome == "vented"), body
     assert body["elapsed_ms"] < ALIVE_BOUND_MS and answered_ms < ALIVE_BOUND_MS, body
 
 
@@ -191,7 +192,7 @@ def test_full_disk(small_tmpfs: Path, matrix_row: dict[str, Any]) -> None:
         filler = fill_disk(small_tmpfs)
         wait_worker_ready(service)  # neither database nor journal keeps a batch: run aborted
         answered_ms, body = estop(service)  # while the disk is still full
-        assert_vented_alive(answered_ms, body)
+        assert_vented_alive(answered_ms, body, "no_rig")  # the abort closed (vented) the rig
         filler.unlink()  # space again: what waited in memory is stored
         ended = service.wait_run(run["id"], timeout_s=20)
         kept, produced = stored_steps(service, run["id"]), produced_steps(service, run["id"])
@@ -351,7 +352,7 @@ def test_killed_worker(service_factory: ServiceFactory, matrix_row: dict[str, An
     kept = stored_steps(service, run["id"])
     fill_row(matrix_row, "worker SIGKILLed mid-run, then e-stop", answered_ms, body, ended, kept,
              ">= 25 (worker gone)", "run failed; the new worker answers (no rig open)")  # fmt: skip
-    assert_vented_alive(answered_ms, body)
+    assert_vented_alive(answered_ms, body, "no_rig")
     assert ended["status"] == "failed" and kept == ended["n_samples"] >= 25
     next_run_completes(service)
 
@@ -370,7 +371,7 @@ def test_killed_server(service_factory: ServiceFactory, matrix_row: dict[str, An
     fill_row(matrix_row, "server SIGKILLed mid-run, restarted", answered_ms, body, ended,
              stored_steps(restarted, run["id"]), f">= {committed} (server gone)",
              "interrupted, metrics computed at restart")  # fmt: skip
-    assert_vented_alive(answered_ms, body)
+    assert_vented_alive(answered_ms, body, "no_rig")
     assert ended["status"] == "interrupted" and ended["n_samples"] == committed
     assert ended["metrics"] is not None  # computed from the stored samples at the next start
     next_run_completes(restarted)
