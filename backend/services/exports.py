@@ -8,11 +8,11 @@ decimal grid as that decimal, straight from its stored integer; any other with t
 digits that round-trip), and the Parquet columns hold the floats themselves (step int64, the
 rest float64, zstd-compressed, one row group per few blocks; each field's unit in its metadata).
 
-The text is made by pyarrow's CSV writer, a few blocks per table, formatted in two threads
-ahead of the response (pyarrow releases the GIL), so a run streams at hundreds of thousands of
-rows a second (bench/bench_storage.py) with at most a few blocks in memory. Each group of blocks
-is read in a short transaction of its own, so an export held open by a slow client never pins
-the database.
+The text is written by `csv_rows` (a compiled loop), a few blocks per task, in two threads
+ahead of the response (it releases the GIL, as do zlib and pyarrow), so a run streams at
+hundreds of thousands of rows a second (bench/bench_storage.py) with at most a few blocks in
+memory. Each group of blocks is read in a short transaction of its own, so an export held open
+by a slow client never pins the database.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ from sqlalchemy import Engine, select
 from backend.db.sample_codec import decimal_parts, decode_signal
 from backend.db.sample_layout import N_BELLOWS, PRECISION, SIGNALS
 from backend.db.sample_reads import TABLE
+from backend.services.csv_rows import CsvColumn, Decimals, csv_rows
 from hardware.closed_loop import SAMPLE_FIELDS
 
 FloatArray = NDArray[np.float64]
@@ -68,58 +69,31 @@ def _blocks(engine: Engine, run_id: int) -> Iterator[Block]:
         after = int(rows[-1][0])
 
 
-Column = tuple[object, NDArray[Any]]  # how it prints (a pyarrow type), its numbers
-
-
-def _text_columns(name: str, blob: bytes, start_step: int) -> list[Column]:
-    """A signal's columns of one block, each as numbers that print as the stored values: the
-    integers of a decimal column (as decimal64, or int64 for a grid of 1 or coarser), else the
-    floats."""
+def _signal_columns(name: str, blob: bytes, start_step: int) -> list[CsvColumn]:
+    """A signal's columns of one block as they print: the stored decimals of a DECIMAL column
+    (exactly the decimal the value is), else the floats (a RAW column, the loop's clock)."""
     parts = decimal_parts(blob)
     values = None
-    out: list[Column] = []
+    out: list[CsvColumn] = []
     for j in range(1 if name == "t_s" else N_BELLOWS):
         exponent = None if parts is None else parts[1][j]
-        if parts is not None and exponent is not None and exponent < 0:
-            out.append((pa.decimal64(18, -exponent), parts[0][:, j]))
-        elif parts is not None and exponent is not None:
-            out.append((pa.int64(), parts[0][:, j] * 10**exponent))
+        if parts is not None and exponent is not None:
+            out.append(Decimals(parts[0][:, j], exponent))
         else:
             values = decode_signal(blob, start_step) if values is None else values
-            out.append((pa.float64(), values[:, j]))
+            out.append(values[:, j])
     return out
 
 
-def _array(kind: object, parts: list[NDArray[Any]]) -> pa.Array:
-    numbers = np.concatenate(parts)
-    if isinstance(kind, pa.Decimal64Type):  # the unscaled integers are its buffer
-        k = np.ascontiguousarray(numbers, dtype="<i8")
-        return pa.Array.from_buffers(kind, k.size, [None, pa.py_buffer(k)])
-    return pa.array(np.ascontiguousarray(numbers), type=kind)
-
-
 def _format(blocks: list[Block]) -> bytes:
-    """The CSV rows of some blocks: consecutive blocks whose columns print alike (the same
-    decimal places, or floats) as one table."""
-    sink = io.BytesIO()
-    run: list[list[Column]] = []
-
-    def flush() -> None:
-        if run:
-            kinds = [kind for kind, _ in run[0]]
-            arrays = [_array(kind, [b[j][1] for b in run]) for j, kind in enumerate(kinds)]
-            pa_csv.write_csv(pa.Table.from_arrays(arrays, names=COLUMNS), sink, _WRITE)
-            run.clear()
-
+    """The CSV rows of some blocks, block by block."""
+    text = []
     for start, n, blobs in blocks:
-        columns: list[Column] = [(pa.int64(), np.arange(start, start + n, dtype=np.int64))]
+        columns: list[CsvColumn] = [Decimals(np.arange(start, start + n, dtype=np.int64), 0)]
         for name in SIGNALS:
-            columns.extend(_text_columns(name, blobs[name], start))
-        if run and [k for k, _ in run[0]] != [k for k, _ in columns]:
-            flush()
-        run.append(columns)
-    flush()
-    return sink.getvalue()
+            columns.extend(_signal_columns(name, blobs[name], start))
+        text.append(csv_rows(columns))
+    return b"".join(text)
 
 
 def _groups(engine: Engine, run_id: int, size: int) -> Iterator[list[Block]]:
@@ -225,7 +199,8 @@ def write_recordings_csv(
     path: Path, runs: dict[str, tuple[FloatArray, dict[str, FloatArray]]]
 ) -> None:
     """The CSV of `antrum simulate --csv`: the export's columns after `run`, every float with
-    the shortest digits that give it back, written by the same pyarrow writer."""
+    the shortest digits that give it back (pyarrow's writer, whose float text the export's
+    float columns share)."""
     with path.open("wb") as sink:
         sink.write(("run," + CSV_HEADER).encode())
         for label, (t_s, fields) in runs.items():
