@@ -13,7 +13,6 @@ way, so a msg is always the plain words about the field its loc names. Nothing e
 from __future__ import annotations
 
 import math
-import re
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -22,6 +21,7 @@ from fastapi.responses import JSONResponse
 from sqlalchemy.exc import OperationalError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from backend.runconfig.refusal import split_sentence
 from backend.services.run_manager import RunConflictError
 from backend.services.worker_handle import WorkerBusyError, WorkerGoneError
 
@@ -43,27 +43,7 @@ def json_safe(value: Any) -> Any:
     return json_safe(str(value))
 
 
-#: "trajectory.scale: ..." or "admittance: mass_kg must ...": the path a sentence starts with,
-#: then a snake_case field name that starts its words, with its list index if it has one
-#: ("trajectory: phase_rad[2] must ..." -> loc [..., "trajectory", "phase_rad", 2]).
-_PATH = re.compile(r"^([A-Za-z_][\w.]*):\s+(.*)$", re.S)
-_NAMED = re.compile(r"^([a-z][a-z0-9]*_[a-z0-9_]*)(?:\[(\d+)\])?\s+(.*)$", re.S)
 _PREFIXES = ("Value error, ", "Assertion failed, ")
-
-
-def split_sentence(sentence: str) -> tuple[list[str | int], str]:
-    """(path, words) of a refusal: "admittance: mass_kg must be > 0" -> (["admittance",
-    "mass_kg"], "must be > 0"); a sentence that names no field -> ([], sentence)."""
-    match = _PATH.match(sentence)
-    if match is None:
-        return [], sentence
-    path: list[str | int] = list(match[1].split("."))
-    words = match[2]
-    named = _NAMED.match(words)
-    if named is not None:
-        path += [named[1]] if named[2] is None else [named[1], int(named[2])]
-        words = named[3]
-    return path, words
 
 
 def field_error(loc: list[Any], msg: str, kind: str) -> dict[str, Any]:
@@ -74,12 +54,30 @@ def field_error(loc: list[Any], msg: str, kind: str) -> dict[str, Any]:
     return {"loc": [*loc, *path], "msg": words, "type": kind}
 
 
+def plain_words(item: dict[str, Any]) -> str:
+    """pydantic's msg of an item, or plainer words where its own say too little: a body that
+    is not JSON says where and why, a list too short or long says its size, and a number too
+    large for a float says so (pydantic: "Input should be a valid number")."""
+    kind, ctx, loc = item.get("type"), item.get("ctx") or {}, list(item.get("loc", []))
+    if kind == "json_invalid":
+        at = f" at character {loc[-1]}" if loc and isinstance(loc[-1], int) else ""
+        return f"the body is not valid JSON: {ctx.get('error', 'it cannot be parsed')}{at}"
+    if kind in ("too_short", "too_long") and "actual_length" in ctx:
+        bound = ctx.get("min_length" if kind == "too_short" else "max_length")
+        least = "at least" if kind == "too_short" else "at most"
+        return f"needs {least} {bound} item(s), got {ctx['actual_length']}"
+    value = item.get("input")
+    if kind == "float_type" and isinstance(value, int) and not isinstance(value, bool):
+        return f"is too large for a number: {len(str(abs(value)))} digits (at most about 1.8e308)"
+    return str(item.get("msg", ""))
+
+
 def refusal_items(detail: Any, method: str) -> list[dict[str, Any]]:
     """A 422's detail in the one shape (module docstring); a sentence is about the body of a
     request that has one, else about its query."""
     if isinstance(detail, list):  # pydantic's items lose "input" and "ctx": no echo of the body
         return [
-            field_error(list(item.get("loc", [])), str(item.get("msg", "")),
+            field_error(list(item.get("loc", [])), plain_words(item),
                         str(item.get("type", "value_error")))
             for item in detail
         ]  # fmt: skip

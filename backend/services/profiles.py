@@ -43,14 +43,14 @@ def start_identification(
         if run.status in LIVE_STATUSES:
             raise ProfileError(f"run {run_id} is {run.status}: identify it once it has ended", 409)
         if run.config is None:
-            raise ProfileError(f"run {run_id} has no stored configuration")
+            raise ProfileError(f"run_id: run {run_id} has no stored configuration")
         config = RunConfig.from_dict(run.config)
         _, _, fields = crud.read_samples(session.connection(), run_id=run_id)
         measured = pressure_measured(session, run_id, config)
     steps = fields["disp_m"].shape[0]
     if steps < MIN_IDENTIFY_STEPS:
         raise ProfileError(
-            f"run {run_id} has {steps} stored steps; an identification needs at least "
+            f"run_id: run {run_id} has {steps} stored steps; an identification needs at least "
             f"{MIN_IDENTIFY_STEPS} (run mode 'identify' for 60 s at 100 Hz)"
         )
     note = (

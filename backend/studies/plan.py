@@ -19,6 +19,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from backend.runconfig.model import RunConfig
+from backend.runconfig.refusal import split_sentence
 from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import Lookups, ServiceDefaults, readable, resolve
 from backend.services.run_config import check_gains
@@ -162,9 +163,10 @@ def point_config(
     lookups: Lookups,
 ) -> RunConfig:
     """The RunConfig of one point on the simulated rig (a study never drives the real one);
-    ValueError naming the point when it is refused; a duration too short to score starts with
-    the field it is about ("base.duration_s: ..."), so a form can show it beside that field."""
-    field = ""
+    ValueError when it is refused, starting with the study's field the refusal is about
+    (`study_field`: "objects: unknown object 'pizza' ... (baseline on pizza, ...)"), so a form
+    can show it beside that field, and naming the point."""
+    window = False
     try:
         request = point_request(spec, scenario, params)
         config = resolve(request, dataclasses.replace(defaults, rig="sim"), lookups)
@@ -173,14 +175,40 @@ def point_config(
     except ValidationError as exc:
         problem = readable(exc)
     except MetricsWindowError as exc:
-        field, problem = "base.duration_s: ", str(exc)
+        window, problem = True, str(exc)
     except ValueError as exc:
         problem = str(exc)
     what = "baseline" if params is None else f"candidate {params}"
-    raise ValueError(
-        f"{field}{what} on {scenario.object}, {scenario.mode}, {scenario.variation_label}, "
-        f"seed {scenario.seed}: {problem}"
+    where = (
+        f"{what} on {scenario.object}, {scenario.mode}, {scenario.variation_label}, "
+        f"seed {scenario.seed}"
     )
+    path, words = split_sentence(problem)
+    field = "base.duration_s" if window else study_field(path, params, scenario.variation)
+    if not field:
+        raise ValueError(f"{where}: {problem}")
+    raise ValueError(f"{field}: {words} ({where})")
+
+
+#: The sections of a point's run request that come from the study's `base`.
+_BASE_FIELDS = ("duration_s", "rate_hz", "admittance", "trajectory", "controller", "simulation")
+
+
+def study_field(path: list[str | int], params: Params | None, variation: Variation | None) -> str:
+    """The study's field ("objects", "space.mass_kg", "base.rate_hz", "variations") that a
+    point's refusal at path `path` of its run request is about, or "" for none."""
+    if not path:
+        return ""
+    head, name = str(path[0]), str(path[-1])
+    if head == "object":
+        return "objects"
+    if params is not None and name in params:
+        return f"space.{name}"
+    if head in ("controller", "simulation") and variation is not None:
+        return "variations"
+    if head in _BASE_FIELDS:
+        return ".".join(["base", *(str(p) for p in path)])
+    return ""
 
 
 def admittance_refusal(config: RunConfig) -> str | None:
@@ -228,10 +256,12 @@ def check_runnable(spec: StudySpec, baselines: list[RunConfig]) -> None:
                 return
             except ValueError as exc:
                 first = first or f"candidate {params}: {exc}"
+    varied = [name for name in spec.space if PARAMETERS[name] == "admittance"]
+    field = f"space.{varied[0]}" if varied else "base.admittance"
     raise ValueError(
-        f"no candidate of this study can run: every one is refused by the admittance filter's "
-        f"check at {spec.base.rate_hz:g} Hz (the first: {first}); change the gains' ranges or "
-        "raise base.rate_hz"
+        f"{field}: no candidate of this study can run: every one is refused by the admittance "
+        f"filter's check at {spec.base.rate_hz:g} Hz (the first: {first}); change the gains' "
+        "ranges or raise base.rate_hz"
     )
 
 

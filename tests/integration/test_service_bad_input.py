@@ -91,6 +91,13 @@ def test_every_422_has_one_shape_naming_the_field(service: Service) -> None:
         (client.post("/api/studies", json={"space": {"banana": {"values": [1]}}}), ["body"]),
         (client.post("/api/studies", json={"space": {"mass_kg": {"values": [10]}},
          "base": {"duration_s": 5}}), ["body", "base", "duration_s"]),
+        (client.post("/api/studies", json={"space": {"mass_kg": {"values": [10]}},
+         "objects": ["pizza"]}), ["body", "objects"]),
+        (client.post("/api/studies", json={"space": {"mass_kg": {"low": -5, "high": 10,
+         "steps": 3}}}), ["body", "space", "mass_kg"]),
+        (client.post("/api/studies", json={"space": {"mass_kg": {"values": [10]}},
+         "base": {"admittance": {"damping_n_s_per_m": -1}}}),
+         ["body", "base", "admittance", "damping_n_s_per_m"]),
     ]  # fmt: skip
     for response, loc in cases:
         assert response.status_code == 422, response.text
@@ -110,6 +117,28 @@ def test_every_422_has_one_shape_naming_the_field(service: Service) -> None:
     detail = schema["HTTPValidationError"]["properties"]["detail"]
     assert detail["type"] == "array" and detail["items"]["$ref"].endswith("/ValidationError")
     assert schema["ValidationError"]["required"] == ["loc", "msg", "type"]
+
+
+def test_refusals_in_plain_words(service: Service) -> None:
+    """Where pydantic's own words say too little: a body that is not JSON, a list too short, a
+    number too large for a float."""
+    client = service.client
+    broken = client.post(
+        "/api/runs", content=b'{"object": "none",', headers={"content-type": "application/json"}
+    ).json()["detail"][0]
+    assert broken["loc"][0] == "body" and broken["type"] == "json_invalid", broken
+    assert broken["msg"].startswith("the body is not valid JSON: "), broken
+    assert "at character 18" in broken["msg"], broken
+    empty = client.post("/api/studies", json={"space": {"mass_kg": {"values": [10]}},
+                        "objects": []}).json()["detail"][0]  # fmt: skip
+    assert empty["loc"] == ["body", "objects"], empty
+    assert empty["msg"] == "needs at least 1 item(s), got 0", empty
+    huge = client.post(
+        "/api/runs", content=b'{"object": "none", "duration_s": 1' + b"0" * 400 + b"}",
+        headers={"content-type": "application/json"},
+    ).json()["detail"][0]  # fmt: skip
+    assert huge["loc"] == ["body", "duration_s"], huge
+    assert huge["msg"] == "is too large for a number: 401 digits (at most about 1.8e308)", huge
 
 
 CSV_CASES = [

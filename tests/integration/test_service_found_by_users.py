@@ -54,6 +54,7 @@ def test_a_study_none_of_whose_candidates_can_run_is_refused(
     refused = service.client.post("/api/studies", json=none)
     assert refused.status_code == 422, refused.text
     assert "no candidate of this study can run" in refused.text
+    assert refused.json()["detail"][0]["loc"] == ["body", "space", "stiffness_n_per_m"]
     assert "Nyquist" in refused.text and "raise base.rate_hz" in refused.text
     assert service.client.get("/api/studies").json()["count"] == 0
 

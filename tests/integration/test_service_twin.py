@@ -156,6 +156,7 @@ def test_twin_and_profile_refusals_say_why(service: Service) -> None:
     assert response.status_code == 404 and "424242" in response.text
     response = service.client.post("/api/profiles", json={"run_id": short["id"]})
     assert response.status_code == 422 and "at least" in response.text
+    assert response.json()["detail"][0]["loc"] == ["body", "run_id"]
     assert service.client.get("/api/jobs/0123456789ab").status_code == 404
     assert service.client.get("/api/profiles/compare?ids=424242").status_code == 404
 

@@ -7,6 +7,7 @@ from pydantic import ValidationError
 
 from backend import simulate_cli
 from backend.cli import _parser
+from backend.runconfig.refusal import split_sentence
 from backend.runconfig.resolve import NoLookups, ServiceDefaults
 from backend.studies import plan
 from backend.studies.adaptive import NsgaSearch
@@ -65,8 +66,34 @@ def test_variation_and_weights_reach_the_config_and_a_bad_object_names_the_point
     assert config.simulation.options.valve.model == "pwm"
     assert config.controller.weights.q_position_per_m2 == 1e6
     bad = spec(objects=["calibration:99"])
-    with pytest.raises(ValueError, match=r"baseline on calibration:99.*no calibration with id"):
+    with pytest.raises(
+        ValueError, match=r"^objects: no calibration with id .*baseline on calibration:99"
+    ):
         plan.point_config(bad, plan.scenarios(bad)[0], None, ServiceDefaults(), NoLookups())
+
+
+@pytest.mark.parametrize(
+    ("change", "params", "field"),
+    [
+        ({"objects": ["pizza"]}, None, "objects"),
+        (
+            {"base": {"duration_s": 40, "admittance": {"mass_kg": -1}}},
+            None,
+            "base.admittance.mass_kg",
+        ),
+        ({}, {"mass_kg": -5.0}, "space.mass_kg"),
+        ({"base": {"duration_s": 1}}, None, "base.duration_s"),
+    ],
+)
+def test_a_refused_point_starts_with_the_study_field_it_is_about(change, params, field):
+    """So the API's 422 puts the refusal's loc on the study's field, the form beside it."""
+    s = spec(**change)
+    with pytest.raises(ValueError) as refused:
+        plan.point_config(s, plan.scenarios(s)[0], params, ServiceDefaults(), NoLookups())
+    path, words = split_sentence(str(refused.value))
+    assert ".".join(map(str, path)) == field
+    assert words.endswith(", seed 1)")
+    assert ("(candidate {" if params else "(baseline on") in words
 
 
 @pytest.mark.parametrize(
