@@ -42,6 +42,8 @@ def test_run_in_history_with_metrics_page_and_csv(
     # start it from the page, as fast as the worker can go
     page.fill("#run-name", "e2e history")
     page.fill("#run-duration", "20")
+    expect(page.locator("#run-rate")).to_have_attribute("placeholder", re.compile(r"^\d"))
+    page.fill("#run-rate", "50")  # the control rate the run form sets (blank: the service's)
     page.uncheck("#run-realtime")
     page.click("#btn-start")
     # the message follows the run: started, then (fast) how it ended
@@ -52,6 +54,7 @@ def test_run_in_history_with_metrics_page_and_csv(
     run = server.wait_run(run_id)
     expect(message).to_have_text(f"Run #{run_id} completed.")
     assert run["status"] == "completed" and run["metrics"]
+    assert run["config"]["rate_hz"] == 50 and abs(run["n_samples"] - 20 * 50) <= 1
 
     page.click("nav a[data-view='runs']")
     row = page.locator(f"#runs-table tr[data-run='{run_id}']")

@@ -20,6 +20,7 @@ const RUN_FIELDS = {
   object: { id: "run-object" },
   mode: { id: "run-mode" },
   duration_s: { id: "run-duration", unit: { name: "s", scale: 1 } },
+  rate_hz: { id: "run-rate", unit: { name: "Hz", scale: 1 } },
   admittance: { id: "run-admittance" },
   realtime: { id: "run-realtime", label: "Real time" },
   "trajectory.amplitude_m": { id: "traj-amplitude", unit: MM },
@@ -56,6 +57,8 @@ export function runBody(form) {
     duration_s: Number(data.get("duration_s")),
     realtime: byId("run-realtime").checked,
   };
+  const rate = String(data.get("rate_hz") ?? "").trim();
+  if (rate) body.rate_hz = Number(rate); // blank: the service's rate
   const admittance = String(data.get("admittance"));
   if (admittance !== "default") body.admittance = { enabled: admittance === "on" };
   const studyGains = nextRunGains(); // a study's gains applied while no run was live

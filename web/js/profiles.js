@@ -8,16 +8,17 @@ import { publish } from "./state.js";
 import { fmt } from "./units.js";
 
 const POLL_MS = 150;
-/** How each parameter is shown: label, unit, factor from SI. */
+/** How each parameter is shown: its symbol in docs/model.md and what it is, unit, factor
+ * from SI. */
 const PARAMETERS = {
-  mass_kg: ["m", "g", 1e3],
-  damping_n_s_per_m: ["c", "N·s/m", 1],
-  stiffness_n_per_m: ["k₀", "N/m", 1],
-  hardening_n_per_m3: ["k₂", "N/m³", 1],
-  area_m2: ["A_b", "mm²", 1e6],
-  pressure_lag_s: ["τ_p", "ms", 1e3],
-  regulator_gain: ["g", "", 1],
-  regulator_offset_pa: ["b", "kPa", 1e-3],
+  mass_kg: ["m, moving mass", "g", 1e3],
+  damping_n_s_per_m: ["c, damping", "N·s/m", 1],
+  stiffness_n_per_m: ["k₀, stiffness", "N/m", 1],
+  hardening_n_per_m3: ["k₂, cubic hardening", "N/m³", 1],
+  area_m2: ["A_b, effective area", "mm²", 1e6],
+  pressure_lag_s: ["τ_p, pressure lag", "ms", 1e3],
+  regulator_gain: ["g, regulator gain", "", 1],
+  regulator_offset_pa: ["b, regulator offset", "kPa", 1e-3],
 };
 
 let profiles = [];
@@ -91,12 +92,21 @@ async function remove(id) {
   }
 }
 
+/** A value with its 95 % interval, both to the interval's second significant digit
+ * ("-0.001 ± 0.031", "612 ± 14"); without an interval, to four. */
+function withInterval(value, ci) {
+  if (ci === null || ci === undefined || !Number.isFinite(ci) || ci <= 0) return fmt(value);
+  const places = Math.max(0, 1 - Math.floor(Math.log10(ci)));
+  if (places > 6 || Math.abs(value) >= 1e6) return `${fmt(value)} ± ${fmt(ci, 2)}`;
+  return `${value.toFixed(places)} ± ${ci.toFixed(places)}`;
+}
+
 function cell(c, scale) {
   if (!c || c.value === null || c.value === undefined) return el("td", { class: "num" }, "–");
-  const ci = c.ci95 === null || c.ci95 === undefined ? "" : ` ± ${fmt(c.ci95 * scale, 2)}`;
+  const ci = c.ci95 === null || c.ci95 === undefined ? null : c.ci95 * scale;
   const from = c.source === "data" ? "" : ` (${c.source})`;
   return el("td", { class: `num source-${String(c.source).split(" ")[0]}`, title: c.source },
-    `${fmt(c.value * scale)}${ci}`, el("small", {}, from));
+    withInterval(c.value * scale, ci), el("small", {}, from));
 }
 
 /** The parameter table of the ticked profiles, bellow by bellow. */

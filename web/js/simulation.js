@@ -87,6 +87,8 @@ function fillTrajectory() {
   byId("traj-amplitude").placeholder = String(Number((wave.amplitude_m * 1e3).toPrecision(4)));
   byId("traj-frequency").placeholder = String(wave.frequency_hz);
   byId("run-duration").max = String(defaults.limits.duration_s.maximum);
+  byId("run-rate").placeholder = String(defaults.modes.custom.rate_hz);
+  byId("run-rate").max = String(defaults.limits.rate_hz.maximum);
 }
 
 /**
