@@ -311,6 +311,8 @@ def new_reads(db: Path, n_steps: int) -> dict[str, Any]:
         "compare": "/api/compare?a=1&b=2",
     }
     try:
+        # the worker's start (imports: seconds of CPU) would otherwise share the first figures
+        service.wait_worker_ready()
         first = time.perf_counter()
         service.client.get(requests["plot"]).raise_for_status()
         figures["plot_first_s"] = time.perf_counter() - first

@@ -123,6 +123,17 @@ class Service:
             time.sleep(0.25)
         raise AssertionError(f"study {study_id} still {study['status']} after {timeout_s} s")
 
+    def wait_worker_ready(self, timeout_s: float = 30.0) -> None:
+        """Until the worker (a new one, or a replacement) has reported its first idle status:
+        it has finished starting and is serving."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            status = self.client.get("/api/status").json()
+            if status["worker_alive"] and status["loop"].get("state") == "idle":
+                return
+            time.sleep(0.05)
+        raise AssertionError("the worker did not report ready")
+
     def wait_steps(self, run_id: int, steps: int, timeout_s: float = 30.0) -> None:
         """Poll the worker status until the live run has done `steps` steps."""
         deadline = time.monotonic() + timeout_s

@@ -85,17 +85,6 @@ def estop_events(service: Service) -> list[dict[str, Any]]:
     return list(service.client.get("/api/events", params={"kind": "estop"}).json())
 
 
-def wait_worker_ready(service: Service, timeout_s: float = 30.0) -> None:
-    """Until the (replacement) worker has reported its first status: it is serving."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        status = service.client.get("/api/status").json()
-        if status["worker_alive"] and status["loop"].get("state") == "idle":
-            return
-        time.sleep(0.05)
-    raise AssertionError("the worker did not report ready")
-
-
 def fill_row(
     row: dict[str, Any], fault: str, answered_ms: float, body: dict[str, Any], run: dict[str, Any],
     kept: int, produced: int | str | None, notes: str = "",
@@ -190,7 +179,7 @@ def test_full_disk(small_tmpfs: Path, matrix_row: dict[str, Any]) -> None:
         run = service.start_run(**REALTIME, duration_s=30.0)
         service.wait_steps(run["id"], 25)
         filler = fill_disk(small_tmpfs)
-        wait_worker_ready(service)  # neither database nor journal keeps a batch: run aborted
+        service.wait_worker_ready()  # neither database nor journal keeps a batch: run aborted
         answered_ms, body = estop(service)  # while the disk is still full
         assert_vented_alive(answered_ms, body, "no_rig")  # the abort closed (vented) the rig
         filler.unlink()  # space again: what waited in memory is stored
@@ -347,7 +336,7 @@ def test_killed_worker(service_factory: ServiceFactory, matrix_row: dict[str, An
     service.wait_steps(run["id"], 25)
     os.kill(service.client.get("/api/status").json()["worker_pid"], signal.SIGKILL)
     ended = service.wait_run(run["id"], timeout_s=10)
-    wait_worker_ready(service)
+    service.wait_worker_ready()
     answered_ms, body = estop(service)  # reaches the replacement worker
     kept = stored_steps(service, run["id"])
     fill_row(matrix_row, "worker SIGKILLed mid-run, then e-stop", answered_ms, body, ended, kept,
@@ -366,7 +355,7 @@ def test_killed_server(service_factory: ServiceFactory, matrix_row: dict[str, An
     committed = stored_steps(service, run["id"])
     restarted = service_factory()
     ended = restarted.client.get(f"/api/runs/{run['id']}").json()
-    wait_worker_ready(restarted)
+    restarted.wait_worker_ready()
     answered_ms, body = estop(restarted)
     fill_row(matrix_row, "server SIGKILLed mid-run, restarted", answered_ms, body, ended,
              stored_steps(restarted, run["id"]), f">= {committed} (server gone)",
