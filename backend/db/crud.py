@@ -138,6 +138,28 @@ def list_events(session: Session, *, run_id: int) -> list[Event]:
     return list(session.scalars(query))
 
 
+#: The live changes that can switch admittance on or off, and the key of their event's data
+#: that holds its state afterwards (backend/worker/process.py).
+_ADMITTANCE_AFTER = {"mode": "admittance_enabled", "gains": "enabled"}
+
+
+def admittance_changes(session: Session, run_ids: Sequence[int]) -> dict[int, list[bool]]:
+    """Per run, admittance on (True) or off after each live change of mode or gains made while
+    it ran (its `mode` and `gains` events, in order); a run without one is not in the answer.
+    One query."""
+    query = (
+        select(col(Event.run_id), col(Event.kind), col(Event.data))
+        .where(col(Event.run_id).in_(list(run_ids)), col(Event.kind).in_(_ADMITTANCE_AFTER))
+        .order_by(col(Event.id))
+    )
+    out: dict[int, list[bool]] = {}
+    for run_id, kind, data in session.execute(query):
+        enabled = (data or {}).get(_ADMITTANCE_AFTER[kind])
+        if isinstance(enabled, bool):
+            out.setdefault(int(run_id), []).append(enabled)
+    return out
+
+
 def search_events(
     session: Session,
     *,

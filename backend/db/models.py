@@ -72,6 +72,9 @@ class RunPublic(RunBase):
     software_version: str
     data_incomplete: bool
     source_run_id: int | None = None
+    #: Admittance on (true) or off after each live change of mode or gains made while the run
+    #: ran, in order (`config` holds how it started); empty when none was made.
+    admittance_changes: list[bool] = Field(default_factory=list)
 
 
 class RunsPublic(SQLModel):

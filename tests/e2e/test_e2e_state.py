@@ -61,6 +61,10 @@ def test_tuning_shows_the_runs_real_state_after_every_change(page: Any, server: 
     # the plots mark the three changes (mode, gains, gains)
     force = page.locator("#live-plots figure[data-chart='force_n']")
     expect(force).to_have_attribute("data-marks", "3", timeout=LIVE_TIMEOUT_MS)
+    # the Runs table shows how admittance went: on at the start, off with fasting, on again
+    page.click("nav a[data-view='runs']")
+    cell = page.locator(f"#runs-table tr[data-run='{run['id']}'] td[data-admittance]")
+    expect(cell).to_have_text("on → off → on")
 
 
 def test_run_message_follows_the_run_to_its_end(page: Any, server: Server) -> None:

@@ -101,6 +101,10 @@ def test_mode_change_switches_the_reference_live(service: Service) -> None:
     ended = service.wait_run(run["id"])
     (event,) = events(service, run["id"], "mode")
     assert event["data"]["mode"] == "fasting"
+    # the run, in the list too, says admittance went off (config says how it started)
+    assert ended["config"]["admittance"]["enabled"] and ended["admittance_changes"] == [False]
+    listed = service.client.get("/api/runs").json()["data"]
+    assert next(r for r in listed if r["id"] == run["id"])["admittance_changes"] == [False]
     s = samples(service, run["id"])
     t = np.array(s["t_s"])
     after = t >= event["t_s"]

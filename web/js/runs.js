@@ -40,11 +40,14 @@ function statusCell(status) {
   return el("td", { class: `status-${status}` }, status);
 }
 
-/** Admittance off or on as the run started (what a comparison of two runs turns on). */
-function admittanceCell(config) {
-  const enabled = config?.admittance?.enabled;
-  const text = enabled === true ? "on" : enabled === false ? "off" : "–";
-  return el("td", { "data-admittance": text }, text);
+/** Admittance off or on as the run started (what a comparison of two runs turns on), then
+ * each state a live change of mode or gains switched it to: "on → off". */
+function admittanceCell(run) {
+  const onOff = (enabled) => (enabled === true ? "on" : enabled === false ? "off" : "–");
+  const states = [run.config?.admittance?.enabled, ...(run.admittance_changes ?? [])].map(onOff);
+  const text = states.filter((s, i) => i === 0 || s !== states[i - 1]).join(" → ");
+  const title = states.length > 1 ? "as the run started, then after each live change" : "as the run started";
+  return el("td", { "data-admittance": text, title }, text);
 }
 
 function runRow(run) {
@@ -66,7 +69,7 @@ function runRow(run) {
     statusCell(run.status),
     el("td", {}, run.object),
     el("td", {}, run.mode),
-    admittanceCell(run.config),
+    admittanceCell(run),
     el("td", {}, run.operator),
     el("td", {}, formatTime(run.created_at)),
     el("td", { class: "num" }, String(run.n_samples ?? "")),

@@ -73,12 +73,23 @@ def list_runs(
         offset=offset,
         limit=limit,
     )
-    return RunsPublic(data=[RunPublic.model_validate(r) for r in runs], count=count)
+    return RunsPublic(data=_public(session, runs), count=count)
+
+
+def _public(session: Session, runs: list[Run]) -> list[RunPublic]:
+    """The runs as the API shows them, each with its live admittance changes."""
+    changes = crud.admittance_changes(session, [int(r.id or 0) for r in runs])
+    return [
+        RunPublic.model_validate(r).model_copy(
+            update={"admittance_changes": changes.get(int(r.id or 0), [])}
+        )
+        for r in runs
+    ]
 
 
 @router.get("/{run_id}", response_model=RunPublic)
-def read_run(run_id: RunId, session: SessionDep) -> Run:
-    return _get(session, run_id)
+def read_run(run_id: RunId, session: SessionDep) -> RunPublic:
+    return _public(session, [_get(session, run_id)])[0]
 
 
 #: How long a stop request waits for the worker to end the run before answering.
@@ -88,7 +99,7 @@ STOP_WAIT_S = 2.0
 @router.post("/{run_id}/stop", response_model=RunPublic)
 def stop_run(
     run_id: RunId, session: SessionDep, manager: ManagerDep, body: StopRequest | None = None
-) -> Run:
+) -> RunPublic:
     """Ask the worker to end the run (recorded as a `stop` event: who, at which run time);
     answers with the run once it has ended (normally within a control period), or as it stands
     after STOP_WAIT_S."""
@@ -99,7 +110,7 @@ def stop_run(
         session.expire_all()  # read what the writer committed, not this session's cache
         run = _get(session, run_id)
         if run.status not in LIVE_STATUSES or time.monotonic() >= deadline:
-            return run
+            return _public(session, [run])[0]
         time.sleep(0.02)
 
 
