@@ -23,7 +23,8 @@ def split_sentence(sentence: str) -> tuple[list[str | int], str]:
     match = _PATH.match(sentence)
     if match is None:
         return [], sentence
-    path: list[str | int] = list(match[1].split("."))
+    # a list index is a number, as in pydantic's loc ("phase_rad.2" from a joined loc)
+    path: list[str | int] = [int(p) if p.isdigit() else p for p in match[1].split(".")]
     words = match[2]
     named = _NAMED.match(words)
     if named is not None:

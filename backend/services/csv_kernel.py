@@ -29,7 +29,8 @@ def write_rows(
     text_bytes: NDArray[np.uint8],
     out: NDArray[np.uint8],
 ) -> int:
-    """Write the rows into out; the number of bytes written (out must hold them)."""
+    """Write the rows into out; the number of bytes written. Bounds are not checked: out
+    must hold the most a row can take (`csv_rows.csv_rows` sizes it; change both together)."""
     n_columns, n = k.shape
     digits = np.empty(INT64_DIGITS + 1, np.uint8)
     pos = 0

@@ -65,6 +65,8 @@ def csv_rows(columns: Sequence[CsvColumn]) -> bytes:
             k[j] = column.k
             exponent[j] = column.exponent
             places = max(-column.exponent, 0)
+            # sign, digits ('0' and zeros before them when fewer than places), point, zeros
+            # for exponent > 0, separator: the most csv_kernel.write_rows writes of a field
             size += n * (3 + max(INT64_DIGITS, places + 1) + max(column.exponent, 0))
         else:
             start, data = float_text(column)

@@ -23,7 +23,7 @@ from backend.runconfig.refusal import split_sentence
 from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import Lookups, ServiceDefaults, readable, resolve
 from backend.services.run_config import check_gains
-from backend.studies.spec import PARAMETERS, ParameterRange, StudySpec, Variation
+from backend.studies.spec import PARAMETERS, ParameterRange, StudyBase, StudySpec, Variation
 from controller.metrics import MetricsWindowError, kept_window_start
 from controller.params import BellowParams
 
@@ -166,7 +166,6 @@ def point_config(
     ValueError when it is refused, starting with the study's field the refusal is about
     (`study_field`: "objects: unknown object 'pizza' ... (baseline on pizza, ...)"), so a form
     can show it beside that field, and naming the point."""
-    window = False
     try:
         request = point_request(spec, scenario, params)
         config = resolve(request, dataclasses.replace(defaults, rig="sim"), lookups)
@@ -175,7 +174,7 @@ def point_config(
     except ValidationError as exc:
         problem = readable(exc)
     except MetricsWindowError as exc:
-        window, problem = True, str(exc)
+        problem = f"duration_s: {exc}"
     except ValueError as exc:
         problem = str(exc)
     what = "baseline" if params is None else f"candidate {params}"
@@ -184,14 +183,10 @@ def point_config(
         f"seed {scenario.seed}"
     )
     path, words = split_sentence(problem)
-    field = "base.duration_s" if window else study_field(path, params, scenario.variation)
+    field = study_field(path, params, scenario.variation)
     if not field:
         raise ValueError(f"{where}: {problem}")
     raise ValueError(f"{field}: {words} ({where})")
-
-
-#: The sections of a point's run request that come from the study's `base`.
-_BASE_FIELDS = ("duration_s", "rate_hz", "admittance", "trajectory", "controller", "simulation")
 
 
 def study_field(path: list[str | int], params: Params | None, variation: Variation | None) -> str:
@@ -204,11 +199,21 @@ def study_field(path: list[str | int], params: Params | None, variation: Variati
         return "objects"
     if params is not None and name in params:
         return f"space.{name}"
-    if head in ("controller", "simulation") and variation is not None:
+    if variation is not None and _sets(_section(getattr(variation, head, None)), path[1:]):
         return "variations"
-    if head in _BASE_FIELDS:
+    if head in StudyBase.model_fields:
         return ".".join(["base", *(str(p) for p in path)])
     return ""
+
+
+def _sets(section: dict[str, Any], path: list[str | int]) -> bool:
+    """Whether a variation's section (given fields only) holds a value at path."""
+    here: Any = section
+    for key in path:
+        if not isinstance(here, dict) or key not in here:
+            return False
+        here = here[key]
+    return bool(section)
 
 
 def admittance_refusal(config: RunConfig) -> str | None:
@@ -257,7 +262,7 @@ def check_runnable(spec: StudySpec, baselines: list[RunConfig]) -> None:
             except ValueError as exc:
                 first = first or f"candidate {params}: {exc}"
     varied = [name for name in spec.space if PARAMETERS[name] == "admittance"]
-    field = f"space.{varied[0]}" if varied else "base.admittance"
+    field = {0: "base.admittance", 1: f"space.{varied[0]}"}.get(len(varied), "space")
     raise ValueError(
         f"{field}: no candidate of this study can run: every one is refused by the admittance "
         f"filter's check at {spec.base.rate_hz:g} Hz (the first: {first}); change the gains' "

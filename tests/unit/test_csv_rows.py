@@ -71,6 +71,23 @@ def test_extreme_integers(ks: list[int]) -> None:
         assert [r[0] for r in rows] == [decimal_text(v, exponent) for v in ks]
 
 
+@settings(max_examples=100, deadline=None)
+@given(st.integers(-6, 3), st.lists(st.integers(-(10**14), 10**14), min_size=1, max_size=40))
+def test_decimals_as_pyarrow_wrote_them_before(exponent: int, ks: list[int]) -> None:
+    """The export's text before this loop (pyarrow's writer of a decimal64, or of the int64
+    k · 10^exponent) is kept byte for byte wherever pyarrow wrote no E-notation: exponents -6
+    and up (it writes one below 10^-6 as "1E-7")."""
+    k = np.array(ks, dtype=np.int64)
+    if exponent < 0:
+        kind = pa.decimal64(18, -exponent)
+        column = pa.Array.from_buffers(kind, len(k), [None, pa.py_buffer(k.astype("<i8"))])
+    else:
+        column = pa.array(k * 10**exponent)
+    sink = io.BytesIO()
+    pa_csv.write_csv(pa.table({"x": column}), sink, pa_csv.WriteOptions(include_header=False))
+    assert csv_rows([Decimals(k, exponent)]) == sink.getvalue()
+
+
 FLOATS = st.floats(allow_nan=True, allow_infinity=True, allow_subnormal=True, width=64)
 
 

@@ -14,6 +14,7 @@ from backend.studies.adaptive import NsgaSearch
 from backend.studies.spec import StudySpec
 
 SPACE = {"stiffness_n_per_m": {"low": 200, "high": 2000, "steps": 4, "log": True}}
+DELAYED = {"label": "delayed", "simulation": {"options": {"delay_steps": 1}}}
 
 
 def spec(**extra) -> StudySpec:
@@ -83,6 +84,17 @@ def test_variation_and_weights_reach_the_config_and_a_bad_object_names_the_point
         ),
         ({}, {"mass_kg": -5.0}, "space.mass_kg"),
         ({"base": {"duration_s": 1}}, None, "base.duration_s"),
+        (
+            {"base": {"duration_s": 40, "controller": {"profile_id": 99}}, "variations": [DELAYED]},
+            None,
+            "base.controller.profile_id",
+        ),
+        ({"variations": [{"label": "lab", "controller": {"profile_id": 99}}]}, None, "variations"),
+        (
+            {"base": {"duration_s": 40, "trajectory": {"phase_rad": [0, 0, 99, 0, 0]}}},
+            None,
+            "base.trajectory.phase_rad.2",
+        ),
     ],
 )
 def test_a_refused_point_starts_with_the_study_field_it_is_about(change, params, field):
@@ -92,6 +104,7 @@ def test_a_refused_point_starts_with_the_study_field_it_is_about(change, params,
         plan.point_config(s, plan.scenarios(s)[0], params, ServiceDefaults(), NoLookups())
     path, words = split_sentence(str(refused.value))
     assert ".".join(map(str, path)) == field
+    assert all(isinstance(p, int) for p in path if str(p).isdigit())  # an index stays a number
     assert words.endswith(", seed 1)")
     assert ("(candidate {" if params else "(baseline on") in words
 
