@@ -199,6 +199,22 @@ FIELD_INPUT = {
 }
 
 
+def test_identify_mode_empties_the_lumen_and_a_rate_that_is_no_number_is_refused(
+    page: Any, server: Server
+) -> None:
+    page.select_option("#run-object", "gelatin-round")
+    page.select_option("#run-mode", "identify")
+    expect(page.locator("#run-object")).to_have_value("none")
+    expect(page.locator("#run-message")).to_contain_text("Object set to none (was gelatin-round)")
+    page.select_option("#run-mode", "custom")
+    page.select_option("#run-object", "gelatin-round")
+    page.locator("#run-rate").press_sequentially("1e")  # the browser's bad input: value ""
+    page.click("#btn-start")
+    expect(page.locator("#run-message")).to_have_text("Control rate (Hz): expected a number")
+    assert server.idle()
+    page.fill("#run-rate", "")
+
+
 def test_invalid_values_show_the_servers_message(
     page: Any, server: Server, page_errors: PageErrors
 ) -> None:

@@ -57,6 +57,7 @@ export function runBody(form) {
     duration_s: Number(data.get("duration_s")),
     realtime: byId("run-realtime").checked,
   };
+  if (byId("run-rate").validity.badInput) throw new Error("Control rate (Hz): expected a number");
   const rate = String(data.get("rate_hz") ?? "").trim();
   if (rate) body.rate_hz = Number(rate); // blank: the service's rate
   const admittance = String(data.get("admittance"));
@@ -184,6 +185,17 @@ function reflectLive() {
   byId("btn-stop").disabled = !live;
 }
 
+/** Mode identify fits the bellows in free space (README, "The lab's own twin"): choosing it
+ * empties the lumen, and says so; the object can still be chosen again. */
+function identifyInFreeSpace() {
+  const object = byId("run-object");
+  if (byId("run-mode").value !== "identify" || object.value === "none") return;
+  if (![...object.options].some((o) => o.value === "none")) return;
+  const was = object.value;
+  object.value = "none";
+  say(byId("run-message"), `Object set to none (was ${was}): an identification run excites the bellows in free space.`);
+}
+
 /** A stream "run" message: the worker's word on how the live run ended. */
 function onRunMessage(message) {
   if (message.status) reportEnd(message);
@@ -192,6 +204,7 @@ function onRunMessage(message) {
 /** Wire the form; resolves once its objects and defaults are read from the service. */
 export function initControl() {
   byId("run-form").addEventListener("submit", start);
+  byId("run-mode").addEventListener("change", identifyInFreeSpace);
   byId("btn-stop").addEventListener("click", stop);
   byId("estop").addEventListener("click", estop);
   byId("run-operator").value = window.localStorage.getItem(OPERATOR_KEY) ?? "";
