@@ -8,7 +8,7 @@ import re
 from typing import Any
 
 import pytest
-from e2e_support import Server
+from e2e_support import PageErrors, Server
 from playwright.sync_api import expect
 
 HIDDEN = {"seed": 21, "options": {"perturbation": 0.3}}
@@ -42,8 +42,16 @@ def runs(server: Server) -> dict[str, dict[str, Any]]:
     return {"identify": ident, **pair}
 
 
-def test_identify_a_profile_from_the_page(page: Any, server: Server, runs: dict) -> None:
+def test_identify_a_profile_from_the_page(
+    page: Any, server: Server, runs: dict, page_errors: PageErrors
+) -> None:
+    page_errors.expect_http(422, r"/api/profiles$")
     page.click("nav a[data-view='profiles']")
+    # a run too short to identify: the refusal beside the Run select, no job started
+    page.select_option("#identify-run", str(runs["off"]["id"]))
+    page.click("#btn-identify")
+    expect(page.locator("#identify-run-error")).to_contain_text("stored steps")
+    expect(page.locator("#identify-message")).to_contain_text("Not identified: Run: ")
     page.select_option("#identify-run", str(runs["identify"]["id"]))
     page.fill("#identify-name", "hidden rig")
     page.click("#btn-identify")

@@ -2,8 +2,9 @@
 // the stored profiles, their parameter table side by side, and delete. The run form chooses a
 // profile as the controller's model or as the simulated rig (simulation.js).
 
-import { del, get, post } from "./api.js";
+import { ApiError, del, get, post } from "./api.js";
 import { byId, el, formatTime, say, withPending } from "./dom.js";
+import { clearRefusals, showRefusals } from "./fielderrors.js";
 import { publish } from "./state.js";
 import { fmt } from "./units.js";
 
@@ -21,6 +22,8 @@ const PARAMETERS = {
   regulator_offset_pa: ["b, regulator offset", "kPa", 1e-3],
 };
 
+/** Where the server's refusals of POST /api/profiles are shown. */
+const IDENTIFY_FIELDS = { run_id: { id: "identify-run", label: "Run" }, name: { id: "identify-name" } };
 let profiles = [];
 
 export async function showProfiles() {
@@ -63,7 +66,16 @@ async function identify(event) {
     const runId = Number(byId("identify-run").value);
     if (!runId) throw new Error("choose a stored run to identify");
     const name = byId("identify-name").value.trim();
-    let job = await post("/api/profiles", { run_id: runId, name });
+    const form = byId("identify-form");
+    clearRefusals(form);
+    let job;
+    try {
+      job = await post("/api/profiles", { run_id: runId, name });
+    } catch (err) {
+      if (!(err instanceof ApiError) || err.status !== 422) throw err;
+      say(message, `Not identified: ${showRefusals(form, err, IDENTIFY_FIELDS).join("; ")}`, "error");
+      return;
+    }
     bar.hidden = false;
     const started = performance.now();
     while (job.state !== "done" && job.state !== "failed") {
@@ -124,7 +136,7 @@ async function compare() {
   const data = await get(`/api/profiles/compare?${query}`);
   const head = el("tr", {}, el("th", { scope: "col" }, "bellow"), el("th", { scope: "col" }, "parameter"),
     ...data.profiles.map((p) => el("th", { scope: "col", class: "num" }, `#${p.id} ${p.name}`)),
-    el("th", { scope: "col", class: "num" }, "spread"));
+    el("th", { scope: "col", class: "num", title: "largest over smallest value across the profiles, minus 1 (– with fewer than two positive values)" }, "spread"));
   const rows = data.rows.map((r) => {
     const [label, unit, scale] = PARAMETERS[r.parameter] ?? [r.parameter, "", 1];
     return el("tr", { "data-row": `${r.bellow}-${r.parameter}` },
