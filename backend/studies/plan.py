@@ -177,7 +177,7 @@ def point_config(
         problem = f"duration_s: {exc}"
     except ValueError as exc:
         problem = str(exc)
-    what = "baseline" if params is None else f"candidate {params}"
+    what = "baseline" if params is None else candidate_words(params)
     where = (
         f"{what} on {scenario.object}, {scenario.mode}, {scenario.variation_label}, "
         f"seed {scenario.seed}"
@@ -187,6 +187,11 @@ def point_config(
     if not field:
         raise ValueError(f"{where}: {problem}")
     raise ValueError(f"{field}: {words} ({where})")
+
+
+def candidate_words(params: Params) -> str:
+    """A candidate as a refusal names it: "candidate mass_kg = 10, stiffness_n_per_m = 500"."""
+    return "candidate " + ", ".join(f"{name} = {value:g}" for name, value in params.items())
 
 
 def study_field(path: list[str | int], params: Params | None, variation: Variation | None) -> str:
@@ -260,7 +265,7 @@ def check_runnable(spec: StudySpec, baselines: list[RunConfig]) -> None:
                 check_gains(gains, config.rate_hz)
                 return
             except ValueError as exc:
-                first = first or f"candidate {params}: {exc}"
+                first = first or f"{candidate_words(params)}: {exc}"
     varied = [name for name in spec.space if PARAMETERS[name] == "admittance"]
     field = {0: "base.admittance", 1: f"space.{varied[0]}"}.get(len(varied), "space")
     raise ValueError(

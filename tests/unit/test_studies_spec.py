@@ -106,7 +106,7 @@ def test_a_refused_point_starts_with_the_study_field_it_is_about(change, params,
     assert ".".join(map(str, path)) == field
     assert all(isinstance(p, int) for p in path if str(p).isdigit())  # an index stays a number
     assert words.endswith(", seed 1)")
-    assert ("(candidate {" if params else "(baseline on") in words
+    assert ("(candidate mass_kg = -5 on" if params else "(baseline on") in words
 
 
 @pytest.mark.parametrize(
