@@ -267,7 +267,9 @@ def check_runnable(spec: StudySpec, baselines: list[RunConfig]) -> None:
             except ValueError as exc:
                 first = first or f"{candidate_words(params)}: {exc}"
     varied = [name for name in spec.space if PARAMETERS[name] == "admittance"]
-    field = {0: "base.admittance", 1: f"space.{varied[0]}"}.get(len(varied), "space")
+    field = (
+        "base.admittance" if not varied else f"space.{varied[0]}" if len(varied) == 1 else "space"
+    )
     raise ValueError(
         f"{field}: no candidate of this study can run: every one is refused by the admittance "
         f"filter's check at {spec.base.rate_hz:g} Hz (the first: {first}); change the gains' "

@@ -189,3 +189,25 @@ def test_an_optuna_space_is_checked_at_its_corners_not_its_whole_grid() -> None:
     assert len(corners) == 16
     assert {c["mass_kg"] for c in corners} == {1, 1000}
     assert {c["force_setpoint_n"] for c in corners} == {0.0, 0.1}
+
+
+@pytest.mark.parametrize(
+    ("space", "field"),
+    [
+        ({"q_position_per_m2": {"values": [1e6]}}, "base.admittance"),  # the base gains fail
+        ({"stiffness_n_per_m": {"values": [300, 1000]}}, "space.stiffness_n_per_m"),
+        ({"stiffness_n_per_m": {"values": [300]}, "damping_n_s_per_m": {"values": [80]}}, "space"),
+    ],
+)
+def test_a_study_no_candidate_of_which_can_run_names_the_field_to_change(space, field):
+    """At 1 Hz the Nyquist rate is π rad/s: ω_a = √(K/M) with M 10 kg is above it for K 300."""
+    s = StudySpec.model_validate(
+        {
+            "space": space,
+            "base": {"rate_hz": 1, "duration_s": 25, "admittance": {"stiffness_n_per_m": 1000}},
+        }
+    )
+    with pytest.raises(ValueError, match="no candidate of this study can run") as refused:
+        plan.check_plannable(s, ServiceDefaults(), NoLookups())
+    path, _ = split_sentence(str(refused.value))
+    assert ".".join(map(str, path)) == field
