@@ -8,16 +8,15 @@ bellow 0..4, in SI units: the columns of `antrum simulate --csv` without its `ru
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Annotated, Any
+from typing import Annotated
 
-import numpy as np
 from fastapi import APIRouter, HTTPException, Query
-from fastapi.responses import JSONResponse, StreamingResponse
-from numpy.typing import NDArray
+from fastapi.responses import Response, StreamingResponse
 from sqlalchemy import Engine
 from sqlmodel import Session
 
 from backend.api.deps import EngineDep, RunId
+from backend.api.encoded_json import encoded_json
 from backend.api.schemas import MAX_TIME_S, SamplesPublic
 from backend.db import crud
 from backend.services import exports
@@ -66,7 +65,7 @@ def read_samples(
     cursor: Annotated[
         int | None, Query(ge=0, description="continue from this step (a `next_cursor`)")
     ] = None,
-) -> JSONResponse:
+) -> Response:
     """A window of the run's samples, never more than `points` entries: zooming into a small
     enough window gives its samples at full resolution; a longer one gives buckets whose min and
     max are the extremes of the samples in them. Read under the heavy-read limit, with a
@@ -80,48 +79,40 @@ def read_samples(
             422, detail=f"fields: unknown {unknown}; choose from {', '.join(SAMPLE_FIELDS)}"
         )
     chosen = [name for name in SAMPLE_FIELDS if fields is None or name in fields]
-    with heavy_read(), Session(engine) as session:
-        window = read_window(
-            session.connection(),
-            run_id=run_id,
-            fields=chosen,
-            t0=t0,
-            t1=t1,
-            points=points,
-            raw=raw,
-            cursor=cursor,
-        )
-    body: dict[str, object] = {
-        "run_id": run_id,
-        "kind": window.kind,
-        "n": int(window.step.size),
-        "bucket_steps": window.bucket_steps,
-        "step": window.step.tolist(),
-        "t_s": _numbers(window.t_s),
-    }
-    if window.next_cursor is not None:
-        body["next_cursor"] = window.next_cursor
-    if window.kind == "raw":
-        body.update({name: _numbers(window.values[name]) for name in chosen})
-    else:
-        assert window.t_end_s is not None and window.count is not None
-        body["t_end_s"] = _numbers(window.t_end_s)
-        body["count"] = window.count.tolist()
-        body["min"] = {name: _numbers(window.lo[name]) for name in chosen}
-        body["max"] = {name: _numbers(window.hi[name]) for name in chosen}
-    # The body is plain lists of numbers in SamplesPublic's shape (the OpenAPI schema); encoding
-    # it directly skips validating ~10^5 floats twice, most of such a request's time.
-    return JSONResponse(body)
-
-
-def _numbers(values: NDArray[np.float64]) -> list[Any]:
-    """values as JSON lists; a non-finite value (stored raw) becomes null."""
-    finite = np.isfinite(values)
-    if finite.all():
-        return list(values.tolist())
-    objects = values.astype(object)
-    objects[~finite] = None
-    return list(objects.tolist())
+    with heavy_read():  # the read and the encoding: both hold the GIL, one request at a time
+        with Session(engine) as session:
+            window = read_window(
+                session.connection(),
+                run_id=run_id,
+                fields=chosen,
+                t0=t0,
+                t1=t1,
+                points=points,
+                raw=raw,
+                cursor=cursor,
+            )
+        body: dict[str, object] = {
+            "run_id": run_id,
+            "kind": window.kind,
+            "n": int(window.step.size),
+            "bucket_steps": window.bucket_steps,
+            "step": window.step,
+            "t_s": window.t_s,
+        }
+        if window.next_cursor is not None:
+            body["next_cursor"] = window.next_cursor
+        if window.kind == "raw":
+            body.update({name: window.values[name] for name in chosen})
+        else:
+            assert window.t_end_s is not None and window.count is not None
+            body["t_end_s"] = window.t_end_s
+            body["count"] = window.count
+            body["min"] = {name: window.lo[name] for name in chosen}
+            body["max"] = {name: window.hi[name] for name in chosen}
+        # The body is arrays in SamplesPublic's shape (the OpenAPI schema), a non-finite raw
+        # value null; encoding it here skips validating ~10^5 floats twice and keeps the
+        # encoding off the event loop (backend.api.encoded_json).
+        return encoded_json(body)
 
 
 def _download(run_id: int, chunks: object, media_type: str, suffix: str) -> StreamingResponse:
