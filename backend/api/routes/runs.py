@@ -10,11 +10,13 @@ from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session
 
 from backend.api.deps import LimitsDep, ManagerDep, RunId, SessionDep
+from backend.api.encoded_json import encoded_json
 from backend.api.schemas import AdmittanceUpdate, IsoDatetime, ModeUpdate, StopRequest
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES, RUN_STATUSES, EventPublic, Run, RunPublic, RunsPublic
 from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import wave_of
+from backend.services.read_slots import heavy_read
 from backend.services.run_config import check_gains, pre_run_check, resolve_run
 from backend.worker.messages import SET_GAINS_FIELDS, SetGains
 from controller.admittance import AdmittanceGains
@@ -61,19 +63,22 @@ def list_runs(
     ] = None,
     offset: int = Query(0, ge=0, le=2**31),
     limit: int = Query(100, ge=1, le=1000),
-) -> RunsPublic:
-    runs, count = crud.list_runs(
-        session,
-        status=status_,
-        object_name=object_name,
-        mode=mode,
-        operator=operator,
-        created_after=created_after,
-        created_before=created_before,
-        offset=offset,
-        limit=limit,
-    )
-    return RunsPublic(data=_public(session, runs), count=count)
+) -> Response:
+    """Newest first. Up to 1000 runs with their configurations (2 MB): read and encoded under
+    the heavy-read limit, off the event loop (backend.api.encoded_json)."""
+    with heavy_read():
+        runs, count = crud.list_runs(
+            session,
+            status=status_,
+            object_name=object_name,
+            mode=mode,
+            operator=operator,
+            created_after=created_after,
+            created_before=created_before,
+            offset=offset,
+            limit=limit,
+        )
+        return encoded_json({"data": _public(session, runs), "count": count})
 
 
 def _public(session: Session, runs: list[Run]) -> list[RunPublic]:
@@ -167,9 +172,13 @@ def read_metrics(run_id: RunId, session: SessionDep) -> dict[str, Any]:
 
 
 @router.get("/{run_id}/events", response_model=list[EventPublic])
-def read_events(run_id: RunId, session: SessionDep) -> list[Any]:
+def read_events(run_id: RunId, session: SessionDep) -> Response:
+    """Every event of the run, oldest first; encoded off the event loop (a long run with many
+    live changes has thousands)."""
     _get(session, run_id)
-    return list(crud.list_events(session, run_id=run_id))
+    with heavy_read():
+        events = crud.list_events(session, run_id=run_id)
+        return encoded_json([EventPublic.model_validate(e) for e in events])
 
 
 @router.delete("/{run_id}", status_code=204)
