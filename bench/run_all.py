@@ -18,6 +18,7 @@ SCRIPTS = [
     "bench_service.py",
     "bench_one_clock.py",
     "bench_storage.py",
+    "bench_estop_reads.py",
     "bench_studies.py",
 ]
 

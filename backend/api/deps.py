@@ -1,4 +1,11 @@
-"""Shared dependencies of the routes, as `Annotated` aliases."""
+"""Shared dependencies of the routes, as `Annotated` aliases.
+
+Those that only read `app.state` are `async def`: FastAPI runs a plain `def` dependency on the
+request thread pool (40 threads, shared with every sync handler), so a route that takes one
+waits for a free thread, and 64 clients reading samples held the e-stop 300 to 800 ms that way.
+The e-stop's route (async, ManagerDep only) waits on no thread and no lock a request can hold.
+The session stays a plain generator: opening and closing one touches the database.
+"""
 
 from __future__ import annotations
 
@@ -16,12 +23,12 @@ from backend.services.twin import TwinService
 from backend.settings import Settings
 
 
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:
     settings: Settings = request.app.state.settings
     return settings
 
 
-def get_engine(request: Request) -> Engine:
+async def get_engine(request: Request) -> Engine:
     engine: Engine = request.app.state.engine
     return engine
 
@@ -31,17 +38,17 @@ def get_session(request: Request) -> Iterator[Session]:
         yield session
 
 
-def get_manager(request: Request) -> RunManager:
+async def get_manager(request: Request) -> RunManager:
     manager: RunManager = request.app.state.manager
     return manager
 
 
-def get_twin(request: Request) -> TwinService:
+async def get_twin(request: Request) -> TwinService:
     twin: TwinService = request.app.state.twin
     return twin
 
 
-def get_limits(request: Request) -> Limits:
+async def get_limits(request: Request) -> Limits:
     limits: Limits = request.app.state.limits
     return limits
 

@@ -30,8 +30,12 @@ def free_port() -> int:
 class Service:
     """One server process. `client` talks to it; `db()` opens its database read-only."""
 
-    def __init__(self, db_path: Path, env: dict[str, str] | None = None) -> None:
+    def __init__(
+        self, db_path: Path, env: dict[str, str] | None = None, python: str = sys.executable
+    ) -> None:
         self.db_path = db_path
+        #: The interpreter that runs `antrum serve` (a benchmark's baseline: another checkout's).
+        self.python = python
         self.port = free_port()
         self.extra_env = env or {}
         self.proc: subprocess.Popen[bytes] | None = None
@@ -53,7 +57,7 @@ class Service:
             "ANTRUM_VISER_PORT": "0",
             **self.extra_env,
         }
-        cmd = [sys.executable, "-m", "backend.cli", "serve", "--port", str(self.port)]
+        cmd = [self.python, "-m", "backend.cli", "serve", "--port", str(self.port)]
         log = self.log_path.open("ab")
         self.proc = subprocess.Popen(cmd, cwd=self.db_path.parent, env=env, stdout=log, stderr=log)
         deadline = time.monotonic() + 30

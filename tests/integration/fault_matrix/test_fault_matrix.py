@@ -235,13 +235,13 @@ def test_read_only_database_files(
 
 READERS = """
 import sys, threading, time, httpx
-url, run_id, seconds = sys.argv[1], sys.argv[2], float(sys.argv[3])
+url, run_id, seconds, readers = sys.argv[1], sys.argv[2], float(sys.argv[3]), int(sys.argv[4])
 codes, stop = [], time.monotonic() + seconds
 def read():
     with httpx.Client(base_url=url, timeout=60.0) as client:
         while time.monotonic() < stop:
             codes.append(client.get(f"/api/runs/{run_id}/samples?points=1200").status_code)
-threads = [threading.Thread(target=read) for _ in range(16)]
+threads = [threading.Thread(target=read) for _ in range(readers)]
 print("reading", flush=True)
 for th in threads: th.start()
 for th in threads: th.join()
@@ -249,30 +249,33 @@ print(" ".join(map(str, codes)), flush=True)
 """
 
 
-def test_sixteen_concurrent_sample_reads(
-    service_factory: ServiceFactory, matrix_row: dict[str, Any]
+@pytest.mark.parametrize("readers", [16, 64])
+def test_concurrent_sample_reads(
+    service_factory: ServiceFactory, matrix_row: dict[str, Any], readers: int
 ) -> None:
-    """The 16 readers run in a process of their own (as other browsers would), so the e-stop's
-    answer time is the server's, not this process's threads parsing 16 large responses."""
+    """The readers run in a process of their own (as other browsers would), so the e-stop's
+    answer time is the server's, not this process's threads parsing large responses. 64 are
+    more than the server's 40 request threads: the e-stop must not wait for one."""
     service = service_factory()
     big = service.start_run(object="gelatin-round", duration_s=120.0, rate_hz=100.0,
                             realtime=False)  # fmt: skip
     service.wait_run(big["id"], timeout_s=60)
     run = service.start_run(**REALTIME, duration_s=30.0)
     service.wait_steps(run["id"], 25)
-    readers = subprocess.Popen(
-        [sys.executable, "-c", READERS, service.url, str(big["id"]), "4"],
+    reading = subprocess.Popen(
+        [sys.executable, "-c", READERS, service.url, str(big["id"]), "4", str(readers)],
         stdout=subprocess.PIPE, text=True,
     )  # fmt: skip
-    assert readers.stdout is not None and readers.stdout.readline().strip() == "reading"
-    time.sleep(1.5)  # all 16 are in flight
+    assert reading.stdout is not None and reading.stdout.readline().strip() == "reading"
+    time.sleep(1.5)  # all are in flight
     answered_ms, body = estop(service)
-    out, _ = readers.communicate(timeout=120)
+    out, _ = reading.communicate(timeout=120)
     codes = [int(c) for c in out.split()]
     ended = service.wait_run(run["id"], timeout_s=20)
     kept, produced = stored_steps(service, run["id"]), produced_steps(service, run["id"])
-    fill_row(matrix_row, "16 concurrent sample reads of a 12 000-step run", answered_ms, body,
-             ended, kept, produced, f"{len(codes)} reads, codes {sorted(set(codes))}")  # fmt: skip
+    fault = f"{readers} concurrent sample reads of a 12 000-step run"
+    fill_row(matrix_row, fault, answered_ms, body, ended, kept, produced,
+             f"{len(codes)} reads, codes {sorted(set(codes))}")  # fmt: skip
     assert_vented_alive(answered_ms, body)
     assert codes and set(codes) == {200}
     assert ended["status"] == "aborted" and kept == produced
