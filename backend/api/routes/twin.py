@@ -10,6 +10,7 @@ from fastapi.responses import Response
 from backend.api.deps import RunId, TwinDep
 from backend.api.encoded_json import encoded_json
 from backend.api.schemas import MAX_ID
+from backend.services.read_slots import heavy_read
 from backend.services.twin import TwinError
 
 router = APIRouter(prefix="/runs", tags=["twin"])
@@ -27,7 +28,8 @@ def read_twin(
     bellows with ideal sensors: measured and simulated displacement, force and pressure per
     bellow (every `stride`-th step), their NRMSE per bellow, and what the twin `plays`."""
     try:
-        # ~6·10^4 numbers: encoded here, off the event loop (backend.api.encoded_json)
-        return encoded_json(twin.overlay(run_id, profile))
+        body = twin.overlay(run_id, profile)
     except TwinError as exc:
         raise HTTPException(exc.status_code, detail=str(exc)) from exc
+    with heavy_read():  # ~6·10^4 numbers: encoded here, off the event loop, one at a time
+        return encoded_json(body)
