@@ -1,22 +1,25 @@
-"""E-stop answer time while clients (16 by default) read a run's samples, against a baseline.
+"""E-stop answer time while clients read a run's samples or the list of runs, against a baseline.
 
 For each server (this checkout; with --baseline PYTHON also a server started by that
 interpreter, e.g. another checkout's virtualenv): `antrum serve` in a subprocess, a 120 s run
 at 100 Hz (12 000 steps, `realtime: false`), then --readers threads in a process of their own
-reading `GET /api/runs/{id}/samples?points=1200` for --seconds while this process posts
+reading `GET /api/runs/{id}/samples?points=1200` (--read runs: the run copied to 1000 rows,
+`GET /api/runs?limit=1000`, 1.8 MB) for --seconds while this process posts
 `POST /api/estop` every 0.2 s (idle: each goes to the worker and back, as a live one does).
 Prints the e-stop's answer time (median, p95, max, over every post; the p95 of the time until
 the route began and of the worker's confirmation) and the reads answered per second; then the
 ratios, this checkout against the baseline. 64 readers are more than the server's 40 request
-threads. The fault matrix's safety bound
-(100 ms) is checked by the test suite; this prints the figures. Asserts nothing.
+threads. The fault matrix's safety bound (100 ms) is checked by the test suite; this prints the
+figures. Asserts nothing.
 
-Usage: python bench/bench_estop_reads.py [--baseline PYTHON] [--readers 16] [--seconds 10]
+Usage: python bench/bench_estop_reads.py [--baseline PYTHON] [--read samples|runs --readers N]
+(without --read: the SCENARIOS below, 16 and 64 sample readers and 8 readers of the runs)
 """
 
 from __future__ import annotations
 
 import argparse
+import sqlite3
 import subprocess
 import sys
 import tempfile
@@ -32,13 +35,13 @@ from service_fixtures import Service  # noqa: E402
 
 READERS = """
 import sys, threading, time, httpx
-url, run_id, seconds = sys.argv[1], sys.argv[2], float(sys.argv[3])  # then the readers
+url, path, seconds, readers = sys.argv[1], sys.argv[2], float(sys.argv[3]), int(sys.argv[4])
 codes, stop = [], time.monotonic() + seconds
 def read():
     with httpx.Client(base_url=url, timeout=60.0) as client:
         while time.monotonic() < stop:
-            codes.append(client.get(f"/api/runs/{run_id}/samples?points=1200").status_code)
-threads = [threading.Thread(target=read) for _ in range(int(sys.argv[4]))]
+            codes.append(client.get(path).status_code)
+threads = [threading.Thread(target=read) for _ in range(readers)]
 print("reading", flush=True)
 for th in threads: th.start()
 for th in threads: th.join()
@@ -46,7 +49,21 @@ print(" ".join(map(str, codes)), flush=True)
 """
 
 
-def measure(python: str, seconds: float, readers: int) -> dict[str, float]:
+#: What the readers GET: a 1200-bucket window of the run, or the list of 1000 runs.
+READS = {"samples": "/api/runs/{run_id}/samples?points=1200", "runs": "/api/runs?limit=1000"}
+
+
+def copy_run(db_path: Path, run_id: int, copies: int) -> None:
+    """`copies` more rows like the run's in the run table (configuration and metrics included):
+    a lab's list of runs without running each one."""
+    with sqlite3.connect(db_path, timeout=30) as conn:
+        names = [r[1] for r in conn.execute("PRAGMA table_info(run)") if r[1] != "id"]
+        cols = ", ".join(names)
+        for _ in range(copies):
+            conn.execute(f"INSERT INTO run ({cols}) SELECT {cols} FROM run WHERE id = ?", (run_id,))
+
+
+def measure(python: str, seconds: float, readers: int, read: str) -> dict[str, float]:
     """One server: e-stop answer times (ms) under `readers` clients, split into the time until
     the route began (its `received_unix_s`) and the worker's confirmation (`elapsed_ms`), and
     the reads answered per second."""
@@ -57,7 +74,10 @@ def measure(python: str, seconds: float, readers: int) -> dict[str, float]:
             run = service.start_run(object="gelatin-round", duration_s=120.0, rate_hz=100.0,
                                     realtime=False)  # fmt: skip
             service.wait_run(run["id"], timeout_s=120)
-            args = [service.url, str(run["id"]), str(seconds), str(readers)]
+            if read == "runs":
+                copy_run(service.db_path, run["id"], 999)
+            path = READS[read].format(run_id=run["id"])
+            args = [service.url, path, str(seconds), str(readers)]
             reading = subprocess.Popen([sys.executable, "-c", READERS, *args],
                                        stdout=subprocess.PIPE, text=True)  # fmt: skip
             assert reading.stdout is not None and reading.stdout.readline().strip() == "reading"
@@ -90,19 +110,28 @@ def measure(python: str, seconds: float, readers: int) -> dict[str, float]:
     }
 
 
+#: What `make bench` measures: (what the clients read, how many of them).
+SCENARIOS = [("samples", 16), ("samples", 64), ("runs", 8)]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--baseline", help="a Python whose `backend` is the code to compare with")
     parser.add_argument("--seconds", type=float, default=10.0)
-    parser.add_argument("--readers", type=int, default=16, help="concurrent reading clients")
+    parser.add_argument("--readers", type=int, help="concurrent reading clients (with --read)")
+    parser.add_argument("--read", choices=sorted(READS), help="what they GET (default: SCENARIOS)")
     args = parser.parse_args()
     servers = {"this checkout": sys.executable}
     if args.baseline:
         servers["baseline"] = args.baseline
-    figures = {
-        name: measure(python, args.seconds, args.readers) for name, python in servers.items()
-    }
-    print(f"{args.readers} clients reading a 12 000-step run's samples (points=1200)")
+    scenarios = SCENARIOS if args.read is None else [(args.read, args.readers or 16)]
+    for read, readers in scenarios:
+        figures = {name: measure(py, args.seconds, readers, read) for name, py in servers.items()}
+        report(f"{readers} clients reading GET {READS[read]}", figures)
+
+
+def report(title: str, figures: dict[str, dict[str, float]]) -> None:
+    print(f"\n{title}")
     print(f"{'server':<14} {'e-stops':>7} {'median ms':>10} {'p95 ms':>8} {'max ms':>8} "
           f"{'to route p95':>13} {'confirm p95':>12} {'reads/s':>8} {'all 200':>8}")  # fmt: skip
     for name, f in figures.items():
