@@ -2,21 +2,24 @@
 
 from __future__ import annotations
 
+import functools
 import time
+from collections.abc import Callable
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query, Response, status
+from sqlalchemy import Engine
 from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session
 
-from backend.api.deps import LimitsDep, ManagerDep, RunId, SessionDep
+from backend.api.deps import EngineDep, LimitsDep, ManagerDep, RunId, SessionDep
 from backend.api.encoded_json import encoded_json
 from backend.api.schemas import AdmittanceUpdate, IsoDatetime, ModeUpdate, StopRequest
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES, RUN_STATUSES, EventPublic, Run, RunPublic, RunsPublic
 from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import wave_of
-from backend.services.read_slots import heavy_read
+from backend.services.read_slots import run_heavy
 from backend.services.run_config import check_gains, pre_run_check, resolve_run
 from backend.worker.messages import SET_GAINS_FIELDS, SetGains
 from controller.admittance import AdmittanceGains
@@ -49,8 +52,8 @@ def create_run(body: RunCreate, session: SessionDep, manager: ManagerDep, limits
 
 
 @router.get("", response_model=RunsPublic)
-def list_runs(
-    session: SessionDep,
+async def list_runs(
+    engine: EngineDep,
     status_: str | None = Query(None, alias="status", pattern="^(" + "|".join(RUN_STATUSES) + ")$"),
     object_name: str | None = Query(None, alias="object", max_length=200),
     mode: str | None = Query(None, max_length=32),
@@ -64,20 +67,25 @@ def list_runs(
     offset: int = Query(0, ge=0, le=2**31),
     limit: int = Query(100, ge=1, le=1000),
 ) -> Response:
-    """Newest first. Up to 1000 runs with their configurations (2 MB): read and encoded under
-    the heavy-read limit, off the event loop (backend.api.encoded_json)."""
-    with heavy_read():
-        runs, count = crud.list_runs(
-            session,
-            status=status_,
-            object_name=object_name,
-            mode=mode,
-            operator=operator,
-            created_after=created_after,
-            created_before=created_before,
-            offset=offset,
-            limit=limit,
-        )
+    """Newest first. Up to 1000 runs with their configurations (2 MB): read and encoded in a
+    heavy-read turn, off the event loop (backend.api.encoded_json)."""
+    search = functools.partial(
+        crud.list_runs,
+        status=status_,
+        object_name=object_name,
+        mode=mode,
+        operator=operator,
+        created_after=created_after,
+        created_before=created_before,
+        offset=offset,
+        limit=limit,
+    )
+    return await run_heavy(_runs_answer, engine, search)
+
+
+def _runs_answer(engine: Engine, search: Callable[[Session], tuple[list[Run], int]]) -> Response:
+    with Session(engine) as session:
+        runs, count = search(session)
         return encoded_json({"data": _public(session, runs), "count": count})
 
 
@@ -172,11 +180,15 @@ def read_metrics(run_id: RunId, session: SessionDep) -> dict[str, Any]:
 
 
 @router.get("/{run_id}/events", response_model=list[EventPublic])
-def read_events(run_id: RunId, session: SessionDep) -> Response:
-    """Every event of the run, oldest first; encoded off the event loop (a long run with many
-    live changes has thousands)."""
-    _get(session, run_id)
-    with heavy_read():
+async def read_events(run_id: RunId, engine: EngineDep) -> Response:
+    """Every event of the run, oldest first; read and encoded in a heavy-read turn, off the event
+    loop (a long run with many live changes has thousands)."""
+    return await run_heavy(_events_answer, engine, run_id)
+
+
+def _events_answer(engine: Engine, run_id: int) -> Response:
+    with Session(engine) as session:
+        _get(session, run_id)
         events = crud.list_events(session, run_id=run_id)
         return encoded_json([EventPublic.model_validate(e) for e in events])
 

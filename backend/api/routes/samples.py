@@ -7,12 +7,13 @@ bellow 0..4, in SI units: the columns of `antrum simulate --csv` without its `ru
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import functools
+from collections.abc import AsyncIterator, Callable, Iterator
 from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query
 from fastapi.responses import Response, StreamingResponse
-from sqlalchemy import Engine
+from sqlalchemy import Connection, Engine
 from sqlmodel import Session
 
 from backend.api.deps import EngineDep, RunId
@@ -20,8 +21,8 @@ from backend.api.encoded_json import encoded_json
 from backend.api.schemas import MAX_TIME_S, SamplesPublic
 from backend.db import crud
 from backend.services import exports
-from backend.services.read_slots import heavy_read
-from backend.services.sample_window import DEFAULT_POINTS, MAX_POINTS, read_window
+from backend.services.read_slots import run_heavy
+from backend.services.sample_window import DEFAULT_POINTS, MAX_POINTS, Window, read_window
 from hardware.closed_loop import SAMPLE_FIELDS
 
 router = APIRouter(prefix="/runs", tags=["samples"])
@@ -40,19 +41,19 @@ def _check_run(engine: Engine, run_id: int) -> None:
             raise HTTPException(404, detail=f"run {run_id} not found")
 
 
-def _one_at_a_time(chunks: Iterator[bytes]) -> Iterator[bytes]:
-    """Each chunk of an export read under the heavy-read limit (backend.services.read_slots): no
-    connection is held between chunks and reads of several clients do not pile up."""
+async def _one_at_a_time(chunks: Iterator[bytes]) -> AsyncIterator[bytes]:
+    """Each chunk of an export made in its turn under the heavy-read limit, waiting for it on the
+    event loop (backend.services.read_slots): no connection is held between chunks, reads of
+    several clients do not pile up, and a waiting export holds no request thread."""
     while True:
-        with heavy_read():
-            chunk = next(chunks, None)
+        chunk = await run_heavy(next, chunks, None)
         if chunk is None:
             return
         yield chunk
 
 
 @router.get("/{run_id}/samples", response_model=SamplesPublic, response_model_exclude_none=True)
-def read_samples(
+async def read_samples(
     run_id: RunId,
     engine: EngineDep,
     t0: Annotated[float | None, Query(ge=0, le=MAX_TIME_S, description="first time (s)")] = None,
@@ -70,7 +71,6 @@ def read_samples(
     enough window gives its samples at full resolution; a longer one gives buckets whose min and
     max are the extremes of the samples in them. Read under the heavy-read limit, with a
     connection held only while reading."""
-    _check_run(engine, run_id)
     if t0 is not None and t1 is not None and t1 < t0:
         raise HTTPException(422, detail=f"t1: must be >= t0 ({t0}), got {t1}")
     unknown = sorted(set(fields or ()) - set(SAMPLE_FIELDS))
@@ -79,40 +79,41 @@ def read_samples(
             422, detail=f"fields: unknown {unknown}; choose from {', '.join(SAMPLE_FIELDS)}"
         )
     chosen = [name for name in SAMPLE_FIELDS if fields is None or name in fields]
-    with heavy_read():  # the read and the encoding: both hold the GIL, one request at a time
-        with Session(engine) as session:
-            window = read_window(
-                session.connection(),
-                run_id=run_id,
-                fields=chosen,
-                t0=t0,
-                t1=t1,
-                points=points,
-                raw=raw,
-                cursor=cursor,
-            )
-        body: dict[str, object] = {
-            "run_id": run_id,
-            "kind": window.kind,
-            "n": int(window.step.size),
-            "bucket_steps": window.bucket_steps,
-            "step": window.step,
-            "t_s": window.t_s,
-        }
-        if window.next_cursor is not None:
-            body["next_cursor"] = window.next_cursor
-        if window.kind == "raw":
-            body.update({name: window.values[name] for name in chosen})
-        else:
-            assert window.t_end_s is not None and window.count is not None
-            body["t_end_s"] = window.t_end_s
-            body["count"] = window.count
-            body["min"] = {name: window.lo[name] for name in chosen}
-            body["max"] = {name: window.hi[name] for name in chosen}
-        # The body is arrays in SamplesPublic's shape (the OpenAPI schema), a non-finite raw
-        # value null; encoding it here skips validating ~10^5 floats twice and keeps the
-        # encoding off the event loop (backend.api.encoded_json).
-        return encoded_json(body)
+    window = functools.partial(read_window, run_id=run_id, fields=chosen, t0=t0, t1=t1,
+                               points=points, raw=raw, cursor=cursor)  # fmt: skip
+    return await run_heavy(_window_answer, engine, run_id, chosen, window)
+
+
+def _window_answer(
+    engine: Engine, run_id: int, fields: list[str], window_of: Callable[[Connection], Window]
+) -> Response:
+    """The window (window_of(connection)) of `fields`, read and encoded in one turn: both hold
+    the GIL."""
+    _check_run(engine, run_id)
+    with Session(engine) as session:
+        window = window_of(session.connection())
+    body: dict[str, object] = {
+        "run_id": run_id,
+        "kind": window.kind,
+        "n": int(window.step.size),
+        "bucket_steps": window.bucket_steps,
+        "step": window.step,
+        "t_s": window.t_s,
+    }
+    if window.next_cursor is not None:
+        body["next_cursor"] = window.next_cursor
+    if window.kind == "raw":
+        body.update({name: window.values[name] for name in fields})
+    else:
+        assert window.t_end_s is not None and window.count is not None
+        body["t_end_s"] = window.t_end_s
+        body["count"] = window.count
+        body["min"] = {name: window.lo[name] for name in fields}
+        body["max"] = {name: window.hi[name] for name in fields}
+    # The body is arrays in SamplesPublic's shape (the OpenAPI schema), a non-finite raw value
+    # null; encoding it here skips validating ~10^5 floats twice and keeps the encoding off the
+    # event loop (backend.api.encoded_json).
+    return encoded_json(body)
 
 
 def _download(run_id: int, chunks: object, media_type: str, suffix: str) -> StreamingResponse:
@@ -132,18 +133,18 @@ class ParquetResponse(StreamingResponse):
 
 
 @router.get("/{run_id}/samples.csv", response_class=CsvResponse)
-def read_samples_csv(run_id: RunId, engine: EngineDep) -> StreamingResponse:
+async def read_samples_csv(run_id: RunId, engine: EngineDep) -> StreamingResponse:
     """Every stored sample as CSV text, streamed (a value prints so that parsing it gives the
     stored float64 back); no session is held while streaming."""
-    _check_run(engine, run_id)
+    await run_heavy(_check_run, engine, run_id)
     chunks = _one_at_a_time(exports.csv_chunks(engine, run_id))
     return _download(run_id, chunks, CsvResponse.media_type, "csv")
 
 
 @router.get("/{run_id}/samples.parquet", response_class=ParquetResponse)
-def read_samples_parquet(run_id: RunId, engine: EngineDep) -> StreamingResponse:
+async def read_samples_parquet(run_id: RunId, engine: EngineDep) -> StreamingResponse:
     """Every stored sample as a Parquet file (step int64, the rest float64 with their units,
     zstd), streamed a row group at a time; the same values as the CSV."""
-    _check_run(engine, run_id)
+    await run_heavy(_check_run, engine, run_id)
     chunks = _one_at_a_time(exports.parquet_chunks(engine, run_id))
     return _download(run_id, chunks, ParquetResponse.media_type, "parquet")
