@@ -40,6 +40,7 @@ from backend.api.routes import (
 )
 from backend.db.engine import check_writable, dispose_safely, make_engine, make_writer_engine
 from backend.db.migrate import REPO_ROOT, upgrade_head
+from backend.heap import freeze_long_lived
 from backend.services.run_config import Limits, service_defaults
 from backend.services.run_manager import RunManager
 from backend.services.stream_hub import StreamHub
@@ -126,6 +127,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     resumed = app.state.studies.resume()
     if resumed:
         log.warning("studies left running by a previous server resumed: %s", resumed)
+    freeze_long_lived()
     try:
         yield
     finally:

@@ -18,13 +18,17 @@ not by printing them, and with the GIL released two export threads run at once.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 from numpy.typing import NDArray
+
+from backend.heap import freeze_long_lived
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
@@ -77,7 +81,15 @@ def csv_rows(columns: Sequence[CsvColumn]) -> bytes:
     text_start = np.vstack(starts) if starts else np.zeros((0, n + 1), dtype=np.int64)
     text_bytes = np.concatenate(texts) if texts else np.zeros(0, dtype=np.uint8)
     out = np.empty(size, dtype=np.uint8)
-    from backend.services.csv_kernel import write_rows  # numba, loaded on the first export
-
-    used = write_rows(k, exponent, text_of, text_start, text_bytes, out)
+    used = _write_rows()(k, exponent, text_of, text_start, text_bytes, out)
     return out[:used].tobytes()
+
+
+@functools.cache
+def _write_rows() -> Callable[..., int]:
+    """csv_kernel.write_rows, imported on the first export (numba: 109 MB, about a second);
+    its objects are then kept out of the collector's full passes (backend.heap)."""
+    from backend.services.csv_kernel import write_rows
+
+    freeze_long_lived()
+    return cast(Callable[..., int], write_rows)

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from backend.heap import freeze_long_lived
 from backend.runconfig.timeline import TimelineChange, apply_gains, apply_mode
 from backend.worker.channels import GainsMailbox, WorkerEstop
 from backend.worker.loop_state import LiveRun, first_bad_field, loop_stats
@@ -400,4 +401,7 @@ def worker_main(
     worker = Worker(commands, out, config, estop, gains)
     raise_priority(config.nice)
     worker.scheduler = set_scheduler(0)
+    # What the imports made (about 50,000 objects; a full collection of them takes 10 to 15 ms,
+    # a missed step at 100 Hz) is left out of every later collection (backend.heap).
+    freeze_long_lived()
     worker.serve()
