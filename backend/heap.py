@@ -16,6 +16,11 @@ from __future__ import annotations
 import gc
 
 
-def freeze_long_lived() -> None:
-    """Every object tracked now moves out of the reach of later collections (gc.freeze)."""
+def freeze_long_lived(*, collect_first: bool) -> None:
+    """Every object tracked now moves out of the reach of later collections (gc.freeze).
+    collect_first: a full collection first, so that start-up's garbage cycles (Alembic's
+    migration context, say) are freed rather than frozen; not while serving, where that
+    collection is the very stall this avoids (what requests hold then stays, a one-time cost)."""
+    if collect_first:
+        gc.collect()
     gc.freeze()

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import sqlite3
-import subprocess
 import sys
 import tempfile
 import time
@@ -31,23 +30,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests" / "integration"))
 
-from service_fixtures import Service  # noqa: E402
-
-READERS = """
-import sys, threading, time, httpx
-url, path, seconds, readers = sys.argv[1], sys.argv[2], float(sys.argv[3]), int(sys.argv[4])
-codes, stop = [], time.monotonic() + seconds
-def read():
-    with httpx.Client(base_url=url, timeout=60.0) as client:
-        while time.monotonic() < stop:
-            codes.append(client.get(path).status_code)
-threads = [threading.Thread(target=read) for _ in range(readers)]
-print("reading", flush=True)
-for th in threads: th.start()
-for th in threads: th.join()
-print(" ".join(map(str, codes)), flush=True)
-"""
-
+from service_fixtures import Readers, Service  # noqa: E402
 
 #: What the readers GET: a 1200-bucket window of the run, or the list of 1000 runs.
 READS = {"samples": "/api/runs/{run_id}/samples?points=1200", "runs": "/api/runs?limit=1000"}
@@ -77,10 +60,7 @@ def measure(python: str, seconds: float, readers: int, read: str) -> dict[str, f
             if read == "runs":
                 copy_run(service.db_path, run["id"], 999)
             path = READS[read].format(run_id=run["id"])
-            args = [service.url, path, str(seconds), str(readers)]
-            reading = subprocess.Popen([sys.executable, "-c", READERS, *args],
-                                       stdout=subprocess.PIPE, text=True)  # fmt: skip
-            assert reading.stdout is not None and reading.stdout.readline().strip() == "reading"
+            reading = Readers(service.url, path, seconds, readers)
             time.sleep(1.0)  # all readers in flight
             answered, to_route, confirmed = [], [], []
             deadline = time.monotonic() + seconds - 1.5
@@ -93,8 +73,7 @@ def measure(python: str, seconds: float, readers: int, read: str) -> dict[str, f
                 to_route.append((body["received_unix_s"] - sent_unix_s) * 1e3)
                 confirmed.append(body["elapsed_ms"])
                 time.sleep(0.2)
-            out, _ = reading.communicate(timeout=120)
-            codes = [int(c) for c in out.split()]
+            codes = reading.codes()
         finally:
             service.stop()
     ms = np.array(answered)

@@ -127,7 +127,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     resumed = app.state.studies.resume()
     if resumed:
         log.warning("studies left running by a previous server resumed: %s", resumed)
-    freeze_long_lived()
+    freeze_long_lived(collect_first=True)
     try:
         yield
     finally:

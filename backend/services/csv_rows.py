@@ -91,5 +91,5 @@ def _write_rows() -> Callable[..., int]:
     its objects are then kept out of the collector's full passes (backend.heap)."""
     from backend.services.csv_kernel import write_rows
 
-    freeze_long_lived()
+    freeze_long_lived(collect_first=False)
     return cast(Callable[..., int], write_rows)

@@ -10,8 +10,9 @@ second one adds no throughput, only another thread the loop must wait for.
 A route waits for its turn on the event loop (`await run_heavy(...)`), not in a thread: a flood
 of reads then holds none of the server's 40 request threads, which stay free for the other
 routes (a gain change, the status), and no thread is woken, runnable, for each queued read.
-Services that are called in a thread (profiles, the twin's inputs, replay) take `heavy_read()`
-directly.
+Services that are called in a thread (profiles, the twin's inputs, replay, compare) take
+`heavy_read()` directly. The semaphore is not re-entrant: a function given to `run_heavy` must
+never take `heavy_read()` itself.
 """
 
 from __future__ import annotations

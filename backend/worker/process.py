@@ -403,5 +403,5 @@ def worker_main(
     worker.scheduler = set_scheduler(0)
     # What the imports made (about 50,000 objects; a full collection of them takes 10 to 15 ms,
     # a missed step at 100 Hz) is left out of every later collection (backend.heap).
-    freeze_long_lived()
+    freeze_long_lived(collect_first=True)
     worker.serve()

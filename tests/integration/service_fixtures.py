@@ -176,3 +176,35 @@ def service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]:
     yield svc
     svc.stop()
     svc.client.close()
+
+
+_READERS = """
+import sys, threading, time, httpx
+url, path, seconds, readers = sys.argv[1], sys.argv[2], float(sys.argv[3]), int(sys.argv[4])
+codes, stop = [], time.monotonic() + seconds
+def read():
+    with httpx.Client(base_url=url, timeout=60.0) as client:
+        while time.monotonic() < stop:
+            codes.append(client.get(path).status_code)
+threads = [threading.Thread(target=read) for _ in range(readers)]
+print("reading", flush=True)
+for th in threads: th.start()
+for th in threads: th.join()
+print(" ".join(map(str, codes)), flush=True)
+"""
+
+
+class Readers:
+    """`readers` clients GETting `path` over and over for `seconds`, in a process of their own
+    (as other browsers would: their parsing does not share this process's GIL)."""
+
+    def __init__(self, url: str, path: str, seconds: float, readers: int) -> None:
+        args = [url, path, str(seconds), str(readers)]
+        self.proc = subprocess.Popen([sys.executable, "-c", _READERS, *args],
+                                     stdout=subprocess.PIPE, text=True)  # fmt: skip
+        assert self.proc.stdout is not None and self.proc.stdout.readline().strip() == "reading"
+
+    def codes(self, timeout_s: float = 120.0) -> list[int]:
+        """Wait for the end; every answer's status code."""
+        out, _ = self.proc.communicate(timeout=timeout_s)
+        return [int(c) for c in out.split()]

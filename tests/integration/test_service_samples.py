@@ -185,3 +185,7 @@ def test_exports_of_an_unknown_run_are_404(service: Service) -> None:
     for suffix in ("csv", "parquet"):
         response = service.client.get(f"/api/runs/987654/samples.{suffix}")
         assert response.status_code == 404 and "not found" in response.json()["detail"]
+    # an unknown run is said first, before what is wrong with the window asked of it
+    for query in ({}, {"fields": "speed"}, {"t0": 5, "t1": 2}):
+        response = service.client.get("/api/runs/987654/samples", params=query)
+        assert response.status_code == 404 and "not found" in response.json()["detail"], query

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from datetime import UTC, datetime
 from typing import Any
 
 import numpy as np
@@ -12,8 +13,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
+from pydantic import TypeAdapter
 
+import backend.api.encoded_json as encoded_json_module
 from backend.api.encoded_json import encode, encoded_json
+from backend.db.models import RunPublic, RunsPublic
 
 floats = hnp.arrays(np.float64, hnp.array_shapes(min_dims=1, max_dims=2, max_side=6))
 ints = hnp.arrays(np.int64, st.integers(0, 8))
@@ -61,3 +65,27 @@ def test_floats_round_trip_exactly_and_the_response_is_json() -> None:
 def test_an_object_that_is_not_json_is_refused_by_name() -> None:
     with pytest.raises(TypeError, match="not JSON serializable: object"):
         encode({"x": object()})
+
+
+def test_models_as_fastapi_would_write_them() -> None:
+    """The runs list's models: the same JSON as FastAPI's response-model path (pydantic's
+    dump_json), a NaN in a configuration and a UTC time included."""
+    when = datetime(2026, 12, 16, 14, 0, 0, 123456, tzinfo=UTC)
+    run = RunPublic(name="r", operator="", notes="", object="gel", mode="fasting", id=1,
+                    status="ended", reason="", config={"k": math.nan, "when": "x"},
+                    metrics=None, created_at=when, started_at=None, ended_at=when,
+                    n_samples=5, software_version="0", data_incomplete=False,
+                    source_run_id=None)  # fmt: skip
+    body = {"data": [run, run], "count": 2}
+    expected = TypeAdapter(RunsPublic).dump_json(RunsPublic(data=[run, run], count=2))
+    assert json.loads(encode(body)) == json.loads(expected)
+
+
+def test_a_long_table_in_pieces_and_times_with_z(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(encoded_json_module, "ROWS_PER_CALL", 3)
+    when = datetime(2026, 12, 16, 14, 0, tzinfo=UTC)
+    rows = [{"i": i, "x": i / 3, "bad": math.inf, "at": when} for i in range(10)]
+    parsed = json.loads(encode(rows))
+    assert parsed == [{"i": i, "x": i / 3, "bad": None, "at": "2026-12-16T14:00:00Z"}
+                      for i in range(10)]  # fmt: skip
+    assert json.loads(encode([])) == [] and json.loads(encode(rows[:2])) == parsed[:2]

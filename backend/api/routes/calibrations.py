@@ -14,10 +14,12 @@ from sqlmodel import Session
 
 from backend.api import uploads
 from backend.api.deps import CalibrationId, EngineDep, SessionDep
+from backend.api.encoded_json import encoded_json
 from backend.api.schemas import CalibrationFromRun
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES, Calibration, CalibrationPublic
 from backend.services import calibration as cal
+from backend.services.read_slots import run_heavy
 from controller.contact_fit import fit_three_phase
 
 router = APIRouter(prefix="/calibrations", tags=["calibrations"])
@@ -25,8 +27,16 @@ FIT_ERRORS = (ValueError, ArithmeticError, np.linalg.LinAlgError)
 
 
 @router.get("", response_model=list[CalibrationPublic])
-def list_calibrations(session: SessionDep) -> list[Calibration]:
-    return crud.list_calibrations(session)
+async def list_calibrations(engine: EngineDep) -> Response:
+    """Every calibration with its curves (about 35 kB each): read and encoded in a heavy-read
+    turn, off the event loop."""
+    return await run_heavy(_calibrations_answer, engine)
+
+
+def _calibrations_answer(engine: Engine) -> Response:
+    with Session(engine) as session:
+        found = crud.list_calibrations(session)
+        return encoded_json([CalibrationPublic.model_validate(c) for c in found])
 
 
 @router.get("/{calibration_id}", response_model=CalibrationPublic)

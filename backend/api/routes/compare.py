@@ -13,6 +13,7 @@ from backend.api.schemas import MAX_ID, ComparePublic
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES
 from backend.services.comparison import compare
+from backend.services.read_slots import heavy_read
 
 router = APIRouter(tags=["compare"])
 
@@ -35,6 +36,7 @@ def compare_runs(
             raise HTTPException(409, detail=f"{key}: run {run_id} is still {run.status}")
         runs[key] = run
     try:
-        return compare(session, runs["a"], runs["b"], baseline_id=baseline)
+        with heavy_read():  # a pass over each run's stored force (backend.services.read_slots)
+            return compare(session, runs["a"], runs["b"], baseline_id=baseline)
     except ValueError as exc:
         raise HTTPException(422, detail=str(exc)) from exc

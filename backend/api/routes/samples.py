@@ -7,13 +7,12 @@ bellow 0..4, in SI units: the columns of `antrum simulate --csv` without its `ru
 
 from __future__ import annotations
 
-import functools
-from collections.abc import AsyncIterator, Callable, Iterator
-from typing import Annotated
+from collections.abc import AsyncIterator, Iterator
+from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query
 from fastapi.responses import Response, StreamingResponse
-from sqlalchemy import Connection, Engine
+from sqlalchemy import Engine
 from sqlmodel import Session
 
 from backend.api.deps import EngineDep, RunId
@@ -22,7 +21,7 @@ from backend.api.schemas import MAX_TIME_S, SamplesPublic
 from backend.db import crud
 from backend.services import exports
 from backend.services.read_slots import run_heavy
-from backend.services.sample_window import DEFAULT_POINTS, MAX_POINTS, Window, read_window
+from backend.services.sample_window import DEFAULT_POINTS, MAX_POINTS, read_window
 from hardware.closed_loop import SAMPLE_FIELDS
 
 router = APIRouter(prefix="/runs", tags=["samples"])
@@ -71,27 +70,25 @@ async def read_samples(
     enough window gives its samples at full resolution; a longer one gives buckets whose min and
     max are the extremes of the samples in them. Read under the heavy-read limit, with a
     connection held only while reading."""
-    if t0 is not None and t1 is not None and t1 < t0:
-        raise HTTPException(422, detail=f"t1: must be >= t0 ({t0}), got {t1}")
-    unknown = sorted(set(fields or ()) - set(SAMPLE_FIELDS))
-    if unknown:
-        raise HTTPException(
-            422, detail=f"fields: unknown {unknown}; choose from {', '.join(SAMPLE_FIELDS)}"
-        )
-    chosen = [name for name in SAMPLE_FIELDS if fields is None or name in fields]
-    window = functools.partial(read_window, run_id=run_id, fields=chosen, t0=t0, t1=t1,
-                               points=points, raw=raw, cursor=cursor)  # fmt: skip
-    return await run_heavy(_window_answer, engine, run_id, chosen, window)
+    query = {"t0": t0, "t1": t1, "points": points, "raw": raw, "cursor": cursor}
+    return await run_heavy(_window_answer, engine, run_id, fields, **query)
 
 
-def _window_answer(
-    engine: Engine, run_id: int, fields: list[str], window_of: Callable[[Connection], Window]
-) -> Response:
-    """The window (window_of(connection)) of `fields`, read and encoded in one turn: both hold
-    the GIL."""
-    _check_run(engine, run_id)
+def _window_answer(engine: Engine, run_id: int, fields: list[str] | None, **query: Any) -> Response:
+    """The window (sample_window.read_window's `query`) of `fields` (None: all), read and
+    encoded in one turn: both hold the GIL. 404 for an unknown run before a 422 for its query."""
     with Session(engine) as session:
-        window = window_of(session.connection())
+        if crud.get_run(session, run_id=run_id) is None:
+            raise HTTPException(404, detail=f"run {run_id} not found")
+        t0, t1 = query["t0"], query["t1"]
+        if t0 is not None and t1 is not None and t1 < t0:
+            raise HTTPException(422, detail=f"t1: must be >= t0 ({t0}), got {t1}")
+        unknown = sorted(set(fields or ()) - set(SAMPLE_FIELDS))
+        if unknown:
+            choose = ", ".join(SAMPLE_FIELDS)
+            raise HTTPException(422, detail=f"fields: unknown {unknown}; choose from {choose}")
+        chosen = [name for name in SAMPLE_FIELDS if fields is None or name in fields]
+        window = read_window(session.connection(), run_id=run_id, fields=chosen, **query)
     body: dict[str, object] = {
         "run_id": run_id,
         "kind": window.kind,
@@ -103,13 +100,13 @@ def _window_answer(
     if window.next_cursor is not None:
         body["next_cursor"] = window.next_cursor
     if window.kind == "raw":
-        body.update({name: window.values[name] for name in fields})
+        body.update({name: window.values[name] for name in chosen})
     else:
         assert window.t_end_s is not None and window.count is not None
         body["t_end_s"] = window.t_end_s
         body["count"] = window.count
-        body["min"] = {name: window.lo[name] for name in fields}
-        body["max"] = {name: window.hi[name] for name in fields}
+        body["min"] = {name: window.lo[name] for name in chosen}
+        body["max"] = {name: window.hi[name] for name in chosen}
     # The body is arrays in SamplesPublic's shape (the OpenAPI schema), a non-finite raw value
     # null; encoding it here skips validating ~10^5 floats twice and keeps the encoding off the
     # event loop (backend.api.encoded_json).

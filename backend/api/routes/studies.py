@@ -12,12 +12,15 @@ from typing import Annotated, Any
 from fastapi import APIRouter, HTTPException, Path, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from pydantic import BaseModel, ConfigDict, Field
+from sqlalchemy import Engine
 from sqlmodel import Session
 
-from backend.api.deps import LimitsDep, ManagerDep, SessionDep
+from backend.api.deps import EngineDep, LimitsDep, ManagerDep, SessionDep
+from backend.api.encoded_json import encoded_json
 from backend.api.schemas import MAX_ID
 from backend.db.study_models import LIVE_STUDY_STATUSES, Study
 from backend.db.write_ops import EventOp
+from backend.services.read_slots import run_heavy
 from backend.services.run_config import DatabaseLookups, check_gains, software_version
 from backend.studies import export, plan, point_run, store
 from backend.studies.service import StudyBusyError, StudyService
@@ -118,13 +121,20 @@ def create_study(
 
 
 @router.get("", response_model=StudiesPublic)
-def list_studies(
-    session: SessionDep,
+async def list_studies(
+    engine: EngineDep,
     offset: int = Query(0, ge=0, le=2**31),
     limit: int = Query(100, ge=1, le=1000),
-) -> StudiesPublic:
-    studies, count = store.list_studies(session, offset=offset, limit=limit)
-    return StudiesPublic(data=[_public(session, s, summary=False) for s in studies], count=count)
+) -> Response:
+    """Newest first; read and encoded in a heavy-read turn, off the event loop."""
+    return await run_heavy(_studies_answer, engine, offset, limit)
+
+
+def _studies_answer(engine: Engine, offset: int, limit: int) -> Response:
+    with Session(engine) as session:
+        studies, count = store.list_studies(session, offset=offset, limit=limit)
+        data = [_public(session, s, summary=False) for s in studies]
+        return encoded_json({"data": data, "count": count})
 
 
 @router.get("/{study_id}", response_model=StudyPublic)
@@ -132,31 +142,35 @@ def read_study(study_id: StudyId, session: SessionDep) -> StudyPublic:
     return _public(session, _get(session, study_id), summary=True)
 
 
-@router.get("/{study_id}/points")
-def read_points(study_id: StudyId, session: SessionDep) -> list[dict[str, Any]]:
-    """Every point, a row each (the columns of the CSV and Parquet exports)."""
-    study = _get(session, study_id)
-    spec = StudySpec.model_validate(study.spec)
-    return export.rows(spec, store.points(session, study_id=study_id, configs=False))
+@router.get("/{study_id}/points", response_model=list[dict[str, Any]])
+async def read_points(study_id: StudyId, engine: EngineDep) -> Response:
+    """Every point, a row each (the columns of the CSV and Parquet exports). Up to 100,000
+    rows: read and encoded in a heavy-read turn, off the event loop (as the exports)."""
+    return await run_heavy(_points_answer, engine, study_id, "json")
 
 
 @router.get("/{study_id}/points.csv", response_class=Response)
-def points_csv(study_id: StudyId, session: SessionDep) -> Response:
-    study = _get(session, study_id)
-    points = store.points(session, study_id=study_id, configs=False)
-    text = export.to_csv(StudySpec.model_validate(study.spec), points)
-    name = f'attachment; filename="study-{study_id}-points.csv"'
-    return Response(text, media_type="text/csv", headers={"Content-Disposition": name})
+async def points_csv(study_id: StudyId, engine: EngineDep) -> Response:
+    return await run_heavy(_points_answer, engine, study_id, "csv")
 
 
 @router.get("/{study_id}/points.parquet", response_class=Response)
-def points_parquet(study_id: StudyId, session: SessionDep) -> Response:
-    study = _get(session, study_id)
-    spec = StudySpec.model_validate(study.spec)
-    data = export.to_parquet(spec, store.points(session, study_id=study_id, configs=False))
-    name = f'attachment; filename="study-{study_id}-points.parquet"'
-    headers = {"Content-Disposition": name}
-    return Response(data, media_type="application/vnd.apache.parquet", headers=headers)
+async def points_parquet(study_id: StudyId, engine: EngineDep) -> Response:
+    return await run_heavy(_points_answer, engine, study_id, "parquet")
+
+
+def _points_answer(engine: Engine, study_id: int, form: str) -> Response:
+    """The study's points as JSON rows, a CSV or a Parquet file."""
+    with Session(engine) as session:
+        spec = StudySpec.model_validate(_get(session, study_id).spec)
+        points = store.points(session, study_id=study_id, configs=False)
+        if form == "json":
+            return encoded_json(export.rows(spec, points))
+        name = {"Content-Disposition": f'attachment; filename="study-{study_id}-points.{form}"'}
+        if form == "csv":
+            return Response(export.to_csv(spec, points), media_type="text/csv", headers=name)
+        data = export.to_parquet(spec, points)
+        return Response(data, media_type="application/vnd.apache.parquet", headers=name)
 
 
 @router.post("/{study_id}/stop", response_model=StudyPublic)

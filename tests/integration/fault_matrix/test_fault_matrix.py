@@ -28,7 +28,7 @@ from typing import Any
 
 import httpx
 import pytest
-from service_fixtures import Service, ServiceFactory
+from service_fixtures import Readers, Service, ServiceFactory
 
 pytest_plugins = ["service_fixtures"]
 
@@ -233,22 +233,6 @@ def test_read_only_database_files(
     next_run_completes(service)
 
 
-READERS = """
-import sys, threading, time, httpx
-url, run_id, seconds, readers = sys.argv[1], sys.argv[2], float(sys.argv[3]), int(sys.argv[4])
-codes, stop = [], time.monotonic() + seconds
-def read():
-    with httpx.Client(base_url=url, timeout=60.0) as client:
-        while time.monotonic() < stop:
-            codes.append(client.get(f"/api/runs/{run_id}/samples?points=1200").status_code)
-threads = [threading.Thread(target=read) for _ in range(readers)]
-print("reading", flush=True)
-for th in threads: th.start()
-for th in threads: th.join()
-print(" ".join(map(str, codes)), flush=True)
-"""
-
-
 @pytest.mark.parametrize("readers", [16, 64])
 def test_concurrent_sample_reads(
     service_factory: ServiceFactory, matrix_row: dict[str, Any], readers: int
@@ -262,15 +246,10 @@ def test_concurrent_sample_reads(
     service.wait_run(big["id"], timeout_s=60)
     run = service.start_run(**REALTIME, duration_s=30.0)
     service.wait_steps(run["id"], 25)
-    reading = subprocess.Popen(
-        [sys.executable, "-c", READERS, service.url, str(big["id"]), "4", str(readers)],
-        stdout=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    assert reading.stdout is not None and reading.stdout.readline().strip() == "reading"
+    reading = Readers(service.url, f"/api/runs/{big['id']}/samples?points=1200", 4.0, readers)
     time.sleep(1.5)  # all are in flight
     answered_ms, body = estop(service)
-    out, _ = reading.communicate(timeout=120)
-    codes = [int(c) for c in out.split()]
+    codes = reading.codes()
     ended = service.wait_run(run["id"], timeout_s=20)
     kept, produced = stored_steps(service, run["id"]), produced_steps(service, run["id"])
     fault = f"{readers} concurrent sample reads of a 12 000-step run"
