@@ -28,8 +28,8 @@ FIT_ERRORS = (ValueError, ArithmeticError, np.linalg.LinAlgError)
 
 @router.get("", response_model=list[CalibrationPublic])
 async def list_calibrations(engine: EngineDep) -> Response:
-    """Every calibration with its curves (about 35 kB each): read and encoded in a heavy-read
-    turn, off the event loop."""
+    """Every calibration with its fitted curves and data."""
+    # about 35 kB each: read and encoded in a heavy-read turn, off the event loop
     return await run_heavy(_calibrations_answer, engine)
 
 

@@ -27,8 +27,9 @@ async def search_events(
     since: Annotated[IsoDatetime | None, Query(description="ISO 8601; events at or after")] = None,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
 ) -> Response:
-    """Newest first. FastAPI copies list defaults per request, so the empty default is safe.
-    Read and encoded in a heavy-read turn, off the event loop (backend.api.encoded_json)."""
+    """Newest first."""
+    # FastAPI copies list defaults per request, so the empty default is safe. Read and encoded
+    # in a heavy-read turn, off the event loop (backend.api.encoded_json).
     return await run_heavy(_answer, engine, kind, since, limit)
 
 

@@ -67,8 +67,9 @@ async def list_runs(
     offset: int = Query(0, ge=0, le=2**31),
     limit: int = Query(100, ge=1, le=1000),
 ) -> Response:
-    """Newest first. Up to 1000 runs with their configurations (2 MB): read and encoded in a
-    heavy-read turn, off the event loop (backend.api.encoded_json)."""
+    """Newest first, with the total count of matches."""
+    # Up to 1000 runs with their configurations (2 MB): read and encoded in a heavy-read turn,
+    # off the event loop (backend.services.read_slots, backend.api.encoded_json).
     search = functools.partial(
         crud.list_runs,
         status=status_,
@@ -181,8 +182,8 @@ def read_metrics(run_id: RunId, session: SessionDep) -> dict[str, Any]:
 
 @router.get("/{run_id}/events", response_model=list[EventPublic])
 async def read_events(run_id: RunId, engine: EngineDep) -> Response:
-    """Every event of the run, oldest first; read and encoded in a heavy-read turn, off the event
-    loop (a long run with many live changes has thousands)."""
+    """Every event of the run, oldest first."""
+    # A long run with many live changes has thousands: read and encoded in a heavy-read turn.
     return await run_heavy(_events_answer, engine, run_id)
 
 

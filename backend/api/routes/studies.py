@@ -126,7 +126,8 @@ async def list_studies(
     offset: int = Query(0, ge=0, le=2**31),
     limit: int = Query(100, ge=1, le=1000),
 ) -> Response:
-    """Newest first; read and encoded in a heavy-read turn, off the event loop."""
+    """Newest first, with the total count."""
+    # read and encoded in a heavy-read turn, off the event loop (backend.api.encoded_json)
     return await run_heavy(_studies_answer, engine, offset, limit)
 
 
@@ -144,8 +145,8 @@ def read_study(study_id: StudyId, session: SessionDep) -> StudyPublic:
 
 @router.get("/{study_id}/points", response_model=list[dict[str, Any]])
 async def read_points(study_id: StudyId, engine: EngineDep) -> Response:
-    """Every point, a row each (the columns of the CSV and Parquet exports). Up to 100,000
-    rows: read and encoded in a heavy-read turn, off the event loop (as the exports)."""
+    """Every point, a row each (the columns of the CSV and Parquet exports)."""
+    # up to 100,000 rows: read and encoded in a heavy-read turn, off the event loop
     return await run_heavy(_points_answer, engine, study_id, "json")
 
 
