@@ -8,7 +8,8 @@ that exists now to the permanent generation, which no collection walks (the same
 it: 8 ms). Frozen objects are still freed by their reference counts; only a cycle among them
 is never collected, so this is called once the long-lived ones (modules, the app, the engine)
 exist, and again after a large lazy import (numba, on the first export). The worker process
-calls it too, once its imports are done: a full pass there (10 to 15 ms) is a missed step.
+calls it too, once its imports are done: a full pass there (10 to 15 ms) would be a missed
+step, though its loop keeps so few objects that none came in 60,000 steps measured.
 """
 
 from __future__ import annotations

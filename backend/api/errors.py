@@ -56,8 +56,9 @@ def field_error(loc: list[Any], msg: str, kind: str) -> dict[str, Any]:
 
 def plain_words(item: dict[str, Any]) -> str:
     """pydantic's msg of an item, or plainer words where its own say too little: a body that
-    is not JSON says where and why, a list too short or long says its size, and a number too
-    large for a float says so (pydantic: "Input should be a valid number")."""
+        is not JSON says where and why, a list too short or long says its size, and a number too
+        large for a float says so (pydantic: "Input should be a valid number"), and a NaN refused by a
+    bound says it is not a number (pydantic: "less than or equal to 1000000")."""
     kind, ctx, loc = item.get("type"), item.get("ctx") or {}, list(item.get("loc", []))
     if kind == "json_invalid":
         at = f" at character {loc[-1]}" if loc and isinstance(loc[-1], int) else ""
@@ -69,7 +70,20 @@ def plain_words(item: dict[str, Any]) -> str:
     value = item.get("input")
     if kind == "float_type" and isinstance(value, int) and not isinstance(value, bool):
         return f"is too large for a number: {len(str(abs(value)))} digits (at most about 1.8e308)"
+    if kind in _BOUND_KINDS and _is_nan(value):  # nan compares false with every bound
+        return f"must be a number, got {value!r}"
     return str(item.get("msg", ""))
+
+
+_BOUND_KINDS = ("greater_than", "greater_than_equal", "less_than", "less_than_equal")
+
+
+def _is_nan(value: Any) -> bool:
+    """A NaN as given: the float (a JSON body's NaN) or the text of a query ("nan", "NaN")."""
+    try:
+        return isinstance(value, float | str) and math.isnan(float(value))
+    except ValueError:
+        return False
 
 
 def refusal_items(detail: Any, method: str) -> list[dict[str, Any]]:

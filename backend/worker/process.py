@@ -401,7 +401,8 @@ def worker_main(
     worker = Worker(commands, out, config, estop, gains)
     raise_priority(config.nice)
     worker.scheduler = set_scheduler(0)
-    # What the imports made (about 50,000 objects; a full collection of them takes 10 to 15 ms,
-    # a missed step at 100 Hz) is left out of every later collection (backend.heap).
+    # What the imports made (about 50,000 objects) is left out of every later collection
+    # (backend.heap): a full one over them takes 10 to 15 ms, a missed step at 100 Hz. A guard:
+    # the loop keeps few objects, and 60,000 steps measured set off no full collection at all.
     freeze_long_lived(collect_first=True)
     worker.serve()

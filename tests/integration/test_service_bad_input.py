@@ -121,7 +121,7 @@ def test_every_422_has_one_shape_naming_the_field(service: Service) -> None:
 
 def test_refusals_in_plain_words(service: Service) -> None:
     """Where pydantic's own words say too little: a body that is not JSON, a list too short, a
-    number too large for a float."""
+    number too large for a float, a NaN refused by a bound."""
     client = service.client
     broken = client.post(
         "/api/runs", content=b'{"object": "none",', headers={"content-type": "application/json"}
@@ -139,6 +139,13 @@ def test_refusals_in_plain_words(service: Service) -> None:
     ).json()["detail"][0]  # fmt: skip
     assert huge["loc"] == ["body", "duration_s"], huge
     assert huge["msg"] == "is too large for a number: 401 digits (at most about 1.8e308)", huge
+    for nan in ("nan", "NaN"):
+        item = client.get("/api/runs/1/samples", params={"t0": nan}).json()["detail"][0]
+        assert item["loc"] == ["query", "t0"] and item["msg"] == f"must be a number, got '{nan}'"
+    body = b'{"object": "none", "duration_s": NaN}'
+    headers = {"content-type": "application/json"}
+    item = client.post("/api/runs", content=body, headers=headers).json()["detail"][0]
+    assert item["loc"] == ["body", "duration_s"] and "finite number" in item["msg"], item
 
 
 CSV_CASES = [
