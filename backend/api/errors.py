@@ -56,8 +56,8 @@ def field_error(loc: list[Any], msg: str, kind: str) -> dict[str, Any]:
 
 def plain_words(item: dict[str, Any]) -> str:
     """pydantic's msg of an item, or plainer words where its own say too little: a body that
-        is not JSON says where and why, a list too short or long says its size, and a number too
-        large for a float says so (pydantic: "Input should be a valid number"), and a NaN refused by a
+    is not JSON says where and why, a list too short or long says its size, a number too large
+    for a float says so (pydantic: "Input should be a valid number"), and a NaN refused by a
     bound says it is not a number (pydantic: "less than or equal to 1000000")."""
     kind, ctx, loc = item.get("type"), item.get("ctx") or {}, list(item.get("loc", []))
     if kind == "json_invalid":
