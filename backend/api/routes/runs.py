@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import functools
 import time
-from collections.abc import Callable
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query, Response, status
@@ -70,23 +68,23 @@ async def list_runs(
     """Newest first, with the total count of matches."""
     # Up to 1000 runs with their configurations (2 MB): read and encoded in a heavy-read turn,
     # off the event loop (backend.services.read_slots, backend.api.encoded_json).
-    search = functools.partial(
-        crud.list_runs,
-        status=status_,
-        object_name=object_name,
-        mode=mode,
-        operator=operator,
-        created_after=created_after,
-        created_before=created_before,
-        offset=offset,
-        limit=limit,
-    )
-    return await run_heavy(_runs_answer, engine, search)
+    filters = {
+        "status": status_,
+        "object_name": object_name,
+        "mode": mode,
+        "operator": operator,
+        "created_after": created_after,
+        "created_before": created_before,
+        "offset": offset,
+        "limit": limit,
+    }
+    return await run_heavy(_runs_answer, engine, **filters)
 
 
-def _runs_answer(engine: Engine, search: Callable[[Session], tuple[list[Run], int]]) -> Response:
+def _runs_answer(engine: Engine, **filters: Any) -> Response:
+    """crud.list_runs' page for `filters`, with the total count of matches."""
     with Session(engine) as session:
-        runs, count = search(session)
+        runs, count = crud.list_runs(session, **filters)
         return encoded_json({"data": _public(session, runs), "count": count})
 
 

@@ -33,11 +33,16 @@ _POINTS_DOC = (
 _FIELDS_DOC = f"fields to return (repeat the parameter); default all of {', '.join(SAMPLE_FIELDS)}"
 
 
-def _check_run(engine: Engine, run_id: int) -> None:
-    """404 unless the run exists (a short session of its own: none is held while answering)."""
+def _check_run(session: Session, run_id: int) -> None:
+    """404 unless the run exists."""
+    if crud.get_run(session, run_id=run_id) is None:
+        raise HTTPException(404, detail=f"run {run_id} not found")
+
+
+def _check_export(engine: Engine, run_id: int) -> None:
+    """_check_run in a short session of its own: none is held while an export streams."""
     with Session(engine) as session:
-        if crud.get_run(session, run_id=run_id) is None:
-            raise HTTPException(404, detail=f"run {run_id} not found")
+        _check_run(session, run_id)
 
 
 async def _one_at_a_time(chunks: Iterator[bytes]) -> AsyncIterator[bytes]:
@@ -78,8 +83,7 @@ def _window_answer(engine: Engine, run_id: int, fields: list[str] | None, **quer
     """The window (sample_window.read_window's `query`) of `fields` (None: all), read and
     encoded in one turn: both hold the GIL. 404 for an unknown run before a 422 for its query."""
     with Session(engine) as session:
-        if crud.get_run(session, run_id=run_id) is None:
-            raise HTTPException(404, detail=f"run {run_id} not found")
+        _check_run(session, run_id)
         t0, t1 = query["t0"], query["t1"]
         if t0 is not None and t1 is not None and t1 < t0:
             raise HTTPException(422, detail=f"t1: must be >= t0 ({t0}), got {t1}")
@@ -133,7 +137,7 @@ class ParquetResponse(StreamingResponse):
 async def read_samples_csv(run_id: RunId, engine: EngineDep) -> StreamingResponse:
     """Every stored sample as CSV text, streamed (a value prints so that parsing it gives the
     stored float64 back); no session is held while streaming."""
-    await run_heavy(_check_run, engine, run_id)
+    await run_heavy(_check_export, engine, run_id)
     chunks = _one_at_a_time(exports.csv_chunks(engine, run_id))
     return _download(run_id, chunks, CsvResponse.media_type, "csv")
 
@@ -142,6 +146,6 @@ async def read_samples_csv(run_id: RunId, engine: EngineDep) -> StreamingRespons
 async def read_samples_parquet(run_id: RunId, engine: EngineDep) -> StreamingResponse:
     """Every stored sample as a Parquet file (step int64, the rest float64 with their units,
     zstd), streamed a row group at a time; the same values as the CSV."""
-    await run_heavy(_check_run, engine, run_id)
+    await run_heavy(_check_export, engine, run_id)
     chunks = _one_at_a_time(exports.parquet_chunks(engine, run_id))
     return _download(run_id, chunks, ParquetResponse.media_type, "parquet")
