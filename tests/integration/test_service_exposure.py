@@ -4,6 +4,8 @@ requests), and with a token set, reads, the stream and the 3D view need it too."
 
 from __future__ import annotations
 
+import json
+import time
 from typing import TYPE_CHECKING
 
 import httpx
@@ -22,6 +24,24 @@ AUTH = {"Authorization": f"Bearer {TOKEN}"}
 
 def estops(service: Service) -> int:
     return service.count("event", "WHERE kind = 'estop'")
+
+
+def estops_behind_a_marker(service: Service, headers: dict[str, str] | None = None) -> int:
+    """E-stop events once one more, accepted e-stop (the marker) is stored, found by its own
+    elapsed_ms. The writer stores an e-stop's event after the e-stop has answered (the vent
+    path waits on no database), and stores events in order: an e-stop that had wrongly passed
+    a refusal before the marker is stored by then too, and counts."""
+    marker = service.client.post("/api/estop", json={}, headers=headers)
+    assert marker.status_code == 200
+    elapsed_ms = marker.json()["elapsed_ms"]
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        with service.db() as conn:
+            rows = conn.execute("SELECT data FROM event WHERE kind = 'estop'").fetchall()
+        if any(json.loads(data)["elapsed_ms"] == elapsed_ms for (data,) in rows):
+            return len(rows)
+        time.sleep(0.02)
+    raise AssertionError(f"the marker e-stop ({elapsed_ms} ms) was not stored in 10 s")
 
 
 def test_foreign_host_header_is_refused(service: Service) -> None:
@@ -45,9 +65,8 @@ def test_cross_origin_mutations_and_stream_are_refused(service: Service) -> None
         content=b"{}",
     )  # fmt: skip
     assert foreign.status_code == 403 and "evil.example" in foreign.json()["detail"]
-    assert estops(service) == before  # refused before reaching the route
-    same = service.client.post("/api/estop", headers={"Origin": service.url}, json={})
-    assert same.status_code == 200
+    # refused before the route; the same origin's e-stop (the marker) is taken
+    assert estops_behind_a_marker(service, headers={"Origin": service.url}) == before + 1
     ws_url = service.url.replace("http", "ws") + "/api/stream"
     with pytest.raises(InvalidStatus):
         connect(ws_url, origin="http://evil.example", open_timeout=5)  # type: ignore[arg-type]
@@ -68,13 +87,14 @@ def test_cross_origin_mutations_and_stream_are_refused(service: Service) -> None
 def test_undeclared_content_types_are_415(
     service: Service, method: str, path: str, content_type: str
 ) -> None:
-    before = estops(service), service.count("run")
+    before, runs = estops(service), service.count("run")
     response = service.client.request(
         method, path, content=b'{"name": "x"}', headers={"Content-Type": content_type}
     )
     assert response.status_code == 415, response.text
     assert "application/json" in response.json()["detail"]
-    assert (estops(service), service.count("run")) == before
+    assert service.count("run") == runs
+    assert estops_behind_a_marker(service) == before + 1  # none reached the route
 
 
 def test_with_a_token_reads_and_the_stream_need_it(service_factory: ServiceFactory) -> None:
