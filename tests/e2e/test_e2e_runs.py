@@ -10,6 +10,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+import pyarrow.parquet as pq
 from e2e_support import SCREENSHOTS, Server
 from playwright.sync_api import expect
 
@@ -120,6 +121,17 @@ def test_run_in_history_with_metrics_page_and_csv(
     for b in range(5):
         force = float(last[header.index(f"force_n_{b}")])
         assert math.isclose(force, samples["force_n"][-1][b], rel_tol=1e-8, abs_tol=1e-12)
+
+    # the Parquet download beside it: the same steps, columns and values as the CSV
+    with page.expect_download() as info:
+        page.click("#run-parquet")
+    assert info.value.suggested_filename == f"antrum-run-{run_id}.parquet"
+    parquet = tmp_path / "run.parquet"
+    info.value.save_as(parquet)
+    table = pq.read_table(parquet)
+    assert table.column_names == header and table.num_rows == run["n_samples"]
+    for name, text in zip(header, last, strict=True):
+        assert math.isclose(table.column(name)[-1].as_py(), float(text), rel_tol=1e-12)
 
 
 def test_compare_two_runs_shows_tables_and_force_traces(page: Any, server: Server) -> None:

@@ -127,6 +127,18 @@ class Service:
             time.sleep(0.25)
         raise AssertionError(f"study {study_id} still {study['status']} after {timeout_s} s")
 
+    def events(self, run_id: int, kind: str, at_least: int = 0) -> list[dict[str, Any]]:
+        """The run's events of one kind, once at least `at_least` are stored (5 s at most).
+        An e-stop's event is stored after the e-stop answers, and may land after the run's
+        end (the worker ends the run on its own thread as it vents): wait for it."""
+        deadline = time.monotonic() + 5.0
+        while True:
+            found = self.client.get(f"/api/runs/{run_id}/events").json()
+            mine = [event for event in found if event["kind"] == kind]
+            if len(mine) >= at_least or time.monotonic() > deadline:
+                return mine
+            time.sleep(0.05)
+
     def wait_worker_ready(self, timeout_s: float = 30.0) -> None:
         """Until the worker (a new one, or a replacement) has reported its first idle status:
         it has finished starting and is serving."""

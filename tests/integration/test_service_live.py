@@ -33,11 +33,6 @@ def samples(service: Service, run_id: int) -> dict[str, Any]:
     return dict(service.client.get(f"/api/runs/{run_id}/samples").json())
 
 
-def events(service: Service, run_id: int, kind: str) -> list[dict[str, Any]]:
-    found = service.client.get(f"/api/runs/{run_id}/events").json()
-    return [e for e in found if e["kind"] == kind]
-
-
 def test_disabling_admittance_live_makes_admit_ref_equal_ref(service: Service) -> None:
     run = service.start_run(**LIVE, duration_s=6.0)
     service.wait_steps(run["id"], int(1.6 * RATE_HZ))
@@ -53,7 +48,7 @@ def test_disabling_admittance_live_makes_admit_ref_equal_ref(service: Service) -
     assert response.status_code == 200, response.text
     ended = service.wait_run(run["id"])
     assert ended["status"] == "completed"
-    (event,) = events(service, run["id"], "gains")
+    (event,) = service.events(run["id"], "gains")
     assert event["data"]["enabled"] is False and event["t_s"] > 1.0
     s = samples(service, run["id"])
     t = np.array(s["t_s"])
@@ -78,7 +73,7 @@ def test_stiffer_gains_shrink_the_retreat(service: Service) -> None:
     }
     assert service.client.put(f"/api/runs/{run['id']}/admittance", json=body).status_code == 200
     service.wait_run(run["id"])
-    (event,) = events(service, run["id"], "gains")
+    (event,) = service.events(run["id"], "gains")
     s = samples(service, run["id"])
     t = np.array(s["t_s"])
     retreat = (np.array(s["ref_m"]) - np.array(s["admit_ref_m"])).mean(axis=1)
@@ -99,7 +94,7 @@ def test_mode_change_switches_the_reference_live(service: Service) -> None:
     assert response.status_code == 200, response.text
     assert response.json()["admittance_enabled"] is False  # the fasting default
     ended = service.wait_run(run["id"])
-    (event,) = events(service, run["id"], "mode")
+    (event,) = service.events(run["id"], "mode")
     assert event["data"]["mode"] == "fasting"
     # the run, in the list too, says admittance went off (config says how it started)
     assert ended["config"]["admittance"]["enabled"] and ended["admittance_changes"] == [False]
@@ -133,7 +128,7 @@ def test_stop_and_changes_to_a_run_that_is_not_live(service: Service) -> None:
     assert ended["status"] == "stopped" and ended["reason"] == "stopped by Dr Stop"
     assert 10 <= ended["n_samples"] < 30 * RATE_HZ
     # an event like the other operator actions: who, and when (run time and wall time)
-    (stop,) = events(service, run["id"], "stop")
+    (stop,) = service.events(run["id"], "stop")
     assert stop["message"] == "stopped by Dr Stop" and stop["data"] == {"operator": "Dr Stop"}
     assert (10 - 1) / RATE_HZ <= stop["t_s"] <= ended["n_samples"] / RATE_HZ
     assert stop["wall_time"] is not None
@@ -159,7 +154,7 @@ def test_emergency_stop_aborts_the_live_run(service: Service) -> None:
     assert response["elapsed_ms"] < 100 and "confirmed" in response["message"]
     ended = service.wait_run(run["id"], timeout_s=5)
     assert ended["status"] == "aborted" and "emergency stop" in ended["reason"]
-    (estop,) = events(service, run["id"], "estop")  # recorded once, with what happened
+    (estop,) = service.events(run["id"], "estop", at_least=1)  # recorded once, with what happened
     assert estop["data"]["vent_confirmed"] is True
     # at the run time of the last step before the vent, as the run's other events
     assert (10 - 1) / RATE_HZ <= estop["t_s"] <= ended["n_samples"] / RATE_HZ
@@ -224,4 +219,4 @@ def test_invalid_live_gains_are_refused_and_not_recorded(service: Service, path:
         assert named in response.text
     assert service.client.post(f"/api/runs/{run['id']}/stop").status_code == 200
     assert service.wait_run(run["id"])["status"] == "stopped"  # it was live all along
-    assert events(service, run["id"], "gains") == []
+    assert service.events(run["id"], "gains") == []

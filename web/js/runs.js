@@ -243,6 +243,8 @@ export async function showRun(id) {
     );
     byId("run-csv").href = `/api/runs/${run.id}/samples.csv`;
     byId("run-csv").setAttribute("download", `antrum-run-${run.id}.csv`);
+    byId("run-parquet").href = `/api/runs/${run.id}/samples.parquet`;
+    byId("run-parquet").setAttribute("download", `antrum-run-${run.id}.parquet`);
     byId("run-config").textContent = JSON.stringify(run.config, null, 2);
     byId("run-delete").dataset.run = String(run.id);
     metricsTable(run.metrics);

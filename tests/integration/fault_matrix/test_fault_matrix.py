@@ -75,14 +75,15 @@ def produced_steps(service: Service, run_id: int) -> int | None:
     return int(last["steps"]) if last.get("run_id") == run_id else None
 
 
-def events(service: Service, run_id: int, kind: str) -> list[dict[str, Any]]:
-    found = service.client.get(f"/api/runs/{run_id}/events").json()
-    return [e for e in found if e["kind"] == kind]
-
-
-def estop_events(service: Service) -> list[dict[str, Any]]:
-    """Every stored estop event (of a run, or while idle)."""
-    return list(service.client.get("/api/events", params={"kind": "estop"}).json())
+def estop_events(service: Service, at_least: int = 0) -> list[dict[str, Any]]:
+    """Every stored estop event (of a run, or while idle), once at least `at_least` are
+    stored (5 s at most): the writer stores an e-stop's event after the e-stop answered."""
+    deadline = time.monotonic() + 5.0
+    while True:
+        found = list(service.client.get("/api/events", params={"kind": "estop"}).json())
+        if len(found) >= at_least or time.monotonic() > deadline:
+            return found
+        time.sleep(0.05)
 
 
 def fill_row(
@@ -145,7 +146,7 @@ def test_database_write_lock_held_by_another_process(
              ended, kept, produced, "journaled, replayed after the lock")  # fmt: skip
     assert ended["status"] == "aborted" and "emergency stop" in ended["reason"]
     assert kept == produced and not ended["data_incomplete"]
-    assert len(events(service, run["id"], "estop")) == 1
+    assert len(service.events(run["id"], "estop", at_least=1)) == 1
     next_run_completes(service)
 
 
@@ -185,14 +186,14 @@ def test_full_disk(small_tmpfs: Path, matrix_row: dict[str, Any]) -> None:
         filler.unlink()  # space again: what waited in memory is stored
         ended = service.wait_run(run["id"], timeout_s=20)
         kept, produced = stored_steps(service, run["id"]), produced_steps(service, run["id"])
-        (gap,) = events(service, run["id"], "gap")
+        (gap,) = service.events(run["id"], "gap")
         fill_row(matrix_row, "full disk (6 MB tmpfs filled), e-stop while full", answered_ms,
                  body, ended, kept, produced, "run aborted by the writer; gap event "
                  f"'{gap['message'][:24]}...'")  # fmt: skip
         assert ended["status"] == "aborted" and "could not be stored" in ended["reason"]
         assert ended["data_incomplete"] and produced is not None and kept < produced
         assert gap["data"]["first_step"] >= kept - 1 and "journal" in gap["data"]["reason"]
-        assert len(estop_events(service)) == 1
+        assert len(estop_events(service, at_least=1)) == 1
         next_run_completes(service)
     finally:
         service.stop()
@@ -229,7 +230,7 @@ def test_read_only_database_files(
              body, ended, kept, produced,
              f"{status['journaled']} records journaled, replayed")  # fmt: skip
     assert ended["status"] == "aborted" and kept == produced and not ended["data_incomplete"]
-    assert len(events(service, run["id"], "estop")) == 1
+    assert len(service.events(run["id"], "estop", at_least=1)) == 1
     next_run_completes(service)
 
 
@@ -258,7 +259,7 @@ def test_concurrent_sample_reads(
     assert_vented_alive(answered_ms, body)
     assert codes and set(codes) == {200}
     assert ended["status"] == "aborted" and kept == produced
-    assert len(events(service, run["id"], "estop")) == 1
+    assert len(service.events(run["id"], "estop", at_least=1)) == 1
 
 
 def stopped_worker_estop(service: Service, row: dict[str, Any], fault: str, gain_puts: int) -> None:
@@ -294,7 +295,7 @@ def stopped_worker_estop(service: Service, row: dict[str, Any], fault: str, gain
     fill_row(row, fault, answered_ms, estop_body, ended, kept, "? (worker killed)", notes)
     assert_vented_hung(answered_ms, estop_body)
     assert ended["status"] == "aborted" and "killed" in ended["reason"]
-    assert len(events(service, run["id"], "estop")) == 1
+    assert len(service.events(run["id"], "estop", at_least=1)) == 1
     if gain_puts:
         assert set(codes) == {200} and max(put_ms) < 2000
     next_run_completes(service)
