@@ -193,12 +193,15 @@ def service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]:
 _READERS = """
 import sys, threading, time, httpx
 url, path, seconds, readers = sys.argv[1], sys.argv[2], float(sys.argv[3]), int(sys.argv[4])
+# every client is made before the reading starts: making one (its SSL context) costs about
+# 15 ms of CPU, a second of it for 64 clients, and that is this machine's load, not the server's
+clients = [httpx.Client(base_url=url, timeout=60.0) for _ in range(readers)]
 codes, stop = [], time.monotonic() + seconds
-def read():
-    with httpx.Client(base_url=url, timeout=60.0) as client:
+def read(client):
+    with client:
         while time.monotonic() < stop:
             codes.append(client.get(path).status_code)
-threads = [threading.Thread(target=read) for _ in range(readers)]
+threads = [threading.Thread(target=read, args=(client,)) for client in clients]
 print("reading", flush=True)
 for th in threads: th.start()
 for th in threads: th.join()
