@@ -125,7 +125,7 @@ def test_run_in_history_with_metrics_page_and_csv(
     # the Parquet download beside it: the same steps, columns and values as the CSV
     with page.expect_download() as info:
         page.click("#run-parquet")
-    assert info.value.suggested_filename == f"antrum-run-{run_id}.parquet"
+    assert info.value.suggested_filename == f"run-{run_id}.parquet"
     parquet = tmp_path / "run.parquet"
     info.value.save_as(parquet)
     table = pq.read_table(parquet)

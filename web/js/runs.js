@@ -241,10 +241,9 @@ export async function showRun(id) {
       ` · ${run.object} · ${run.mode} · operator ${run.operator || "–"} · ${run.n_samples} steps · created ${formatTime(run.created_at)}`,
       run.notes ? el("span", { class: "muted" }, ` · ${run.notes}`) : "",
     );
+    // the server names the files (Content-Disposition: run-<id>.csv, run-<id>.parquet)
     byId("run-csv").href = `/api/runs/${run.id}/samples.csv`;
-    byId("run-csv").setAttribute("download", `antrum-run-${run.id}.csv`);
     byId("run-parquet").href = `/api/runs/${run.id}/samples.parquet`;
-    byId("run-parquet").setAttribute("download", `antrum-run-${run.id}.parquet`);
     byId("run-config").textContent = JSON.stringify(run.config, null, 2);
     byId("run-delete").dataset.run = String(run.id);
     metricsTable(run.metrics);
