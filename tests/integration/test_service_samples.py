@@ -181,6 +181,33 @@ def test_pandas_and_polars_read_the_parquet_file(
         np.testing.assert_array_equal(frame["force_n_2"].to_numpy(), every_sample["force_n"][:, 2])
 
 
+def test_an_export_taken_during_a_run_says_it_is_partial(
+    service: Service, long_run: dict[str, Any]
+) -> None:
+    done = service.client.get(f"/api/runs/{long_run['id']}/samples.csv")
+    assert done.headers["x-antrum-run-status"] == "completed"
+    assert f'filename="run-{long_run["id"]}.csv"' in done.headers["content-disposition"]
+    run = service.start_run(object="gelatin-round", duration_s=30.0, rate_hz=50.0, realtime=True)
+    service.wait_steps(run["id"], 25)
+    for suffix in ("csv", "parquet"):
+        live = service.client.get(f"/api/runs/{run['id']}/samples.{suffix}")
+        assert live.status_code == 200 and live.headers["x-antrum-run-status"] == "running"
+        name = f'filename="run-{run["id"]}-partial.{suffix}"'
+        assert name in live.headers["content-disposition"], suffix
+    so_far = service.client.get(f"/api/runs/{run['id']}/samples.csv").text
+    rows = list(csv.reader(io.StringIO(so_far)))
+    assert rows[0][:2] == ["step", "t_s"] and len(rows) > 1  # the steps stored so far
+    assert service.client.post(f"/api/runs/{run['id']}/stop", json={}).status_code == 200
+    ended = service.wait_run(run["id"])
+    after = service.client.get(f"/api/runs/{run['id']}/samples.csv")
+    assert after.headers["x-antrum-run-status"] == ended["status"] == "stopped"
+    assert f'filename="run-{run["id"]}.csv"' in after.headers["content-disposition"]
+    assert len(list(csv.reader(io.StringIO(after.text)))) - 1 == ended["n_samples"] >= len(rows) - 1
+    spec = service.client.get("/openapi.json").json()
+    get = spec["paths"]["/api/runs/{run_id}/samples.csv"]["get"]
+    assert "X-Antrum-Run-Status" in get["responses"]["200"]["headers"]
+
+
 def test_exports_of_an_unknown_run_are_404(service: Service) -> None:
     for suffix in ("csv", "parquet"):
         response = service.client.get(f"/api/runs/987654/samples.{suffix}")

@@ -19,6 +19,7 @@ from backend.api.deps import EngineDep, RunId
 from backend.api.encoded_json import encoded_json
 from backend.api.schemas import MAX_TIME_S, SamplesPublic
 from backend.db import crud
+from backend.db.models import LIVE_STATUSES, RUN_STATUSES, Run
 from backend.services import exports
 from backend.services.read_slots import run_heavy
 from backend.services.sample_window import DEFAULT_POINTS, MAX_POINTS, read_window
@@ -33,16 +34,19 @@ _POINTS_DOC = (
 _FIELDS_DOC = f"fields to return (repeat the parameter); default all of {', '.join(SAMPLE_FIELDS)}"
 
 
-def _check_run(session: Session, run_id: int) -> None:
-    """404 unless the run exists."""
-    if crud.get_run(session, run_id=run_id) is None:
+def _check_run(session: Session, run_id: int) -> Run:
+    """The run; 404 unless it exists."""
+    run = crud.get_run(session, run_id=run_id)
+    if run is None:
         raise HTTPException(404, detail=f"run {run_id} not found")
+    return run
 
 
-def _check_export(engine: Engine, run_id: int) -> None:
-    """_check_run in a short session of its own: none is held while an export streams."""
+def _export_status(engine: Engine, run_id: int) -> str:
+    """The run's status as its export begins (404 unless it exists), in a short session of its
+    own: none is held while an export streams."""
     with Session(engine) as session:
-        _check_run(session, run_id)
+        return _check_run(session, run_id).status
 
 
 async def _one_at_a_time(chunks: Iterator[bytes]) -> AsyncIterator[bytes]:
@@ -117,12 +121,31 @@ def _window_answer(engine: Engine, run_id: int, fields: list[str] | None, **quer
     return encoded_json(body)
 
 
-def _download(run_id: int, chunks: object, media_type: str, suffix: str) -> StreamingResponse:
-    return StreamingResponse(
-        chunks,  # type: ignore[arg-type]
-        media_type=media_type,
-        headers={"Content-Disposition": f'attachment; filename="run-{run_id}.{suffix}"'},
-    )
+def _download(
+    run_id: int, status: str, chunks: object, media_type: str, suffix: str
+) -> StreamingResponse:
+    """A file named for its run; one taken while the run is live holds the steps stored so far,
+    and says so in its name (run-7-partial.csv) and in X-Antrum-Run-Status (the run's status as
+    the export began), so that a file saved mid-run is not mistaken for the whole run."""
+    name = f"run-{run_id}-partial" if status in LIVE_STATUSES else f"run-{run_id}"
+    headers = {
+        "Content-Disposition": f'attachment; filename="{name}.{suffix}"',
+        "X-Antrum-Run-Status": status,
+    }
+    return StreamingResponse(chunks, media_type=media_type, headers=headers)  # type: ignore[arg-type]
+
+
+_EXPORT_HEADERS: dict[int | str, dict[str, Any]] = {
+    200: {
+        "headers": {
+            "X-Antrum-Run-Status": {
+                "description": "the run's status as the export began; while it is live (pending, "
+                "running) the file holds the steps stored so far and is named run-<id>-partial",
+                "schema": {"type": "string", "enum": list(RUN_STATUSES)},
+            }
+        }
+    }
+}
 
 
 class CsvResponse(StreamingResponse):
@@ -133,19 +156,19 @@ class ParquetResponse(StreamingResponse):
     media_type = "application/vnd.apache.parquet"
 
 
-@router.get("/{run_id}/samples.csv", response_class=CsvResponse)
+@router.get("/{run_id}/samples.csv", response_class=CsvResponse, responses=_EXPORT_HEADERS)
 async def read_samples_csv(run_id: RunId, engine: EngineDep) -> StreamingResponse:
     """Every stored sample as CSV text, streamed (a value prints so that parsing it gives the
     stored float64 back); no session is held while streaming."""
-    await run_heavy(_check_export, engine, run_id)
+    status = await run_heavy(_export_status, engine, run_id)
     chunks = _one_at_a_time(exports.csv_chunks(engine, run_id))
-    return _download(run_id, chunks, CsvResponse.media_type, "csv")
+    return _download(run_id, status, chunks, CsvResponse.media_type, "csv")
 
 
-@router.get("/{run_id}/samples.parquet", response_class=ParquetResponse)
+@router.get("/{run_id}/samples.parquet", response_class=ParquetResponse, responses=_EXPORT_HEADERS)
 async def read_samples_parquet(run_id: RunId, engine: EngineDep) -> StreamingResponse:
     """Every stored sample as a Parquet file (step int64, the rest float64 with their units,
     zstd), streamed a row group at a time; the same values as the CSV."""
-    await run_heavy(_check_export, engine, run_id)
+    status = await run_heavy(_export_status, engine, run_id)
     chunks = _one_at_a_time(exports.parquet_chunks(engine, run_id))
-    return _download(run_id, chunks, ParquetResponse.media_type, "parquet")
+    return _download(run_id, status, chunks, ParquetResponse.media_type, "parquet")
