@@ -150,6 +150,17 @@ class SearchSpec(BaseModel):
     batch_points: int = Field(200, ge=1, le=2000)
 
 
+def base_defaults() -> dict[str, dict[str, float]]:
+    """The default and bounds of the numbers of a study's `base` the page offers (duration_s,
+    rate_hz), from StudyBase's own JSON schema: the page restates none of them."""
+    properties = StudyBase.model_json_schema()["properties"]
+    keys = ("default", "exclusiveMinimum", "maximum")
+    return {
+        name: {key: properties[name][key] for key in keys if key in properties[name]}
+        for name in ("duration_s", "rate_hz")
+    }
+
+
 class StudySpec(BaseModel):
     """POST /api/studies and `antrum study`'s spec file (module docstring)."""
 

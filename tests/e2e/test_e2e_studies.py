@@ -40,24 +40,32 @@ def candidate_pixel(page: Any, candidate: int) -> tuple[float, float]:
     )
 
 
-def refused_fields(page: Any, page_errors: PageErrors) -> None:
+def refused_fields(page: Any, server: Server, page_errors: PageErrors) -> None:
     """Every value the server refuses is shown beside its field in plain words, not only the
     first one under Start study; the next request clears the marks."""
     page_errors.expect_http(422, r"/api/studies$")
+    defaults = server.get("/api/config/defaults")["study_base"]
+    for name, field in (("duration", "duration_s"), ("rate", "rate_hz")):  # greyed: the server's
+        expect(page.locator(f"#study-{name}")).to_have_attribute(
+            "placeholder", str(defaults[field]["default"]).removesuffix(".0")
+        )
     page.fill("#study-duration", "0")
+    page.fill("#study-rate", "0")
     page.fill("#study-seeds", "-1")
     page.fill("#study-stiffness_n_per_m-steps", "0")
     page.click("#btn-study-start")
     expect(page.locator("#study-duration-error")).to_have_text("must be greater than 0 s")
     expect(page.locator("#study-seeds-error")).to_have_text("must be at least 0")
     expect(page.locator("#study-stiffness_n_per_m-steps-error")).to_have_text("must be at least 1")
-    expect(page.locator("#study-form .field-error")).to_have_count(3)
+    expect(page.locator("#study-rate-error")).to_have_text("must be greater than 0 Hz")
+    expect(page.locator("#study-form .field-error")).to_have_count(4)
     message = page.locator("#study-message")
     expect(message).to_contain_text("Not started: ")
     expect(message).to_contain_text("K steps: must be at least 1")
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     page.locator("#study-form").screenshot(path=str(SCREENSHOTS / "studies_refused_fields.png"))
     page.fill("#study-seeds", "1")  # a field changed: its note no longer describes it
+    page.fill("#study-rate", "20")
     expect(page.locator("#study-seeds-error")).to_have_count(0)
     expect(page.locator("#study-seeds")).not_to_have_attribute("aria-invalid", "true")
     expect(page.locator("#study-duration-error")).to_be_visible()
@@ -74,7 +82,7 @@ def test_a_study_from_the_page_to_a_run_and_applied_gains(
     page.click("nav a[data-view='studies']")
     page.fill("#study-name", "e2e study")
     page.uncheck("tr[data-param='damping_n_s_per_m'] input[name='vary']")
-    refused_fields(page, page_errors)
+    refused_fields(page, server, page_errors)
     page.fill("tr[data-param='stiffness_n_per_m'] input[name='steps']", "4")
     page.fill("#study-duration", "20")
     page.click("#btn-study-start")
@@ -84,6 +92,7 @@ def test_a_study_from_the_page_to_a_run_and_applied_gains(
     expect(page).to_have_url(re.compile(rf"#/studies/{study_id}$"))
     study = wait_study(server, study_id)
     assert study["status"] == "completed", study["reason"]
+    assert study["spec"]["base"]["rate_hz"] == 20.0  # the form's rate, every point at it
     expect(page.locator("#study-progress-text")).to_contain_text("completed: 10/10 points")
     # the start message follows the study to its end rather than stay "started"
     expect(page.locator("#study-message")).to_have_text(

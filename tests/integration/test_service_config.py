@@ -6,6 +6,9 @@ from typing import TYPE_CHECKING
 
 import pytest
 
+from backend.runconfig.model import MAX_RATE_HZ
+from backend.studies.spec import MAX_POINT_DURATION_S, StudyBase
+from controller.design import DEFAULT_RATE_HZ
 from hardware.rig import N_BELLOWS
 from hardware.simulated.objects import OBJECT_NAMES
 
@@ -38,6 +41,14 @@ def test_the_defaults_state_the_limits_the_service_enforces(service: Service) ->
     body["simulation"]["options"]["force_noise_n"] = noise
     assert service.client.post("/api/runs", json=body).status_code == 201
     assert "proportional" in limits["valve_models"] and "offset-free" in limits["laws"]
+
+
+def test_the_defaults_state_a_studys_rate_and_duration(service: Service) -> None:
+    base = service.client.get("/api/config/defaults").json()["study_base"]
+    assert base["rate_hz"]["default"] == DEFAULT_RATE_HZ
+    assert base["rate_hz"]["maximum"] == MAX_RATE_HZ and base["rate_hz"]["exclusiveMinimum"] == 0
+    assert base["duration_s"]["maximum"] == MAX_POINT_DURATION_S
+    assert StudyBase().duration_s == base["duration_s"]["default"]
 
 
 def test_the_objects_are_the_presets_then_the_calibrations(service: Service) -> None:

@@ -5,7 +5,7 @@
 
 import { get } from "./api.js";
 import { byId, el } from "./dom.js";
-import { subscribe } from "./state.js";
+import { publish, subscribe } from "./state.js";
 import { fmt } from "./units.js";
 
 /** What the mode list says of each mode the service offers. */
@@ -178,6 +178,7 @@ function label(object) {
 export async function initSimulation() {
   subscribe("profiles", fillProfiles);
   defaults = await get("/api/config/defaults");
+  publish("defaults", defaults); // the Studies form's rate and duration defaults are in it too
   fillModes();
   fillPanel();
   fillTrajectory();

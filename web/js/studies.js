@@ -26,6 +26,7 @@ const STUDY_FIELDS = {
   modes: { id: "study-modes", label: "Modes" },
   seeds: { id: "study-seeds", label: "Seeds" },
   "base.duration_s": { id: "study-duration", label: "Duration per point (s)", unit: { name: "s" } },
+  "base.rate_hz": { id: "study-rate", label: "Control rate (Hz)", unit: { name: "Hz" } },
   space: { id: "study-space", label: "Gains to vary" },
   "search.kind": { id: "study-search", label: "Search" },
   "search.n_candidates": { id: "study-candidates", label: "Candidates" },
@@ -86,6 +87,26 @@ function followStudy(study) {
 }
 
 /** The POST /api/studies body from the form (SI units throughout). */
+/** The study's `base` numbers the form sets; a blank one is left to the server's default. */
+function baseBody(data) {
+  const base = {};
+  for (const name of ["duration_s", "rate_hz"]) {
+    const text = String(data.get(name) ?? "").trim();
+    if (text) base[name] = Number(text);
+  }
+  return base;
+}
+
+/** Each base number's default (greyed) and bounds, from GET /api/config/defaults' study_base. */
+function fillBaseDefaults(defaults) {
+  for (const [name, id] of [["duration_s", "study-duration"], ["rate_hz", "study-rate"]]) {
+    const field = defaults.study_base?.[name];
+    if (!field) continue;
+    byId(id).placeholder = String(field.default);
+    byId(id).max = String(field.maximum);
+  }
+}
+
 export function studyBody(form) {
   const data = new FormData(form);
   const list = (name) => data.getAll(name).map(String);
@@ -105,7 +126,7 @@ export function studyBody(form) {
     objects: list("object"),
     modes: list("mode"),
     seeds: String(data.get("seeds")).split(/[,\s]+/).filter(Boolean).map(Number),
-    base: { duration_s: Number(data.get("duration_s")) },
+    base: baseBody(data),
     space,
     search,
   };
@@ -393,6 +414,7 @@ async function stop() {
 }
 
 export function initStudies() {
+  subscribe("defaults", fillBaseDefaults);
   byId("study-form").addEventListener("submit", start);
   subscribe("liveRun", onLiveRun);
   byId("study-group").addEventListener("change", () => {

@@ -1,4 +1,5 @@
-"""GET /api/config/defaults (every default and limit a run request has) and GET /api/objects
+"""GET /api/config/defaults (every default and limit a run request has, and a study's rate and
+duration per point) and GET /api/objects
 (what can be in the lumen: the presets and the stored calibrations)."""
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ from fastapi import APIRouter
 
 from backend.api.deps import LimitsDep, SessionDep
 from backend.services.config_defaults import defaults_document, objects_list
+from backend.studies.spec import base_defaults
 
 router = APIRouter(tags=["config"])
 
@@ -16,8 +18,9 @@ router = APIRouter(tags=["config"])
 @router.get("/config/defaults")
 def read_defaults(limits: LimitsDep) -> dict[str, Any]:
     """Each mode's RunConfig as this service resolves a bare request for it, the bounds of the
-    fields a run request sets, the number of bellows and the service's own defaults (SI)."""
-    return defaults_document(limits)
+    fields a run request sets, the number of bellows and the service's own defaults (SI); and
+    `study_base`: the default and bounds of a gain study's duration_s and rate_hz per point."""
+    return {**defaults_document(limits), "study_base": base_defaults()}
 
 
 @router.get("/objects")
