@@ -7,6 +7,8 @@ their one source, never restated.
     limits      bounds of the request fields the page offers (RunConfig's and the simulated
                 rig's own validation constants), the laws and valve models, the sample budget
     service     the defaults the service's settings put under every run
+    study_base  the default and bounds of a gain study's duration_s and rate_hz per point
+                (backend.studies.spec.base_defaults: StudyBase's own schema)
 
 and the objects a run may name: the presets, then the stored calibrations.
 """
@@ -23,6 +25,7 @@ from backend.runconfig.model import MAX_DURATION_S, MAX_RATE_HZ, Mode
 from backend.runconfig.request import RunCreate
 from backend.runconfig.resolve import CALIBRATION_PREFIX, NoLookups, resolve
 from backend.services.run_config import Limits
+from backend.studies.spec import base_defaults
 from controller.design import LAWS
 from hardware.rig import N_BELLOWS
 from hardware.simulated.actuator import VALVE_MODELS
@@ -60,6 +63,7 @@ def defaults_document(limits: Limits) -> dict[str, Any]:
             "sample_budget_steps": limits.sample_budget_steps,
         },
         "service": asdict(limits.defaults),
+        "study_base": base_defaults(),
     }
 
 

@@ -46,9 +46,9 @@ def refused_fields(page: Any, server: Server, page_errors: PageErrors) -> None:
     page_errors.expect_http(422, r"/api/studies$")
     defaults = server.get("/api/config/defaults")["study_base"]
     for name, field in (("duration", "duration_s"), ("rate", "rate_hz")):  # greyed: the server's
-        expect(page.locator(f"#study-{name}")).to_have_attribute(
-            "placeholder", str(defaults[field]["default"]).removesuffix(".0")
-        )
+        expect(page.locator(f"#study-{name}")).not_to_have_attribute("placeholder", "")
+        shown = page.locator(f"#study-{name}").get_attribute("placeholder")
+        assert float(shown) == defaults[field]["default"], name
     page.fill("#study-duration", "0")
     page.fill("#study-rate", "0")
     page.fill("#study-seeds", "-1")

@@ -127,13 +127,15 @@ class Service:
             time.sleep(0.25)
         raise AssertionError(f"study {study_id} still {study['status']} after {timeout_s} s")
 
-    def events(self, run_id: int, kind: str, at_least: int = 0) -> list[dict[str, Any]]:
-        """The run's events of one kind, once at least `at_least` are stored (5 s at most).
-        An e-stop's event is stored after the e-stop answers, and may land after the run's
-        end (the worker ends the run on its own thread as it vents): wait for it."""
+    def events(self, run_id: int | None, kind: str, at_least: int = 0) -> list[dict[str, Any]]:
+        """The run's events of one kind (run_id None: every run's and those of no run), once
+        at least `at_least` are stored (5 s at most). An e-stop's event is stored after the
+        e-stop answers, and may land after the run's end (the worker ends the run on its own
+        thread as it vents): wait for it."""
+        path = "/api/events" if run_id is None else f"/api/runs/{run_id}/events"
         deadline = time.monotonic() + 5.0
         while True:
-            found = self.client.get(f"/api/runs/{run_id}/events").json()
+            found = self.client.get(path, params={"kind": kind} if run_id is None else {}).json()
             mine = [event for event in found if event["kind"] == kind]
             if len(mine) >= at_least or time.monotonic() > deadline:
                 return mine
@@ -194,7 +196,7 @@ _READERS = """
 import sys, threading, time, httpx
 url, path, seconds, readers = sys.argv[1], sys.argv[2], float(sys.argv[3]), int(sys.argv[4])
 # every client is made before the reading starts: making one (its SSL context) costs about
-# 15 ms of CPU, a second of it for 64 clients, and that is this machine's load, not the server's
+# 24 ms of CPU, 1.5 s of it for 64 clients, and that is this machine's load, not the server's
 clients = [httpx.Client(base_url=url, timeout=60.0) for _ in range(readers)]
 codes, stop = [], time.monotonic() + seconds
 def read(client):

@@ -6,7 +6,6 @@ which the stream tells."""
 from __future__ import annotations
 
 import json
-import time
 from datetime import timedelta
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -32,13 +31,9 @@ def test_one_estop_is_one_alarm_and_its_acknowledgement_is_the_servers(service: 
     service.wait_steps(run["id"], 10)
     assert service.client.post("/api/estop").json()["vent_confirmed"]
     assert service.wait_run(run["id"])["status"] == "aborted"
-    deadline = time.monotonic() + 5.0  # the estop event is stored after the e-stop answers
-    while True:
-        listed = service.client.get("/api/alarms").json()
-        mine = [a for a in listed["data"] if a["run_id"] == run["id"]]
-        if any(a["kind"] == "estop" for a in mine) or time.monotonic() > deadline:
-            break
-        time.sleep(0.05)
+    service.events(run["id"], "estop", at_least=1)  # stored after the e-stop answered
+    listed = service.client.get("/api/alarms").json()
+    mine = [a for a in listed["data"] if a["run_id"] == run["id"]]
     (alarm,) = mine  # the estop event; the run it aborted is not a second alarm
     assert alarm["kind"] == "estop" and alarm["key"].startswith("event:")
     assert alarm["acked_by"] is None and listed["active"] >= 1

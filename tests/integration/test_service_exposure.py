@@ -27,19 +27,23 @@ def estops(service: Service) -> int:
 
 
 def estops_behind_a_marker(service: Service, headers: dict[str, str] | None = None) -> int:
-    """E-stop events once one more, accepted e-stop (the marker) is stored, found by its own
-    elapsed_ms. The writer stores an e-stop's event after the e-stop has answered (the vent
-    path waits on no database), and stores events in order: an e-stop that had wrongly passed
-    a refusal before the marker is stored by then too, and counts."""
+    """E-stop events once one more, accepted e-stop (the marker) is stored: the first estop
+    event newer than every event before it with the marker's elapsed_ms. The writer stores an
+    e-stop's event after the e-stop has answered (the vent path waits on no database), and
+    stores events in order: an e-stop that had wrongly passed a refusal before the marker is
+    stored by then too, and counts."""
+    with service.db() as conn:
+        newest = conn.execute("SELECT COALESCE(MAX(id), 0) FROM event").fetchone()[0]
     marker = service.client.post("/api/estop", json={}, headers=headers)
     assert marker.status_code == 200
     elapsed_ms = marker.json()["elapsed_ms"]
     deadline = time.monotonic() + 10.0
     while time.monotonic() < deadline:
         with service.db() as conn:
-            rows = conn.execute("SELECT data FROM event WHERE kind = 'estop'").fetchall()
+            found = "SELECT data FROM event WHERE kind = 'estop' AND id > ?"
+            rows = conn.execute(found, (newest,)).fetchall()
         if any(json.loads(data)["elapsed_ms"] == elapsed_ms for (data,) in rows):
-            return len(rows)
+            return estops(service)
         time.sleep(0.02)
     raise AssertionError(f"the marker e-stop ({elapsed_ms} ms) was not stored in 10 s")
 

@@ -86,11 +86,18 @@ function followStudy(study) {
   say(message, text, study.status === "failed" ? "error" : "ok");
 }
 
-/** The POST /api/studies body from the form (SI units throughout). */
-/** The study's `base` numbers the form sets; a blank one is left to the server's default. */
+/** The numbers of a study's `base` the form sets: {field name: input id}. */
+const BASE_INPUTS = { duration_s: "study-duration", rate_hz: "study-rate" };
+
+/**
+ * The study's `base` numbers the form sets; a blank one is left to the server's default (the
+ * greyed number). Throws an Error naming the field for text that is not a number, which the
+ * browser would otherwise hand over as blank.
+ */
 function baseBody(data) {
   const base = {};
-  for (const name of ["duration_s", "rate_hz"]) {
+  for (const [name, id] of Object.entries(BASE_INPUTS)) {
+    if (byId(id).validity.badInput) throw new Error(`${STUDY_FIELDS[`base.${name}`].label}: expected a number`);
     const text = String(data.get(name) ?? "").trim();
     if (text) base[name] = Number(text);
   }
@@ -99,14 +106,14 @@ function baseBody(data) {
 
 /** Each base number's default (greyed) and bounds, from GET /api/config/defaults' study_base. */
 function fillBaseDefaults(defaults) {
-  for (const [name, id] of [["duration_s", "study-duration"], ["rate_hz", "study-rate"]]) {
+  for (const [name, id] of Object.entries(BASE_INPUTS)) {
     const field = defaults.study_base?.[name];
-    if (!field) continue;
-    byId(id).placeholder = String(field.default);
-    byId(id).max = String(field.maximum);
+    if (field?.default !== undefined) byId(id).placeholder = String(field.default);
+    if (field?.maximum !== undefined) byId(id).max = String(field.maximum);
   }
 }
 
+/** The POST /api/studies body from the form (SI units throughout). */
 export function studyBody(form) {
   const data = new FormData(form);
   const list = (name) => data.getAll(name).map(String);

@@ -10,7 +10,6 @@ from fastapi import APIRouter
 
 from backend.api.deps import LimitsDep, SessionDep
 from backend.services.config_defaults import defaults_document, objects_list
-from backend.studies.spec import base_defaults
 
 router = APIRouter(tags=["config"])
 
@@ -20,7 +19,7 @@ def read_defaults(limits: LimitsDep) -> dict[str, Any]:
     """Each mode's RunConfig as this service resolves a bare request for it, the bounds of the
     fields a run request sets, the number of bellows and the service's own defaults (SI); and
     `study_base`: the default and bounds of a gain study's duration_s and rate_hz per point."""
-    return {**defaults_document(limits), "study_base": base_defaults()}
+    return defaults_document(limits)
 
 
 @router.get("/objects")

@@ -75,17 +75,6 @@ def produced_steps(service: Service, run_id: int) -> int | None:
     return int(last["steps"]) if last.get("run_id") == run_id else None
 
 
-def estop_events(service: Service, at_least: int = 0) -> list[dict[str, Any]]:
-    """Every stored estop event (of a run, or while idle), once at least `at_least` are
-    stored (5 s at most): the writer stores an e-stop's event after the e-stop answered."""
-    deadline = time.monotonic() + 5.0
-    while True:
-        found = list(service.client.get("/api/events", params={"kind": "estop"}).json())
-        if len(found) >= at_least or time.monotonic() > deadline:
-            return found
-        time.sleep(0.05)
-
-
 def fill_row(
     row: dict[str, Any], fault: str, answered_ms: float, body: dict[str, Any], run: dict[str, Any],
     kept: int, produced: int | str | None, notes: str = "",
@@ -193,7 +182,7 @@ def test_full_disk(small_tmpfs: Path, matrix_row: dict[str, Any]) -> None:
         assert ended["status"] == "aborted" and "could not be stored" in ended["reason"]
         assert ended["data_incomplete"] and produced is not None and kept < produced
         assert gap["data"]["first_step"] >= kept - 1 and "journal" in gap["data"]["reason"]
-        assert len(estop_events(service, at_least=1)) == 1
+        assert len(service.events(None, "estop", at_least=1)) == 1  # of no run: it had ended
         next_run_completes(service)
     finally:
         service.stop()
