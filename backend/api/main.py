@@ -160,6 +160,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             allow_origins=settings.cors_origins,
             allow_methods=["*"],
             allow_headers=["*"],
+            # a script on an allowed origin reads an export's name and whether it is partial
+            expose_headers=["Content-Disposition", "X-Antrum-Run-Status"],
         )
     app.add_middleware(
         GuardMiddleware,

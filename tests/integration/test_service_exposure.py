@@ -146,3 +146,17 @@ def test_with_a_token_the_3d_view_binds_to_loopback_only(service_factory: Servic
     with pytest.raises(httpx.ConnectError):
         httpx.get(f"http://127.0.0.2:{port}", timeout=5)
     assert httpx.get(status["viser_url"], timeout=10).status_code == 200
+
+
+def test_an_allowed_origin_reads_an_exports_name_and_status(
+    service_factory: ServiceFactory,
+) -> None:
+    origin = "http://lab-notebook.example"
+    service = service_factory(env={"ANTRUM_CORS_ORIGINS": f'["{origin}"]'})
+    response = service.client.get("/api/runs", headers={"Origin": origin})
+    assert response.status_code == 200
+    assert response.headers["access-control-allow-origin"] == origin
+    exposed = {
+        h.strip().lower() for h in response.headers["access-control-expose-headers"].split(",")
+    }
+    assert {"content-disposition", "x-antrum-run-status"} <= exposed
