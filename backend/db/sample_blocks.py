@@ -13,8 +13,10 @@ batch rewrites what an earlier one wrote: a batch costs an insert of its own row
 BLOCK_STEPS steps one packing. 1024 steps (10 s at 100 Hz) pack to within 2 % of 4096-step
 blocks (bench/bench_storage.py). The tail that remains when a run ends is sealed then
 (`seal_open_blocks`, called with the run's final metrics and by the start-up that marks a
-killed run interrupted). Readers take open rows from their plain values, so the envelope and
-the summaries only ever cover sealed blocks and a sealed block never changes.
+killed run interrupted). Readers take open rows from their plain values, passed through what
+sealing will keep (`sample_codec.as_sealed`), so a read during a run gives the values the same
+read gives after it; the envelope and the summaries only ever cover sealed blocks, and a sealed
+block never changes.
 
 Steps already stored are skipped (a batch replayed after a failed commit is idempotent); a
 batch that starts after a gap starts a new tail, so a block never spans a hole.

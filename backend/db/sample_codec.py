@@ -13,7 +13,8 @@ precision this gives):
 - RAW: the float64 bits (a non-finite value, or one too large for the grid's integers).
 
 That is a PACKED blob, what a sealed block holds. A batch not yet sealed into a block is kept
-PLAIN: its float64 values row after row, exactly as they came (backend/db/sample_blocks.py).
+PLAIN: its float64 values row after row, exactly as they came (backend/db/sample_blocks.py);
+readers see them as the sealed block will hold them (`as_sealed`).
 
 The integers of every stored column are then delta coded: kept as they are (order 0), as
 x[i] − x[i−1] (order 1) or as its second difference (order 2), whichever has the smallest sum of
@@ -126,16 +127,44 @@ def encode_plain(values: FloatArray) -> bytes:
     return _HEAD.pack(PLAIN, x.shape[1], x.shape[0], 8) + x.tobytes()
 
 
+def _columns(values: FloatArray) -> FloatArray:
+    """Values (n, c) as contiguous columns (c, n) of float64."""
+    return np.ascontiguousarray(np.asarray(values, dtype=np.float64).reshape(len(values), -1).T)
+
+
+def _clock_dt(x: FloatArray, start_step: int, precision: Precision) -> float | None:
+    """dt when columns x (1, n) are the loop's clock and the signal keeps it as TIME_GRID."""
+    return _time_grid_dt(x[0], start_step) if precision.time_grid and x.shape[0] == 1 else None
+
+
+def as_sealed(
+    values: FloatArray, start_step: int, precision: Precision
+) -> tuple[FloatArray, tuple[IntArray, list[int | None]] | None]:
+    """What a sealed block of `values` (n, c) keeps, without packing it: the (n, c) floats it
+    decodes to, and its (k (n, c), exponent per column) as `decimal_parts` gives them (None for
+    the loop's clock on its grid). A read of an open row passes its PLAIN values through this,
+    so that it gives what the same read gives once the row is sealed: a column's value does not
+    depend on the block around it (the decimal a value sits on, or its floor-grid rounding, is
+    the same whichever grid the column takes), except in a column that a non-finite or huge
+    value elsewhere in the block keeps RAW, where the sealed block keeps the floats as they came."""
+    x = _columns(values)
+    if x.shape[1] and _clock_dt(x, start_step, precision) is not None:
+        return x.T, None
+    k, kinds = _integers(x, precision)
+    exponents = [e if mode == DECIMAL else None for mode, e in kinds]
+    return _as_floats(k, kinds).T, (k.T, exponents)
+
+
 def encode_signal(
     values: FloatArray, start_step: int, precision: Precision
 ) -> tuple[bytes, FloatArray]:
     """The PACKED blob of a block's signal `values` (n, c) for steps start_step .. start_step +
     n − 1, and the (n, c) values it decodes to (computed as the decoder will)."""
-    x = np.ascontiguousarray(np.asarray(values, dtype=np.float64).reshape(len(values), -1).T)
+    x = _columns(values)
     n_cols, n = x.shape
     if n == 0:
         raise ValueError("encode_signal: a block needs at least one step")
-    dt = _time_grid_dt(x[0], start_step) if precision.time_grid and n_cols == 1 else None
+    dt = _clock_dt(x, start_step, precision)
     if dt is not None:
         blob = _HEAD.pack(PACKED, n_cols, n, 0) + _COLUMN.pack(TIME_GRID, 0, 0, 0, 0, dt)
         return blob, x.T
@@ -188,6 +217,11 @@ def _integrate(residual: IntArray, order: list[int], first: IntArray, second: In
             residual[:] = k
         else:
             residual[rows] = k
+
+
+def is_plain(blob: bytes) -> bool:
+    """Whether a blob is PLAIN (an open row's values as they came) rather than PACKED."""
+    return blob[:1] == bytes([PLAIN])
 
 
 def decode_signal(blob: bytes, start_step: int) -> FloatArray:

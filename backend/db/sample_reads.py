@@ -15,8 +15,8 @@ from sqlalchemy import Connection, func, select
 
 from backend.db.block_summary import BlockSummary
 from backend.db.models import SampleBlock
-from backend.db.sample_codec import decode_signal
-from backend.db.sample_layout import BLOCK_STEPS
+from backend.db.sample_codec import as_sealed, decode_signal, is_plain
+from backend.db.sample_layout import BLOCK_STEPS, PRECISION
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -68,7 +68,8 @@ def iter_blocks(
 ) -> Iterator[tuple[int, dict[str, FloatArray]]]:
     """(start_step, {signal: (n, c) values}) of each block overlapping [step_from, step_to), in
     step order, whole (not clipped to the range); open_only: only the rows not yet sealed."""
-    query = select(TABLE.c.start_step, *(TABLE.c[name] for name in signals)).where(
+    columns = (TABLE.c.start_step, TABLE.c.n_steps, *(TABLE.c[name] for name in signals))
+    query = select(*columns).where(
         TABLE.c.run_id == run_id,
         TABLE.c.start_step > step_from - BLOCK_STEPS,
         TABLE.c.start_step + TABLE.c.n_steps > step_from,
@@ -77,10 +78,42 @@ def iter_blocks(
         query = query.where(TABLE.c.start_step < step_to)
     if open_only:
         query = query.where(func.length(TABLE.c.summary) == 0)
+    tail: list[tuple[int, dict[str, bytes]]] = []  # contiguous open rows not yet yielded
+    tail_end = 0
     for row in conn.execute(query.order_by(TABLE.c.start_step)):
-        start = int(row[0])
-        blobs = zip(signals, row[1:], strict=True)
-        yield start, {name: decode_signal(blob, start) for name, blob in blobs}
+        start, n = int(row[0]), int(row[1])
+        blobs = dict(zip(signals, row[2:], strict=True))
+        is_open = any(is_plain(blob) for blob in blobs.values())
+        if tail and (not is_open or start != tail_end):
+            yield from _as_sealed(tail)
+            tail = []
+        if is_open:
+            tail.append((start, blobs))
+            tail_end = start + n
+        else:
+            yield start, {name: decode_signal(blob, start) for name, blob in blobs.items()}
+    yield from _as_sealed(tail)
+
+
+def _as_sealed(
+    rows: list[tuple[int, dict[str, bytes]]],
+) -> Iterator[tuple[int, dict[str, FloatArray]]]:
+    """Contiguous open rows, each signal's values as sealing them will keep them
+    (sample_codec.as_sealed, once over the rows together): a read during a run gives the
+    values the same read gives after it, not the floats as they came."""
+    if not rows:
+        return
+    start = rows[0][0]
+    sealed: dict[str, FloatArray] = {}
+    sizes: list[int] = []
+    for name in rows[0][1]:
+        plain = [decode_signal(blobs[name], row_start) for row_start, blobs in rows]
+        sizes = [len(values) for values in plain]
+        sealed[name] = as_sealed(np.concatenate(plain), start, PRECISION[name])[0]
+    at = 0
+    for (row_start, _blobs), size in zip(rows, sizes, strict=True):
+        yield row_start, {name: values[at : at + size] for name, values in sealed.items()}
+        at += size
 
 
 def read_range(

@@ -31,7 +31,7 @@ import pyarrow.parquet as pq
 from numpy.typing import NDArray
 from sqlalchemy import Engine, select
 
-from backend.db.sample_codec import decimal_parts, decode_signal
+from backend.db.sample_codec import as_sealed, decimal_parts, decode_signal, is_plain
 from backend.db.sample_layout import N_BELLOWS, PRECISION, SIGNALS
 from backend.db.sample_reads import TABLE
 from backend.services.csv_rows import CsvColumn, Decimals, csv_rows
@@ -72,8 +72,11 @@ def _blocks(engine: Engine, run_id: int) -> Iterator[Block]:
 def _signal_columns(name: str, blob: bytes, start_step: int) -> list[CsvColumn]:
     """A signal's columns of one block as they print: the stored decimals of a DECIMAL column
     (exactly the decimal the value is), else the floats (a RAW column, the loop's clock)."""
-    parts = decimal_parts(blob)
-    values = None
+    values: FloatArray | None = None
+    if is_plain(blob):  # an open row of a live run: what its sealed block will print
+        values, parts = as_sealed(decode_signal(blob, start_step), start_step, PRECISION[name])
+    else:
+        parts = decimal_parts(blob)
     out: list[CsvColumn] = []
     for j in range(1 if name == "t_s" else N_BELLOWS):
         exponent = None if parts is None else parts[1][j]
@@ -161,6 +164,8 @@ def _float_table(blocks: list[Block], schema: pa.Schema) -> pa.Table:
         j = 0
         for name in SIGNALS:
             values = decode_signal(blobs[name], start)
+            if is_plain(blobs[name]):  # an open row of a live run, as its sealed block will be
+                values = as_sealed(values, start, PRECISION[name])[0]
             for c in range(values.shape[1]):
                 columns[j].append(np.ascontiguousarray(values[:, c]))
                 j += 1

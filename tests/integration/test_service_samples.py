@@ -201,6 +201,11 @@ def test_an_export_taken_during_a_run_says_it_is_partial(
     ended = service.wait_run(run["id"])
     after = service.client.get(f"/api/runs/{run['id']}/samples.csv")
     assert after.headers["x-antrum-run-status"] == ended["status"] == "stopped"
+    final = list(csv.reader(io.StringIO(after.text)))
+    # the steps stored so far, with the values the whole run's export has for them
+    assert final[0] == rows[0]
+    so_far_values = np.array(rows[1:], dtype=float)
+    np.testing.assert_array_equal(so_far_values, np.array(final[1 : len(rows)], dtype=float))
     assert f'filename="run-{run["id"]}.csv"' in after.headers["content-disposition"]
     assert len(list(csv.reader(io.StringIO(after.text)))) - 1 == ended["n_samples"] >= len(rows) - 1
     spec = service.client.get("/openapi.json").json()

@@ -10,7 +10,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from backend.db.sample_codec import BlobError, decode_signal, encode_plain, encode_signal
+from backend.db.sample_codec import (
+    BlobError,
+    as_sealed,
+    decode_signal,
+    encode_plain,
+    encode_signal,
+)
 from backend.db.sample_layout import PRECISION, SIGNALS, quantum
 
 finite = st.floats(-1e7, 1e7, allow_nan=False, allow_infinity=False)
@@ -107,6 +113,35 @@ def test_a_smooth_reference_and_a_quiet_sensor_pack_into_a_few_bits() -> None:
     idle = np.zeros((1024, 5))
     blob, _ = encode_signal(idle, 0, PRECISION["force_n"])
     assert len(blob) < 200
+
+
+in_range = st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    values=st.integers(2, 300).flatmap(lambda n: arrays(np.float64, (n, 5), elements=in_range)),
+    on_grid=st.lists(st.booleans(), min_size=5, max_size=5),
+    name=st.sampled_from(SIGNALS[1:]),
+    cut=st.floats(0, 1),
+)
+def test_an_open_rows_values_are_its_sealed_blocks_whatever_the_rows(
+    values: np.ndarray, on_grid: list[bool], name: str, cut: float
+) -> None:
+    """as_sealed over any part of a block gives that part of what the sealed block decodes to:
+    a column's grid may differ (a row of readings on the sensor's grid, a block with values
+    off it), the value kept does not."""
+    exact = PRECISION[name].exact_exponents
+    lsb = quantum(exact[-1] if exact else PRECISION[name].floor_exponent + 2)
+    for j, grid in enumerate(on_grid):  # some columns as a sensor gives them: k × lsb
+        if grid:
+            values[:, j] = np.rint(values[:, j] / lsb) * lsb
+    start = 1000
+    sealed = decode_signal(encode_signal(values, start, PRECISION[name])[0], start)
+    at = max(1, min(len(values) - 1, round(cut * len(values))))
+    head, _ = as_sealed(values[:at], start, PRECISION[name])
+    tail, _ = as_sealed(values[at:], start + at, PRECISION[name])
+    np.testing.assert_array_equal(np.concatenate([head, tail]), sealed)
 
 
 def test_plain_blobs_keep_every_float_as_it_came() -> None:

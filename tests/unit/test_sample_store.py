@@ -127,27 +127,25 @@ def test_any_batches_are_stored_once_each_and_the_envelope_matches(
         end = max(end, start + n)
         check_blocks(engine, run_id)
         check_envelope(engine, run_id)
+    reads: dict[str, np.ndarray] = {}
     for phase in ("open", "sealed"):
         if phase == "sealed":
             with engine.begin() as conn:  # (there may be no open tail to seal)
                 crud.seal_samples(conn, run_id=run_id)
         steps, values = stored(engine, run_id)
+        reads[phase] = values
         assert steps.tolist() == sorted(expected)
         if expected:
             sent = np.array([expected[s] for s in steps.tolist()])
-            with engine.connect() as conn:
-                open_steps, _ = sample_reads.read_range(
-                    conn, run_id=run_id, signals=("t_s",), open_only=True
-                )
-            plain = np.isin(steps, open_steps)  # the open tail: every float as it came
-            np.testing.assert_array_equal(values[plain], sent[plain])
             np.testing.assert_array_equal(values[:, 0], sent[:, 0])  # t_s = step · dt
-            force = np.round(sent[:, 21:26] * 1e3) / 1e3  # the decimal readings
-            np.testing.assert_array_equal(values[~plain, 21:26], force[~plain])
+            force = np.round(sent[:, 21:26] * 1e3) / 1e3  # the decimal readings, open or sealed
+            np.testing.assert_array_equal(values[:, 21:26], force)
             tolerance = PRECISION["vel_m_s"].tolerance
             assert np.abs(values[:, 16:21] - sent[:, 16:21]).max() <= tolerance
         check_blocks(engine, run_id)
         check_envelope(engine, run_id)
+    # a read while the tail is open gives what the same read gives once it is sealed
+    np.testing.assert_array_equal(reads["open"], reads["sealed"])
 
 
 def test_the_writer_pattern_seals_every_full_block_and_leaves_one_open_tail(

@@ -145,6 +145,7 @@ async function start(event) {
   const message = byId("study-message");
   say(message, "");
   message.removeAttribute("title");
+  delete message.dataset.study; // the line now answers this start, not the last study's progress
   clearRefusals(form);
   await withPending(byId("btn-study-start"), message, async () => {
     let study;
