@@ -87,9 +87,11 @@ def check_shm(db_file: Path | None) -> None:
     if db_file is None:
         return
     shm = db_file.with_name(db_file.name + "-shm")
-    if os.access(shm, os.W_OK):
-        return
-    if not os.path.lexists(shm):
+    # SQLite deletes -shm when the last connection closes and makes it again on the next open,
+    # so the file can come and go between two calls: access(2) fails for a file that is not
+    # there, and a file made after an `exists` was made writable. Refuse only a file that was
+    # there before and after an access(2) that said no.
+    if not os.path.lexists(shm) or os.access(shm, os.W_OK) or not os.path.lexists(shm):
         return
     raise sqlite3.OperationalError(f"{shm} is not writable; not touching the database")
 
