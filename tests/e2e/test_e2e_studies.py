@@ -93,6 +93,7 @@ def test_a_study_from_the_page_to_a_run_and_applied_gains(
     study = wait_study(server, study_id)
     assert study["status"] == "completed", study["reason"]
     assert study["spec"]["base"]["rate_hz"] == 20.0  # the form's rate, every point at it
+    expect(page.locator("#study-setup")).to_have_text("Each point: 20 s at 20 Hz, simulated")
     expect(page.locator("#study-progress-text")).to_contain_text("completed: 10/10 points")
     # the start message follows the study to its end rather than stay "started"
     expect(page.locator("#study-message")).to_have_text(

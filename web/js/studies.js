@@ -228,6 +228,8 @@ function drawStudy(study) {
   byId("study-progress-text").textContent = `${study.status}: ${p.done}/${p.total} points${eta}${speed}`;
   byId("study-progress-text").dataset.done = String(p.done);
   byId("study-cluster").textContent = [study.cluster, p.note, study.reason].filter(Boolean).join(" · ");
+  const base = study.spec?.base;
+  byId("study-setup").textContent = base ? `Each point: ${fmt(base.duration_s)} s at ${fmt(base.rate_hz)} Hz, simulated` : "";
   byId("study-csv").href = `/api/studies/${study.id}/points.csv`;
   byId("study-parquet").href = `/api/studies/${study.id}/points.parquet`;
   byId("btn-study-stop").disabled = !["pending", "running"].includes(study.status);
