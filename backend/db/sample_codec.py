@@ -226,7 +226,7 @@ def is_plain(blob: bytes) -> bool:
 
 def decode_signal(blob: bytes, start_step: int) -> FloatArray:
     """The (n, c) float64 values of a PACKED blob written for start_step, or of a PLAIN one."""
-    if blob[:1] == bytes([PLAIN]) and len(blob) >= _HEAD.size:
+    if is_plain(blob) and len(blob) >= _HEAD.size:
         _fmt, n_cols, n, _width = _HEAD.unpack_from(blob)
         if len(blob) != _HEAD.size + 8 * n * n_cols:
             raise BlobError(f"plain sample blob of {len(blob)} bytes for {n} x {n_cols} values")
@@ -260,7 +260,7 @@ def _integers_of(
 def decimal_parts(blob: bytes) -> tuple[IntArray, list[int | None]] | None:
     """(k (n, c), exponent per column, None where RAW) of a PACKED DECIMAL blob: the value of
     column j is the decimal k · 10^e exactly; None for a PLAIN or TIME_GRID blob (exports
-    print those from the floats)."""
+    print a PLAIN one's `as_sealed` parts, the loop's clock from its floats)."""
     if blob[:1] != bytes([PACKED]):
         return None
     n, n_cols, width, table = _parse(blob)
