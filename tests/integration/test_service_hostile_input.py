@@ -74,6 +74,10 @@ def test_gains_the_filter_cannot_take_are_422_at_start(
 
 def test_gains_the_filter_cannot_take_are_422_live(service: Service) -> None:
     run = service.start_run(object="none", duration_s=20.0, rate_hz=50.0, realtime=True)
+    # live: running, not still pending. A fresh server's first run is pending about 1 s here
+    # (the worker's first pre-run check), and a stop answers as the run stands after 2 s, which
+    # on a loaded CI machine was still "pending"
+    service.wait_steps(run["id"], 1)
     for gains in GAINS_422:
         response = service.client.put(f"/api/runs/{run['id']}/admittance", json=gains)
         assert response.status_code == 422, (gains, response.text)
