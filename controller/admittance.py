@@ -95,6 +95,22 @@ def zoh_matrices(gains: AdmittanceGains, dt_s: float) -> tuple[FloatArray, Float
     return expm[:2, :2].copy(), expm[:2, 2].copy()
 
 
+def zoh_step(state: FloatArray, Phi: FloatArray, Gamma: FloatArray, u: FloatArray) -> FloatArray:
+    """One exact ZOH step s_next = Φ s + Γ u for n states at once (state (n, 2), u (n,)).
+
+    Φ is (2, 2) or one per state (n, 2, 2), Γ (2,) or (n, 2). Written out element by element,
+    (Φ₀₀ s₀ + Φ₀₁ s₁) + Γ₀ u, and never as a matrix product: a BLAS product rounds differently
+    with the number of rows and the kernel the machine picks (OpenBLAS's Haswell kernels fuse
+    multiply-adds in some edge cases only), and the balloon's dead zone turns that last bit into
+    2 % of mean force. Elementwise, a study's batch of 5N bellows and a run's 5 compute the same
+    floats on every machine.
+    """
+    s0, s1 = state[:, 0], state[:, 1]
+    next0 = Phi[..., 0, 0] * s0 + Phi[..., 0, 1] * s1 + Gamma[..., 0] * u
+    next1 = Phi[..., 1, 0] * s0 + Phi[..., 1, 1] * s1 + Gamma[..., 1] * u
+    return np.stack((next0, next1), axis=1)
+
+
 def _interpolate(start: AdmittanceGains, end: AdmittanceGains, alpha: float) -> AdmittanceGains:
     """Gains a fraction alpha ∈ [0, 1] of the way from start to end, linear in each gain.
 
@@ -166,7 +182,7 @@ class AdmittanceFilter:
     def _load(self, gains: AdmittanceGains) -> None:
         """Make `gains` the effective gains and cache their discretisation."""
         Phi, Gamma = zoh_matrices(gains, self._dt_s)
-        self._PhiT: FloatArray = Phi.T.copy()  # row-state form: s_next = s @ Φᵀ + u Γ
+        self._Phi: FloatArray = Phi
         self._Gamma: FloatArray = Gamma
         self._effective = gains
 
@@ -280,7 +296,7 @@ class AdmittanceFilter:
         if self._effective.dead_zone:
             excess = np.maximum(excess, 0.0)
         self._input = -excess if excess.shape else np.full(self._n, -excess)
-        self._state = self._state @ self._PhiT + self._input[:, None] * self._Gamma
+        self._state = zoh_step(self._state, self._Phi, self._Gamma, self._input)
 
     def _acceleration(self, state: FloatArray) -> FloatArray:
         g = self._effective
@@ -303,7 +319,7 @@ class AdmittanceFilter:
 
     def offsets_next(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The same one period ahead, with the force held and the gains as now."""
-        state = self._state @ self._PhiT + self._input[:, None] * self._Gamma
+        state = zoh_step(self._state, self._Phi, self._Gamma, self._input)
         return self._weighted(state, min(max(self._fade + self._fade_step, 0.0), 1.0))
 
     def step(

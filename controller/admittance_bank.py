@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.admittance import AdmittanceGains, zoh_matrices
+from controller.admittance import AdmittanceGains, zoh_matrices, zoh_step
 
 FloatArray = NDArray[np.float64]
 
@@ -36,7 +36,7 @@ class AdmittanceBank:
                 g.validate_for_rate(1.0 / dt_s)
         maps = {g: zoh_matrices(g, dt_s) for g in set(gains)}
         rep = lambda values: np.repeat(np.asarray(values, dtype=float), per_point)  # noqa: E731
-        self._PhiT = np.repeat(np.stack([maps[g][0].T for g in gains]), per_point, axis=0)
+        self._Phi = np.repeat(np.stack([maps[g][0] for g in gains]), per_point, axis=0)
         self._Gamma = np.repeat(np.stack([maps[g][1] for g in gains]), per_point, axis=0)
         self._setpoint = rep([g.force_setpoint_n for g in gains])
         self._dead_zone = np.repeat(np.array([g.dead_zone for g in gains]), per_point)
@@ -56,9 +56,7 @@ class AdmittanceBank:
         self._state = self._next(self._state)
 
     def _next(self, state: FloatArray) -> FloatArray:
-        return np.asarray(
-            (state[:, None, :] @ self._PhiT)[:, 0, :] + self._input[:, None] * self._Gamma
-        )
+        return zoh_step(state, self._Phi, self._Gamma, self._input)
 
     def _offsets(self, state: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         e, e_dot = state[:, 0], state[:, 1]

@@ -67,9 +67,10 @@ def test_a_batched_point_equals_its_single_run() -> None:
             continue
         assert len(result.recording) == len(single)
         np.testing.assert_array_equal(result.recording.t_s, single.t_s)
+        # Bit for bit: both paths share every operation (controller.admittance.zoh_step), so
+        # no BLAS kernel can round them apart.
         for name, values in single.fields.items():
-            scale = max(float(np.abs(values).max()), 1e-12)
-            assert np.abs(result.recording[name] - values).max() <= 1e-9 * scale, (obj, name)
+            np.testing.assert_array_equal(result.recording[name], values, err_msg=f"{obj} {name}")
 
 
 def test_points_that_cannot_share_a_batch_are_refused() -> None:

@@ -35,9 +35,10 @@ def test_balloons_evaluated_together_equal_each_point_alone() -> None:
     for (settings, obj, seed), result in zip(points, batch, strict=True):
         single = run_closed_loop(SimulatedRig(obj, seed=seed), settings)
         assert not result.aborted
+        # Bit for bit: both paths share every operation (controller.admittance.zoh_step), so
+        # no BLAS kernel can round them apart.
         for name, values in single.fields.items():
-            scale = max(float(np.abs(values).max()), 1e-12)
-            assert np.abs(result.recording[name] - values).max() <= 1e-9 * scale, (seed, name)
+            np.testing.assert_array_equal(result.recording[name], values, err_msg=f"{seed} {name}")
 
 
 def test_unstable_points_are_not_run_and_points_with_valves_run_alone() -> None:

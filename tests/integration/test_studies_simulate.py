@@ -8,8 +8,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 from backend.runconfig.resolve import NoLookups, ServiceDefaults
 from backend.studies import plan
 from backend.studies.execute import PointTask, run_points
@@ -57,7 +55,7 @@ def test_batched_points_equal_antrum_simulate_run_alone() -> None:
         alone = simulate(s.object, s.seed, "off")
         assert base.force_threshold_n == alone["force_threshold_n"]
         for name in METRIC_NAMES:
-            assert base.metrics[name] == pytest.approx(alone[name], rel=1e-9, abs=1e-12), name
+            assert base.metrics[name] == alone[name], name  # bit for bit
     for s, base in zip(scenarios, baselines, strict=True):  # each object's middle candidate
         threshold = base.force_threshold_n
         outcome = next(o for o in batched if o.index == plan.candidate_index(spec, 1, s.index))
@@ -65,4 +63,4 @@ def test_batched_points_equal_antrum_simulate_run_alone() -> None:
         alone = simulate(s.object, s.seed, "on", *extra)
         assert alone["force_threshold_n"] == outcome.force_threshold_n == threshold
         for name in METRIC_NAMES:
-            assert outcome.metrics[name] == pytest.approx(alone[name], rel=1e-9, abs=1e-12), name
+            assert outcome.metrics[name] == alone[name], name
