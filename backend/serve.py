@@ -7,6 +7,7 @@ import faulthandler
 import sys
 from typing import Any
 
+from backend.ports import PortTakenError, check_ports
 from backend.settings import Settings, check_bind
 from backend.worker.scheduling import raise_priority
 
@@ -46,8 +47,9 @@ def serve_main(args: argparse.Namespace) -> int:
     try:
         settings = settings_from_args(args)
         check_bind(settings.host, settings.api_token)
+        check_ports(settings.host, settings.http_port, settings.viser_port, settings.view_host)
         check_writable(settings.database_url)
-    except (ValueError, StorageNotWritableError) as exc:
+    except (ValueError, OSError, StorageNotWritableError, PortTakenError) as exc:
         print(f"antrum serve: {exc}", file=sys.stderr)
         return 2
     # A fatal signal (SIGBUS from a mapped file, SIGSEGV) prints every thread's traceback to

@@ -73,6 +73,11 @@ class Settings(BaseSettings):
             raise ValueError("api_token: must not be empty; unset it to run without a token")
         return self
 
+    @property
+    def view_host(self) -> str:
+        """Where the 3D view binds: viser cannot check a token, so with one set, loopback."""
+        return "127.0.0.1" if self.api_token is not None else self.host
+
 
 def is_loopback(host: str) -> bool:
     """True for localhost, 127.0.0.0/8 and ::1 (the only hosts allowed without a token)."""

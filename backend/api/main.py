@@ -62,14 +62,12 @@ def _start_view(settings: Settings) -> tuple[Any, str | None]:
     try:
         from backend.view.ring_view import RingView
 
-        # viser serves its own port and cannot check a token: with one set, loopback only.
-        host = "127.0.0.1" if settings.api_token is not None else settings.host
-        view = RingView(host, settings.viser_port)
+        view = RingView(settings.view_host, settings.viser_port)
         view.start()
     except Exception:  # the service runs without its 3D view rather than not at all
         log.exception("3D view could not start on port %s", settings.viser_port)
         return None, None
-    return view, f"http://{host}:{settings.viser_port}"
+    return view, view.url  # the port viser bound (it moves on when one is taken)
 
 
 def _journal_path(database_url: str) -> Path | None:

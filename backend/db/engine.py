@@ -124,13 +124,21 @@ class StorageNotWritableError(RuntimeError):
 def check_writable(database_url: str) -> None:
     """Refuse to start on an SQLite database we could not write to, before SQLite maps its
     `-shm` file: a read-only or truncated -shm can kill the process with SIGBUS, and a
-    read-only database loses every run. Opens each existing file for writing (file modes do
+    read-only database loses every run. Creates the folder when it is missing (as the engine
+    would), then opens each existing file for writing (file modes do
     not stop root, so os.access would not tell) and creates and removes a file in the folder.
     """
     path = sqlite_path(database_url)
     if path is None:
         return
     folder = path.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)  # a fresh clone has no data/ yet
+    except OSError as exc:
+        raise StorageNotWritableError(
+            f"the database folder {folder} does not exist and cannot be created "
+            f"({exc.strerror}): create it, or choose another ANTRUM_DATABASE_URL"
+        ) from exc
     probe = folder / f".{path.name}.write-probe"
     try:
         probe.write_bytes(b"")
