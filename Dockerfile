@@ -13,13 +13,17 @@ WORKDIR /app
 
 # The project is installed editable in place: the service finds migrations/ and web/ relative to
 # its own source (backend/db/migrate.py), so the tree must stay where it was installed from.
+# The locked versions first (their layer is kept while only the sources change), then the
+# project with no dependency of its own choosing.
+COPY requirements.lock ./
+RUN pip install -r requirements.lock
 COPY pyproject.toml README.md alembic.ini ./
 COPY controller ./controller
 COPY hardware ./hardware
 COPY backend ./backend
 COPY migrations ./migrations
 COPY web ./web
-RUN pip install -e .
+RUN pip install --no-deps -e .
 
 # Non-root; dialout gives the serial device to the user in the serial variant.
 RUN useradd --create-home --uid 1000 --groups dialout antrum \

@@ -4,22 +4,36 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run compare test bench lint install emulator firmware-avr hil clean system-tools
+.PHONY: run compare test bench lint install lock emulator firmware-avr hil clean system-tools
 
 $(BIN)/python:
 	@command -v $(PY) >/dev/null 2>&1 || { echo "need $(PY) on PATH"; exit 1; }
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 
-$(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/pip install -q -e '.[dev]'
+# Every install takes the locked versions (requirements-dev.lock; the image takes
+# requirements.lock, the same versions without the dev tools), then the project itself with no
+# dependency of its own choosing. `make lock` refreshes both from pyproject.toml.
+$(STAMP): pyproject.toml requirements-dev.lock | $(BIN)/python
+	$(BIN)/pip install -q -r requirements-dev.lock
+	$(BIN)/pip install -q --no-deps -e .
 	@touch $(STAMP)
 
 install: $(STAMP)
 
+# Newest versions that pyproject.toml admits, resolved by uv for Python 3.11; review the diff,
+# run `make test`, commit both files.
+lock: | $(BIN)/python
+	$(BIN)/pip install -q uv
+	$(BIN)/uv pip compile pyproject.toml --extra dev --python-version 3.11 --no-header \
+		--upgrade -o requirements-dev.lock
+	$(BIN)/uv pip compile pyproject.toml --python-version 3.11 --no-header \
+		-c requirements-dev.lock -o requirements.lock
+
 # The dashboard on the simulated rig with SQLite (data/antrum.db): http://127.0.0.1:8000
+# PORT=... and VISER_PORT=... choose the HTTP and 3D view ports (VISER_PORT=0: no 3D view).
 run: $(STAMP)
-	$(BIN)/antrum serve
+	$(BIN)/antrum serve $(if $(PORT),--port $(PORT)) $(if $(VISER_PORT),--viser-port $(VISER_PORT))
 
 # The paper's comparison on the simulated rig, printed as a table.
 compare: $(STAMP)
