@@ -56,6 +56,8 @@ class Settings(BaseSettings):
     open_reads_on_loopback: bool = False
     #: Largest request body accepted (a calibration CSV upload); larger is a 413.
     upload_max_bytes: int = Field(default=10_000_000, ge=1_000, le=1_000_000_000)
+    #: Largest JSON body of any other request (a run, a study spec); larger is a 413, unread.
+    json_body_max_bytes: int = Field(default=262_144, ge=1_024, le=100_000_000)
     #: Largest run accepted, in control steps (duration_s x rate_hz); larger is a 422.
     sample_budget_steps: int = Field(default=3_600_000, ge=1, le=100_000_000)
     #: A lab's Dask scheduler for studies (tcp://host:8786); unset: a LocalCluster of

@@ -13,6 +13,11 @@ passes before any route sees it (a plain ASGI middleware, so it also covers the 
    Bearer <token>`; the stream also takes `?token=`, since a browser WebSocket cannot send
    headers), except /api/health; `open_reads_on_loopback` keeps GETs open to loopback clients.
    Compared in constant time. The page's static files stay open (it asks for the token).
+5. Size: a mutating request's JSON body is read here, before any route parses it, up to
+   `json_body_max_bytes`: one that declares more is refused with 413 unread, one that streams
+   more is refused at the first byte past the limit (the rest is never read or held). An 80 MB
+   body of floats parsed by pydantic held the event loop and the e-stop for a second. The
+   calibration upload is read by its route, capped at `upload_max_bytes` as it streams.
 """
 
 from __future__ import annotations
@@ -43,6 +48,8 @@ class GuardConfig:
     cors_origins: tuple[str, ...]
     api_token: str | None
     open_reads_on_loopback: bool
+    json_body_max_bytes: int = 262_144
+    upload_max_bytes: int = 10_000_000
 
     def host_allowed(self, host: str) -> bool:
         names = {"localhost", "127.0.0.1", "::1", self.bind_host.strip("[]").lower()}
@@ -82,6 +89,56 @@ def check(config: GuardConfig, scope: Scope) -> None:
     if method in MUTATING:
         _check_content_type(scope["path"], headers)
     _check_token(config, scope, headers, method)
+    if method in MUTATING:
+        declared = headers.get("content-length", "")
+        limit = body_limit(config, scope["path"])
+        if declared.isdigit() and int(declared) > limit:
+            raise _too_large(config, scope["path"])
+
+
+def body_limit(config: GuardConfig, path: str) -> int:
+    """The largest body (bytes) a mutating request to `path` may send."""
+    return config.upload_max_bytes if path in MULTIPART_PATHS else config.json_body_max_bytes
+
+
+def _too_large(config: GuardConfig, path: str) -> RequestRefusedError:
+    setting = "ANTRUM_UPLOAD_MAX_BYTES" if path in MULTIPART_PATHS else "ANTRUM_JSON_BODY_MAX_BYTES"
+    return RequestRefusedError(
+        413, f"the request body is larger than {body_limit(config, path)} bytes ({setting})"
+    )
+
+
+async def read_json_body(
+    config: GuardConfig, scope: Scope, receive: Callable[[], Awaitable[Any]]
+) -> Callable[[], Awaitable[Any]]:
+    """Read a mutating request's whole body up to its limit (RequestRefusedError past it) and
+    return a `receive` that hands it to the route in one message, then the client's own."""
+    limit = body_limit(config, scope["path"])
+    chunks: list[bytes] = []
+    size = 0
+    while True:
+        message = await receive()
+        if message["type"] != "http.request":  # the client went away: let the route see it
+            first = message
+            break
+        chunk = message.get("body", b"")
+        size += len(chunk)
+        if size > limit:
+            raise _too_large(config, scope["path"])
+        chunks.append(chunk)
+        if not message.get("more_body", False):
+            first = {"type": "http.request", "body": b"".join(chunks), "more_body": False}
+            break
+    delivered = False
+
+    async def replay() -> Any:
+        nonlocal delivered
+        if not delivered:
+            delivered = True
+            return first
+        return await receive()
+
+    return replay
 
 
 def _check_content_type(path: str, headers: dict[str, str]) -> None:
@@ -128,6 +185,9 @@ class GuardMiddleware:
             return
         try:
             check(self.config, scope)
+            reads_json = scope["type"] == "http" and scope["method"] in MUTATING
+            if reads_json and scope["path"] not in MULTIPART_PATHS:
+                receive = await read_json_body(self.config, scope, receive)
         except RequestRefusedError as refusal:
             if scope["type"] == "websocket":
                 await send({"type": "websocket.close", "code": 1008, "reason": refusal.detail})

@@ -169,6 +169,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             cors_origins=tuple(settings.cors_origins),
             api_token=settings.api_token,
             open_reads_on_loopback=settings.open_reads_on_loopback,
+            json_body_max_bytes=settings.json_body_max_bytes,
+            upload_max_bytes=settings.upload_max_bytes,
         ),
     )
     if (WEB_DIR / "index.html").is_file():

@@ -57,7 +57,8 @@ DESCRIPTIONS = {
     "404": "not found",
     "405": "method not allowed",
     "409": "conflicts with the live run",
-    "413": "request body above ANTRUM_UPLOAD_MAX_BYTES",
+    "413": "request body above ANTRUM_JSON_BODY_MAX_BYTES (the calibration upload: "
+    "ANTRUM_UPLOAD_MAX_BYTES), refused before it is read",
     "415": "content type not accepted",
     "422": "invalid input: detail is a list of {loc, msg, type}, loc naming the field and msg "
     "saying in plain words what is wrong with it",
@@ -75,7 +76,7 @@ EXTRA = {
     ("get", "/api/runs/{run_id}/metrics"): ("409",),
     ("get", "/api/compare"): ("404", "409"),
     ("post", "/api/alarms/ack"): ("404",),
-    ("post", "/api/calibrations"): ("404", "409", "413", "422"),
+    ("post", "/api/calibrations"): ("404", "409", "422"),
     ("post", "/api/profiles"): ("404", "409"),
     ("get", "/api/profiles/compare"): ("404",),
     ("get", "/api/runs/{run_id}/twin"): ("409",),
@@ -85,7 +86,7 @@ EXTRA = {
 def _codes(method: str, path: str) -> list[str]:
     codes = ["400", "401", "503"]
     if method in MUTATING:
-        codes += ["403", "415"]
+        codes += ["403", "413", "415"]
     if "{" in path:
         codes.append("404")
     return codes + list(EXTRA.get((method, path), ()))

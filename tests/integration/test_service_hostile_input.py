@@ -6,6 +6,7 @@ accepted, a stored over-long calibration no longer breaks the listing and can be
 
 from __future__ import annotations
 
+import json
 import sqlite3
 from typing import TYPE_CHECKING, Any
 
@@ -176,6 +177,26 @@ def test_uploads_past_the_limit_are_413(service_factory: ServiceFactory) -> None
                                             b'"}']), headers=JSON,
     )  # fmt: skip
     assert chunked.status_code == 413
+
+
+def test_json_bodies_past_the_limit_are_413_unread(service_factory: ServiceFactory) -> None:
+    service = service_factory(env={"ANTRUM_JSON_BODY_MAX_BYTES": "10000"})
+    padded = {**GOOD, "notes": "x" * 20_000}
+    response = service.client.post("/api/runs", json=padded)
+    assert response.status_code == 413, response.text
+    assert "10000 bytes (ANTRUM_JSON_BODY_MAX_BYTES)" in response.json()["detail"]
+    # no Content-Length (chunked): refused at the first byte past the limit
+    body = json.dumps(padded).encode()
+    chunks = iter([body[:6000], body[6000:12000], body[12000:]])
+    chunked = service.client.post("/api/runs", content=chunks, headers=JSON)
+    assert chunked.status_code == 413
+    assert service.count("run") == 0
+    # under the limit, streamed in pieces: read whole and handed to the route
+    small = json.dumps(GOOD).encode()
+    pieces = iter([small[:10], small[10:]])
+    assert service.client.post("/api/runs", content=pieces, headers=JSON).status_code == 201
+    assert service.count("run") == 1
+    no_tracebacks(service)
 
 
 def test_a_run_beyond_the_sample_budget_is_422(service_factory: ServiceFactory) -> None:
