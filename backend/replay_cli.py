@@ -6,8 +6,10 @@ The service owns the worker and the database (one writer), so the command asks i
 service's address and token come from the same settings `antrum serve` reads (ANTRUM_HOST,
 ANTRUM_HTTP_PORT, ANTRUM_API_TOKEN) unless --url / --token say otherwise.
 
-Exit status: 0 when the replay completed (with --check: and is bit-identical to its source),
-1 when it did not (or differs, with --check), 2 for a refused request or no service.
+A replay ends as its source did: a stopped or e-stopped run's replay is stopped or aborted at
+the same step, and the command says so. Exit status: 0 when the replay ended as its source
+did (with --check: and is bit-identical to it), 1 when it did not (or differs, with --check),
+2 for a refused request or no service.
 """
 
 from __future__ import annotations
@@ -50,6 +52,16 @@ def wait_for_end(client: ServiceClient, run_id: int, out: TextIO) -> dict[str, A
         time.sleep(POLL_S)
 
 
+def ending_line(ended: dict[str, Any], source: dict[str, Any]) -> str:
+    """How the replay ended, and whether that is how its source ended."""
+    said = f"{ended['status']} after {ended['n_samples']} steps"
+    if ended["status"] == source["status"]:
+        said += f", as run {source['id']} did"
+    else:
+        said += f", but run {source['id']} ended {source['status']}"
+    return f"  {said}" + (f": {ended['reason']}" if ended["reason"] else "") + "\n"
+
+
 def report(diff: dict[str, Any], out: TextIO) -> None:
     worst = diff["max_abs_difference"]
     if diff["identical"]:
@@ -74,12 +86,13 @@ def run(args: argparse.Namespace, out: TextIO = sys.stdout) -> int:
     started = client.call("POST", f"/api/runs/{args.run_id}/replay", body)
     out.write(f"run {started['id']} replays run {args.run_id} on the simulated rig\n")
     ended = wait_for_end(client, started["id"], out)
-    out.write(f"  {ended['status']}" + (f": {ended['reason']}" if ended["reason"] else "") + "\n")
+    source = client.call("GET", f"/api/runs/{args.run_id}")
+    out.write(ending_line(ended, source))
     diff = client.call("GET", f"/api/runs/{started['id']}/difference")
     if args.json:
         out.write(json.dumps(diff, indent=2) + "\n")
     else:
         report(diff, out)
-    if ended["status"] != "completed":
+    if ended["status"] != source["status"]:
         return 1
     return 1 if args.check and not diff["identical"] else 0

@@ -3,7 +3,8 @@
 The worker applies an operator's gain change or mode switch with these functions; a replay
 (in the worker) and a twin (backend.twin) apply the stored ones again, just before the control
 step each took effect at, in the order they were stored. Applying them in one place is what
-makes a replay equal to its source: the same calls on the same loop state.
+makes a replay equal to its source: the same calls on the same loop state. A replay also ends
+as its source did (TimelineEnd): a stop, an e-stop or a trip at the step the source ended at.
 """
 
 from __future__ import annotations
@@ -29,6 +30,18 @@ class TimelineChange:
     mode: str | None = None
     trajectory: dict[str, Any] | None = None
     admittance_enabled: bool | None = None
+
+
+@dataclass(frozen=True)
+class TimelineEnd:
+    """How a replay ends after its last step, as its source did: the run's status and reason,
+    and the event the worker stores with them (kind None: none, e.g. the source was
+    interrupted). The worker adds the step to event_data."""
+
+    status: str
+    reason: str
+    event_kind: str | None
+    event_data: dict[str, Any]
 
 
 def apply_mode(loop: ClosedLoop, trajectory: dict[str, Any], admittance_enabled: bool) -> None:

@@ -7,6 +7,9 @@ The plan of a replay is read from what the source run stored, nothing else:
     timeline   each `gains` and `mode` event, in the order stored, at the control step it took
                effect at: its data's `step` (written by the worker), or round(t_s · rate_hz) for
                events stored before the step was (t_s = step · dt exactly, so the two agree)
+    ending     how the source ended, if not `completed`: after its last step the replay ends
+               with the source's status and the event that ended it (a `stop`, an `estop`, a
+               `safety` trip or a `fault`), its reason saying which run's end it replays
 
 A replay of a simulated run uses the same seed, object, options and profile, so the worker
 computes the same floats in the same order: its samples equal the source's bit for bit
@@ -25,11 +28,18 @@ from backend.db import crud
 from backend.db.models import LIVE_STATUSES, Event, Run
 from backend.db.sample_reads import extent
 from backend.runconfig.model import RunConfig
-from backend.runconfig.timeline import TimelineChange
+from backend.runconfig.timeline import TimelineChange, TimelineEnd
 from backend.worker.messages import SET_GAINS_FIELDS
 
 #: The events that changed a live run, in what the worker stores with them.
 TIMELINE_KINDS = ("gains", "mode")
+#: The events that end a run other than by completing it, and what a replay's reason calls each.
+ENDING_KINDS = {
+    "stop": "stop",
+    "estop": "emergency stop",
+    "safety": "safety trip",
+    "fault": "fault",
+}
 
 
 class ReplayRefusedError(ValueError):
@@ -42,13 +52,15 @@ class ReplayRefusedError(ValueError):
 
 @dataclass(frozen=True)
 class ReplayPlan:
-    """source: the run's own RunConfig; config: the replay's (simulated rig, steps run)."""
+    """source: the run's own RunConfig; config: the replay's (simulated rig, steps run);
+    ending: how the replay ends after `steps` (None: it completes, as its source did)."""
 
     source_run_id: int
     source: RunConfig
     config: RunConfig
     timeline: tuple[TimelineChange, ...]
     steps: int
+    ending: TimelineEnd | None = None
 
 
 def event_step(event: Event, rate_hz: float) -> int:
@@ -99,6 +111,23 @@ def timeline_of(events: list[Event], rate_hz: float, steps: int) -> tuple[Timeli
     return tuple(changes)
 
 
+def replay_ending(run: Run, events: list[Event], steps: int) -> TimelineEnd | None:
+    """How the replay of `run` (which ran `steps`) ends: None when the source completed, else
+    the source's status with the last event of an ENDING_KINDS kind (none when it was, say,
+    interrupted), its reason naming the source, its step and what the source said."""
+    if run.status == "completed":
+        return None
+    data: dict[str, Any] = {"replays_run_id": run.id}
+    ended_by = next((e for e in reversed(events) if e.kind in ENDING_KINDS), None)
+    if ended_by is None:
+        kind, what, said = None, f"end ({run.status})", run.reason
+    else:
+        kind, what, said = ended_by.kind, ENDING_KINDS[ended_by.kind], ended_by.message
+        data["source_event_id"] = ended_by.id
+    reason = f"replays run {run.id}'s {what} at step {steps}" + (f": {said}" if said else "")
+    return TimelineEnd(run.status, reason[:2000], kind, data)
+
+
 def replay_config(source: RunConfig, steps: int) -> RunConfig:
     """The source's configuration on the simulated rig, as fast as possible, for `steps`."""
     return source.model_copy(
@@ -126,7 +155,8 @@ def plan_replay(session: Session, run_id: int) -> ReplayPlan:
     steps = held.end_step  # the steps it ran, gaps included (a replay fills them in)
     events = list(crud.list_events(session, run_id=run_id))
     timeline = timeline_of(events, source.rate_hz, steps)
-    return ReplayPlan(run_id, source, replay_config(source, steps), timeline, steps)
+    ending = replay_ending(run, events, steps)
+    return ReplayPlan(run_id, source, replay_config(source, steps), timeline, steps, ending)
 
 
 def replay_meta(run: Run, body: dict[str, Any]) -> dict[str, Any]:

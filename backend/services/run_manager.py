@@ -30,7 +30,7 @@ from backend.db.models import Run, utc_now
 from backend.db.sample_writer import SampleWriter
 from backend.db.write_ops import EndOp, EventOp
 from backend.runconfig.model import RunConfig
-from backend.runconfig.timeline import TimelineChange
+from backend.runconfig.timeline import TimelineChange, TimelineEnd
 from backend.services import estop as estop_service
 from backend.services.live_output import View, end_view, reset_view
 from backend.services.run_config import software_version
@@ -144,11 +144,12 @@ class RunManager:
         check: dict[str, Any] | None = None,
         source_run_id: int | None = None,
         timeline: tuple[TimelineChange, ...] = (),
+        ending: TimelineEnd | None = None,
     ) -> Run:
         """Create the run row (its RunConfig stored as JSON, a replay linked to its source) and
         start it in the worker; RunConflictError if one is live. check: the pre-run check's
         report, stored as the run's `check` event; timeline: live changes to apply at their
-        control steps (a replay)."""
+        control steps, ending: how it ends after its last step (a replay's, as its source)."""
         with self._lock:
             self._check_free()
             self._starting = True
@@ -173,7 +174,9 @@ class RunManager:
             verdict = "stable" if check.get("stable") else "unstable"
             message = f"pre-run check: the sampled loop is {verdict}"
             self.writer.put(EventOp(run.id, "check", message, 0.0, check))
-        spec = RunSpec(run.id, config, batch_steps=self.batch_steps, timeline=timeline)
+        spec = RunSpec(
+            run.id, config, batch_steps=self.batch_steps, timeline=timeline, ending=ending
+        )
         if self.view is not None:
             reset_view(self.view, meta["object"], config)
         handle = self.worker

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from backend.runconfig.model import RunConfig
-from backend.runconfig.timeline import TimelineChange
+from backend.runconfig.timeline import TimelineChange, TimelineEnd
 from controller.admittance import AdmittanceGains
 from hardware.closed_loop import SAMPLE_FIELDS, Sample
 
@@ -29,14 +29,16 @@ BATCH_COLUMNS = 1 + len(SAMPLE_FIELDS) * N_BELLOWS
 
 @dataclass(frozen=True)
 class RunSpec:
-    """A run as the worker needs it: its RunConfig, how to batch its samples, and the live
-    changes to replay at their steps (none for a run of its own)."""
+    """A run as the worker needs it: its RunConfig, how to batch its samples, the live changes
+    to replay at their steps (none for a run of its own), and how it ends after its last step
+    (None: `completed`; a replay of a stopped or e-stopped run: as its source did)."""
 
     run_id: int
     config: RunConfig
     batch_steps: int = 64
     flush_s: float = 0.05
     timeline: tuple[TimelineChange, ...] = ()
+    ending: TimelineEnd | None = None
 
     @property
     def realtime(self) -> bool:

@@ -272,7 +272,7 @@ class Worker:
             return
         live.n_batch += 1
         if live.loop.done:
-            self.end("completed", "")
+            self.finish(live)
             return
         now = time.perf_counter()
         if live.n_batch == live.batch.shape[0] or (
@@ -281,6 +281,16 @@ class Worker:
             self.flush()
         if live.pacer is not None:
             live.pacer.wait(self.pacer_poll)
+
+    def finish(self, live: LiveRun) -> None:
+        """The last step is done: `completed`, or a replay ends as its source did (its e-stop
+        or stop at this step, with that event, the step in its data)."""
+        ending = live.spec.ending
+        if ending is None:
+            self.end("completed", "")
+            return
+        data = {**ending.event_data, "step": live.loop.steps_done}
+        self.end(ending.status, ending.reason, ending.event_kind, event_data=data)
 
     def loop_error(self, live: LiveRun, exc: Exception) -> None:
         if isinstance(exc, SafetyLimitError):

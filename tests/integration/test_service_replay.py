@@ -1,7 +1,8 @@
 """Replay through the real server and worker: a real-time run with live gain changes, an
 admittance toggle and a mode switch, replayed on the simulated rig, gives the same samples bit
 for bit (read from the database file, every step and signal), the same live changes at the
-same steps, and a new run linked to its source."""
+same steps, the same end (a stop or an e-stop at the same step), and a new run linked to its
+source."""
 
 from __future__ import annotations
 
@@ -101,17 +102,48 @@ def test_a_realtime_run_with_live_changes_replays_bit_for_bit(service: Service) 
     assert set(diff["max_abs_difference"].values()) == {0.0}
 
 
-def test_a_run_stopped_early_replays_its_steps(service: Service) -> None:
+def test_a_run_stopped_early_replays_its_steps_and_its_stop(service: Service) -> None:
     run = service.start_run(**LIVE, duration_s=30.0)
     wait_until(service, run["id"], 1.5)
     service.client.post(f"/api/runs/{run['id']}/stop")
     source = service.wait_run(run["id"])
     assert source["status"] == "stopped"
     again = replay(service, run["id"], name="stopped one", realtime=True)
-    assert again["status"] == "completed" and again["name"] == "stopped one"
+    assert again["status"] == "stopped" and again["name"] == "stopped one"
+    assert again["reason"].startswith(f"replays run {run['id']}'s stop at step ")
     assert again["n_samples"] == source["n_samples"]
     assert again["config"]["realtime"] is True
+    (stop,) = service.events(again["id"], "stop", 1)
+    assert stop["data"]["step"] == source["n_samples"]
     assert_same_samples(service, run["id"], again["id"])
+
+
+def test_an_estopped_run_replays_to_its_estop_at_the_same_step(service: Service) -> None:
+    """Found by a user's trial (issue 20): the replay of an e-stopped run ran its steps and
+    ended `completed`, with no `estop` event."""
+    run = service.start_run(**LIVE, duration_s=30.0)
+    wait_until(service, run["id"], 1.5)
+    assert service.client.post("/api/estop").json()["aborted_run_id"] == run["id"]
+    source = service.wait_run(run["id"])
+    assert source["status"] == "aborted"
+    (source_estop,) = service.events(run["id"], "estop", 1)
+
+    again = replay(service, run["id"])
+    steps = source["n_samples"]
+    assert again["status"] == "aborted", again["reason"]
+    assert again["reason"].startswith(f"replays run {run['id']}'s emergency stop at step {steps}")
+    assert again["n_samples"] == steps
+    (estop,) = service.events(again["id"], "estop", 1)
+    assert estop["data"] == {
+        "replays_run_id": run["id"],
+        "source_event_id": source_estop["id"],
+        "step": steps,
+    }
+    assert estop["t_s"] == pytest.approx(steps / RATE_HZ) and estop["message"] == again["reason"]
+    assert_same_samples(service, run["id"], again["id"])
+    # The simulated rig has no port: its rig info said the object's name in that field.
+    (start,) = service.events(again["id"], "start", 1)
+    assert start["data"]["rig"]["kind"] == "simulated" and start["data"]["rig"]["port"] is None
 
 
 def test_a_different_run_is_not_identical(service: Service) -> None:
@@ -169,6 +201,17 @@ def test_the_replay_command_replays_through_the_service(service: Service) -> Non
         [*cmd[:-3], "999999", "--url", service.url], capture_output=True, text=True, timeout=60
     )
     assert missing.returncode == 2 and "run 999999 not found" in missing.stderr
+    # an e-stopped run's replay ends aborted at the same step, as its source did: exit 0
+    estopped = service.start_run(**LIVE, duration_s=30.0)
+    wait_until(service, estopped["id"], 0.5)
+    service.client.post("/api/estop")
+    steps = service.wait_run(estopped["id"])["n_samples"]
+    service.events(estopped["id"], "estop", 1)
+    cmd[-3] = str(estopped["id"])
+    done = subprocess.run([*cmd, "--check"], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert f"aborted after {steps} steps, as run {estopped['id']} did" in done.stdout
+    assert f"replays run {estopped['id']}'s emergency stop at step {steps}" in done.stdout
     nobody = subprocess.run(
         [*cmd[:-2], "--url", "http://127.0.0.1:9"], capture_output=True, text=True, timeout=60
     )

@@ -1,12 +1,13 @@
-"""The replay plan read from a stored run: its live changes at their steps, its configuration."""
+"""The replay plan read from a stored run: its live changes at their steps, its configuration,
+and how it ends (as its source did)."""
 
 from __future__ import annotations
 
 import pytest
 
-from backend.db.models import Event
+from backend.db.models import Event, Run
 from backend.runconfig.model import RunConfig
-from backend.services.replay import ReplayRefusedError, replay_config, timeline_of
+from backend.services.replay import ReplayRefusedError, replay_config, replay_ending, timeline_of
 
 RATE_HZ = 18.0
 GAINS = {"mass_kg": 9.0, "damping_n_s_per_m": 100.0, "stiffness_n_per_m": 500.0}
@@ -14,8 +15,8 @@ GAINS_DATA = {**GAINS, "force_setpoint_n": 0.1, "ramp_s": None, "enabled": True}
 MODE_DATA = {"mode": "fasting", "trajectory": {"frequency_hz": 0.05}, "admittance_enabled": False}
 
 
-def event(id_: int, kind: str, t_s: float | None, data: dict | None) -> Event:
-    return Event(id=id_, run_id=1, kind=kind, message="", t_s=t_s, data=data)
+def event(id_: int, kind: str, t_s: float | None, data: dict | None, message: str = "") -> Event:
+    return Event(id=id_, run_id=1, kind=kind, message=message, t_s=t_s, data=data)
 
 
 def test_changes_come_at_their_stored_step_in_stored_order() -> None:
@@ -61,3 +62,34 @@ def test_the_replay_config_is_the_source_on_the_simulated_rig_for_its_steps() ->
     assert (
         again.model_copy(update={"rig": "serial", "realtime": True, "duration_s": 60.0}) == source
     )
+
+
+def ended_run(status: str, reason: str) -> Run:
+    return Run(id=5, name="", status=status, reason=reason, object="gelatin-round", mode="custom")
+
+
+def test_a_completed_run_replays_to_its_completion() -> None:
+    assert replay_ending(ended_run("completed", ""), [], steps=339) is None
+
+
+def test_an_estopped_run_replays_to_its_estop_at_its_step() -> None:
+    vented = "emergency stop: rig vented: the worker confirmed in 2.0 ms"
+    events = [event(1, "start", 0.0, {}), event(2, "estop", 6.7, {"outcome": "vented"}, vented)]
+    ending = replay_ending(ended_run("aborted", "emergency stop by the operator"), events, 339)
+    assert ending is not None
+    assert (ending.status, ending.event_kind) == ("aborted", "estop")
+    assert ending.reason == (
+        "replays run 5's emergency stop at step 339: "
+        "emergency stop: rig vented: the worker confirmed in 2.0 ms"
+    )
+    assert ending.event_data == {"replays_run_id": 5, "source_event_id": 2}
+
+
+def test_a_stopped_run_replays_to_its_stop_and_an_interrupted_one_says_its_end() -> None:
+    stop = event(3, "stop", 1.0, {"operator": "ana"}, "stopped by ana")
+    ending = replay_ending(ended_run("stopped", "stopped by ana"), [stop], 50)
+    assert ending is not None and (ending.status, ending.event_kind) == ("stopped", "stop")
+    assert ending.reason == "replays run 5's stop at step 50: stopped by ana"
+    cut = replay_ending(ended_run("interrupted", "the server stopped"), [], 50)
+    assert cut is not None and (cut.status, cut.event_kind) == ("interrupted", None)
+    assert cut.reason == "replays run 5's end (interrupted) at step 50: the server stopped"

@@ -28,8 +28,10 @@ def replay_run(
     body: ReplayCreate | None = None,
 ) -> Run:
     """Start a new run that replays stored run `run_id` on the simulated rig: its RunConfig and
-    its live changes (gains, modes, admittance on/off) at the control steps they took effect.
-    The new run's `source_run_id` is `run_id`; compare them with GET .../difference."""
+    its live changes (gains, modes, admittance on/off) at the control steps they took effect,
+    ending as the source did (a stopped or e-stopped source: stopped or aborted at its last
+    step, with a `stop` or `estop` event saying which run's end it replays). The new run's
+    `source_run_id` is `run_id`; compare them with GET .../difference."""
     body = body or ReplayCreate()
     try:
         plan = plan_replay(session, run_id)
@@ -51,6 +53,7 @@ def replay_run(
         check=pre_run_check(config),
         source_run_id=run_id,
         timeline=plan.timeline,
+        ending=plan.ending,
     )
 
 
