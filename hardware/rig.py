@@ -40,12 +40,13 @@ class Reading:
 
 @dataclass(frozen=True, slots=True)
 class RigInfo:
-    """What a rig says about itself once connected."""
+    """What a rig says about itself once connected. port: the serial port or URL it is
+    connected through; None for a rig that has none (the simulated rig)."""
 
     kind: str  # "simulated" or "serial"
     n_bellows: int
     firmware_version: str = ""
-    port: str = ""
+    port: str | None = None
 
 
 @runtime_checkable

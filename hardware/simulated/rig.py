@@ -196,9 +196,8 @@ class SimulatedRig:
 
     @property
     def info(self) -> RigInfo:
-        return RigInfo(
-            kind="simulated", n_bellows=N_BELLOWS, firmware_version="sim", port=self.object.name
-        )
+        # No port: the object simulated is the run's (its RunConfig), not a connection.
+        return RigInfo(kind="simulated", n_bellows=N_BELLOWS, firmware_version="sim")
 
     def read(self) -> Reading:
         return self._readings[0]

@@ -31,6 +31,12 @@ def test_is_a_rig_and_is_deterministic():
     assert not np.array_equal(other.mass_kg, SimulatedRig("gelatin-round", seed=5).mass_kg)
 
 
+def test_says_it_is_simulated_and_has_no_port():
+    # Found by a user's trial (issue 20): the port field held the object's name.
+    info = SimulatedRig("gelatin-round", seed=5).info
+    assert (info.kind, info.n_bellows, info.port) == ("simulated", 5, None)
+
+
 def test_never_sleeps(monkeypatch):
     def no_sleep(_s):
         raise AssertionError("the simulated rig must not sleep")
