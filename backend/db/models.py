@@ -27,6 +27,12 @@ def _json(nullable: bool = True) -> Any:
     return Field(default=None, sa_column=Column(JSON, nullable=nullable))
 
 
+#: SQLite reuses the highest rowid after a delete unless the table is AUTOINCREMENT: a new run
+#: would then take a deleted run's id, and anything keyed by it (a cached twin, a file, a link
+#: in a browser) would show the deleted run's data. Ids are never reused (migration 0007).
+NEVER_REUSED = {"sqlite_autoincrement": True}
+
+
 class RunBase(SQLModel):
     name: str = Field(default="", max_length=200)
     operator: str = Field(default="", max_length=200)
@@ -36,6 +42,8 @@ class RunBase(SQLModel):
 
 
 class Run(RunBase, table=True):
+    __table_args__ = NEVER_REUSED
+
     id: int | None = Field(default=None, primary_key=True)
     status: str = Field(default="pending", max_length=16, index=True)
     reason: str = Field(default="", max_length=2000)
@@ -140,6 +148,8 @@ class EventBase(SQLModel):
 
 
 class Event(EventBase, table=True):
+    __table_args__ = NEVER_REUSED
+
     id: int | None = Field(default=None, primary_key=True)
     run_id: int | None = Field(
         default=None,
@@ -166,6 +176,8 @@ class CalibrationBase(SQLModel):
 
 
 class Calibration(CalibrationBase, table=True):
+    __table_args__ = NEVER_REUSED
+
     id: int | None = Field(default=None, primary_key=True)
     created_at: datetime = Field(default_factory=utc_now)
     params: dict[str, Any] | None = _json()
@@ -199,6 +211,7 @@ class RigProfile(RigProfileBase, table=True):
     parameters with their sources and intervals, the declared delay, and the run it came from."""
 
     __tablename__ = "rig_profile"
+    __table_args__ = NEVER_REUSED
 
     id: int | None = Field(default=None, primary_key=True)
     created_at: datetime = Field(default_factory=utc_now)
@@ -232,6 +245,7 @@ class AlarmAck(SQLModel, table=True):
     is acknowledged once (backend.services.alarms)."""
 
     __tablename__ = "alarm_ack"
+    __table_args__ = NEVER_REUSED
 
     id: int | None = Field(default=None, primary_key=True)
     event_id: int | None = Field(

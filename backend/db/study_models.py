@@ -15,7 +15,7 @@ from typing import Any
 from sqlalchemy import JSON, Column, ForeignKey, Integer
 from sqlmodel import Field, SQLModel
 
-from backend.db.models import utc_now
+from backend.db.models import NEVER_REUSED, utc_now
 
 STUDY_STATUSES = ("pending", "running", "completed", "stopped", "failed")
 LIVE_STUDY_STATUSES = ("pending", "running")
@@ -31,6 +31,7 @@ class Study(SQLModel, table=True):
     """A study: its spec (backend.studies.spec), state, and figures of its execution."""
 
     __tablename__ = "study"
+    __table_args__ = NEVER_REUSED
 
     id: int | None = Field(default=None, primary_key=True)
     name: str = Field(default="", max_length=200)

@@ -10,7 +10,7 @@ from sqlalchemy import Engine
 from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session
 
-from backend.api.deps import EngineDep, LimitsDep, ManagerDep, RunId, SessionDep
+from backend.api.deps import EngineDep, LimitsDep, ManagerDep, RunId, SessionDep, TwinDep
 from backend.api.encoded_json import encoded_json
 from backend.api.schemas import AdmittanceUpdate, IsoDatetime, ModeUpdate, StopRequest
 from backend.db import crud
@@ -193,7 +193,7 @@ def _events_answer(engine: Engine, run_id: int) -> Response:
 
 
 @router.delete("/{run_id}", status_code=204)
-def delete_run(run_id: RunId, session: SessionDep, manager: ManagerDep) -> Response:
+def delete_run(run_id: RunId, session: SessionDep, manager: ManagerDep, twin: TwinDep) -> Response:
     run = _get(session, run_id)
     live = manager.live
     if run.status in LIVE_STATUSES or (live is not None and live.run_id == run_id):
@@ -202,4 +202,5 @@ def delete_run(run_id: RunId, session: SessionDep, manager: ManagerDep) -> Respo
         crud.delete_run(session, run_id=run_id)
     except IntegrityError as exc:  # pragma: no cover - cascades make this unreachable
         raise HTTPException(409, detail=str(exc)) from exc
+    twin.forget_run(run_id)  # its cached overlays go with it
     return Response(status_code=204)
