@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import dataclasses
 import typing
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, create_model
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, create_model
 
 from backend.runconfig.model import MAX_DURATION_S, MAX_RATE_HZ, Mode, WeightsConfig
 from controller.admittance import AdmittanceGains
@@ -78,6 +78,26 @@ class AdmittanceIn(GainsIn):  # type: ignore[misc, valid-type]
     enabled: bool | None = None
 
 
+#: The run page's words for its admittance choice, as the `enabled` each means.
+ADMITTANCE_WORDS = {"on": True, "off": False}
+AdmittanceWord = Literal[tuple(ADMITTANCE_WORDS)]  # type: ignore[valid-type]
+
+
+def admittance_words(value: Any) -> Any:
+    """A request's `admittance`: "on" or "off" (the run page's words) as {"enabled": true} or
+    {"enabled": false}; any other value that is not an object is refused naming what is
+    accepted (pydantic said only "a valid dictionary or instance of AdmittanceIn")."""
+    if isinstance(value, str) and value in ADMITTANCE_WORDS:
+        return {"enabled": ADMITTANCE_WORDS[value]}
+    if value is None or isinstance(value, dict | BaseModel):
+        return value
+    fields = ", ".join(AdmittanceIn.model_fields)
+    raise ValueError(
+        'expected "on", "off" or an object like {"enabled": false, "mass_kg": 8.0} '
+        f"(its fields, each optional: {fields})"
+    )
+
+
 class TrajectoryIn(TrajectoryOverrides):  # type: ignore[misc, valid-type]
     """Overrides of the custom mode's wave; amplitude_mm is amplitude_m in millimetres (give
     one of them, not both)."""
@@ -120,7 +140,13 @@ class RunCreate(BaseModel):
     realtime: bool = True
     rate_hz: float | None = Field(None, gt=0, le=MAX_RATE_HZ, description="default: the service's")
     seed: int | None = Field(None, ge=0, le=2**31 - 1)
-    admittance: AdmittanceIn | None = None
+    admittance: Annotated[
+        AdmittanceIn | None,
+        BeforeValidator(
+            admittance_words, json_schema_input_type=AdmittanceIn | AdmittanceWord | None
+        ),
+        Field(description='"on" or "off" (the run page\'s words), or an object: gains and enabled'),
+    ] = None
     trajectory: TrajectoryIn | None = None
     controller: ControllerIn | None = None
     simulation: SimulationIn | None = None

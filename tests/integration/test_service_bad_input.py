@@ -119,6 +119,23 @@ def test_every_422_has_one_shape_naming_the_field(service: Service) -> None:
     assert schema["ValidationError"]["required"] == ["loc", "msg", "type"]
 
 
+def test_admittance_in_the_run_pages_words(service: Service) -> None:
+    """Found by a user's trial (issue 20): `"admittance": "off"`, the page's word, was a 422
+    that did not say what is accepted."""
+    for word, enabled in (("off", False), ("on", True)):
+        run = service.start_run(**GOOD, admittance=word)
+        assert run["config"]["admittance"]["enabled"] is enabled
+        assert service.wait_run(run["id"])["status"] == "completed"
+    for wrong in ("of", True, 1):
+        response = service.client.post("/api/runs", json={**GOOD, "admittance": wrong})
+        assert response.status_code == 422, response.text
+        (item,) = response.json()["detail"]
+        assert item["loc"] == ["body", "admittance"], item
+        assert item["msg"].startswith('expected "on", "off" or an object like {"enabled": false'), (
+            item
+        )
+
+
 def test_refusals_in_plain_words(service: Service) -> None:
     """Where pydantic's own words say too little: a body that is not JSON, a list too short, a
     number too large for a float, a NaN refused by a bound."""
