@@ -21,12 +21,13 @@ $(STAMP): pyproject.toml requirements-dev.lock | $(BIN)/python
 
 install: $(STAMP)
 
-# Newest versions that pyproject.toml admits, resolved by uv for Python 3.11; review the diff,
-# run `make test`, commit both files.
+# Both locks from pyproject.toml, resolved by uv for Python 3.11: today's pins kept and what
+# pyproject gained added; UPGRADE=1 takes the newest versions it admits. Review the diff, run
+# `make test`, commit both files.
 lock: | $(BIN)/python
 	$(BIN)/pip install -q uv
 	$(BIN)/uv pip compile pyproject.toml --extra dev --python-version 3.11 --no-header \
-		--upgrade -o requirements-dev.lock
+		$(if $(UPGRADE),--upgrade) -o requirements-dev.lock
 	$(BIN)/uv pip compile pyproject.toml --python-version 3.11 --no-header \
 		-c requirements-dev.lock -o requirements.lock
 

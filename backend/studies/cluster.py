@@ -2,10 +2,17 @@
 
 `open_cluster` connects to an existing scheduler (a lab cluster: `ANTRUM_DASK_SCHEDULER`,
 `--scheduler`) or starts a `LocalCluster` of worker *processes* (one thread each, BLAS held to
-one thread, so n workers use n cores and no more). The LocalCluster's processes inherit the
-niceness of the process that starts it (the study runner lowers its own first), and every task
-lowers its own thread again (backend.studies.execute), so a study yields to the rig's loop on
-any worker.
+one thread, so n workers use n cores and no more). A scheduler runs what any connected client
+sends it, as the user its workers run as, so the LocalCluster speaks TLS with credentials made
+for it alone (`Security.temporary()`: a CA and a certificate that live in this process and its
+workers, never on disk) and refuses a client without them; a lab's scheduler is reached with
+Dask's own TLS settings (`distributed.comm.tls.*`, e.g. `DASK_DISTRIBUTED__COMM__TLS__CA_FILE`,
+`..._CLIENT__CERT`, `..._CLIENT__KEY`), which the study runner inherits. Neither address is
+published: `ClusterInfo.label` names the kind of cluster and its workers only.
+
+The LocalCluster's processes inherit the niceness of the process that starts it (the study
+runner lowers its own first), and every task lowers its own thread again
+(backend.studies.execute), so a study yields to the rig's loop on any worker.
 
 `chunks` cuts points into tasks of points that can share one batched loop: grouped by what
 decides hardware.batch_loop.batch_key (rate, duration, controller, limits, simulated rig
@@ -51,14 +58,16 @@ class ClusterInfo:
 
     @property
     def label(self) -> str:
-        kind = "LocalCluster" if self.local else "scheduler"
-        return f"{kind} {self.address} ({self.n_workers} workers)"
+        """What a study shows of its cluster: no address (module docstring)."""
+        kind = "LocalCluster, TLS" if self.local else "the lab's scheduler"
+        return f"{kind} ({self.n_workers} workers)"
 
 
 @contextmanager
 def open_cluster(scheduler: str | None, workers: int) -> Iterator[tuple[Any, ClusterInfo]]:
     """A connected dask.distributed Client and what it runs on; closed on exit."""
     from dask.distributed import Client, LocalCluster
+    from distributed.security import Security
 
     if scheduler:
         client = Client(scheduler, timeout=30)
@@ -69,6 +78,7 @@ def open_cluster(scheduler: str | None, workers: int) -> Iterator[tuple[Any, Clu
         finally:
             client.close()
         return
+    security = Security.temporary()
     cluster = LocalCluster(
         n_workers=workers,
         threads_per_worker=1,
@@ -76,8 +86,10 @@ def open_cluster(scheduler: str | None, workers: int) -> Iterator[tuple[Any, Clu
         dashboard_address=None,
         silence_logs=logging.ERROR,
         env=WORKER_ENV,
+        protocol="tls://",
+        security=security,
     )
-    client = Client(cluster)
+    client = Client(cluster, security=security)
     try:
         yield client, ClusterInfo(cluster.scheduler_address, True, workers)
     finally:
