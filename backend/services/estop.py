@@ -38,7 +38,7 @@ class EstopResult:
     elapsed_ms: float
     run_id: int | None
     rig: str
-    outcome: str  # vented, no_rig, vent_failed, killed, no_worker, worker_starting
+    outcome: str  # vented, no_rig, vent_failed, killed, worker_dead, no_worker, worker_starting
     message: str
 
     def public(self) -> dict[str, Any]:
@@ -104,6 +104,14 @@ def _drop(key: int) -> None:
         watch.close()
 
 
+def _exit_description(exitcode: int | None) -> str:
+    if exitcode is None:
+        return "exit status not known yet"
+    if exitcode < 0:
+        return f"killed by signal {-exitcode}"
+    return f"exit code {exitcode}"
+
+
 def _after_kill_note(rig: str) -> str:
     if rig == "serial":
         return f"; {WATCHDOG_NOTE}"
@@ -145,6 +153,11 @@ async def signal_worker(
         if rig == "serial":
             text += f"; {WATCHDOG_NOTE}"
         return result(False, False, outcome, text)
+    if handle.exited.is_set() or not handle.process.is_alive():
+        # It died on its own (a crash, a kill -9) before it could answer: say so, not "killed".
+        how = _exit_description(handle.process.exitcode)
+        text = f"the worker had already exited ({how}) before it could vent"
+        return result(False, False, "worker_dead", text + _after_kill_note(rig))
     why = f"the worker did not confirm within {ACK_TIMEOUT_S * 1e3:.0f} ms and was killed"
     if before_kill is not None:
         before_kill(why + _after_kill_note(rig))

@@ -42,6 +42,24 @@ def test_killed_worker_fails_the_run_keeps_its_samples_and_is_replaced(
     assert done["status"] == "completed" and done["n_samples"] == 36
 
 
+def test_an_estop_after_the_worker_died_says_it_had_died(
+    service_factory: ServiceFactory,
+) -> None:
+    service = service_factory()
+    pid = service.client.get("/api/status").json()["worker_pid"]
+    run = service.start_run(**REALTIME, duration_s=60.0)
+    service.wait_steps(run["id"], 20)
+    os.kill(pid, signal.SIGKILL)
+    body = service.client.post("/api/estop").json()
+    # whichever the server saw first: the death (no worker) or an e-stop that met it
+    assert body["outcome"] in ("worker_dead", "no_worker"), body
+    assert body["worker_killed"] is False and body["vent_confirmed"] is False, body
+    assert "did not confirm" not in body["message"], body
+    if body["outcome"] == "worker_dead":
+        assert "already exited (killed by signal 9)" in body["message"], body
+    assert service.wait_run(run["id"], timeout_s=10)["status"] in ("failed", "aborted")
+
+
 def test_killed_server_leaves_an_interrupted_run_with_its_committed_samples(
     service_factory: ServiceFactory,
 ) -> None:
