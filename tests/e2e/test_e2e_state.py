@@ -150,6 +150,51 @@ def test_one_estop_is_one_alarm_acknowledged_for_every_browser(
     expect(page.locator("#alarms")).to_be_hidden()
 
 
+def acknowledge_all_alarms(server: Server) -> None:
+    """Earlier tests' alarms acknowledged, so a test counts and clears its own."""
+    active = [a["key"] for a in server.get("/api/alarms")["data"] if a["acked_at"] is None]
+    if active:
+        server.post("/api/alarms/ack", {"keys": active, "operator": "e2e setup"})
+
+
+def test_the_estop_banner_stays_until_its_alarm_is_acknowledged_in_any_browser(
+    page: Any, other_browser: Any, server: Server
+) -> None:
+    acknowledge_all_alarms(server)
+    expect(page.locator("#alarms")).to_be_hidden(timeout=LIVE_TIMEOUT_MS)
+    banner = page.locator("#estop-message")
+    # an idle e-stop: its banner outlasts the old 8 s timer while its alarm waits
+    page.click("#estop")
+    expect(banner).to_contain_text("no run was live")
+    expect(banner).to_contain_text("Acknowledge its alarm below to clear this.")
+    expect(page.locator("#alarm-list li[data-kind='estop']")).to_have_count(
+        1, timeout=LIVE_TIMEOUT_MS
+    )
+    page.wait_for_timeout(9000)
+    expect(banner).to_be_visible()
+    page.screenshot(path=str(SCREENSHOTS / "estop_banner_waiting_for_its_alarm.png"))
+    # acknowledged in this browser: the banner goes with the alarm
+    page.fill("#alarms-operator", "Dr Playwright")
+    page.click("#alarms-ack-all")
+    expect(page.locator("#alarms")).to_be_hidden()
+    expect(banner).to_be_hidden()
+
+    # a run's e-stop, acknowledged in another browser: gone here too, without a reload
+    run = server.start_run(name="e2e banner", object="gelatin-round", duration_s=120)
+    live_in_page(page, run["id"])
+    page.click("#estop")
+    expect(banner).to_contain_text(f"run #{run['id']} aborted")
+    other = other_browser.locator("#alarm-list li[data-kind='estop']")
+    expect(other).to_have_count(1, timeout=LIVE_TIMEOUT_MS)
+    other_browser.fill("#alarms-operator", "Dr Elsewhere")
+    other.first.get_by_role("button", name="Acknowledge").click()
+    expect(other_browser.locator("#alarms")).to_be_hidden()
+    # well before the old timer's 8 s: the acknowledgement, not a timer, clears it
+    expect(banner).to_be_hidden(timeout=4000)
+    expect(page.locator("#alarms")).to_be_hidden()
+    page.screenshot(path=str(SCREENSHOTS / "estop_banner_cleared_by_another_browser.png"))
+
+
 def test_status_bar_shows_rig_port_firmware_and_speed(page: Any, server: Server) -> None:
     # as fast as the worker can go: the speed is a multiple of real time, not two rates
     run = server.start_run(name="e2e fast", object="gelatin-round", duration_s=600, realtime=False)

@@ -5,7 +5,7 @@
 import { ApiError, get, post } from "./api.js";
 import { byId, el, formatTime, say } from "./dom.js";
 import { clearRefusals, showRefusals } from "./fielderrors.js";
-import { subscribe } from "./state.js";
+import { publish, subscribe } from "./state.js";
 
 /** Event kinds the server raises alarms for (backend.services.alarms.ALARM_KINDS). */
 const ALARM_KINDS = new Set(["safety", "fault", "estop", "error"]);
@@ -52,6 +52,7 @@ function render(listing) {
   byId("alarms").hidden = active.length === 0;
   byId("alarms").dataset.active = String(active.length);
   byId("alarms-count").textContent = `(${active.length} to acknowledge)`;
+  publish("alarms", listing); // the e-stop banner goes with its alarms (estop.js)
 }
 
 /** Read the server's list again (several triggers at once are one request). */

@@ -1,4 +1,4 @@
-// Run control: start a run from the form, stop it, and the emergency stop (always reachable).
+// Run control: start a run from the form and stop it (the emergency stop is estop.js).
 // The run message follows the run to its end: started, running, then how it ended and why.
 
 import { ApiError, get, post } from "./api.js";
@@ -156,30 +156,6 @@ async function stop() {
   });
 }
 
-async function estop(event) {
-  // when the click happened, on the clock the server's received_unix_s is on (this machine's)
-  const clickedUnixMs = performance.timeOrigin + event.timeStamp;
-  const message = byId("estop-message");
-  message.hidden = false;
-  message.textContent = "Emergency stop sent…";
-  const button = byId("estop");
-  // no withPending here: a second press must always go out, even while the first is in flight
-  button.classList.add("pending");
-  try {
-    const result = await post("/api/estop");
-    const run = result?.aborted_run_id ? `; run #${result.aborted_run_id} aborted` : "; no run was live";
-    message.textContent = `Emergency stop: ${result?.message ?? "sent"}${run}.`;
-    if (typeof result?.received_unix_s === "number") {
-      button.dataset.reachedServerMs = String(result.received_unix_s * 1e3 - clickedUnixMs);
-    }
-  } catch (err) {
-    message.textContent = `Emergency stop FAILED: ${err.message}`;
-  } finally {
-    button.classList.remove("pending");
-    window.setTimeout(() => { message.hidden = true; }, 8000);
-  }
-}
-
 function reflectLive() {
   const live = liveRunId() !== null;
   byId("btn-stop").disabled = !live;
@@ -206,7 +182,6 @@ export function initControl() {
   byId("run-form").addEventListener("submit", start);
   byId("run-mode").addEventListener("change", identifyInFreeSpace);
   byId("btn-stop").addEventListener("click", stop);
-  byId("estop").addEventListener("click", estop);
   byId("run-operator").value = window.localStorage.getItem(OPERATOR_KEY) ?? "";
   subscribe("status", reflectLive);
   subscribe("liveRun", reportLive);

@@ -4,6 +4,7 @@ import { initAlarms } from "./alarms.js";
 import { initCalibration, showCalibration } from "./calibration.js";
 import { initCompare, showCompare } from "./compare.js";
 import { initControl } from "./control.js";
+import { initEstop } from "./estop.js";
 import { byId, el, say } from "./dom.js";
 import { initLive } from "./live.js";
 import { initRuns, loadRuns, showRun } from "./runs.js";
@@ -82,6 +83,7 @@ async function onRunMessage() {
 function init() {
   initStatus();
   initAlarms();
+  initEstop();
   const formLoaded = initControl(); // the run form's objects and defaults come from the service
   initTuning();
   initLive();
