@@ -44,6 +44,8 @@ MAX_BATCH_BYTES = 256e6
 #: One thread per worker for numpy's BLAS: the batch is already the parallelism.
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 POLL_S = 1.0
+#: Where a LocalCluster's scheduler serves HTTP (no dashboard: health and metrics only).
+HTTP_ADDRESS = "127.0.0.1:0"
 
 log = logging.getLogger(__name__)
 
@@ -84,6 +86,10 @@ def open_cluster(scheduler: str | None, workers: int) -> Iterator[tuple[Any, Clu
         threads_per_worker=1,
         processes=True,
         dashboard_address=None,
+        # No dashboard, but the scheduler still serves its health and metrics routes over HTTP,
+        # on 8787 unless told otherwise ("Port 8787 is already in use" with a second cluster
+        # or a lab's dashboard running): a free loopback port, nothing published.
+        scheduler_kwargs={"dashboard_address": HTTP_ADDRESS},
         silence_logs=logging.ERROR,
         env=WORKER_ENV,
         protocol="tls://",
