@@ -9,9 +9,11 @@
 Flags given with a spec file override its fields. The study is stored in the service's database
 (ANTRUM_DATABASE_URL or --database-url; migrated first), so the page shows it too; points are
 stored as they finish, and Ctrl-C leaves it resumable (--resume ID). It runs on a LocalCluster
-of --workers processes, or on a lab's scheduler (--scheduler, ANTRUM_DASK_SCHEDULER). On a
-terminal, a progress bar with done/total and the ETA; at the end the across-objects front and
-the recommended gains (or --json for the whole summary; --csv / --parquet write the points).
+of --workers processes, or on a lab's scheduler (--scheduler, ANTRUM_DASK_SCHEDULER). Progress
+(points finished/total and the ETA) goes to stderr from the start: one line redrawn on a
+terminal, a line per change otherwise; at the end the points by status in words, the
+across-objects front and the recommended gains (or --json for the whole summary; --csv /
+--parquet write the points).
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ from backend.services.run_config import DatabaseLookups, software_version
 from backend.services.run_config import service_defaults as defaults_of
 from backend.settings import Settings
 from backend.studies import export, plan, store
-from backend.studies.execute import lower_priority
+from backend.studies.execute import STATUSES, lower_priority
 from backend.studies.pareto import ALL_OBJECTS
 from backend.studies.runner import StudyRunner
 from backend.studies.spec import SEARCHES, STUDY_MODES, StudySpec
@@ -130,31 +132,38 @@ def spec_of(args: argparse.Namespace) -> StudySpec:
         raise ValueError(readable(exc)) from None
 
 
-class ProgressBar:
-    """done/total with the ETA on one line of stderr, only on a terminal."""
+class StudyProgress:
+    """Points finished of the total, with the ETA, as they come: one line redrawn in place on
+    a terminal, a plain line per change otherwise (a log file, a pipe, CI)."""
+
+    WIDTH = 30
 
     def __init__(self, stream: TextIO) -> None:
         self.stream = stream
-        self.enabled = stream.isatty()
+        self.tty = stream.isatty()
         self.start = time.monotonic()
-        self.first: tuple[float, int] | None = None
+        self.first: tuple[float, int] | None = None  # (time, done) of the first report
+        self.shown: int | None = None
 
     def __call__(self, done: int, total: int) -> None:
-        if not self.enabled:
+        if done == self.shown:
             return
+        self.shown = done
         now = time.monotonic()
         if self.first is None:
             self.first = (now, done)
         t0, d0 = self.first
         rate = (done - d0) / (now - t0) if now > t0 and done > d0 else 0.0
         eta = f"ETA {_duration((total - done) / rate)}" if rate > 0 else "ETA --"
-        width = 30
-        filled = int(width * done / max(total, 1))
-        self.stream.write(
-            f"\r  [{'#' * filled}{'.' * (width - filled)}] {done}/{total} points  {eta}   "
-        )
+        text = f"{done}/{total} points  {eta}"
+        if self.tty:
+            filled = int(self.WIDTH * done / max(total, 1))
+            bar = "#" * filled + "." * (self.WIDTH - filled)
+            self.stream.write(f"\r  [{bar}] {text}   " + ("\n" if done >= total else ""))
+        else:
+            self.stream.write(f"  {text}\n")
         if done >= total:
-            self.stream.write(f"\n  done in {_duration(now - self.start)}\n")
+            self.stream.write(f"  done in {_duration(now - self.start)}\n")
         self.stream.flush()
 
 
@@ -181,14 +190,26 @@ def _create(engine: Any, spec: StudySpec, settings: Settings) -> int:
         return study.id
 
 
+def counts_in_words(counts: dict[str, int]) -> str:
+    """Points by status in words, in STATUSES' order: "14 points done", "12 points done,
+    1 unstable, 1 refused"."""
+    order = [*STATUSES, *sorted(set(counts) - set(STATUSES))]
+    parts = [f"{counts[status]} {status}" for status in order if counts.get(status)]
+    if not parts:
+        return "no points"
+    first, _, status = parts[0].partition(" ")
+    parts[0] = f"{first} point{'' if first == '1' else 's'} {status}"
+    return ", ".join(parts)
+
+
 def print_summary(summary: dict[str, Any], out: TextIO) -> None:
     progress = summary["progress"]
     speed = progress["simulated_s_per_cpu_s"]
     out.write(
-        f"{progress['done']}/{progress['total']} points in {progress['elapsed_s']:.1f} s; "
-        f"{progress['counts']}; simulated {progress['simulated_s']:.0f} s in "
-        f"{progress['cpu_s']:.1f} CPU-s ({'n/a' if speed is None else f'{speed:.0f}'}x real time "
-        "per core)\n"
+        f"{counts_in_words(progress['counts'])} ({progress['done']} of {progress['total']} "
+        f"finished) in {progress['elapsed_s']:.1f} s; simulated {progress['simulated_s']:.0f} s "
+        f"in {progress['cpu_s']:.1f} CPU-s "
+        f"({'n/a' if speed is None else f'{speed:.0f}'}x real time per core)\n"
     )
     if progress["note"]:
         out.write(progress["note"] + "\n")
@@ -230,7 +251,7 @@ def run(args: argparse.Namespace) -> int:
         study_id,
         scheduler=args.scheduler or settings.dask_scheduler,
         workers=args.workers or settings.study_workers,
-        on_progress=None if args.json else ProgressBar(sys.stderr),
+        on_progress=None if args.json else StudyProgress(sys.stderr),
         should_stop=lambda: stop["asked"],
     )
     status = runner.run()

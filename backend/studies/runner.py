@@ -45,8 +45,9 @@ Progress = Callable[[int, int], None]
 
 
 class StudyRunner:
-    """Runs one stored study (module docstring). on_progress(done, total) after every task;
-    should_stop() is asked every second."""
+    """Runs one stored study (module docstring). on_progress(done, total) once it is planned
+    (a resumed study's points already done count) and after every task; should_stop() is asked
+    every second."""
 
     def __init__(
         self,
@@ -91,6 +92,8 @@ class StudyRunner:
             )
         try:
             self._plan()
+            with self.engine.connect() as conn:
+                self._report(store.count_done(conn, study_id=self.study_id))
             with open_cluster(self.scheduler, self.workers) as (client, info):
                 self._ran_on(info)
                 self._run_baselines(client)
@@ -201,6 +204,11 @@ class StudyRunner:
             pairs = [(o, self._baseline_of(o.index)) for o in outcomes]
             store.record_outcomes(conn, study_id=self.study_id, outcomes=pairs)
             done = store.count_done(conn, study_id=self.study_id)
+        self._report(done)
+
+    def _report(self, done: int) -> None:
+        """on_progress(points finished, points in the study), if anyone listens (outside any
+        transaction: a slow terminal holds no lock)."""
         if self.on_progress is not None:
             self.on_progress(done, self.spec.n_points)
 
