@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import time
 from dataclasses import dataclass, field
@@ -12,6 +13,31 @@ import httpx
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 SCREENSHOTS = REPO_ROOT / "test-output" / "screenshots"
+
+
+def page_number(value: float, digits: int = 4) -> str:
+    """A number as the page prints it (web/js/units.js fmt, between 1e-6 and 1e15): `digits`
+    significant figures in fixed notation with trailing zeros, an exact integer as itself, a
+    magnitude of 10^digits or more to the unit, a true minus sign."""
+    magnitude = abs(value)
+    if magnitude == 0:
+        return "0"
+    if float(magnitude).is_integer():
+        text = str(int(magnitude))
+    else:
+        rounded = float(f"{magnitude:.{digits - 1}e}")
+        if rounded >= 10**digits:
+            text = str(round(magnitude))
+        else:
+            places = max(0, digits - 1 - math.floor(math.log10(rounded)))
+            text = f"{rounded:.{places}f}"
+    return f"\u2212{text}" if value < 0 else text
+
+
+def significant_figures(text: str) -> int:
+    """How many significant figures a fixed-notation number shows ("0.3000": 4, "0.3": 1)."""
+    digits = text.lstrip("\u2212-+").replace(".", "").lstrip("0")
+    return len(digits)
 
 
 @dataclass

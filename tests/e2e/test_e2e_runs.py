@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import pyarrow.parquet as pq
-from e2e_support import SCREENSHOTS, Server
+from e2e_support import SCREENSHOTS, Server, page_number, significant_figures
 from playwright.sync_api import expect
 
 from controller.metrics import METRIC_NAMES
@@ -185,7 +185,7 @@ def test_compare_two_runs_shows_tables_and_force_traces(page: Any, server: Serve
     cycle_cell = table.locator("tr[data-metric='cycle_freq_hz'] td[data-role='paper']")
     expect(cycle_cell).not_to_have_text("–")
     # one shared threshold, stated, and every threshold metric says it uses it
-    threshold = f"{expected['force_threshold_n']:.4g} N"
+    threshold = f"{page_number(expected['force_threshold_n'])} N"
     expect(page.locator("#compare-threshold")).to_contain_text(f"run #{off['id']}")
     expect(page.locator("#compare-threshold")).to_contain_text(threshold)
     for name in ("time_above_s", "cycle_freq_hz"):
@@ -274,3 +274,61 @@ def test_a_long_runs_plots_show_every_peak_and_zoom_to_full_resolution(
     page.click("#run-zoom-out")
     expect(force_plot).to_have_attribute("data-kind", "envelope")
     expect(page.locator("#run-window-text")).to_contain_text("Whole run")
+
+
+#: fmt's rule, case by case (web/js/units.js): 4 significant figures, fixed, trailing zeros kept
+FMT_CASES = [
+    (7.964e-4, 4, "0.0007964"),
+    (0.3, 4, "0.3000"),
+    (0.1 + 0.2, 4, "0.3000"),
+    (0.4101, 4, "0.4101"),
+    (600, 4, "600"),
+    (12345.6, 4, "12346"),
+    (9.99996, 4, "10.00"),
+    (-0.0123, 4, "\u22120.01230"),
+    (-0.00001, 2, "\u22120.000010"),
+    (0.99912, 5, "0.99912"),
+]
+
+
+def test_one_rule_for_numbers_in_the_runs_list_and_compare(page: Any, server: Server) -> None:
+    for value, digits, text in FMT_CASES:
+        shown = page.evaluate(
+            "([v, d]) => import('/js/units.js').then((units) => units.fmt(v, d))",
+            [value, digits],
+        )
+        assert shown == text, (value, digits, shown)
+    # an empty ring's mean force (below a mN) beside a gel's: both fixed, both 4 figures
+    empty = fast_run(server, name="e2e empty ring", object="none")
+    off = fast_run(server, name="e2e numbers off", admittance={"enabled": False})
+    on = fast_run(server, name="e2e numbers on", admittance={"enabled": True})
+    assert empty["metrics"]["mean_force_n"] < 1e-3 < off["metrics"]["mean_force_n"]
+    page.click("nav a[data-view='runs']")
+    for run in (empty, off, on):
+        cell = page.locator(
+            f"#runs-table tr[data-run='{run['id']}'] td[data-metric='mean_force_n']"
+        )
+        expect(cell).to_have_text(page_number(run["metrics"]["mean_force_n"]))
+        text = cell.inner_text()
+        assert "e" not in text and significant_figures(text) == 4, text
+    page.locator("#runs-table").screenshot(path=str(SCREENSHOTS / "numbers_runs_list.png"))
+
+    page.goto(f"{server.base_url}/#/compare?a={off['id']}&b={on['id']}")
+    table = page.locator("#compare-table")
+    expect(table.locator("tbody tr").first).to_be_visible()
+    compared = server.get("/api/compare", a=off["id"], b=on["id"])
+    for name, metric in compared["metrics"].items():
+        cells = table.locator(f"tr[data-metric='{name}'] td")
+        scale = DISPLAY_SCALE.get(name, 1.0)
+        for i, role in enumerate(("baseline", "other")):
+            if metric[role] is None:
+                continue
+            value = metric[role] * scale
+            text = cells.nth(i).inner_text()
+            assert text == page_number(value), (name, role, text, value)
+            # every measured value to 4 figures (an exact integer such as 0 as itself)
+            assert float(value).is_integer() or significant_figures(text) == 4, (name, text)
+        change = cells.nth(2).inner_text()
+        if metric["change_pct"] is not None:
+            assert re.fullmatch(r"[+\u2212]?\d+\.\d %", change), (name, change)
+    page.locator("#compare-table").screenshot(path=str(SCREENSHOTS / "numbers_compare_table.png"))

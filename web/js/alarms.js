@@ -6,6 +6,7 @@ import { ApiError, get, post } from "./api.js";
 import { byId, el, formatTime, say } from "./dom.js";
 import { clearRefusals, showRefusals } from "./fielderrors.js";
 import { publish, subscribe } from "./state.js";
+import { fmt } from "./units.js";
 
 /** Event kinds the server raises alarms for (backend.services.alarms.ALARM_KINDS). */
 const ALARM_KINDS = new Set(["safety", "fault", "estop", "error"]);
@@ -16,7 +17,7 @@ let pending = null;
 
 function where(alarm) {
   if (alarm.run_id === null || alarm.run_id === undefined) return "no run live: ";
-  const at = alarm.t_s === null || alarm.t_s === undefined ? "" : ` at ${Number(alarm.t_s).toFixed(1)} s`;
+  const at = alarm.t_s === null || alarm.t_s === undefined ? "" : ` at ${fmt(alarm.t_s, { decimals: 1 })} s`;
   return `run #${alarm.run_id}${at}: `;
 }
 

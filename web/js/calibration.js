@@ -104,7 +104,7 @@ async function loadList() {
         el("td", {}, c.name),
         el("td", {}, c.source),
         el("td", {}, formatTime(c.created_at)),
-        el("td", { class: "num" }, String(c.n_points)),
+        el("td", { class: "num" }, fmt(c.n_points)),
         el("td", { class: "num" }, fmt(c.r2?.three_phase, 5)),
         el("td", {}, el("button", { type: "button", onclick: () => renderResult(c) }, "Show")),
       ),

@@ -4,7 +4,7 @@
 import { get, query } from "./api.js";
 import { byId, el, say, withPending } from "./dom.js";
 import { lineChart, mergeCurves, windowView } from "./plots.js";
-import { fmt, METRIC_ORDER, metricDisplay, metricLabel } from "./units.js";
+import { CHANGE_PCT, fmt, METRIC_ORDER, metricDisplay, metricLabel } from "./units.js";
 
 // Entries asked of the samples API per run: about one min/max bucket per pixel column.
 const PLOT_POINTS = 1000;
@@ -24,12 +24,14 @@ async function fillRunSelects(a, b) {
 
 function changeCell(pct) {
   if (pct === null || pct === undefined) return el("td", { class: "num" }, "–");
-  const text = `${pct > 0 ? "+" : ""}${pct.toFixed(1)} %`;
+  const text = `${fmt(pct, CHANGE_PCT)} %`;
   const direction = pct < 0 ? "change-down" : pct > 0 ? "change-up" : "";
   return el("td", { class: `num ${direction}`, "data-change": pct }, text);
 }
 
-const pct = (v) => `${v > 0 ? "+" : v < 0 ? "−" : ""}${Math.abs(v).toFixed(1)} %`;
+const pct = (v) => `${fmt(v, CHANGE_PCT)} %`;
+/** The paper's tables print forces to four decimals: shown as printed, no digit added. */
+const PAPER_FORCE = { decimals: 4 };
 
 /** The paper's figure for one metric, as its tables print it (or "–" where it has none). */
 export function paperText(figure) {
@@ -40,7 +42,7 @@ export function paperText(figure) {
     return `${pct(lo)} to ${pct(hi)}`;
   }
   const change = figure.change_pct === undefined ? "" : pct(figure.change_pct);
-  if (figure.baseline !== undefined) return `${fmt(figure.baseline)} → ${fmt(figure.other)} N (${change})`;
+  if (figure.baseline !== undefined) return `${fmt(figure.baseline, PAPER_FORCE)} → ${fmt(figure.other, PAPER_FORCE)} N (${change})`;
   return change;
 }
 
@@ -62,7 +64,7 @@ function thresholdText(result) {
   const [t0, t1] = result.threshold_window_s;
   return `One shared force threshold, ${fmt(result.force_threshold_n)} N (hysteresis ${fmt(result.hysteresis_n)} N): `
     + `half the peak of the bellow-averaged force of the baseline, run #${base.id}, over its kept window `
-    + `${t0.toFixed(1)}–${t1.toFixed(1)} s (the first cycle discarded). Change = (other − baseline) / baseline.`;
+    + `${fmt(t0, { decimals: 1 })}–${fmt(t1, { decimals: 1 })} s (the first cycle discarded). Change = (other − baseline) / baseline.`;
 }
 
 function renderTable(result) {

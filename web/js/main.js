@@ -16,6 +16,7 @@ import { initProfiles, showProfiles } from "./profiles.js";
 import { initTwin, showTwin } from "./twin.js";
 import { get } from "./api.js";
 import { eventDetail } from "./events.js";
+import { fmt } from "./units.js";
 
 const MAX_LIVE_EVENTS = 200;
 
@@ -54,7 +55,7 @@ function route() {
 /** The newest event on top, each with its run and run time (no numbering: it is a log). */
 function addLiveEvent(event) {
   const list = byId("live-events");
-  const when = event.t_s === null || event.t_s === undefined ? "" : `${Number(event.t_s).toFixed(2)} s`;
+  const when = event.t_s === null || event.t_s === undefined ? "" : `${fmt(event.t_s, { decimals: 2 })} s`;
   const detail = eventDetail(event);
   const run = event.run_id === null || event.run_id === undefined ? "no run" : `#${event.run_id}`;
   list.prepend(

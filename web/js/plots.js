@@ -1,6 +1,7 @@
 // Thin wrapper over uPlot: one titled chart that follows its container's width.
 
 import uPlot from "../vendor/uplot/uPlot.esm.js";
+import { fmt } from "./units.js";
 
 export const BELLOW_COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e"];
 
@@ -200,6 +201,6 @@ export function eventMarks(events) {
 function markLabel(event) {
   const data = event.data ?? {};
   if (event.kind === "mode") return `${data.mode ?? "mode"}${data.admittance_enabled === false ? " (adm. off)" : ""}`;
-  const k = typeof data.stiffness_n_per_m === "number" ? ` K ${Number(data.stiffness_n_per_m.toPrecision(4))}` : "";
+  const k = typeof data.stiffness_n_per_m === "number" ? ` K ${fmt(data.stiffness_n_per_m)}` : "";
   return `gains${k}${data.enabled === false ? " (adm. off)" : ""}`;
 }

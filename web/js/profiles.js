@@ -105,14 +105,13 @@ async function remove(id) {
 }
 
 /** A value with its 95 % interval, both rounded to the interval's second significant digit
- * ("-0.001 ± 0.031", "12300 ± 1200"; never "-0.000"); without an interval, to four. */
+ * ("−0.001 ± 0.031", "12300 ± 1200"; never "−0.000"); without an interval, to four. */
 function withInterval(value, ci) {
   if (ci === null || ci === undefined || !Number.isFinite(ci) || ci <= 0) return fmt(value);
   const step = 10 ** (Math.floor(Math.log10(ci)) - 1);
   if (step < 1e-6 || Math.abs(value) >= 1e6) return `${fmt(value)} ± ${fmt(ci, 2)}`;
   const places = Math.max(0, -Math.round(Math.log10(step)));
-  // a rounded -0 prints "0": toFixed writes no sign for it
-  const rounded = (x) => (Math.round(x / step) * step).toFixed(places);
+  const rounded = (x) => fmt(Math.round(x / step) * step, { decimals: places });
   return `${rounded(value)} ± ${rounded(ci)}`;
 }
 

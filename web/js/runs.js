@@ -72,7 +72,7 @@ function runRow(run) {
     admittanceCell(run),
     el("td", {}, run.operator),
     el("td", {}, formatTime(run.created_at)),
-    el("td", { class: "num" }, String(run.n_samples ?? "")),
+    el("td", { class: "num" }, fmt(run.n_samples)),
     meanForceCell(run.metrics),
     el("td", {}, box),
   );
@@ -125,13 +125,13 @@ function metricsTable(metrics) {
   }
   body.replaceChildren(...rows);
   const [t0, t1] = metrics.window_s ?? [];
-  note.textContent = t0 === undefined ? "" : `Bellow averages over ${t0.toFixed(1)}–${t1.toFixed(1)} s (the first cycle discarded); `
+  note.textContent = t0 === undefined ? "" : `Bellow averages over ${fmt(t0, { decimals: 1 })}–${fmt(t1, { decimals: 1 })} s (the first cycle discarded); `
     + "the threshold is half the peak of the bellow-averaged force in that window. A comparison uses one shared threshold instead.";
 }
 
 function eventsTable(events) {
   const rows = events.map((e) =>
-    el("tr", { "data-kind": e.kind }, el("td", { class: "num" }, e.t_s === null || e.t_s === undefined ? "–" : e.t_s.toFixed(2)), el("td", {}, e.kind), el("td", {}, e.message), el("td", {}, eventDetail(e))),
+    el("tr", { "data-kind": e.kind }, el("td", { class: "num" }, fmt(e.t_s, { decimals: 2 })), el("td", {}, e.kind), el("td", {}, e.message), el("td", {}, eventDetail(e))),
   );
   byId("run-events").querySelector("tbody").replaceChildren(...rows);
 }
@@ -195,7 +195,7 @@ function windowBar() {
 
 function describeWindow(body, whole) {
   windowBar();
-  const span = body.n ? `${body.t_s[0].toFixed(2)}–${(body.t_end_s ?? body.t_s).at(-1).toFixed(2)} s` : "no samples";
+  const span = body.n ? `${fmt(body.t_s[0], { decimals: 2 })}–${fmt((body.t_end_s ?? body.t_s).at(-1), { decimals: 2 })} s` : "no samples";
   const detail = body.kind === "envelope" ? `min/max of ${body.bucket_steps}-step buckets` : "every sample";
   byId("run-window-text").textContent = `${whole ? "Whole run" : "Zoomed"}: ${span}, ${detail} (drag across a plot to zoom)`;
   byId("run-zoom-out").style.display = whole ? "none" : "";

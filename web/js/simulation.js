@@ -6,7 +6,7 @@
 import { get } from "./api.js";
 import { byId, el } from "./dom.js";
 import { publish, subscribe } from "./state.js";
-import { fmt } from "./units.js";
+import { fieldValue, fmt } from "./units.js";
 
 /** What the mode list says of each mode the service offers. */
 const MODE_LABELS = {
@@ -62,7 +62,7 @@ function fillPanel() {
   for (const field of FIELDS) {
     const input = byId(field.id);
     const value = at(sim, field.path) * field.scale;
-    input.value = field.integer ? String(value) : String(Number(value.toPrecision(6)));
+    input.value = field.integer ? String(value) : fieldValue(value, 6);
     input.dataset.default = input.value;
     const { min, max } = bounds(field);
     if (min !== undefined) input.min = String(min);
@@ -84,7 +84,7 @@ function fillPanel() {
 
 function fillTrajectory() {
   const wave = defaults.modes.custom.trajectory;
-  byId("traj-amplitude").placeholder = String(Number((wave.amplitude_m * 1e3).toPrecision(4)));
+  byId("traj-amplitude").placeholder = fieldValue(wave.amplitude_m * 1e3);
   byId("traj-frequency").placeholder = String(wave.frequency_hz);
   byId("run-duration").max = String(defaults.limits.duration_s.maximum);
   byId("run-rate").placeholder = String(defaults.modes.custom.rate_hz);
@@ -169,7 +169,7 @@ export async function loadObjects() {
 
 function label(object) {
   if (object.kind === "calibration") {
-    const r2 = object.r2 === null || object.r2 === undefined ? "" : ` (R² ${object.r2.toFixed(3)})`;
+    const r2 = object.r2 === null || object.r2 === undefined ? "" : ` (R² ${fmt(object.r2, 3)})`;
     return `${object.description}${r2}`;
   }
   return object.name === "none" ? "none (empty lumen)" : object.name;

@@ -80,7 +80,7 @@ function renderRun() {
   const tS = state.streamT ?? state.status?.loop?.t_s;
   const wallS = run?.started_at ? (Date.now() - epochMs(run.started_at)) / 1e3 : Number.NaN;
   const elapsed = Number.isFinite(tS) ? tS : wallS;
-  const clock = Number.isFinite(elapsed) ? `${elapsed.toFixed(1)}${Number.isFinite(duration) ? ` / ${duration} s` : " s"}` : "";
+  const clock = Number.isFinite(elapsed) ? `${fmt(elapsed, { decimals: 1 })}${Number.isFinite(duration) ? ` / ${fmt(duration)} s` : " s"}` : "";
   setText("st-run", `#${id} · ${clock}`, "", run?.name ? `run #${id}: ${run.name}` : "");
   progress.hidden = !Number.isFinite(duration);
   if (Number.isFinite(duration) && Number.isFinite(elapsed)) {

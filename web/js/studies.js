@@ -7,7 +7,7 @@ import { clearRefusals, showRefusals } from "./fielderrors.js";
 import uPlot from "../vendor/uplot/uPlot.esm.js";
 import { liveRunId, subscribe } from "./state.js";
 import { showGains } from "./tuning.js";
-import { fmt, mm } from "./units.js";
+import { CHANGE_PCT, fmt, mm } from "./units.js";
 
 const ALL = "all objects";
 const GAINS = ["mass_kg", "damping_n_s_per_m", "stiffness_n_per_m", "force_setpoint_n"];
@@ -315,8 +315,8 @@ function nearest(event) {
 
 function describe(c) {
   const params = Object.entries(c.params).map(([k, v]) => `${LABELS[k] ?? k} ${fmt(v)}`).join(", ");
-  return `candidate ${c.candidate}: ${params} · mean force ${fmt(c.mean_force_change_pct, 3)} %, ` +
-    `peak ${fmt(c.peak_force_change_pct, 3)} %, tracking RMS ${fmt(mm(c.tracking_rms_m))} mm`;
+  return `candidate ${c.candidate}: ${params} · mean force ${fmt(c.mean_force_change_pct, CHANGE_PCT)} %, ` +
+    `peak ${fmt(c.peak_force_change_pct, CHANGE_PCT)} %, tracking RMS ${fmt(mm(c.tracking_rms_m))} mm`;
 }
 
 function hover(event) {
@@ -384,7 +384,7 @@ function drawRecommended(study) {
   }
   const gains = GAINS.map((k) => `${LABELS[k]} ${fmt(rec.gains[k])}`).join(", ");
   box.textContent = `Recommended (candidate ${rec.candidate}, ${rec.rule}): ${gains}; mean force ` +
-    `${fmt(rec.figures.mean_force_change_pct, 3)} %, tracking RMS ${fmt(mm(rec.figures.tracking_rms_m))} mm.`;
+    `${fmt(rec.figures.mean_force_change_pct, CHANGE_PCT)} %, tracking RMS ${fmt(mm(rec.figures.tracking_rms_m))} mm.`;
   box.dataset.candidate = String(rec.candidate);
 }
 

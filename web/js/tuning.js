@@ -7,7 +7,7 @@ import { ApiError, get, put } from "./api.js";
 import { byId, say, withPending } from "./dom.js";
 import { clearRefusals, showRefusals } from "./fielderrors.js";
 import { liveRunId, subscribe } from "./state.js";
-import { fmt } from "./units.js";
+import { fieldValue, fmt } from "./units.js";
 
 const PAIRS = {
   "tune-mass": "mass_kg",
@@ -41,7 +41,7 @@ export function showGains(gains) {
     const v = gains[key];
     if (v === undefined || v === null) continue;
     const number = byId(`${id}-num`);
-    const shown = fmt(v, 4);
+    const shown = fieldValue(v, 4);
     byId(id).value = String(v);
     number.value = shown;
     number.dataset.shown = shown;

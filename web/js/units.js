@@ -6,14 +6,54 @@ export const mm = (m) => m * MM_PER_M;
 export const toM = (mmValue) => mmValue / 1e3;
 export const kPa = (pa) => pa * KPA_PER_PA;
 
-/** A number with `digits` significant figures, or an en dash when missing. */
-export function fmt(value, digits = 4) {
-  if (value === null || value === undefined || Number.isNaN(value)) return "–";
-  if (!Number.isFinite(value)) return String(value);
-  if (value !== 0 && (Math.abs(value) >= 1e5 || Math.abs(value) < 1e-3)) {
-    return value.toExponential(digits - 1);
-  }
-  return Number(value.toPrecision(digits)).toString();
+const MINUS = "\u2212";
+/** Beyond these magnitudes a number takes an exponent: far from any lab figure. */
+const FIXED_MIN = 1e-6;
+const FIXED_MAX = 1e15;
+
+/**
+ * How every number on the page reads: one rule, so a column or a sentence never mixes styles.
+ * `how` is the count of significant figures (4 unless said) or {digits, decimals, sign}:
+ * - `digits` significant figures in fixed notation, trailing zeros kept (0.3000 beside 0.4101,
+ *   not 0.3: the same precision prints the same length; 0.0007964, not 7.964e-4);
+ * - an exact integer as itself (a setting or a count: K 600, 60 s, 540 steps), and a magnitude
+ *   of 10^digits or more to the unit (12346, not 1.235e+4);
+ * - `decimals` instead of digits: that many decimals (a run-clock reading, a change in %);
+ * - `sign`: a "+" before a positive number (a change);
+ * - negatives with a true minus (−), a rounded −0 as 0, "–" when there is no number;
+ * - an exponent only below 1e-6 or from 1e15 on, which no lab quantity here reaches.
+ * Values a person edits (input fields) are fieldValue's instead: plain ASCII for the parser.
+ */
+export function fmt(value, how = 4) {
+  const { digits = 4, decimals = null, sign = false } = typeof how === "number" ? { digits: how } : how;
+  if (value === null || value === undefined || value === "") return "–";
+  const v = Number(value);
+  if (Number.isNaN(v)) return "–";
+  if (!Number.isFinite(v)) return v > 0 ? "∞" : `${MINUS}∞`;
+  const text = decimals === null ? significant(Math.abs(v), digits) : Math.abs(v).toFixed(decimals);
+  if (!/[1-9]/.test(text)) return text; // zero after rounding: no sign
+  if (v < 0) return `${MINUS}${text}`;
+  return sign ? `+${text}` : text;
+}
+
+/** A magnitude (>= 0) to `digits` significant figures, by fmt's rule. */
+function significant(magnitude, digits) {
+  if (magnitude === 0) return "0";
+  if (Number.isInteger(magnitude) && magnitude < FIXED_MAX) return String(magnitude);
+  if (magnitude < FIXED_MIN || magnitude >= FIXED_MAX) return magnitude.toExponential(digits - 1).replace("e+", "e");
+  const rounded = Number(magnitude.toPrecision(digits)); // 9.9996 -> 10.00: count from the result
+  if (rounded >= 10 ** digits) return String(Math.round(magnitude));
+  const places = Math.max(0, digits - 1 - Math.floor(Math.log10(rounded)));
+  return rounded.toFixed(places);
+}
+
+/** How a change in % reads wherever one is shown (a comparison, a study): "−24.0", "+3.1". */
+export const CHANGE_PCT = { decimals: 1, sign: true };
+
+/** A number for an input field: at most `digits` significant figures, plain ASCII (the field
+ * parses it back), no trailing zeros: what a person would type. */
+export function fieldValue(value, digits = 4) {
+  return String(Number(Number(value).toPrecision(digits)));
 }
 
 /**
