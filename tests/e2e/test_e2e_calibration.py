@@ -4,11 +4,12 @@ see the data with the four models and their R²; a malformed CSV shows the serve
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from e2e_support import PageErrors, Server
+from e2e_support import SCREENSHOTS, PageErrors, Server
 from playwright.sync_api import expect
 
 MODELS = ("three_phase", "piecewise_linear", "power_law", "linear")
@@ -136,3 +137,39 @@ def test_fit_the_loading_samples_of_a_run(page: Any, server: Server) -> None:
     pairs = zip(shown_mm, stored["contact_m"], strict=True)
     assert all(math.isclose(s, c * 1e3, rel_tol=1e-3) for s, c in pairs), shown_mm
     assert all(10.0 < s < 20.0 for s in shown_mm), shown_mm
+
+
+#: Every box in the calibration form that sticks out of the form's card (a long run name in
+#: the run list once pushed its fieldset, file input, select and labels past the card's edge).
+OUTSIDE_JS = """() => {
+  const card = document.getElementById('calib-form').getBoundingClientRect();
+  return [...document.querySelectorAll('#calib-form *')]
+    .filter((e) => e.getClientRects().length)
+    .map((e) => [e.id || e.tagName + (e.textContent || '').slice(0, 24), e.getBoundingClientRect()])
+    .filter(([, r]) => r.left < card.left - 0.5 || r.right > card.right + 0.5)
+    .map(([name, r]) => `${name}: ${Math.round(r.left)}..${Math.round(r.right)}`);
+}"""
+
+
+def test_the_form_fits_its_card_at_1440_and_says_what_each_source_fits(
+    page: Any, server: Server
+) -> None:
+    name = "round gelatin, admittance on, stiffness sweep point 3 of 8 after recalibration"
+    body = {"name": name, "object": "gelatin-round", "duration_s": 12, "realtime": False}
+    run = server.wait_run(server.start_run(**body)["id"])
+    page.set_viewport_size({"width": 1440, "height": 900})
+    page.click("nav a[data-view='calibration']")
+    expect(page.locator(f"#calib-run option[value='{run['id']}']")).to_have_count(1)
+    page.select_option("#calib-run", str(run["id"]))
+    assert page.evaluate(OUTSIDE_JS) == []
+    form = page.locator("#calib-form")
+    # the CSV's columns in full, and what a run's fit takes from the run
+    expect(form).to_contain_text("delta_mm,force_n")
+    expect(form).to_contain_text("delta_m,force_n")
+    expect(form).not_to_contain_text("Loading samples of a run")
+    run_source = page.locator(".calib-source[data-source='run']")
+    expect(run_source).to_contain_text("while it pressed into the object")
+    expect(page.locator("#calib-contact")).to_have_attribute("placeholder", re.compile("onset"))
+    # choosing a run chose the run as the source
+    expect(page.locator("#calib-src-run")).to_be_checked()
+    form.screenshot(path=str(SCREENSHOTS / "calibration_form_1440x900.png"))

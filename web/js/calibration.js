@@ -170,6 +170,14 @@ export async function showCalibration() {
   }
 }
 
+/** Choosing a file, a run or a contact point chooses that source. */
+function followSource(event) {
+  const source = event.target.closest(".calib-source")?.dataset.source;
+  if (source) byId(`calib-src-${source}`).checked = true;
+}
+
 export function initCalibration() {
   byId("calib-form").addEventListener("submit", fit);
+  byId("calib-form").addEventListener("change", followSource);
+  byId("calib-contact").addEventListener("input", followSource);
 }
