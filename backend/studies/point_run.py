@@ -27,6 +27,7 @@ from sqlmodel import Session
 from backend.db import crud
 from backend.db.models import Run, utc_now
 from backend.db.write_ops import EndOp
+from backend.process_pool import stop_pool
 from backend.runconfig.build import loop_settings, simulated_rig
 from backend.runconfig.model import RunConfig
 from backend.services.run_config import software_version
@@ -74,9 +75,10 @@ def _executor() -> ProcessPoolExecutor:
 
 
 def shutdown() -> None:
+    """End the point runs' process and free its pool's semaphores (backend.process_pool)."""
     global _EXECUTOR
     if _EXECUTOR is not None:
-        _EXECUTOR.shutdown(wait=False, cancel_futures=True)
+        stop_pool(_EXECUTOR)
         _EXECUTOR = None
 
 

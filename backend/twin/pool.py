@@ -26,11 +26,15 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any
 
+from backend.process_pool import stop_pool
+
 log = logging.getLogger(__name__)
 
 NICE = 10
 #: Finished jobs kept for GET /api/jobs/{id}.
 KEEP_JOBS = 200
+#: How long closing waits for the progress reader to take its last item (s).
+READER_JOIN_S = 2.0
 
 _progress_queue: Any = None
 _current_job = ""
@@ -101,18 +105,21 @@ class TwinPool:
     def __init__(self, nice: int = NICE) -> None:
         self._nice = nice
         self._ctx = mp.get_context("spawn")
-        self._queue = self._ctx.SimpleQueue()
+        #: The progress reports of the twin process (None once closed).
+        self._queue: Any = self._ctx.SimpleQueue()
         self._lock = threading.Lock()
         self._executor: ProcessPoolExecutor | None = None
         self._warmed = False
         self.jobs: dict[str, Job] = {}
         self._reader = threading.Thread(
-            target=self._read_progress, name="twin-progress", daemon=True
+            target=self._read_progress, args=(self._queue,), name="twin-progress", daemon=True
         )
         self._reader.start()
 
     def _pool(self) -> ProcessPoolExecutor:
         with self._lock:
+            if self._queue is None:
+                raise RuntimeError("the twin pool is closed")
             if self._executor is None:
                 self._executor = ProcessPoolExecutor(
                     max_workers=1,
@@ -186,10 +193,10 @@ class TwinPool:
                 ]:
                     del self.jobs[old.id]
 
-    def _read_progress(self) -> None:
+    def _read_progress(self, queue: Any) -> None:
         while True:
             try:
-                item = self._queue.get()
+                item = queue.get()
             except (EOFError, OSError):
                 return
             if item is None:
@@ -200,6 +207,17 @@ class TwinPool:
                 job.state, job.progress, job.message = "running", fraction, text
 
     def close(self) -> None:
-        self._reset()
+        """End the twin process (a job in flight is abandoned) and the progress reader, and
+        free the semaphores of the pool and of the progress queue now (backend.process_pool):
+        the server's process ends by a signal, which unlinks nothing."""
+        with self._lock:
+            old, self._executor = self._executor, None
+            queue, self._queue = self._queue, None
+        if old is not None:
+            stop_pool(old)
+        if queue is None:
+            return
         with contextlib.suppress(OSError, ValueError):
-            self._queue.put(None)
+            queue.put(None)
+        self._reader.join(READER_JOIN_S)
+        queue.close()
