@@ -1,5 +1,6 @@
 """The FastAPI app: `create_app(settings)` with a lifespan that migrates, starts the worker, the
-sample writer and (when viser_port != 0) the 3D view, and stops them in reverse order.
+sample writer and (when viser_port != 0) the 3D view, and stops them in reverse order; the
+access log leaves out the page's polling (backend.api.access_log).
 
 Routes live under /api (OpenAPI at /docs); the web UI's static files in `web/` are served at /
 when `web/index.html` exists.
@@ -20,6 +21,7 @@ from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
 from backend.api import errors, openapi
+from backend.api.access_log import loud_again, quiet_polling
 from backend.api.guard import GuardConfig, GuardMiddleware
 from backend.api.methods import ApiMethodsMiddleware
 from backend.api.routes import (
@@ -99,6 +101,7 @@ def _manager(settings: Settings, engine: Any, hub: StreamHub, view: Any) -> RunM
 @asynccontextmanager
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: Settings = app.state.settings
+    quiet = quiet_polling()  # here: uvicorn has configured its loggers by now
     check_writable(settings.database_url)  # before SQLite maps anything (see its docstring)
     await asyncio.to_thread(upgrade_head, settings.database_url)
     engine = make_engine(settings.database_url)
@@ -137,6 +140,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
             view.close()
         dispose_safely(engine)
         dispose_safely(manager.writer.engine)
+        loud_again(quiet)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
