@@ -8,7 +8,8 @@ before the deadline, then spins: the OS wakes a sleeper up to ~1 ms late, a spin
 Jitter of a step is its start time minus its deadline (>= 0). A deadline is missed when the
 previous step's work ran past it (the step cannot start on time however we wait); if the loop
 falls more than `max_behind` periods behind, the schedule re-anchors at now instead of running a
-burst of late steps.
+burst of late steps: that is a stall (the process was stopped, starved or swapped out), kept as a
+`Stall` with how late the step was and how many deadlines went by, for the caller to report.
 
 Who uses it: the service's worker paces every real-time run with one (SerialRig then runs with
 `external_clock=True` and only services its line in `advance`); a SerialRig used on its own
@@ -17,8 +18,10 @@ Who uses it: the service's worker paces every real-time run with one (SerialRig 
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -27,6 +30,16 @@ JITTER_WINDOW = 4096
 #: poll(timeout_s) is called instead of sleeping; it must return within timeout_s (or earlier).
 #: A true return value ends the wait at once (an emergency stop or a stop ended the run).
 Poll = Callable[[float], bool | None]
+
+
+@dataclass(frozen=True)
+class Stall:
+    """The loop fell behind past re-anchoring: the step due at deadline_s (perf_counter) began
+    late_s later, and missed_steps = ⌊late_s / dt⌋ deadlines went by without a step."""
+
+    deadline_s: float
+    late_s: float
+    missed_steps: int
 
 
 def sleep_poll(timeout_s: float) -> None:
@@ -48,6 +61,9 @@ class DeadlinePacer:
         self.deadline_s = self.start_s
         self.missed = 0
         self.steps = 0
+        self.stalls = 0
+        self.stalled_steps = 0
+        self._stall: Stall | None = None
         self._jitter_s = np.zeros(JITTER_WINDOW)
         self._n_jitter = 0
 
@@ -60,6 +76,11 @@ class DeadlinePacer:
         if now > deadline and dt > 0:
             self.missed += 1
             if now - deadline > self.max_behind * dt:
+                late = now - deadline
+                # a hair of slack: 0.49 s late at 10 ms is 49 periods, not 48.9999...
+                self._stall = Stall(deadline, late, math.floor(late / dt + 1e-9))
+                self.stalls += 1
+                self.stalled_steps += self._stall.missed_steps
                 deadline = now
         self.deadline_s = deadline
         while (remaining := deadline - time.perf_counter()) > self.spin_s:
@@ -70,6 +91,11 @@ class DeadlinePacer:
         self._record(time.perf_counter() - deadline)
         self.steps += 1
         return True
+
+    def take_stall(self) -> Stall | None:
+        """The stall the last wait found (once), else None."""
+        stall, self._stall = self._stall, None
+        return stall
 
     def restart(self) -> None:
         """The next deadline counts from now (after a pause in which nobody waited)."""
@@ -90,4 +116,6 @@ class DeadlinePacer:
             "jitter_max_ms": float(window.max()) * 1e3 if n else 0.0,
             "missed_deadlines": self.missed,
             "paced_steps": self.steps,
+            "stalls": self.stalls,
+            "stalled_steps": self.stalled_steps,
         }

@@ -49,6 +49,9 @@ from backend.worker.messages import (
     WorkerConfig,
 )
 
+#: A live run's worker silent this long (three of its 0.5 s status periods) is shown `stalled`.
+STALLED_AFTER_S = 1.5
+
 log = logging.getLogger(__name__)
 
 INTERRUPTED = "the server stopped while the run was live; samples committed before that are kept"
@@ -104,6 +107,7 @@ class RunManager:
         self.output = WorkerOutput(self, 1.0 / stream_hz)
         self.live: LiveRun | None = None
         self.loop_status: dict[str, Any] = {"state": "starting"}
+        self.loop_status_s = time.monotonic()  # when the worker last sent it
         self.restarts = 0
         self._lock = threading.Lock()
         self._starting = False
@@ -263,9 +267,21 @@ class RunManager:
             "worker_pid": None if worker is None else worker.pid,
             "worker_restarts": self.restarts,
             "live_run_id": None if self.live is None else self.live.run_id,
-            "loop": dict(self.loop_status),
+            "loop": self.loop_now(),
             "writer": self.writer.stats(),
         }
+
+    def loop_now(self) -> dict[str, Any]:
+        """The worker's last status, or `stalled` (with for how long) when a live run's worker
+        has sent none for STALLED_AFTER_S: it sends one every status period while it steps, so
+        silence means the loop stands still (stopped, starved), which its `stall` event then
+        records with the missed steps when it resumes."""
+        loop = dict(self.loop_status)
+        quiet_s = time.monotonic() - self.loop_status_s
+        if loop.get("state") == "running" and self.live is not None and quiet_s > STALLED_AFTER_S:
+            loop["state"] = "stalled"
+            loop["stalled_for_s"] = round(quiet_s, 1)
+        return loop
 
     # -- ends -----------------------------------------------------------------------------
 

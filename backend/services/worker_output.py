@@ -4,6 +4,7 @@ and end to the writer (through the manager, which owns the live slot); status to
 
 from __future__ import annotations
 
+import time
 from typing import TYPE_CHECKING, Any
 
 from backend.db.models import utc_now
@@ -33,6 +34,7 @@ class WorkerOutput:
                 self.manager.end_live(run_id, status, reason, steps)
             case Status(status=status):
                 self.manager.loop_status = status
+                self.manager.loop_status_s = time.monotonic()
                 self.manager.hub.publish({"type": "status", **status})
 
     def on_samples(self, run_id: int, start: int, batch: Any, sent: float) -> None:

@@ -46,6 +46,7 @@ from backend.worker.messages import (
 from backend.worker.rigs import make_serial_rig, make_sim_rig
 from backend.worker.scheduling import raise_priority, set_scheduler
 from hardware.errors import RigError, SafetyLimitError
+from hardware.pacing import Stall
 from hardware.rig import Rig
 
 log = logging.getLogger(__name__)
@@ -279,8 +280,23 @@ class Worker:
             live.pacer is not None and now - live.last_flush_s > live.spec.flush_s
         ):
             self.flush()
-        if live.pacer is not None:
-            live.pacer.wait(self.pacer_poll)
+        if live.pacer is not None and live.pacer.wait(self.pacer_poll):
+            stall = live.pacer.take_stall()
+            if stall is not None:
+                self.report_stall(live, stall)
+
+    def report_stall(self, live: LiveRun, stall: Stall) -> None:
+        """The loop stood still (stopped, starved): an event at the step it resumes with, and a
+        status at once (the server said `stalled` while none came)."""
+        step = live.loop.steps_done
+        text = (
+            f"the control loop stalled {stall.late_s:.3f} s before step {step} "
+            f"(t = {live.loop.t_s:.3f} s): {stall.missed_steps} deadlines missed, the schedule "
+            "restarted from now; the run's clock counts steps and did not see the stall"
+        )
+        data = {"step": step, "late_s": stall.late_s, "missed_steps": stall.missed_steps}
+        self.event(live.spec.run_id, "stall", text, live.loop.t_s, data)
+        self.send_status()
 
     def finish(self, live: LiveRun) -> None:
         """The last step is done: `completed`, or a replay ends as its source did (its e-stop

@@ -60,6 +60,33 @@ def test_an_estop_after_the_worker_died_says_it_had_died(
     assert service.wait_run(run["id"], timeout_s=10)["status"] in ("failed", "aborted")
 
 
+def test_a_frozen_worker_is_shown_stalled_and_its_stall_is_recorded(
+    service_factory: ServiceFactory,
+) -> None:
+    service = service_factory()
+    pid = service.client.get("/api/status").json()["worker_pid"]
+    run = service.start_run(**REALTIME, duration_s=60.0)
+    service.wait_steps(run["id"], 25)
+    frozen_s = 2.5
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        time.sleep(frozen_s)
+        status = service.client.get("/api/status").json()
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    assert status["state"] == "stalled" and status["loop"]["stalled_for_s"] >= 1.5, status
+    (stall,) = service.events(run["id"], "stall", at_least=1)
+    late_s, missed = stall["data"]["late_s"], stall["data"]["missed_steps"]
+    assert frozen_s - 0.1 <= late_s < frozen_s + 2.0, stall
+    assert missed == int(late_s * 50.0 + 1e-9), stall  # 50 Hz
+    assert "stalled" in stall["message"] and stall["t_s"] > 0
+    time.sleep(1.0)
+    assert service.client.get("/api/status").json()["state"] == "running"
+    assert service.client.post(f"/api/runs/{run['id']}/stop").status_code == 200
+    ended = service.wait_run(run["id"])
+    assert ended["status"] == "stopped"
+
+
 def test_killed_server_leaves_an_interrupted_run_with_its_committed_samples(
     service_factory: ServiceFactory,
 ) -> None:

@@ -66,3 +66,18 @@ def test_a_long_stall_re_anchors_instead_of_bursting(clock: Clock) -> None:
     pacer.wait(poll)
     assert clock.now_s == pytest.approx(stalled_at + 0.01)  # the next step one period later
     assert pacer.missed == 1
+    # the stall is kept once, with how late the step was and the deadlines that went by
+    stall = pacer.take_stall()
+    assert stall is not None and pacer.take_stall() is None
+    assert stall.late_s == pytest.approx(0.49) and stall.missed_steps == 49
+    assert stall.deadline_s == pytest.approx(100.01)
+    assert pacer.stats()["stalls"] == 1 and pacer.stats()["stalled_steps"] == 49
+
+
+def test_an_overrun_within_the_bound_is_missed_not_a_stall(clock: Clock) -> None:
+    pacer = DeadlinePacer(0.01, spin_s=0.0, max_behind=10)
+    poll = lambda timeout_s: setattr(clock, "now_s", clock.now_s + timeout_s)  # noqa: E731
+    clock.now_s += 0.1  # nine periods late: caught up, not re-anchored
+    pacer.wait(poll)
+    assert pacer.missed == 1 and pacer.take_stall() is None
+    assert pacer.stats()["stalls"] == 0
