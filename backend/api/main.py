@@ -23,6 +23,7 @@ from fastapi.staticfiles import StaticFiles
 from backend.api import errors, openapi
 from backend.api.access_log import loud_again, quiet_polling
 from backend.api.guard import GuardConfig, GuardMiddleware
+from backend.api.log_redaction import redact_tokens, unredact
 from backend.api.methods import ApiMethodsMiddleware
 from backend.api.routes import (
     alarms,
@@ -102,6 +103,7 @@ def _manager(settings: Settings, engine: Any, hub: StreamHub, view: Any) -> RunM
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: Settings = app.state.settings
     quiet = quiet_polling()  # here: uvicorn has configured its loggers by now
+    redaction = redact_tokens()
     check_writable(settings.database_url)  # before SQLite maps anything (see its docstring)
     await asyncio.to_thread(upgrade_head, settings.database_url)
     engine = make_engine(settings.database_url)
@@ -141,6 +143,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         dispose_safely(engine)
         dispose_safely(manager.writer.engine)
         loud_again(quiet)
+        unredact(redaction)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

@@ -124,6 +124,12 @@ def test_with_a_token_reads_and_the_stream_need_it(service_factory: ServiceFacto
         assert ws.recv(timeout=5)  # status messages flow
     with connect(ws_url, additional_headers=AUTH, open_timeout=5):
         pass
+    # a GET that carries it too (the guard does not take it there): answered 401, logged redacted
+    service.client.get(f"/api/runs?token={TOKEN}")
+    time.sleep(0.5)  # the log is written by the server's own handler
+    log = service.log_path.read_text()
+    assert "/api/stream?token=[redacted]" in log and "/api/runs?token=[redacted]" in log, log
+    assert TOKEN not in log and "nope" not in log, "a token reached the server's log"
 
 
 def test_open_reads_on_loopback_keeps_gets_open_only(service_factory: ServiceFactory) -> None:
