@@ -165,3 +165,23 @@ def _finite(value: Any) -> Any:
     if isinstance(value, list | tuple):
         return [_finite(v) for v in value]
     return value
+
+
+def contact_list(value: Any) -> list[float] | None:
+    """contact_m as 5 floats (m): None/"" -> None; one number -> five; a list or "a,b,..." -> it.
+    ValueError naming contact_m otherwise."""
+    if value is None or value == "":
+        return None
+    if isinstance(value, str):
+        try:
+            value = [float(v) for v in value.split(",")]
+        except ValueError:
+            raise ValueError(
+                f"contact_m: {value[:60]!r} is not a number or list of numbers"
+            ) from None
+    values = [float(value)] * 5 if isinstance(value, int | float) else [float(v) for v in value]
+    if len(values) == 1:
+        values *= 5
+    if len(values) != 5 or not all(np.isfinite(values)) or min(values) < 0 or max(values) > 0.1:
+        raise ValueError(f"contact_m: need 1 or 5 values in [0, 0.1] (m), got {values[:5]!r}")
+    return values

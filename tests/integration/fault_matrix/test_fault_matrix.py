@@ -33,6 +33,7 @@ from service_fixtures import Readers, Service, ServiceFactory
 pytest_plugins = ["service_fixtures"]
 
 RATE_HZ = 50.0
+JSON = {"Content-Type": "application/json"}
 REALTIME = dict(object="gelatin-round", mode="custom", rate_hz=RATE_HZ, realtime=True)
 ALIVE_BOUND_MS = 100.0
 HUNG_BOUND_MS = 1100.0
@@ -336,3 +337,64 @@ def test_killed_server(service_factory: ServiceFactory, matrix_row: dict[str, An
     assert ended["status"] == "interrupted" and ended["n_samples"] == committed
     assert ended["metrics"] is not None  # computed from the stored samples at the next start
     next_run_completes(restarted)
+
+
+def _rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    raise AssertionError("no VmRSS")
+
+
+def test_heavy_requests_in_flight(
+    service_factory: ServiceFactory, matrix_row: dict[str, Any]
+) -> None:
+    """The worst each heavy route accepts, in flight at the e-stop: three calibration CSVs at
+    the upload limit (their form, CSV and fit run in the twin's process) and two JSON bodies
+    that declare 80 MB (refused 413 before they are read)."""
+    service = service_factory()
+    assert service.proc is not None
+    limit = 10_000_000  # the default ANTRUM_UPLOAD_MAX_BYTES
+    row = b"12.345678,0.0123456\n"
+    csv = b"delta_mm,force_n\n" + row * ((limit - 4000) // len(row))
+    idle_mb = _rss_mb(service.proc.pid)
+    run = service.start_run(**REALTIME, duration_s=30.0)
+    service.wait_steps(run["id"], 25)
+    codes: list[int | str] = []
+
+    def upload(i: int) -> None:
+        files = {"file": (f"big{i}.csv", csv, "text/csv")}
+        with (
+            httpx.Client(base_url=service.url, timeout=120.0) as client,
+            contextlib.suppress(httpx.HTTPError),  # cut off when the server stops
+        ):
+            codes.append(client.post("/api/calibrations", data={"name": f"big {i}"},
+                                     files=files).status_code)  # fmt: skip
+
+    def oversized() -> None:
+        body = b"[" + b"1.0," * 20_000_000 + b"1.0]"  # 80 MB of floats
+        with httpx.Client(base_url=service.url, timeout=30.0) as client:
+            try:
+                codes.append(client.post("/api/runs", content=body, headers=JSON).status_code)
+            except httpx.HTTPError as exc:  # the server answered 413 and closed mid-body
+                codes.append(type(exc).__name__)
+
+    threads = [threading.Thread(target=upload, args=(i,)) for i in range(3)]
+    threads += [threading.Thread(target=oversized) for _ in range(2)]
+    for th in threads:
+        th.start()
+    time.sleep(1.5)  # the bodies are in, the fits queued in the twin's process
+    busy_mb = _rss_mb(service.proc.pid)
+    answered_ms, body = estop(service)
+    ended = service.wait_run(run["id"], timeout_s=20)
+    kept, produced = stored_steps(service, run["id"]), produced_steps(service, run["id"])
+    fill_row(matrix_row, "3 calibration CSVs of 10 MB fitting + 2 JSON bodies of 80 MB",
+             answered_ms, body, ended, kept, produced,
+             f"server RSS {idle_mb:.0f} MB idle, {busy_mb:.0f} MB with them in flight")  # fmt: skip
+    assert_vented_alive(answered_ms, body)
+    assert ended["status"] == "aborted" and kept == produced
+    assert busy_mb < idle_mb + 200, (idle_mb, busy_mb)  # three bodies held, never 80 MB parsed
+    service.stop()  # the fits are abandoned with the twin's process
+    for th in threads:
+        th.join(30)
+    assert codes.count(413) + codes.count("WriteError") + codes.count("RemoteProtocolError") >= 2
