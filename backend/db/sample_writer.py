@@ -83,6 +83,9 @@ class SampleWriter:
         self._next_retry_s = 0.0
         self._open_gaps: dict[int, Gap] = {}
         self._aborted: set[int] = set()
+        #: Ends of runs the database has not taken yet (journaled or waiting), by run id: what
+        #: a read shows instead of the stored `running` until they are stored.
+        self._unstored_ends: dict[int, EndOp] = {}
         self.rows_written = 0
         self.errors = 0
         self.journaled = 0
@@ -112,6 +115,10 @@ class SampleWriter:
     def close(self, timeout_s: float = 30.0) -> None:
         self._queue.put(None)
         self._thread.join(timeout_s)
+
+    def unstored_end(self, run_id: int) -> EndOp | None:
+        """How run_id ended, while the database has not taken it yet (else None)."""
+        return self._unstored_ends.get(run_id)
 
     def stats(self) -> dict[str, Any]:
         return {
@@ -180,6 +187,8 @@ class SampleWriter:
                 if isinstance(op, SamplesOp):
                     self._lose(op, f"the database rejected them: {exc.orig}")
                 return
+        if isinstance(op, EndOp):
+            self._unstored_ends[op.run_id] = op
         self._defer(op)
 
     def _refused(self, exc: OperationalError) -> None:
@@ -231,6 +240,7 @@ class SampleWriter:
             return False
         log.warning("database accepts writes again: %d journal records replayed", self.replayed)
         self._deferring = False
+        self._unstored_ends.clear()
         return True
 
     # -- gaps ---------------------------------------------------------------------------------

@@ -108,11 +108,12 @@ class Service:
         return dict(response.json())
 
     def wait_run(self, run_id: int, timeout_s: float = 60.0) -> dict[str, Any]:
-        """Poll until the run has ended; returns it."""
+        """Poll until the run has ended and its end is stored (the API says how a run ended
+        before the database has taken it, "not stored yet"); returns it."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             run = self.client.get(f"/api/runs/{run_id}").json()
-            if run["status"] in ENDED:
+            if run["status"] in ENDED and "not stored yet" not in run["reason"]:
                 return dict(run)
             time.sleep(0.05)
         raise AssertionError(f"run {run_id} still {run['status']} after {timeout_s} s")

@@ -15,6 +15,7 @@ from backend.api.encoded_json import encoded_json
 from backend.api.schemas import AdmittanceUpdate, IsoDatetime, ModeUpdate, StopRequest
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES, RUN_STATUSES, EventPublic, Run, RunPublic, RunsPublic
+from backend.db.sample_writer import SampleWriter
 from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import wave_of
 from backend.services.read_slots import run_heavy
@@ -52,6 +53,7 @@ def create_run(body: RunCreate, session: SessionDep, manager: ManagerDep, limits
 @router.get("", response_model=RunsPublic)
 async def list_runs(
     engine: EngineDep,
+    manager: ManagerDep,
     status_: str | None = Query(None, alias="status", pattern="^(" + "|".join(RUN_STATUSES) + ")$"),
     object_name: str | None = Query(None, alias="object", max_length=200),
     mode: str | None = Query(None, max_length=32),
@@ -78,30 +80,37 @@ async def list_runs(
         "offset": offset,
         "limit": limit,
     }
-    return await run_heavy(_runs_answer, engine, **filters)
+    return await run_heavy(_runs_answer, engine, manager.writer, **filters)
 
 
-def _runs_answer(engine: Engine, **filters: Any) -> Response:
+def _runs_answer(engine: Engine, writer: SampleWriter, **filters: Any) -> Response:
     """crud.list_runs' page for `filters`, with the total count of matches."""
     with Session(engine) as session:
         runs, count = crud.list_runs(session, **filters)
-        return encoded_json({"data": _public(session, runs), "count": count})
+        return encoded_json({"data": _public(session, runs, writer), "count": count})
 
 
-def _public(session: Session, runs: list[Run]) -> list[RunPublic]:
-    """The runs as the API shows them, each with its live admittance changes."""
+#: Said of a run whose end the database has not taken yet (a full disk, a lock).
+UNSTORED = "; not stored yet: the database is not taking writes, it will be once it does"
+
+
+def _public(session: Session, runs: list[Run], writer: SampleWriter) -> list[RunPublic]:
+    """The runs as the API shows them, each with its live admittance changes, and as it ended
+    when its end waits for the database (the stored row still says it runs)."""
     changes = crud.admittance_changes(session, [int(r.id or 0) for r in runs])
-    return [
-        RunPublic.model_validate(r).model_copy(
-            update={"admittance_changes": changes.get(int(r.id or 0), [])}
-        )
-        for r in runs
-    ]
+    shown = []
+    for r in runs:
+        update: dict[str, Any] = {"admittance_changes": changes.get(int(r.id or 0), [])}
+        end = writer.unstored_end(int(r.id or 0))
+        if end is not None and r.status in LIVE_STATUSES:
+            update |= {"status": end.status, "reason": end.reason + UNSTORED}
+        shown.append(RunPublic.model_validate(r).model_copy(update=update))
+    return shown
 
 
 @router.get("/{run_id}", response_model=RunPublic)
-def read_run(run_id: RunId, session: SessionDep) -> RunPublic:
-    return _public(session, [_get(session, run_id)])[0]
+def read_run(run_id: RunId, session: SessionDep, manager: ManagerDep) -> RunPublic:
+    return _public(session, [_get(session, run_id)], manager.writer)[0]
 
 
 #: How long a stop request waits for the worker to end the run before answering.
@@ -122,7 +131,7 @@ def stop_run(
         session.expire_all()  # read what the writer committed, not this session's cache
         run = _get(session, run_id)
         if run.status not in LIVE_STATUSES or time.monotonic() >= deadline:
-            return _public(session, [run])[0]
+            return _public(session, [run], manager.writer)[0]
         time.sleep(0.02)
 
 

@@ -173,6 +173,13 @@ def test_full_disk(small_tmpfs: Path, matrix_row: dict[str, Any]) -> None:
         service.wait_worker_ready()  # neither database nor journal keeps a batch: run aborted
         answered_ms, body = estop(service)  # while the disk is still full
         assert_vented_alive(answered_ms, body, "no_rig")  # the abort closed (vented) the rig
+        # the stored row still says running; the API says what happened, and that it waits
+        while_full = service.client.get(f"/api/runs/{run['id']}").json()
+        assert while_full["status"] == "aborted", while_full
+        assert "could not be stored" in while_full["reason"], while_full
+        assert "not stored yet" in while_full["reason"], while_full
+        listed = service.client.get("/api/runs").json()["data"]
+        assert next(r for r in listed if r["id"] == run["id"])["status"] == "aborted"
         filler.unlink()  # space again: what waited in memory is stored
         ended = service.wait_run(run["id"], timeout_s=20)
         kept, produced = stored_steps(service, run["id"]), produced_steps(service, run["id"])
