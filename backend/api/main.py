@@ -65,7 +65,12 @@ def _start_view(settings: Settings) -> tuple[Any, str | None]:
     try:
         from backend.view.ring_view import RingView
 
-        view = RingView(settings.view_host, settings.viser_port)
+        view = RingView(
+            settings.view_host,
+            settings.viser_port,
+            page_port=settings.http_port,
+            allowed_hosts=tuple(settings.allowed_hosts),
+        )
         view.start()
     except Exception:  # the service runs without its 3D view rather than not at all
         log.exception("3D view could not start on port %s", settings.viser_port)

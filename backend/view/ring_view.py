@@ -29,6 +29,8 @@ import viser
 from numpy.typing import ArrayLike
 from viser._messages import RemoveNotificationMessage
 
+from backend.view import access
+from backend.view.access import ViewAccess
 from backend.view.colormap import MIN_RANGE_N, nice_range
 from backend.view.geometry import N_BELLOWS
 from backend.view.scene import Frame, RingScene
@@ -82,7 +84,11 @@ class RingView:
         render_hz: float = RENDER_HZ,
         surface_hz: float = SURFACE_HZ,
         layout: SurfaceLayout | None = None,
+        page_port: int | None = None,
+        allowed_hosts: tuple[str, ...] = (),
     ) -> None:
+        """page_port: the dashboard's port; given, the view answers only the Host names and
+        page origins the API does (backend.view.access), its own port's and page_port's."""
         for name, value in (("render_hz", render_hz), ("surface_hz", surface_hz)):
             if not value > 0:
                 raise ValueError(f"{name} must be > 0, got {value}")
@@ -106,6 +112,11 @@ class RingView:
         self._server: viser.ViserServer | None = None
         self._scene: RingScene | None = None
         self._thread: threading.Thread | None = None
+        self._access = (
+            None
+            if page_port is None
+            else ViewAccess.of(host, allowed_hosts, lambda: {self.port, page_port})
+        )
 
     @property
     def url(self) -> str:
@@ -126,6 +137,8 @@ class RingView:
         if self._server is not None:
             raise RuntimeError("RingView already started; close() it first")
         self._stop.clear()
+        access.install()
+        access.set_policy(self._access)
         server = viser.ViserServer(host=self.host, port=self.port, verbose=False)
         self._server = server
         # viser moves to the next free port when the requested one is taken (and port 0 asks the
