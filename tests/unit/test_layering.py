@@ -62,7 +62,8 @@ def imported_modules(package: str) -> dict[str, set[str]]:
 
 def test_the_twin_imports_only_runconfig_hardware_and_controller():
     """backend/twin runs in a process of its own: no database, no HTTP, no worker internals."""
-    allowed_backend = ("backend.twin", "backend.runconfig")
+    # backend.process_pool: how a pool's processes are stopped (no database, no HTTP)
+    allowed_backend = ("backend.twin", "backend.runconfig", "backend.process_pool")
     bad = {}
     for f, names in imported_modules("backend/twin").items():
         wrong = {

@@ -11,7 +11,6 @@ from pydantic import ValidationError
 from sqlalchemy import Engine
 from sqlmodel import Session
 
-from backend.api import calibration_jobs as jobs
 from backend.api import uploads
 from backend.api.deps import CalibrationId, EngineDep, SessionDep, TwinDep
 from backend.api.encoded_json import encoded_json
@@ -20,6 +19,7 @@ from backend.api.schemas import CalibrationFromRun
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES, Calibration, CalibrationPublic
 from backend.services import calibration as cal
+from backend.services import calibration_jobs as jobs
 from backend.services.read_slots import run_heavy
 
 router = APIRouter(prefix="/calibrations", tags=["calibrations"])
@@ -91,7 +91,7 @@ async def create_calibration(request: Request, engine: EngineDep, twin: TwinDep)
     """JSON {"name", "run_id", "contact_m"?} or multipart form {name, file (CSV), contact_m?}.
 
     The body is read up to the upload limit (413 past it); the form, the CSV and the fit are
-    jobs of the twin's process (backend.api.calibration_jobs), never the server's."""
+    jobs of the twin's process (backend.services.calibration_jobs), never the server's."""
     limit = request.app.state.settings.upload_max_bytes
     body = await uploads.read_capped(request, limit)
     content_type = request.headers.get("content-type", "")
@@ -102,7 +102,10 @@ async def create_calibration(request: Request, engine: EngineDep, twin: TwinDep)
         parsed = await run_in_threadpool(CalibrationFromRun.model_validate_json, body)
     except ValidationError as exc:
         raise HTTPException(422, detail=exc.errors(include_url=False)) from exc
-    given = cal.contact_list(parsed.contact_m)
+    try:
+        given = cal.contact_list(parsed.contact_m)
+    except ValueError as exc:  # two to four values: contact_list's message names contact_m
+        raise HTTPException(422, detail=str(exc)) from exc
     disp, force = await run_heavy(_run_samples, engine, parsed.run_id)
     outcome = await run_job(
         twin.pool, "calibration", jobs.fit_samples, parsed.name, disp, force, given

@@ -17,11 +17,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from fastapi import HTTPException
 from numpy.typing import NDArray
 
-from backend.api import uploads
 from backend.services import calibration as cal
+from backend.services import calibration_form as forms
 from controller.contact_fit import fit_three_phase
 
 FloatArray = NDArray[np.float64]
@@ -50,13 +49,13 @@ def fit_failed(exc: Exception) -> Refusal:
 def fit_upload(content_type: str, body: bytes, *, progress: Progress) -> Fitted | Refusal:
     """The multipart form {name, file (CSV delta_mm|delta_m, force_n), contact_m?} fitted."""
     try:
-        form = uploads.parse_multipart(content_type, body)
-        name, text, contact = uploads.calibration_form(form)
+        form = forms.parse_multipart(content_type, body)
+        name, text, contact = forms.calibration_form(form)
         contact_m = cal.contact_list(contact) or cal.default_contact_m()
         progress(0.1, "form read")
         delta, force = cal.parse_csv(text)
-    except HTTPException as exc:
-        return Refusal(str(exc.detail))
+    except forms.FormError as exc:
+        return Refusal(str(exc))
     except cal.CsvFormatError as exc:
         return Refusal(f"file: {exc}"[:500])
     except ValueError as exc:  # contact_m, named by contact_list
