@@ -171,6 +171,9 @@ def test_live_run_updates_plots_and_view_and_takes_a_stiffness_change(
     expect(page.frame_locator("#view3d").locator("canvas").first).to_be_visible(
         timeout=LIVE_TIMEOUT_MS
     )
+    # in sight (below the plots at 1440 px), and uncovered once its client has started
+    frame.scroll_into_view_if_needed()
+    expect(frame).to_have_attribute("data-state", "shown", timeout=LIVE_TIMEOUT_MS)
     before = frame.screenshot()
     wait_points_above(page, plotted_points(page) + 20)
     assert frame.screenshot() != before, "the 3D view did not change during the run"

@@ -67,6 +67,13 @@ def assert_nothing_overlaps_or_is_cut_off(page: Any, where: str) -> dict[str, An
     return layout
 
 
+def show_view_in_sight(page: Any) -> None:
+    """Scroll to the 3D view (below the live plots up to 1919 px: out of sight it draws
+    nothing) and wait until the page uncovers it (its client has started)."""
+    page.locator("#view3d").scroll_into_view_if_needed()
+    expect(page.locator("#view3d")).to_have_attribute("data-state", "shown", timeout=30_000)
+
+
 def start_live_run_with_view(page: Any, server: Server) -> int:
     run = server.start_run(
         name="e2e layout", object="gelatin-round", duration_s=120, rate_hz=100, realtime=True
@@ -74,6 +81,8 @@ def start_live_run_with_view(page: Any, server: Server) -> int:
     page.check("#view3d-toggle")
     expect(page.locator("#st-run")).to_contain_text(f"#{run['id']}", timeout=30_000)
     expect(page.frame_locator("#view3d").locator("canvas").first).to_be_visible(timeout=30_000)
+    show_view_in_sight(page)
+    page.evaluate("() => window.scrollTo(0, 0)")
     page.wait_for_function(
         "() => Number(document.querySelector(\"#live-plots figure[data-chart='force_n']\")"
         "?.dataset.points || 0) > 20",
@@ -143,6 +152,7 @@ def test_with_the_view_shown_the_page_stays_responsive(page: Any, server: Server
     """During a 100 Hz run with the 3D view shown (software rendering): the page's event-loop
     lag stays under 50 ms at p95 and an e-stop click reaches the server within 100 ms."""
     run_id = start_live_run_with_view(page, server)
+    show_view_in_sight(page)  # drawing: the lag measured is the page's beside a live view
     page.wait_for_timeout(2000)  # the view has drawn its first frames
     lags = sorted(page.evaluate(LAG_JS, 8000))
     p95 = lags[int(0.95 * (len(lags) - 1))]

@@ -1,5 +1,6 @@
 """The 3D view in a real browser (software rendering, as on a machine without a GPU): viser's
-"software rendering" notice does not cover it, it shows the live rig only (after a run has
+"software rendering" notice never shows over it (the page covers the view while its client
+starts, a frame loaded out of sight included), it shows the live rig only (after a run has
 ended, the idle rig at rest, as before the run) and, during a run, the ring framed above the
 space-time surface at 1440×900 and 1024×768. Screenshots go to test-output/screenshots/."""
 
@@ -18,10 +19,20 @@ SETTLE_MS = 2500
 
 
 def show_view(page: Any) -> Any:
+    """Show the view, in sight, and wait until the page uncovers it (its client has started)."""
     page.check("#view3d-toggle")
+    page.locator("#view3d").scroll_into_view_if_needed()
     frame = page.frame_locator("#view3d")
     expect(frame.locator("canvas").first).to_be_visible(timeout=30_000)
+    expect(page.locator("#view3d")).to_have_attribute("data-state", "shown", timeout=30_000)
     return frame
+
+
+def notice_shown(page: Any) -> bool:
+    """Whether viser's notice is on screen over the view: shown in the frame, not covered."""
+    notice = page.frame_locator("#view3d").get_by_text(NOTICE)
+    in_frame = any(notice.nth(i).is_visible() for i in range(notice.count()))
+    return in_frame and page.locator("#view3d").get_attribute("data-state") != "starting"
 
 
 def view_pixels(page: Any, name: str) -> np.ndarray:
@@ -32,7 +43,9 @@ def view_pixels(page: Any, name: str) -> np.ndarray:
     # an iframe out of sight draws nothing (Chromium pauses its frames): give it a few in sight
     page.wait_for_timeout(1000)
     view.screenshot(path=str(path))
-    return np.asarray(iio.imread(path))[..., :3].astype(int)
+    # without its edge rows: scrolled to below the plots, the frame can sit a fraction of a
+    # pixel apart between two scrolls, and its border then blends into other rows
+    return np.asarray(iio.imread(path))[3:-3, 3:-3, :3].astype(int)
 
 
 def changed_fraction(a: np.ndarray, b: np.ndarray) -> float:
@@ -77,3 +90,30 @@ def test_during_a_run_the_ring_and_the_surface_are_framed_at_1440_and_1024(
             assert changed_fraction(idle, live) > 0.02, "the live run does not show"
     page.set_viewport_size({"width": 1440, "height": 900})
     server.stop_live()
+
+
+def test_viser_s_notice_never_shows_over_the_view_after_a_reload(page: Any, server: Server) -> None:
+    """The trial's path: a reload with the view shown. At 1440x900 the view is below the live
+    plots, so its frame loads out of sight, where viser's client keeps the notice (it applies
+    the removal in a drawn frame) until the view is scrolled to."""
+    page.set_viewport_size({"width": 1440, "height": 900})
+    page.reload()
+    page.wait_for_selector("body[data-ready='true']")
+    page.check("#view3d-toggle")
+    view = page.locator("#view3d")
+    expect(view).to_have_attribute("data-state", "starting")
+    samples: list[tuple[str | None, bool]] = []
+    for _ in range(16):  # out of sight for 8 s: the notice is up in the frame, under the cover
+        page.wait_for_timeout(500)
+        samples.append((view.get_attribute("data-state"), notice_shown(page)))
+    view.scroll_into_view_if_needed()
+    page.wait_for_timeout(300)
+    page.locator(".view3d").screenshot(path=str(SCREENSHOTS / "view3d_starting_cover.png"))
+    for _ in range(30):  # in sight: the client removes the notice, then the page uncovers
+        page.wait_for_timeout(250)
+        samples.append((view.get_attribute("data-state"), notice_shown(page)))
+    assert not any(shown for _, shown in samples), samples
+    expect(view).to_have_attribute("data-state", "shown")
+    expect(page.frame_locator("#view3d").get_by_text(NOTICE)).to_have_count(0)
+    page.wait_for_timeout(1000)
+    page.locator(".view3d").screenshot(path=str(SCREENSHOTS / "view3d_after_reload.png"))

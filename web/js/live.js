@@ -1,17 +1,24 @@
-// Live view: WebSocket /api/stream -> ring buffers -> uPlot charts redrawn once per frame.
+// Live view: WebSocket /api/stream -> ring buffers -> uPlot charts redrawn once per frame. A
+// page opened during or after a run first reads that run's stored last 30 s, so a reload does
+// not empty the plots; before any run they show their axes and say so.
 
-import { apiToken, get } from "./api.js";
+import { apiToken, get, query } from "./api.js";
 import { byId } from "./dom.js";
 import { eventMarks } from "./plots.js";
 import { SampleRing } from "./ring.js";
 import { publish, state, subscribe } from "./state.js";
-import { buildSignalCharts, chartData } from "./signals.js";
+import { buildSignalCharts, chartData, spreadNote } from "./signals.js";
 
 const WINDOW_S = 30;
 const CAPACITY = 32768; // the 30 s window up to a 1 kHz stream (7.9 MB of Float64Array)
 const FIELDS = ["ref_m", "admit_ref_m", "disp_m", "force_n", "pressure_pa", "pressure_cmd_pa"];
+/** The most samples one answer of GET /api/runs/{id}/samples holds (its MAX_POINTS). */
+const MAX_STORED = 10_000;
+const LIVE_STATUSES = new Set(["pending", "running"]);
+export const NO_RUN_TEXT = "No run yet — start one under Run";
 const ring = new SampleRing(CAPACITY, FIELDS);
 let ringRunId = null;
+let seededRunId = null; // the run whose stored tail the ring was given
 let charts = [];
 let dirty = false;
 let retryMs = 500;
@@ -20,7 +27,8 @@ let changes = { runId: null, events: [] };
 
 function buildCharts() {
   for (const chart of charts) chart.destroy();
-  charts = buildSignalCharts(byId("live-plots"), byId("live-bellow").value);
+  const empty = { emptyText: emptyText(), emptyX: [0, WINDOW_S] };
+  charts = buildSignalCharts(byId("live-plots"), byId("live-bellow").value, empty);
   drawMarks();
   dirty = true;
 }
@@ -30,11 +38,71 @@ function drawMarks() {
   for (const chart of charts) chart.setMarks(marks);
 }
 
+/** What the plots say while they have no sample to draw. */
+function emptyText() {
+  return ringRunId === null ? NO_RUN_TEXT : `Run #${ringRunId}: no samples yet`;
+}
+
+/** The line under the plots' title: which run they show when none is live. */
+function setNote(text) {
+  byId("live-note").textContent = text;
+}
+
+/** The run's stored samples of its last WINDOW_S seconds (at most one answer's worth). */
+async function storedTail(run) {
+  const ends = await get(`/api/runs/${run.id}/samples${query({ points: 1 })}&fields=force_n`);
+  const tEnd = ends.t_end_s?.at(-1) ?? ends.t_s?.at(-1);
+  if (tEnd === undefined) return null;
+  const rateHz = Number(run.config?.rate_hz) || 1000;
+  const t0 = Math.max(0, tEnd - Math.min(WINDOW_S, MAX_STORED / rateHz));
+  const fields = FIELDS.map((f) => `&fields=${f}`).join("");
+  return get(`/api/runs/${run.id}/samples${query({ t0, raw: true, points: MAX_STORED })}${fields}`);
+}
+
+/** The plots follow `run`: its stored tail once, before what the stream brings of it. */
+async function follow(run) {
+  const id = Number(run.id);
+  if (ringRunId !== id) {
+    ring.clear();
+    ringRunId = id;
+    dirty = true;
+  }
+  if (seededRunId === id) return;
+  seededRunId = id;
+  try {
+    const body = await storedTail(run);
+    if (!body || ringRunId !== id) return;
+    ring.prepend(body.t_s ?? [], (i) => Object.fromEntries(FIELDS.map((f) => [f, body[f]?.[i]])));
+    dirty = true;
+  } catch {
+    // the stream's samples of a live run still come; an ended run stays unplotted
+  }
+}
+
+function endedNote(run) {
+  return `Run #${run.id} (${run.status}): its last ${WINDOW_S} s. No run is live.`;
+}
+
+/** A page opened with no run live: the plots show the newest run, or say there is none. */
+async function showLatest() {
+  try {
+    const latest = (await get(`/api/runs${query({ limit: 1 })}`)).data?.[0];
+    if (!latest || LIVE_STATUSES.has(latest.status) || state.liveRun) return;
+    if (ringRunId !== null && ringRunId !== Number(latest.id)) return; // a newer run came
+    setNote(endedNote(latest));
+    await follow(latest);
+  } catch {
+    // the plots stay empty with their axes and say so
+  }
+}
+
 /** A new live run: the changes it already had (a page opened mid-run), then the stream's. */
 async function onLiveRun(run) {
   changes = { runId: run ? Number(run.id) : null, events: [] };
   drawMarks();
   if (!run) return;
+  setNote("");
+  follow(run);
   try {
     const stored = await get(`/api/runs/${run.id}/events`);
     if (changes.runId !== Number(run.id)) return;
@@ -58,7 +126,13 @@ function redraw() {
   if (!dirty || byId("view-dashboard").hidden) return;
   dirty = false;
   const view = ring.window(ring.lastT() - WINDOW_S);
-  for (const chart of charts) chart.setData(chartData(chart, view));
+  const text = emptyText();
+  for (const chart of charts) {
+    const columns = chartData(chart, view);
+    chart.setData(columns);
+    chart.setNote(spreadNote(chart, columns));
+    chart.setEmptyText(text);
+  }
   const plots = byId("live-plots");
   plots.dataset.received = String(ring.total);
   plots.dataset.tFirst = view.n ? String(view.t[0]) : "";
@@ -71,6 +145,7 @@ function onSamples(message) {
   if (runId !== ringRunId) {
     ring.clear();
     ringRunId = runId;
+    setNote(""); // a new run's samples: not the ended run the note named
   }
   const times = message.t_s ?? [];
   for (let i = 0; i < times.length; i += 1) {
@@ -124,93 +199,19 @@ function connect() {
   });
 }
 
-const VIEW3D_KEY = "antrum.view3d";
-/**
- * The view's pixel ratio when WebGL renders in software: 0.75, a little over half the pixels of
- * full resolution to fill. Measured with the responsiveness test on the shared 2-core machine
- * (tests/e2e/test_e2e_layout.py, two runs each, load ~10): at 1 the page's lag p95 was 58 and
- * 85 ms (over the 50 ms limit), at 0.75 25 and 29 ms, at 0.5 (blurry) 23 and 37 ms.
- */
-const SOFTWARE_DPR = 0.75;
-
-/** Whether this browser's WebGL renders on the CPU (SwiftShader, llvmpipe, ...). */
-export function softwareWebgl() {
-  const gl = document.createElement("canvas").getContext("webgl");
-  if (!gl) return true;
-  const info = gl.getExtension("WEBGL_debug_renderer_info");
-  const renderer = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
-  gl.getExtension("WEBGL_lose_context")?.loseContext();
-  return /swiftshader|llvmpipe|softpipe|software|basic render/i.test(renderer);
-}
-
-let software = null;
-
-/**
- * The viser URL as the browser reaches it (a bind-all address means "this host"), on another
- * site than the page where it can be (otherSite); in software rendering with viser's own
- * fixedDpr parameter, so each frame costs about half the pixels (the view also sends at most
- * two frames a second: backend/view/ring_view.py).
- */
-function viserUrl(status) {
-  const url = status?.viser_url ?? null;
-  if (!url) return null;
-  const parsed = new URL(url, window.location.href);
-  if (["0.0.0.0", "::", "[::]"].includes(parsed.hostname)) parsed.hostname = window.location.hostname;
-  if (software === null) software = softwareWebgl();
-  if (software) parsed.searchParams.set("fixedDpr", String(SOFTWARE_DPR));
-  parsed.hostname = otherSite(parsed.hostname, window.location.hostname);
-  return parsed.toString();
-}
-
-/**
- * The view's host name as another site than the page's when both are this machine's loopback
- * (127.0.0.1 and localhost are two sites; ports do not count): the browser then runs the view
- * in a process of its own (site isolation), so its rendering never holds up the page's main
- * thread, the e-stop button's included. Any other host stays as it is (same process; the view
- * still limits its frame rate).
- */
-export function otherSite(viewHost, pageHost) {
-  const loopback = ["127.0.0.1", "localhost"];
-  if (!loopback.includes(viewHost) || !loopback.includes(pageHost)) return viewHost;
-  return pageHost === "localhost" ? "127.0.0.1" : "localhost";
-}
-
-/**
- * The viser view in an iframe, from GET /api/status's viser_url; a placeholder without it, or
- * when the operator hid it (remembered in this browser; a hidden view stops rendering).
- */
-function updateViewer(status) {
-  const frame = byId("view3d");
-  const placeholder = byId("view3d-placeholder");
-  const url = viserUrl(status);
-  const shown = window.localStorage.getItem(VIEW3D_KEY) !== "off";
-  byId("view3d-toggle").checked = shown;
-  if (!url || !shown) {
-    frame.hidden = true;
-    placeholder.hidden = false;
-    placeholder.textContent = url ? "3D view hidden." : "3D view not available (the server runs without viser).";
-    if (frame.getAttribute("src")) frame.removeAttribute("src");
-    return;
-  }
-  if (frame.getAttribute("src") !== url) frame.setAttribute("src", url);
-  frame.hidden = false;
-  placeholder.hidden = true;
-}
-
 export function initLive() {
   byId("window-s").textContent = String(WINDOW_S);
   byId("live-bellow").addEventListener("change", buildCharts);
-  subscribe("status", updateViewer);
-  byId("view3d-toggle").addEventListener("change", (event) => {
-    window.localStorage.setItem(VIEW3D_KEY, event.target.checked ? "on" : "off");
-    updateViewer(state.status);
-  });
   subscribe("route", (view) => {
     if (view === "dashboard") dirty = true;
   });
   subscribe("liveRun", onLiveRun);
+  subscribe("runEnded", (run) => {
+    if (Number(run.id) === ringRunId) setNote(endedNote(run));
+  });
   subscribe("event", onEvent);
   buildCharts();
   connect();
+  showLatest();
   window.requestAnimationFrame(redraw);
 }

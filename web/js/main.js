@@ -12,6 +12,7 @@ import { initStudies, showStudies } from "./studies.js";
 import { publish, subscribe } from "./state.js";
 import { applyStatus, initStatus } from "./status.js";
 import { initTuning } from "./tuning.js";
+import { initView3d } from "./view3d.js";
 import { initProfiles, showProfiles } from "./profiles.js";
 import { initTwin, showTwin } from "./twin.js";
 import { get } from "./api.js";
@@ -88,6 +89,7 @@ function init() {
   const formLoaded = initControl(); // the run form's objects and defaults come from the service
   initTuning();
   initLive();
+  initView3d();
   initRuns();
   initCompare();
   initCalibration();

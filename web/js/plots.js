@@ -1,37 +1,52 @@
 // Thin wrapper over uPlot: one titled chart that follows its container's width.
 
 import uPlot from "../vendor/uplot/uPlot.esm.js";
+import { emptyPlugin, NICE_STEPS, tickLabels, xRange, yRange } from "./axes.js";
 import { fmt } from "./units.js";
 
 export const BELLOW_COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e"];
+/**
+ * Line widths of bellows 1 to 5, drawn in that order: where traces coincide (the five bellows
+ * follow one reference) each shows as a stripe around the next, not hidden under bellow 5.
+ */
+export const BELLOW_WIDTHS = [3.8, 3, 2.3, 1.7, 1.1];
 
 /**
  * A line chart in `parent`. series: [{label, color, dash?, width?, points?}]; xLabel/yLabel
- * name the axes with their units. Returns {setData(data), destroy(), root}; data is uPlot's
- * column form [x[], y1[], y2[], ...]. The root carries data-points (x count) for tests.
+ * name the axes with their units. Without data it draws its axes over emptyX and emptyY with
+ * emptyText across them. Returns {setData(data), setNote(text), setEmptyText(text),
+ * setMarks(list), destroy(), root}; data is uPlot's column form [x[], y1[], y2[], ...]. The
+ * root carries data-points (x count) for tests.
  */
-export function lineChart(parent, { title, xLabel, yLabel, series, height = 190, scatter = false, bands = null }) {
+export function lineChart(parent, options) {
+  const { title, xLabel, yLabel, series, height = 190, scatter = false, bands = null } = options;
+  const { emptyText = "", emptyX = [0, 1], emptyY = [0, 1] } = options;
   const root = document.createElement("figure");
   root.className = "plot";
   root.style.margin = "0";
   const caption = document.createElement("figcaption");
   caption.className = "plot-title";
-  caption.textContent = title;
+  const note = document.createElement("span");
+  note.className = "plot-note";
+  caption.append(title, note);
   root.append(caption);
   parent.append(root);
   root.dataset.points = "0";
+  if (emptyText) root.dataset.empty = emptyText;
 
   const marks = { list: [] };
+  const blank = { text: emptyText };
+  const axis = { incrs: NICE_STEPS, values: tickLabels, labelSize: 18 };
   const opts = {
     width: Math.max(200, parent.clientWidth || 600),
     height,
-    plugins: [marksPlugin(marks)],
-    scales: { x: { time: false } },
+    plugins: [marksPlugin(marks), emptyPlugin(blank)],
+    scales: { x: { time: false, range: xRange(emptyX) }, y: { range: yRange(emptyY) } },
     cursor: { drag: { x: true, y: false } },
     legend: { live: false },
     axes: [
-      { label: xLabel, size: 38, labelSize: 18 },
-      { label: yLabel, size: 60, labelSize: 18 },
+      { ...axis, label: xLabel, size: 38 },
+      { ...axis, label: yLabel, size: 60 },
     ],
     series: [
       { label: xLabel },
@@ -42,6 +57,7 @@ export function lineChart(parent, { title, xLabel, yLabel, series, height = 190,
 
   const empty = [[], ...series.map(() => [])];
   const chart = new uPlot(opts, empty, root);
+  root.uplot = chart; // its scales and axes, for the browser tests
 
   const resize = new ResizeObserver(() => {
     const width = parent.clientWidth;
@@ -56,6 +72,17 @@ export function lineChart(parent, { title, xLabel, yLabel, series, height = 190,
       chart.setData(data);
       root.dataset.points = String(data[0].length);
       root.plotData = data; // what is drawn, in display units (read by the browser tests)
+    },
+    /** A few words after the title (how far apart the five bellows are). */
+    setNote(text) {
+      note.textContent = text ? ` · ${text}` : "";
+    },
+    /** What the empty chart says across its axes. */
+    setEmptyText(text) {
+      if (blank.text === text) return;
+      blank.text = text;
+      root.dataset.empty = text;
+      if (root.dataset.points === "0") chart.redraw(false, true);
     },
     /** Vertical marks at run times: [{t_s, label}] (gain and mode changes); redrawn at once. */
     setMarks(list) {
@@ -90,7 +117,7 @@ function seriesOptions(scatter) {
 
 /** Series specs for five bellows of one quantity. */
 export function bellowSeries(prefix = "bellow") {
-  return BELLOW_COLORS.map((color, b) => ({ label: `${prefix} ${b + 1}`, color }));
+  return BELLOW_COLORS.map((color, b) => ({ label: `${prefix} ${b + 1}`, color, width: BELLOW_WIDTHS[b] }));
 }
 
 /**

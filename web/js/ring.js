@@ -38,6 +38,26 @@ export class SampleRing {
     this.total += 1;
   }
 
+  /**
+   * Put samples older than the oldest one held before it (a page that opens during or after a
+   * run fills in the run's stored tail): `times` ascending (s), `values(i)` the i-th sample's
+   * {field: five values}. Samples at or after the oldest held are left out; when the two do not
+   * fit, the oldest go. Copies what is held once: for a page's first read, not per sample.
+   */
+  prepend(times, values) {
+    const oldest = this.length ? this.t[this.start] : Infinity;
+    let count = 0;
+    while (count < times.length && times[count] < oldest) count += 1;
+    const held = Array.from({ length: this.length }, (_, i) => (this.start + i) % this.capacity);
+    const heldT = held.map((index) => this.t[index]);
+    const heldRows = held.map((index) =>
+      Object.fromEntries(this.fields.map((f) => [f, this.data[f].map((column) => column[index])])),
+    );
+    this.clear();
+    for (let i = 0; i < count; i += 1) this.push(times[i], values(i));
+    heldT.forEach((t, k) => this.push(t, heldRows[k]));
+  }
+
   /** Time of the newest sample (NaN when empty). */
   lastT() {
     if (this.length === 0) return Number.NaN;

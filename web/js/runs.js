@@ -4,7 +4,7 @@ import { apiToken, del, get, query, setApiToken } from "./api.js";
 import { byId, el, formatTime, say, withPending } from "./dom.js";
 import { eventDetail } from "./events.js";
 import { eventMarks, fillOf, lineChart, onSelectX, windowView } from "./plots.js";
-import { buildSignalCharts, chartData, chartSpecs } from "./signals.js";
+import { buildSignalCharts, chartData, chartSpecs, spreadNote } from "./signals.js";
 import { subscribe } from "./state.js";
 import { fmt, METRIC_ORDER, metricDisplay, metricLabel } from "./units.js";
 
@@ -170,7 +170,9 @@ function drawRunCharts() {
   const bellow = byId("run-bellow").value;
   runCharts = view.kind === "envelope" ? envelopeCharts(byId("run-plots"), bellow) : buildSignalCharts(byId("run-plots"), bellow);
   for (const chart of runCharts) {
-    chart.setData(view.kind === "envelope" ? envelopeData(chart, view) : chartData(chart, view));
+    const columns = view.kind === "envelope" ? envelopeData(chart, view) : chartData(chart, view);
+    chart.setData(columns);
+    if (view.kind !== "envelope") chart.setNote(spreadNote(chart, columns));
     chart.setMarks(runMarks);
     chart.root.dataset.kind = view.kind;
     onSelectX(chart, (x0, x1) => zoomRun(x0, x1));

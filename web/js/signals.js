@@ -2,7 +2,10 @@
 // pressure (kPa), either all five bellows overlaid or the references of one bellow.
 
 import { bellowSeries, BELLOW_COLORS, lineChart } from "./plots.js";
-import { KPA_PER_PA, MM_PER_M } from "./units.js";
+import { fmt, KPA_PER_PA, MM_PER_M } from "./units.js";
+
+/** Height of each signal chart (px): room for four or five ticks beside the plot. */
+const SIGNAL_HEIGHT = 220;
 
 /** Chart layouts: all five bellows overlaid, or the three references of one bellow. */
 export function chartSpecs(bellow) {
@@ -40,10 +43,13 @@ export function chartSpecs(bellow) {
   ];
 }
 
-/** The three signal charts (displacement, force, pressure) for `bellow` ("all" or "0".."4"). */
-export function buildSignalCharts(parent, bellow) {
+/**
+ * The three signal charts (displacement, force, pressure) for `bellow` ("all" or "0".."4");
+ * `empty` ({emptyText, emptyX}) is what they show before any sample.
+ */
+export function buildSignalCharts(parent, bellow, empty = {}) {
   return chartSpecs(bellow).map((spec) => {
-    const chart = lineChart(parent, { title: spec.title, xLabel: "t (s)", yLabel: spec.yLabel, series: spec.series });
+    const chart = lineChart(parent, { ...empty, title: spec.title, xLabel: "t (s)", yLabel: spec.yLabel, series: spec.series, height: SIGNAL_HEIGHT });
     chart.spec = spec;
     chart.bellow = bellow;
     chart.root.dataset.chart = spec.pick[0][0];
@@ -63,6 +69,27 @@ export function chartData(chart, view) {
   return columns;
 }
 
+/**
+ * How far apart the five bellows' traces are at most, for a chart of all five (the chart's data
+ * columns): "the five at most 0.29 mm apart". Traces drawn on one another are then the data
+ * (one reference for all five), not a plot that lost four of them.
+ */
+export function spreadNote(chart, columns) {
+  if (chart.spec.single || columns[0].length === 0) return "";
+  let spread = -Infinity;
+  for (let i = 0; i < columns[0].length; i += 1) {
+    let lo = Infinity;
+    let hi = -Infinity;
+    for (let b = 1; b < columns.length; b += 1) {
+      const v = columns[b][i];
+      if (v === null || v === undefined) continue;
+      lo = Math.min(lo, v);
+      hi = Math.max(hi, v);
+    }
+    if (hi >= lo) spread = Math.max(spread, hi - lo);
+  }
+  return Number.isFinite(spread) ? `the five at most ${fmt(spread, 2)} ${chart.spec.yLabel} apart` : "";
+}
 
 /** A view like SampleRing.window's over a samples JSON body: t_s [k], fields [k][5] (SI). */
 export function viewFromSamples(samples) {

@@ -7,6 +7,7 @@ import { clearRefusals, showRefusals } from "./fielderrors.js";
 import uPlot from "../vendor/uplot/uPlot.esm.js";
 import { liveRunId, subscribe } from "./state.js";
 import { showGains } from "./tuning.js";
+import { NICE_STEPS, tickLabels } from "./axes.js";
 import { CHANGE_PCT, fmt, mm } from "./units.js";
 
 const ALL = "all objects";
@@ -275,8 +276,8 @@ function frontChart(parent) {
     cursor: { drag: { x: false, y: false, click: () => {} }, points: { show: false } },
     legend: { live: false },
     axes: [
-      { label: "tracking RMS vs x_d (mm)", size: 38, labelSize: 18 },
-      { label: "mean force change (%)", size: 60, labelSize: 18 },
+      { label: "tracking RMS vs x_d (mm)", size: 38, labelSize: 18, incrs: NICE_STEPS, values: tickLabels },
+      { label: "mean force change (%)", size: 60, labelSize: 18, incrs: NICE_STEPS, values: tickLabels },
     ],
     series: [
       {},
