@@ -50,13 +50,15 @@ def viridis_rgb(value: ArrayLike, vmax: float, vmin: float = 0.0) -> NDArray[np.
 
 #: The force colour range never shrinks below this (N): sensor noise is a few mN.
 MIN_RANGE_N = 0.05
-_NICE = (1.0, 2.0, 2.5, 5.0, 10.0)
+#: Tops of the colour range, × 10^k: at most a third above the peak (1, 2, 2.5, 5 drew 0-2 N
+#: for peaks of 1.1 N, half the scale unused), each halving to a readable middle tick.
+_NICE = (1.0, 1.2, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0)
 
 
 def nice_range(peak_n: float) -> float:
     """The top of the force colour range (N) for a run whose largest force so far is peak_n:
-    the smallest of 1, 2, 2.5, 5 × 10^k at or above it, and at least MIN_RANGE_N, so the scale
-    follows the run (a run with admittance on spans its colours too) in readable steps."""
+    the smallest _NICE × 10^k at or above it, and at least MIN_RANGE_N, so the scale follows
+    the run (a run with admittance on spans its colours too) in readable steps."""
     peak = max(float(peak_n), MIN_RANGE_N) if np.isfinite(peak_n) else MIN_RANGE_N
     decade = 10.0 ** np.floor(np.log10(peak))
     for step in _NICE:

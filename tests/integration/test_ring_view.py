@@ -14,7 +14,7 @@ from websockets.sync.client import connect
 
 from backend.view import RingView
 from backend.view import geometry as geo
-from backend.view.colormap import MIN_RANGE_N, viridis_rgb
+from backend.view.colormap import MIN_RANGE_N, nice_range, viridis_rgb
 from backend.view.scene import IDLE_TEXT, WORLD_PER_M
 from hardware.closed_loop import LoopSettings, Recording, run_closed_loop
 from hardware.simulated.objects import ROUND_CONTACT_M
@@ -105,7 +105,7 @@ def test_scene_shows_the_last_pushed_sample_on_the_runs_colour_range(
     assert _wait_until(drawn)
     peak = float(recording["force_n"].max())
     assert 0.05 < peak < 1.0, peak
-    vmax = 1.0 if peak > 0.5 else 0.5 if peak > 0.25 else 0.25
+    vmax = nice_range(peak)  # its steps are tested on their own (test_view_layout)
     assert _wait_until(lambda: scene.vmax_n == vmax)  # the range follows the run's peak
     assert scene.labels["legend/tick/2"].text == f"{vmax:g}"
     for i in range(5):

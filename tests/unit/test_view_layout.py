@@ -106,11 +106,13 @@ def test_the_time_axis_covers_the_data() -> None:
 
 def test_the_colour_range_follows_the_run_in_readable_steps() -> None:
     assert nice_range(0.0) == nice_range(0.01) == MIN_RANGE_N
-    for peak, top in ((0.19, 0.2), (0.21, 0.25), (0.3, 0.5), (0.627, 1.0), (1.2, 2.0), (7, 10)):
+    cases = ((0.19, 0.2), (0.21, 0.25), (0.3, 0.3), (0.627, 0.8), (1.1, 1.2), (1.2, 1.2), (7, 8))
+    for peak, top in cases:
         assert nice_range(peak) == pytest.approx(top)
     peaks = np.geomspace(0.05, 20.0, 300)
     tops = np.array([nice_range(p) for p in peaks])
-    assert (tops >= peaks * (1 - 1e-12)).all() and (tops <= 2.5 * peaks).all()
+    # the widest gap between steps is 3 -> 4 and 6 -> 8: at most a third of the scale unused
+    assert (tops >= peaks * (1 - 1e-12)).all() and (tops <= 4 / 3 * peaks * (1 + 1e-9)).all()
     assert (np.diff(tops) >= 0).all()
     ticks = [label.text for label in lay.legend_ticks(0.25)]
     assert ticks == ["0", "0.125", "0.25", "force (N)"]
