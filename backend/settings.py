@@ -13,7 +13,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from backend.runconfig.model import LOOP_BELLOW, MAX_RATE_HZ
+from backend.runconfig.model import LOOP_BELLOW, MAX_RATE_HZ, MIN_RATE_HZ
 from controller.design import DEFAULT_RATE_HZ
 from hardware.closed_loop import DEFAULT_FORCE_LIMIT_N
 
@@ -38,7 +38,7 @@ class Settings(BaseSettings):
     host: str = "127.0.0.1"
     http_port: int = Field(default=8000, ge=1, le=65535)
     viser_port: int = Field(default=8080, ge=0, le=65535)
-    rate_hz: float = Field(default=DEFAULT_RATE_HZ, gt=0, le=MAX_RATE_HZ)
+    rate_hz: float = Field(default=DEFAULT_RATE_HZ, ge=MIN_RATE_HZ, le=MAX_RATE_HZ)
     force_limit_n: float = Field(default=DEFAULT_FORCE_LIMIT_N, gt=0, le=50)
     pressure_min_pa: float = Field(default=LOOP_BELLOW.pressure_min_pa, ge=-101_325, lt=0)
     pressure_max_pa: float = Field(default=LOOP_BELLOW.pressure_max_pa, gt=0, le=1e6)

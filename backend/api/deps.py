@@ -16,7 +16,7 @@ from fastapi import Depends, Path, Request
 from sqlalchemy import Engine
 from sqlmodel import Session
 
-from backend.api.schemas import MAX_ID
+from backend.runconfig.model import MAX_ID
 from backend.services.run_config import Limits
 from backend.services.run_manager import RunManager
 from backend.services.twin import TwinService

@@ -163,7 +163,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for module in routers:
         api.include_router(module.router)
     app.include_router(api)
-    app.add_middleware(ApiMethodsMiddleware, openapi=app.openapi)
     if settings.cors_origins:
         app.add_middleware(
             CORSMiddleware,
@@ -185,6 +184,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             upload_max_bytes=settings.upload_max_bytes,
         ),
     )
+    # outermost, added last: a method no route takes is a 405 before the guard asks for a token
+    app.add_middleware(ApiMethodsMiddleware, openapi=app.openapi)
     if (WEB_DIR / "index.html").is_file():
         app.mount("/", StaticFiles(directory=Path(WEB_DIR), html=True), name="web")
     return app

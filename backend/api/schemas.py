@@ -2,7 +2,8 @@
 
 Every float refuses NaN and infinity and every number is bounded; every text is bounded and
 must be storable (valid Unicode without lone surrogates or NUL); unknown keys are refused, so a
-typo in a field name is a 422 that names it rather than a silently ignored setting.
+typo in a field name is a 422 that names it rather than a silently ignored setting; and every
+value has the JSON type its schema states (backend.runconfig.request.REQUEST).
 """
 
 from __future__ import annotations
@@ -11,15 +12,17 @@ import re
 from datetime import datetime
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, BeforeValidator, Field
 
 from backend.runconfig.model import Mode
-from backend.runconfig.request import GainsIn, Text, TrajectoryIn
+from backend.runconfig.request import REQUEST, GainsIn, RowId, Text, TrajectoryIn
+from hardware.rig import N_BELLOWS
 
-_STRICT = ConfigDict(extra="forbid", allow_inf_nan=False)
 #: Largest time accepted in a query (s): longer than any run (RunConfig.MAX_DURATION_S).
 MAX_TIME_S = 1e6
-MAX_ID = 2**63 - 1
+#: Text with something besides white space in it: a character str.isspace() does not count,
+#: all of them listed, since the OpenAPI pattern's \s (ECMAScript's) is not Python's.
+NOT_BLANK = r"[^\t-\r\x1c-\x20\x85\xa0\u1680\u2000-\u200a\u2028\u2029\u202f\u205f\u3000]"
 
 
 def iso_only(value: Any) -> Any:
@@ -36,7 +39,7 @@ IsoDatetime = Annotated[datetime, BeforeValidator(iso_only)]
 class StopRequest(BaseModel):
     """Who stops a run (optional): kept in the run's `stop` event and its reason."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = REQUEST
     operator: Text = Field("", max_length=200)
 
 
@@ -51,7 +54,7 @@ class AdmittanceUpdate(GainsIn):  # type: ignore[misc, valid-type]
 class ModeUpdate(BaseModel):
     """PUT /api/runs/{id}/mode: switch the live run's trajectory (and admittance default)."""
 
-    model_config = _STRICT
+    model_config = REQUEST
     mode: Mode
     trajectory: TrajectoryIn | None = None
     admittance_enabled: bool | None = None
@@ -62,7 +65,7 @@ class ReplayCreate(BaseModel):
     source); realtime paces it at its rate (to watch it), else it runs as fast as it can. The
     samples are the same either way."""
 
-    model_config = _STRICT
+    model_config = REQUEST
     name: Text = Field("", max_length=200)
     operator: Text = Field("", max_length=200)
     notes: Text = Field("", max_length=10_000)
@@ -72,22 +75,33 @@ class ReplayCreate(BaseModel):
 class ProfileCreate(BaseModel):
     """POST /api/profiles: identify a stored run (best one of mode `identify`) as a rig profile."""
 
-    model_config = _STRICT
-    run_id: int = Field(ge=1, le=MAX_ID)
+    model_config = REQUEST
+    run_id: RowId
     name: Text = Field("", max_length=200)
     notes: Text = Field("", max_length=10_000)
+
+
+ContactM = Annotated[float, Field(ge=0, le=0.1)]
+#: contact_m as a list: one value (for every bellow) or one per bellow, as
+#: backend.services.calibration.contact_list takes it (it refuses the others, naming contact_m).
+ContactList = Annotated[
+    list[ContactM],
+    Field(
+        min_length=1,
+        max_length=N_BELLOWS,
+        json_schema_extra={"anyOf": [{"maxItems": 1}, {"minItems": N_BELLOWS}]},
+    ),
+]
 
 
 class CalibrationFromRun(BaseModel):
     """POST /api/calibrations (JSON): fit a run's loading samples. contact_m: x_c per bellow (m),
     one value for all, or omitted (estimated from the force onset)."""
 
-    model_config = _STRICT
+    model_config = REQUEST
     name: Text = Field(min_length=1, max_length=200)
-    run_id: int = Field(ge=1, le=MAX_ID)
-    contact_m: (
-        Annotated[float, Field(ge=0, le=0.1)] | list[Annotated[float, Field(ge=0, le=0.1)]] | None
-    ) = None
+    run_id: RowId
+    contact_m: ContactM | ContactList | None = None
 
 
 class StatusPublic(BaseModel):
@@ -182,10 +196,11 @@ class SamplesPublic(BaseModel):
 
 
 def _someone(name: str) -> str:
-    name = name.strip()
-    if not name:
+    """The name without its surrounding white space; refused when nothing else is left
+    (the rule the schema states as the pattern NOT_BLANK)."""
+    if re.search(NOT_BLANK, name) is None:
         raise ValueError("say who acknowledges: the name is empty")
-    return name
+    return name.strip()
 
 
 AlarmKey = Annotated[str, Field(pattern=r"^(event|run):[1-9][0-9]{0,17}$", max_length=24)]
@@ -195,9 +210,11 @@ class AlarmAckIn(BaseModel):
     """POST /api/alarms/ack: the alarms to acknowledge ("event:<id>" or "run:<id>", from GET
     /api/alarms) and who acknowledges them."""
 
-    model_config = _STRICT
+    model_config = REQUEST
     keys: list[AlarmKey] = Field(min_length=1, max_length=500)
-    operator: Annotated[Text, AfterValidator(_someone)] = Field(max_length=200)
+    operator: Annotated[Text, AfterValidator(_someone)] = Field(
+        max_length=200, json_schema_extra={"pattern": NOT_BLANK}
+    )
 
 
 class AlarmPublic(BaseModel):

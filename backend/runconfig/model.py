@@ -39,7 +39,7 @@ from controller.params import (
     SdreWeights,
     default_weights,
 )
-from controller.trajectory import MODES, Trajectory
+from controller.trajectory import MAX_FREQUENCY_HZ, MODES, Trajectory
 from hardware.closed_loop import DEFAULT_FORCE_LIMIT_N
 from hardware.rig import N_BELLOWS
 from hardware.simulated.objects import OBJECT_NAMES
@@ -50,6 +50,12 @@ CONFIG_VERSION: Final = 1
 MAX_DURATION_S = 6 * 3600.0
 #: Highest control rate (Hz): the serial link carries about 260 cycles a second.
 MAX_RATE_HZ = 1000.0
+#: Lowest control rate a request may ask for (Hz): the Nyquist rate of the fastest wave a run
+#: plays (controller.trajectory.MAX_FREQUENCY_HZ). It also bounds a step at 1 s, i.e. the
+#: simulated rig's 1 ms substeps at 1000 a step (a rate of 5e-324 Hz asked for 10^323 of them).
+MIN_RATE_HZ = 2 * MAX_FREQUENCY_HZ
+#: Row ids: positive and within SQLite's INTEGER (a bigger one is a 422, not an OverflowError).
+MAX_ID = 2**63 - 1
 #: The travel every loop runs with: one bellow may close the lumen (31.2 mm).
 LOOP_BELLOW = BellowParams(travel_max_m=31.2e-3)
 
@@ -113,7 +119,7 @@ class ControllerSettings(BaseModel):
     weights: WeightsConfig = Field(default_factory=WeightsConfig)
     assumed_delay_s: float | None = Field(None, ge=0, le=1.0)
     velocity_filter_s: float = Field(0.02, ge=0, le=1.0)
-    profile_id: int | None = Field(None, ge=1, le=2**53)
+    profile_id: int | None = Field(None, ge=1, le=MAX_ID)
     model: tuple[BellowParams, ...] | None = None
 
     @model_validator(mode="after")
@@ -137,7 +143,7 @@ class CalibrationObject(BaseModel):
 
     model_config = _STRICT
     kind: Literal["calibration"] = "calibration"
-    calibration_id: int = Field(ge=1, le=2**53)
+    calibration_id: int = Field(ge=1, le=MAX_ID)
     params: ThreePhaseParams
     contact_m: FiveFloats
 
@@ -166,7 +172,7 @@ class SimulationConfig(BaseModel):
     model_config = _STRICT
     seed: int = Field(1, ge=0, le=2**31 - 1)
     options: SimulationOptions = Field(default_factory=SimulationOptions)
-    profile_id: int | None = Field(None, ge=1, le=2**53)
+    profile_id: int | None = Field(None, ge=1, le=MAX_ID)
     models: tuple[BellowParams, ...] | None = None
 
 

@@ -5,6 +5,11 @@ loop runs on (AdmittanceGains, Trajectory, SimulationOptions, ValveOptions) or o
 sections, each optional, so a missing field keeps its default and the names, types and defaults
 cannot drift from the loop's. Values are checked when the resolver builds the RunConfig (by the
 dataclasses' own validation), and a refusal names the field.
+
+Every request body of the API takes JSON's types as its OpenAPI schema states them (REQUEST):
+a number is a JSON number, not "60"; a boolean is true or false, not 0 or "yes"; an integer
+is not true. pydantic's lax mode converted all of these, so the server accepted bodies its own
+schema calls invalid.
 """
 
 from __future__ import annotations
@@ -13,16 +18,33 @@ import dataclasses
 import typing
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, create_model
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    Strict,
+    create_model,
+)
 
-from backend.runconfig.model import MAX_DURATION_S, MAX_RATE_HZ, Mode, WeightsConfig
+from backend.runconfig.model import (
+    MAX_DURATION_S,
+    MAX_ID,
+    MAX_RATE_HZ,
+    MIN_RATE_HZ,
+    Mode,
+    WeightsConfig,
+)
 from controller.admittance import AdmittanceGains
 from controller.trajectory import MAX_STROKE_M, Trajectory
 from hardware.simulated.actuator import ValveOptions
+from hardware.simulated.objects import OBJECT_NAMES
 from hardware.simulated.rig import SimulationOptions
 
-_STRICT = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
-MAX_ID = 2**53
+#: The configuration of every request model: unknown keys refused, no NaN or infinity, and
+#: strict types (module docstring); a tuple field takes a JSON array (its items stay strict).
+REQUEST = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, strict=True)
 
 
 def storable_text(value: str) -> str:
@@ -39,6 +61,27 @@ def storable_text(value: str) -> str:
 Text = Annotated[str, AfterValidator(storable_text)]
 
 
+def _whole(value: Any) -> Any:
+    """A JSON number with no fraction as the integer it is: JSON Schema's integer includes 4.0,
+    which strict mode's int refuses (true, "4" and 4.5 stay refused)."""
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
+
+
+#: An integer field reads an integral JSON number (4.0) as the integer it is. It goes after the
+#: field's bounds, Annotated[int, Field(ge=0), WHOLE]: put before them, it left an optional
+#: field's bounds out of its JSON schema (written as pydantic's own "ge", which no client reads).
+WHOLE = BeforeValidator(_whole)
+Integer = Annotated[int, WHOLE]
+Seed = Annotated[int, Field(ge=0, le=2**31 - 1), WHOLE]
+RowId = Annotated[int, Field(ge=1, le=MAX_ID), WHOLE]
+#: What a run's `object` may name: a preset, or a stored calibration as "calibration:<id>"
+#: (backend.runconfig.resolve.object_of; whether that calibration exists is its check).
+CALIBRATION_PREFIX = "calibration:"
+OBJECT_PATTERN = f"^({'|'.join(OBJECT_NAMES)}|{CALIBRATION_PREFIX}[0-9]{{1,15}})$"
+
+
 def partial(
     source: type[Any],
     name: str,
@@ -52,17 +95,31 @@ def partial(
     if dataclasses.is_dataclass(source):
         hints = typing.get_type_hints(source)
         names = [f.name for f in dataclasses.fields(source) if f.init]
-    else:
-        hints = {k: f.annotation for k, f in source.model_fields.items()}
+    else:  # a field keeps its bounds (Field(gt=0, le=1e12) is metadata beside the annotation)
+        hints = {k: Annotated[(f.annotation, *f.metadata)] if f.metadata else f.annotation
+                 for k, f in source.model_fields.items()}  # fmt: skip
         names = list(source.model_fields)
     fields: dict[str, Any] = {}
     for field_name in names:
         if field_name in skip:
             continue
         kind = nested.get(field_name, hints[field_name])
-        fields[field_name] = (kind | None, None)
+        fields[field_name] = (_from_json(kind | None), None)
     doc = f"Overrides of {source.__name__}: every field optional (missing keeps its default)."
-    return create_model(name, __config__=_STRICT, __doc__=doc, **fields)
+    return create_model(name, __config__=REQUEST, __doc__=doc, **fields)
+
+
+def _from_json(kind: Any) -> Any:
+    """`kind` (optional) as a field of a strict model that JSON fills: an int an Integer, a
+    tuple (`tuple[float, ...]`) from a JSON array with strict items (strict mode takes only a
+    tuple)."""
+    args = [a for a in typing.get_args(kind) if a is not type(None)]
+    if args == [int]:
+        return Integer | None
+    if len(args) == 1 and typing.get_origin(args[0]) is tuple:
+        items = [a if a is Ellipsis else Annotated[a, Strict()] for a in typing.get_args(args[0])]
+        return Annotated[tuple[tuple(items)] | None, Field(strict=False)]  # type: ignore[misc]
+    return kind
 
 
 GainsIn = partial(AdmittanceGains, "GainsIn")
@@ -109,37 +166,41 @@ class ControllerIn(BaseModel):
     """The inner loop: law, weight overrides, the delay it assumes (s; default: what the rig
     declares, or the service's ANTRUM_CONTROL_DELAY_S), and a rig profile as its model."""
 
-    model_config = _STRICT
+    model_config = REQUEST
     law: str | None = None
     weights: WeightsIn | None = None  # type: ignore[valid-type]
     assumed_delay_s: float | None = Field(None, ge=0, le=1.0)
     velocity_filter_s: float | None = Field(None, ge=0, le=1.0)
-    profile_id: int | None = Field(None, ge=1, le=MAX_ID)
+    profile_id: RowId | None = None
 
 
 class SimulationIn(BaseModel):
     """The simulated rig: seed, option overrides, and a rig profile for it to play."""
 
-    model_config = _STRICT
-    seed: int | None = Field(None, ge=0, le=2**31 - 1)
+    model_config = REQUEST
+    seed: Seed | None = None
     options: OptionsIn | None = None  # type: ignore[valid-type]
-    profile_id: int | None = Field(None, ge=1, le=MAX_ID)
+    profile_id: RowId | None = None
 
 
 class RunCreate(BaseModel):
     """POST /api/runs. object: a preset name or "calibration:<id>"; seed: the simulated rig's
     (the same as simulation.seed); every section optional."""
 
-    model_config = _STRICT
+    model_config = REQUEST
     name: Text = Field("", max_length=200)
     operator: Text = Field("", max_length=200)
     notes: Text = Field("", max_length=10_000)
-    object: Text = Field("gelatin-round", min_length=1, max_length=200)
+    object: Text = Field(
+        "gelatin-round", min_length=1, max_length=200, json_schema_extra={"pattern": OBJECT_PATTERN}
+    )
     mode: Mode = "custom"
     duration_s: float = Field(60.0, gt=0, le=MAX_DURATION_S)
     realtime: bool = True
-    rate_hz: float | None = Field(None, gt=0, le=MAX_RATE_HZ, description="default: the service's")
-    seed: int | None = Field(None, ge=0, le=2**31 - 1)
+    rate_hz: float | None = Field(
+        None, ge=MIN_RATE_HZ, le=MAX_RATE_HZ, description="default: the service's"
+    )
+    seed: Seed | None = None
     admittance: Annotated[
         AdmittanceIn | None,
         BeforeValidator(

@@ -17,7 +17,7 @@ from typing import Any, Protocol
 from pydantic import ValidationError
 
 from backend.runconfig.model import LOOP_BELLOW, RunConfig
-from backend.runconfig.request import RunCreate, given
+from backend.runconfig.request import CALIBRATION_PREFIX, RunCreate, given
 from controller.admittance import AdmittanceGains
 from controller.contact import ThreePhaseParams
 from controller.design import DEFAULT_RATE_HZ
@@ -29,8 +29,6 @@ from hardware.closed_loop import DEFAULT_FORCE_LIMIT_N
 from hardware.simulated.actuator import ValveOptions
 from hardware.simulated.objects import OBJECT_NAMES
 from hardware.simulated.rig import SimulationOptions
-
-CALIBRATION_PREFIX = "calibration:"
 
 
 @dataclass(frozen=True)

@@ -21,9 +21,9 @@ from typing import Any
 from sqlmodel import Session
 
 from backend.db import crud
-from backend.runconfig.model import MAX_DURATION_S, MAX_RATE_HZ, Mode
-from backend.runconfig.request import RunCreate
-from backend.runconfig.resolve import CALIBRATION_PREFIX, NoLookups, resolve
+from backend.runconfig.model import MAX_DURATION_S, MAX_RATE_HZ, MIN_RATE_HZ, Mode
+from backend.runconfig.request import CALIBRATION_PREFIX, RunCreate
+from backend.runconfig.resolve import NoLookups, resolve
 from backend.services.run_config import Limits
 from backend.studies.spec import base_defaults
 from controller.design import LAWS
@@ -55,7 +55,7 @@ def defaults_document(limits: Limits) -> dict[str, Any]:
         "modes": modes,
         "limits": {
             "duration_s": {"exclusiveMinimum": 0, "maximum": MAX_DURATION_S},
-            "rate_hz": {"exclusiveMinimum": 0, "maximum": MAX_RATE_HZ},
+            "rate_hz": {"minimum": MIN_RATE_HZ, "maximum": MAX_RATE_HZ},
             "seed": {"minimum": 0, "maximum": 2**31 - 1},
             "simulation_options": simulation_bounds(),
             "valve_models": list(VALVE_MODELS),

@@ -23,19 +23,24 @@ import math
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic.json_schema import JsonDict
 
-from backend.runconfig.model import MAX_RATE_HZ
+from backend.runconfig.model import MAX_RATE_HZ, MIN_RATE_HZ
 from backend.runconfig.request import (
+    OBJECT_PATTERN,
+    REQUEST,
+    WHOLE,
     ControllerIn,
     GainsIn,
+    Integer,
     OptionsIn,
+    RowId,
+    Seed,
     SimulationIn,
     Text,
     TrajectoryIn,
 )
 from controller.design import DEFAULT_RATE_HZ
-
-_STRICT = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 #: What a study may vary, and the section of a run request each value goes to.
 PARAMETERS = {
@@ -57,14 +62,34 @@ MAX_POINT_DURATION_S = 3600.0
 MAX_LIST = 1000
 
 
+#: ParameterRange's rules as its JSON schema states them: `values` (and no range), or both
+#: `low` and `high` (and no values); a log range's low above 0. (low <= high it cannot state.)
+_RANGE_SHAPE: JsonDict = {
+    "anyOf": [
+        {
+            "required": ["values"],
+            "properties": {"values": {"type": "array"}, "low": {"type": "null"},
+                           "high": {"type": "null"}},
+        },
+        {
+            "required": ["low", "high"],
+            "properties": {"values": {"type": "null"}, "low": {"type": "number"},
+                           "high": {"type": "number"}},
+        },
+    ],
+    "if": {"required": ["log"], "properties": {"log": {"const": True}}},
+    "then": {"properties": {"low": {"exclusiveMinimum": 0}}},
+}  # fmt: skip
+
+
 class ParameterRange(BaseModel):
     """One varied parameter (SI units, as in its name): `values`, or `low`..`high`."""
 
-    model_config = _STRICT
+    model_config = ConfigDict(**REQUEST, json_schema_extra=_RANGE_SHAPE)
     values: list[float] | None = Field(None, min_length=1, max_length=MAX_LIST)
     low: float | None = None
     high: float | None = None
-    steps: int = Field(5, ge=1, le=MAX_LIST, description="grid points over low..high")
+    steps: Integer = Field(5, ge=1, le=MAX_LIST, description="grid points over low..high")
     log: bool = Field(False, description="log-spaced grid, log-uniform draws (low > 0)")
 
     @model_validator(mode="after")
@@ -102,24 +127,24 @@ class VariationController(BaseModel):
     """What a rig variation changes in the controller: the delay it assumes (s) and a rig
     profile as its per-bellow model."""
 
-    model_config = _STRICT
+    model_config = REQUEST
     assumed_delay_s: float | None = Field(None, ge=0, le=1.0)
-    profile_id: int | None = Field(None, ge=1, le=2**53)
+    profile_id: RowId | None = None
 
 
 class VariationSimulation(BaseModel):
     """What a rig variation changes in the simulated rig: options (delay, valves, noise, ...)
     and a stored rig profile for it to play. Its seed comes from the study's `seeds`."""
 
-    model_config = _STRICT
+    model_config = REQUEST
     options: OptionsIn | None = None  # type: ignore[valid-type]
-    profile_id: int | None = Field(None, ge=1, le=2**53)
+    profile_id: RowId | None = None
 
 
 class Variation(BaseModel):
     """One rig the points run on besides the base one (a label for the tables and plots)."""
 
-    model_config = _STRICT
+    model_config = REQUEST
     label: Text = Field(min_length=1, max_length=100)
     simulation: VariationSimulation | None = None
     controller: VariationController | None = None
@@ -129,54 +154,78 @@ class StudyBase(BaseModel):
     """What every point shares: duration, rate, the base gains (the baselines' and every
     parameter not varied), the custom wave's overrides, the inner loop and the simulated rig."""
 
-    model_config = _STRICT
+    model_config = REQUEST
     duration_s: float = Field(60.0, gt=0, le=MAX_POINT_DURATION_S)
-    rate_hz: float = Field(DEFAULT_RATE_HZ, gt=0, le=MAX_RATE_HZ)
+    rate_hz: float = Field(DEFAULT_RATE_HZ, ge=MIN_RATE_HZ, le=MAX_RATE_HZ)
     admittance: GainsIn | None = None  # type: ignore[valid-type]
     trajectory: TrajectoryIn | None = None
     controller: ControllerIn | None = None
     simulation: SimulationIn | None = None
 
 
+#: A random or optuna search needs n_candidates (SearchSpec's rule as its JSON schema).
+_DRAWN_NEEDS_COUNT: JsonDict = {
+    "if": {"required": ["kind"], "properties": {"kind": {"enum": ["random", "optuna"]}}},
+    "then": {"required": ["n_candidates"], "properties": {"n_candidates": {"type": "integer"}}},
+}
+
+
 class SearchSpec(BaseModel):
     """How candidates are chosen (module docstring). batch_points: most points per Dask task
     (one batched numpy loop); smaller tasks balance better, larger ones amortise more."""
 
-    model_config = _STRICT
+    model_config = ConfigDict(**REQUEST, json_schema_extra=_DRAWN_NEEDS_COUNT)
     kind: Literal[SEARCHES] = "grid"  # type: ignore[valid-type]
-    n_candidates: int | None = Field(None, ge=1, le=MAX_POINTS)
-    seed: int = Field(0, ge=0, le=2**31 - 1)
-    population: int = Field(16, ge=2, le=1000)
-    batch_points: int = Field(200, ge=1, le=2000)
+    n_candidates: Annotated[int, Field(ge=1, le=MAX_POINTS), WHOLE] | None = None
+    seed: Seed = 0
+    population: Integer = Field(16, ge=2, le=1000)
+    batch_points: Integer = Field(200, ge=1, le=2000)
 
 
 def base_defaults() -> dict[str, dict[str, float]]:
     """The default and bounds of the numbers of a study's `base` the page offers (duration_s,
     rate_hz), from StudyBase's own JSON schema: the page restates none of them."""
     properties = StudyBase.model_json_schema()["properties"]
-    keys = ("default", "exclusiveMinimum", "maximum")
+    keys = ("default", "minimum", "exclusiveMinimum", "maximum")
     return {
         name: {key: properties[name][key] for key in keys if key in properties[name]}
         for name in ("duration_s", "rate_hz")
     }
 
 
+#: objects, modes and seeds name each value once (StudySpec._check; uniqueItems in the schema).
+_EACH_ONCE: JsonDict = {"uniqueItems": True}
+
+
 class StudySpec(BaseModel):
     """POST /api/studies and `antrum study`'s spec file (module docstring)."""
 
-    model_config = _STRICT
+    model_config = REQUEST
     name: Text = Field("", max_length=200)
     notes: Text = Field("", max_length=10_000)
     base: StudyBase = Field(default_factory=StudyBase)
-    space: dict[str, ParameterRange] = Field(min_length=1)
-    objects: list[Annotated[Text, Field(min_length=1, max_length=200)]] = Field(
-        default_factory=lambda: ["gelatin-round"], min_length=1, max_length=MAX_LIST
+    space: dict[str, ParameterRange] = Field(
+        min_length=1, json_schema_extra={"propertyNames": {"enum": list(PARAMETERS)}}
+    )
+    objects: list[
+        Annotated[
+            Text,
+            Field(min_length=1, max_length=200, json_schema_extra={"pattern": OBJECT_PATTERN}),
+        ]
+    ] = Field(
+        default_factory=lambda: ["gelatin-round"],
+        min_length=1,
+        max_length=MAX_LIST,
+        json_schema_extra=_EACH_ONCE,
     )
     modes: list[Literal[STUDY_MODES]] = Field(  # type: ignore[valid-type]
-        default_factory=lambda: ["custom"], min_length=1, max_length=len(STUDY_MODES)
+        default_factory=lambda: ["custom"],
+        min_length=1,
+        max_length=len(STUDY_MODES),
+        json_schema_extra=_EACH_ONCE,
     )
-    seeds: list[Annotated[int, Field(ge=0, le=2**31 - 1)]] = Field(
-        default_factory=lambda: [1], min_length=1, max_length=MAX_LIST
+    seeds: list[Seed] = Field(
+        default_factory=lambda: [1], min_length=1, max_length=MAX_LIST, json_schema_extra=_EACH_ONCE
     )
     variations: list[Variation] = Field(default_factory=list, max_length=MAX_LIST)
     search: SearchSpec = Field(default_factory=SearchSpec)

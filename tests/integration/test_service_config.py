@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import pytest
 
-from backend.runconfig.model import MAX_RATE_HZ
+from backend.runconfig.model import MAX_RATE_HZ, MIN_RATE_HZ
 from backend.studies.spec import MAX_POINT_DURATION_S, StudyBase
 from controller.design import DEFAULT_RATE_HZ
 from hardware.rig import N_BELLOWS
@@ -46,7 +46,7 @@ def test_the_defaults_state_the_limits_the_service_enforces(service: Service) ->
 def test_the_defaults_state_a_studys_rate_and_duration(service: Service) -> None:
     base = service.client.get("/api/config/defaults").json()["study_base"]
     assert base["rate_hz"]["default"] == DEFAULT_RATE_HZ
-    assert base["rate_hz"]["maximum"] == MAX_RATE_HZ and base["rate_hz"]["exclusiveMinimum"] == 0
+    assert base["rate_hz"]["maximum"] == MAX_RATE_HZ and base["rate_hz"]["minimum"] == MIN_RATE_HZ
     assert base["duration_s"]["maximum"] == MAX_POINT_DURATION_S
     assert StudyBase().duration_s == base["duration_s"]["default"]
 

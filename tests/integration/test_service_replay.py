@@ -180,7 +180,7 @@ def test_replay_refusals_say_why(service: Service) -> None:
         service.wait_run(live["id"])
     plain = service.wait_run(service.start_run(**{**LIVE, "realtime": False}, duration_s=1.0)["id"])
     response = service.client.get(f"/api/runs/{plain['id']}/difference")
-    assert response.status_code == 422 and "?against=" in response.text
+    assert response.status_code == 409 and "?against=" in response.text
     response = service.client.post(f"/api/runs/{plain['id']}/replay", json={"colour": "red"})
     assert response.status_code == 422 and "colour" in response.text
 

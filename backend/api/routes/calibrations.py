@@ -100,8 +100,9 @@ async def create_calibration(request: Request, engine: EngineDep, twin: TwinDep)
         return await run_in_threadpool(_store, engine, _fitted(outcome), "csv")
     try:
         parsed = await run_in_threadpool(CalibrationFromRun.model_validate_json, body)
-    except ValidationError as exc:
-        raise HTTPException(422, detail=exc.errors(include_url=False)) from exc
+    except ValidationError as exc:  # its locs start at "body", as every route's do
+        items = [{**e, "loc": ["body", *e["loc"]]} for e in exc.errors(include_url=False)]
+        raise HTTPException(422, detail=items) from exc
     try:
         given = cal.contact_list(parsed.contact_m)
     except ValueError as exc:  # two to four values: contact_list's message names contact_m

@@ -9,9 +9,10 @@ from typing import Any
 from fastapi import APIRouter, HTTPException, Query
 
 from backend.api.deps import SessionDep
-from backend.api.schemas import MAX_ID, ComparePublic
+from backend.api.schemas import ComparePublic
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES
+from backend.runconfig.model import MAX_ID
 from backend.services.comparison import compare
 from backend.services.read_slots import heavy_read
 

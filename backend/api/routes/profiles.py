@@ -6,11 +6,13 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Path, Query, Response
+from pydantic import Field
 
 from backend.api.deps import EngineDep, ProfileId, SessionDep, TwinDep
-from backend.api.schemas import MAX_ID, ProfileCreate
+from backend.api.schemas import ProfileCreate
 from backend.db import crud
 from backend.db.models import RigProfile, RigProfilePublic
+from backend.runconfig.model import MAX_ID
 from backend.services.profiles import ProfileError, compare_profiles, start_identification
 
 router = APIRouter(tags=["profiles"])
@@ -41,14 +43,15 @@ def list_profiles(session: SessionDep, twin: TwinDep) -> list[RigProfile]:
 @router.get("/profiles/compare")
 def compare(
     session: SessionDep,
-    ids: Annotated[list[int], Query(min_length=1, max_length=MAX_COMPARED)],
+    ids: Annotated[
+        list[Annotated[int, Field(ge=1, le=MAX_ID)]],
+        Query(min_length=1, max_length=MAX_COMPARED, description="rig profiles' ids"),
+    ],
 ) -> dict[str, Any]:
     """The parameter table of the profiles `ids` (?ids=1&ids=2): per bellow and parameter each
     one's value (SI), source and 95 % half-width, and their spread."""
     found = []
     for profile_id in ids:
-        if not 1 <= profile_id <= MAX_ID:
-            raise HTTPException(422, detail=f"ids: {profile_id} is not a profile id")
         profile = crud.get_profile(session, profile_id=profile_id)
         if profile is None:
             raise HTTPException(404, detail=f"rig profile {profile_id} not found")

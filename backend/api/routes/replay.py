@@ -8,9 +8,10 @@ from fastapi import APIRouter, HTTPException, Query
 from sqlmodel import Session
 
 from backend.api.deps import EngineDep, LimitsDep, ManagerDep, RunId, SessionDep
-from backend.api.schemas import MAX_ID, ReplayCreate
+from backend.api.schemas import ReplayCreate
 from backend.db import crud
 from backend.db.models import Run, RunPublic
+from backend.runconfig.model import MAX_ID
 from backend.services.read_slots import heavy_read
 from backend.services.replay import ReplayRefusedError, plan_replay, replay_meta
 from backend.services.run_config import check_config, pre_run_check
@@ -73,9 +74,9 @@ def read_difference(
         if run is None:
             raise HTTPException(404, detail=f"run {run_id} not found")
         other = against if against is not None else run.source_run_id
-        if other is None:
+        if other is None:  # a well-formed request this run cannot answer: a 409, not a 422
             raise HTTPException(
-                422, detail=f"run {run_id} replays no run: name the other run with ?against=ID"
+                409, detail=f"run {run_id} replays no run: name the other run with ?against=ID"
             )
         if crud.get_run(session, run_id=other) is None:
             raise HTTPException(404, detail=f"run {other} not found")

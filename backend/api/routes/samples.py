@@ -32,6 +32,9 @@ _POINTS_DOC = (
     "window's samples if it has at most this many steps, else at most this many min/max buckets"
 )
 _FIELDS_DOC = f"fields to return (repeat the parameter); default all of {', '.join(SAMPLE_FIELDS)}"
+#: The schema lists the fields `fields` may name (the window checks them itself, after the run:
+#: an unknown run is a 404 first, whatever its query asks).
+_FIELDS_SCHEMA = {"items": {"enum": list(SAMPLE_FIELDS)}}
 
 
 def _check_run(session: Session, run_id: int) -> Run:
@@ -67,7 +70,9 @@ async def read_samples(
     t0: Annotated[float | None, Query(ge=0, le=MAX_TIME_S, description="first time (s)")] = None,
     t1: Annotated[float | None, Query(ge=0, le=MAX_TIME_S, description="last time (s)")] = None,
     points: Annotated[int, Query(ge=1, le=MAX_POINTS, description=_POINTS_DOC)] = DEFAULT_POINTS,
-    fields: Annotated[list[str] | None, Query(description=_FIELDS_DOC)] = None,
+    fields: Annotated[
+        list[str] | None, Query(description=_FIELDS_DOC, json_schema_extra=_FIELDS_SCHEMA)
+    ] = None,
     raw: Annotated[
         bool, Query(description="samples, never buckets: a page of `points` steps at most")
     ] = False,

@@ -17,14 +17,15 @@ from sqlmodel import Session
 
 from backend.api.deps import EngineDep, LimitsDep, ManagerDep, SessionDep
 from backend.api.encoded_json import encoded_json
-from backend.api.schemas import MAX_ID
 from backend.db.study_models import LIVE_STUDY_STATUSES, Study
 from backend.db.write_ops import EventOp
+from backend.runconfig.model import MAX_ID
+from backend.runconfig.request import REQUEST, WHOLE
 from backend.services.read_slots import run_heavy
 from backend.services.run_config import DatabaseLookups, check_gains, software_version
 from backend.studies import export, plan, point_run, store
 from backend.studies.service import StudyBusyError, StudyService
-from backend.studies.spec import StudySpec
+from backend.studies.spec import MAX_POINTS, StudySpec
 from backend.studies.summary import cached_summary, gains_of
 from backend.worker.messages import SetGains
 from controller.admittance import AdmittanceGains
@@ -64,8 +65,10 @@ class ApplyGains(BaseModel):
     """Which candidate's gains go to the live run (None: the recommended one), ramped over
     ramp_s (None: the run's default)."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
-    candidate: int | None = Field(None, ge=0, le=MAX_ID)
+    model_config = REQUEST
+    candidate: Annotated[int, Field(ge=0, lt=MAX_POINTS), WHOLE] | None = Field(
+        None, description="a candidate's index"
+    )
     ramp_s: float | None = Field(None, ge=0, le=60)
 
 
@@ -249,8 +252,10 @@ def apply_gains(
 
 def _params_of(session: Session, study_id: int, candidate: int) -> dict[str, Any]:
     spec = StudySpec.model_validate(_get(session, study_id).spec)
-    index = plan.candidate_index(spec, candidate, 0)
-    point = store.get_point(session, study_id=study_id, point_index=index)
+    point = None
+    if candidate < spec.n_candidates:
+        index = plan.candidate_index(spec, candidate, 0)
+        point = store.get_point(session, study_id=study_id, point_index=index)
     if point is None:
         raise HTTPException(404, detail=f"study {study_id} has no candidate {candidate}")
     return dict(point.params or {})

@@ -10,7 +10,7 @@ from fastapi.responses import Response
 
 from backend.api.deps import RunId, TwinDep
 from backend.api.encoded_json import encoded_json
-from backend.api.schemas import MAX_ID
+from backend.runconfig.model import MAX_ID
 from backend.services.read_slots import run_heavy
 from backend.services.twin import TwinError
 
