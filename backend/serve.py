@@ -42,6 +42,7 @@ def serve_main(args: argparse.Namespace) -> int:
     import uvicorn
 
     from backend.api.main import create_app
+    from backend.db import owner
     from backend.db.engine import StorageNotWritableError, check_writable
 
     try:
@@ -49,7 +50,15 @@ def serve_main(args: argparse.Namespace) -> int:
         check_bind(settings.host, settings.api_token)
         check_ports(settings.host, settings.http_port, settings.viser_port, settings.view_host)
         check_writable(settings.database_url)
-    except (ValueError, OSError, StorageNotWritableError, PortTakenError) as exc:
+        # held until this process ends (the kernel drops it then, a SIGKILL included)
+        owner.hold(settings.database_url)
+    except (
+        ValueError,
+        OSError,
+        StorageNotWritableError,
+        PortTakenError,
+        owner.DatabaseInUseError,
+    ) as exc:
         print(f"antrum serve: {exc}", file=sys.stderr)
         return 2
     # A fatal signal (SIGBUS from a mapped file, SIGSEGV) prints every thread's traceback to

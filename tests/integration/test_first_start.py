@@ -83,3 +83,34 @@ def test_a_taken_port_is_refused_before_start_up(
     for name in names:
         assert name in text
     assert not (tmp_path / "data").exists(), "refused before anything was made"
+
+
+def test_a_second_server_on_the_same_database_is_refused(tmp_path: Path) -> None:
+    """`make run PORT=...` twice in one clone: the second would take the first's live run for
+    a dead server's and mark it interrupted."""
+    from service_fixtures import Service
+
+    first = Service(tmp_path / "antrum.db").start()
+    try:
+        run = first.start_run(object="none", duration_s=30.0, realtime=True)
+        second = _serve(
+            tmp_path,
+            "--port",
+            str(free_port()),
+            "--viser-port",
+            "0",
+            "--database-url",
+            f"sqlite:///{tmp_path / 'antrum.db'}",
+        )
+        out, _ = second.communicate(timeout=30)
+        text = out.decode()
+        assert second.returncode == 2, text
+        assert "is in use by another antrum serve" in text and "--database-url" in text
+        assert f"pid {first.proc.pid}" in text if first.proc else True
+        assert first.client.get(f"/api/runs/{run['id']}").json()["status"] == "running"
+        assert first.client.post(f"/api/runs/{run['id']}/stop").status_code == 200
+    finally:
+        first.stop()
+    # once it has stopped, the database is free again
+    again = Service(tmp_path / "antrum.db").start()
+    again.stop()
