@@ -272,9 +272,12 @@ def print_table(args: argparse.Namespace, results: dict[str, RunResult], out: Te
         out.write(row + "\n")
     for lab in labels:
         r = results[lab]
+        # the loop's own rate and speed; the wall time adds the controller's set-up and check
+        loop_s = len(r.recording) / r.achieved_rate_hz
         out.write(
-            f"run {lab}: {len(r.recording)} steps in {r.wall_s:.2f} s wall "
-            f"({args.duration_s / r.wall_s:.0f}x real time, {r.achieved_rate_hz:.0f} Hz)\n"
+            f"run {lab}: {len(r.recording)} steps in {r.wall_s:.2f} s wall, {loop_s:.2f} s of "
+            f"them stepping ({r.achieved_rate_hz:.0f} Hz, {args.duration_s / loop_s:.0f}x real "
+            "time; the rest is the controller's set-up and pre-run check)\n"
         )
     paper = PAPER_RESULTS.get(args.object)
     if paper is not None and change:
