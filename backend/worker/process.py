@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import signal
 import time
 from dataclasses import asdict
 from multiprocessing.connection import Connection, wait
@@ -424,6 +425,12 @@ def worker_main(
     gains: GainsMailbox,
 ) -> None:
     """Process entry point (multiprocessing spawn target)."""
+    # Ctrl-C in a terminal (and `kill -- -<group>`) signals the whole process group: the server
+    # stops this worker itself as it shuts down (it ends the run and vents), and a worker whose
+    # server is gone vents and leaves (Worker.server_gone). Dying first of the signal, it was
+    # taken for a crash mid-shutdown ("worker process died (exit code -15)") and respawned.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     worker = Worker(commands, out, config, estop, gains)
     raise_priority(config.nice)
     worker.scheduler = set_scheduler(0)

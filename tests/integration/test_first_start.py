@@ -4,7 +4,9 @@ ANTRUM_* setting but the ports, and refused before start-up when a port is taken
 from __future__ import annotations
 
 import os
+import signal
 import socket
+import sqlite3
 import subprocess
 import sys
 import time
@@ -13,6 +15,7 @@ from pathlib import Path
 
 import httpx
 import pytest
+from ctrl_c import default_sigint
 from service_fixtures import free_port
 
 #: The variables a fresh shell has none of: the ports come from the test, the rest default.
@@ -114,3 +117,43 @@ def test_a_second_server_on_the_same_database_is_refused(tmp_path: Path) -> None
     # once it has stopped, the database is free again
     again = Service(tmp_path / "antrum.db").start()
     again.stop()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_to_the_process_group_stops_the_server_cleanly(tmp_path: Path, sig: int) -> None:
+    """Ctrl-C in the terminal of `make run` signals every process of its group, the worker
+    too: the server stops it, no crash is reported and no worker is started again."""
+    port = free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "backend.cli", "serve", "--port", str(port), "--viser-port", "0"],
+        cwd=tmp_path,
+        env={**_CLEAN_ENV, "PYTHONUNBUFFERED": "1"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+        preexec_fn=default_sigint,
+    )
+    client = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                if client.get("/api/status").json()["loop"].get("state") == "idle":
+                    break
+            except (httpx.HTTPError, ValueError, KeyError):
+                pass
+            time.sleep(0.2)
+        run = client.post("/api/runs", json={"object": "none", "duration_s": 30}).json()
+        time.sleep(1.0)
+        os.killpg(proc.pid, sig)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        client.close()
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    text = out.decode()
+    assert "worker process died" not in text, text[-3000:]
+    assert "Traceback" not in text, text[-3000:]
+    with sqlite3.connect(tmp_path / "data" / "antrum.db") as conn:
+        (status,) = conn.execute("SELECT status FROM run WHERE id = ?", (run["id"],)).fetchone()
+    assert status != "running", status
