@@ -1,12 +1,13 @@
 """The access log without the page's polling: uvicorn's line for a successful read of the API
-is dropped, every other line is kept.
+or of the page's assets is dropped, every other line is kept.
 
 One open page polls the status every second and the alarms every five (web/js), and a study's
 page its progress every second: 927 lines in 12 minutes, burying what the log is read for.
 Kept: every request that changes something (POST, PUT, PATCH, DELETE), every answer that is
 not 2xx (refusals, errors, 304s and redirects among them), downloads (a run's or a study's
-.csv and .parquet) and the page's own files. Installed on uvicorn's "uvicorn.access" logger by
-the app's lifespan, after uvicorn has configured its logging.
+.csv and .parquet) and each load of the page; its scripts and styles are left out too.
+Installed on uvicorn's "uvicorn.access" logger by the app's lifespan, after uvicorn has
+configured its logging.
 """
 
 from __future__ import annotations
@@ -18,13 +19,18 @@ READS = ("GET", "HEAD")
 DOWNLOADS = (".csv", ".parquet")
 
 
+#: The page itself: its load is logged (once per open), its 30-odd scripts and styles are not.
+PAGE = ("/", "/index.html")
+
+
 def is_routine_read(method: str, path: str, status: int) -> bool:
-    """A successful read of the API's JSON: what a polling page asks over and over."""
+    """A successful read of the API's JSON (what a polling page asks over and over) or of one
+    of the page's scripts, styles and images (about 32 lines per page load)."""
     route = path.partition("?")[0]
     return (
         method in READS
         and 200 <= status < 300
-        and route.startswith("/api/")
+        and route not in PAGE
         and not route.endswith(DOWNLOADS)
     )
 

@@ -1,5 +1,6 @@
 """The access log leaves out the page's polling (successful reads of the API) and keeps the
-rest: changes, every answer that is not 2xx, downloads, the page's files."""
+rest: changes, every answer that is not 2xx, downloads, each load of the page (its assets are
+routine reads too)."""
 
 from __future__ import annotations
 
@@ -18,6 +19,8 @@ from backend.api.access_log import QuietPolling, is_routine_read
         ("GET", "/api/alarms?since=2026-12-25T05:00:00Z", 200),
         ("HEAD", "/api/studies/3", 200),
         ("GET", "/api/runs/7/samples?t0=1&t1=2", 200),
+        ("GET", "/js/status.js", 200),
+        ("GET", "/css/app.css?v=2", 200),
     ],
 )
 def test_a_successful_read_of_the_api_is_routine(method: str, path: str, status: int) -> None:
@@ -38,7 +41,9 @@ def test_a_successful_read_of_the_api_is_routine(method: str, path: str, status:
         ("GET", "/api/runs/7/samples.csv", 200),
         ("GET", "/api/studies/3/points.parquet?x=1", 200),
         ("GET", "/", 200),
+        ("GET", "/index.html", 200),
         ("GET", "/js/status.js", 304),
+        ("GET", "/js/missing.js", 404),
     ],
 )
 def test_everything_else_is_logged(method: str, path: str, status: int) -> None:
