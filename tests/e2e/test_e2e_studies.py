@@ -57,7 +57,8 @@ def refused_fields(page: Any, server: Server, page_errors: PageErrors) -> None:
     expect(page.locator("#study-duration-error")).to_have_text("must be greater than 0 s")
     expect(page.locator("#study-seeds-error")).to_have_text("must be at least 0")
     expect(page.locator("#study-stiffness_n_per_m-steps-error")).to_have_text("must be at least 1")
-    expect(page.locator("#study-rate-error")).to_have_text("must be greater than 0 Hz")
+    # the slowest rate the service takes (MIN_RATE_HZ), not only a positive one
+    expect(page.locator("#study-rate-error")).to_have_text("must be at least 1 Hz")
     expect(page.locator("#study-form .field-error")).to_have_count(4)
     message = page.locator("#study-message")
     expect(message).to_contain_text("Not started: ")
