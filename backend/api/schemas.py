@@ -20,9 +20,11 @@ from hardware.rig import N_BELLOWS
 
 #: Largest time accepted in a query (s): longer than any run (RunConfig.MAX_DURATION_S).
 MAX_TIME_S = 1e6
-#: Text with something besides white space in it: a character str.isspace() does not count,
-#: all of them listed, since the OpenAPI pattern's \s (ECMAScript's) is not Python's.
-NOT_BLANK = r"[^\t-\r\x1c-\x20\x85\xa0\u1680\u2000-\u200a\u2028\u2029\u202f\u205f\u3000]"
+#: What str.isspace() counts as white space, every character listed: the OpenAPI pattern's \s
+#: (ECMAScript's) is not Python's.
+_WHITE = r"\t-\r\x1c-\x20\x85\xa0\u1680\u2000-\u200a\u2028\u2029\u202f\u205f\u3000"
+#: A name: Text (no NUL) with something besides white space in it.
+NAMED = rf"^[^\x00]*[^\x00{_WHITE}][^\x00]*$"
 
 
 def iso_only(value: Any) -> Any:
@@ -197,8 +199,8 @@ class SamplesPublic(BaseModel):
 
 def _someone(name: str) -> str:
     """The name without its surrounding white space; refused when nothing else is left
-    (the rule the schema states as the pattern NOT_BLANK)."""
-    if re.search(NOT_BLANK, name) is None:
+    (the rule the schema states as the pattern NAMED; Text has refused a NUL already)."""
+    if re.fullmatch(NAMED, name) is None:
         raise ValueError("say who acknowledges: the name is empty")
     return name.strip()
 
@@ -213,7 +215,7 @@ class AlarmAckIn(BaseModel):
     model_config = REQUEST
     keys: list[AlarmKey] = Field(min_length=1, max_length=500)
     operator: Annotated[Text, AfterValidator(_someone)] = Field(
-        max_length=200, json_schema_extra={"pattern": NOT_BLANK}
+        max_length=200, json_schema_extra={"pattern": NAMED}
     )
 
 

@@ -58,7 +58,9 @@ def storable_text(value: str) -> str:
     return value
 
 
-Text = Annotated[str, AfterValidator(storable_text)]
+#: Text without NUL, as the schema states it (lone surrogates a JSON Schema regex cannot name).
+NO_NUL = r"^[^\x00]*$"
+Text = Annotated[str, AfterValidator(storable_text), Field(json_schema_extra={"pattern": NO_NUL})]
 
 
 def _whole(value: Any) -> Any:

@@ -80,7 +80,7 @@ def test_an_acknowledgement_names_someone(service: Service, operator: str) -> No
     named = service.client.post("/api/alarms/ack", json={**body, "operator": " sj "})
     assert named.status_code == 404  # the name passes; the alarm is unknown
     pattern = _schema(service, "AlarmAckIn")["properties"]["operator"]["pattern"]
-    assert pattern.startswith("[^") and "\\u3000" in pattern
+    assert pattern.startswith("^[^\\x00]*[^") and "\\u3000" in pattern
 
 
 def test_ids_above_sqlites_integers_are_refused_by_the_schema_too(service: Service) -> None:

@@ -10,16 +10,25 @@ import pytest
 from pydantic import ValidationError
 
 from backend.api.openapi import exact_integers
-from backend.api.schemas import NOT_BLANK, AlarmAckIn
+from backend.api.schemas import NAMED, AlarmAckIn, StopRequest
 from backend.runconfig.model import MAX_ID
-from backend.runconfig.request import RunCreate, WeightsIn
+from backend.runconfig.request import NO_NUL, RunCreate, WeightsIn
 
 
 def test_the_operators_pattern_is_strs_idea_of_white_space() -> None:
-    """A character matches NOT_BLANK exactly when str.strip would keep it."""
+    """A character alone is a name exactly when str.strip would keep it and it is not NUL."""
     for code in range(sys.maxunicode + 1):
         char = chr(code)
-        assert (re.search(NOT_BLANK, char) is None) == char.isspace(), hex(code)
+        named = re.fullmatch(NAMED, char) is not None
+        assert named == (not char.isspace() and char != "\x00"), hex(code)
+    assert re.fullmatch(NAMED, " \u3000sj\t ") and not re.fullmatch(NAMED, "sj\x00")
+
+
+def test_text_states_that_it_has_no_nul() -> None:
+    schema = StopRequest.model_json_schema()["properties"]["operator"]
+    assert schema["pattern"] == NO_NUL and re.search(NO_NUL, "\x00a") is None
+    with pytest.raises(ValidationError, match="NUL"):
+        StopRequest(operator="a\x00")
 
 
 def test_an_operator_is_kept_without_its_surrounding_white_space() -> None:
