@@ -64,6 +64,12 @@ class Settings(BaseSettings):
     #: study_workers processes on this machine.
     dask_scheduler: str | None = None
     study_workers: int = Field(default=2, ge=1, le=256)
+    #: Longest study accepted (s), by its expected run time on study_workers workers at this
+    #: machine's measured batch speed (backend.studies.estimate: 43,500 point-steps per CPU-s
+    #: at 18 Hz, 2,100 simulated s per CPU-s for 280 s points); a longer one is a 422 that
+    #: gives its estimate. 15 min: on 2 workers at 18 Hz, 10,000 points of 280 s (50 M
+    #: point-steps) are expected in 11 min, 99,001 of them (499 M) in 1.8 h.
+    study_max_s: float = Field(default=900.0, ge=10, le=7 * 86_400)
 
     @model_validator(mode="after")
     def _check(self) -> Settings:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Protocol
 
 import numpy as np
@@ -30,17 +30,26 @@ ALL_OBJECTS = "all objects"
 
 
 class PointFigures(Protocol):
-    """What the aggregation reads of a stored point."""
+    """What the aggregation reads of a stored point (a StudyPoint, or store.PointRow)."""
 
-    candidate: int | None
-    scenario: int
-    status: str
-    params: dict[str, Any] | None
-    point_index: int
-    mean_force_change_pct: float | None
-    peak_force_change_pct: float | None
-    tracking_rms_m: float | None
-    mean_force_n: float | None
+    @property
+    def candidate(self) -> int | None: ...
+    @property
+    def scenario(self) -> int: ...
+    @property
+    def status(self) -> str: ...
+    @property
+    def params(self) -> dict[str, Any] | None: ...
+    @property
+    def point_index(self) -> int: ...
+    @property
+    def mean_force_change_pct(self) -> float | None: ...
+    @property
+    def peak_force_change_pct(self) -> float | None: ...
+    @property
+    def tracking_rms_m(self) -> float | None: ...
+    @property
+    def mean_force_n(self) -> float | None: ...
 
 
 @dataclass(frozen=True)
@@ -59,15 +68,22 @@ class CandidateFigures:
     points: list[int] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """Its fields as a dict (params and points copied, not deep-copied: dataclasses.asdict
+        took 12 of a 99,000-point study's 21 s of summary)."""
+        out = {name: getattr(self, name) for name in _FIELDS}
+        return out | {"params": dict(self.params), "points": list(self.points)}
 
 
 _VALUES = ("mean_force_change_pct", "peak_force_change_pct", "tracking_rms_m", "mean_force_n")
 
 
 def _mean(values: Iterable[float | None]) -> float | None:
+    """The mean of the values given (math.fsum: np.mean on a handful of numbers cost 8 us)."""
     kept = [v for v in values if v is not None]
-    return float(np.mean(kept)) if kept else None
+    return math.fsum(kept) / len(kept) if kept else None
+
+
+_FIELDS = tuple(f.name for f in fields(CandidateFigures))
 
 
 def _object_figures(

@@ -13,8 +13,9 @@ so a point can be run again alone, stored as a run, or compared with `antrum sim
                a seed) or optuna (NSGA-II, n_candidates in generations of `population`)
 
 Checked here (422 for the API): parameter names, ranges, sizes, and the study's size in points
-and simulated steps. What only the resolver can check (an unknown object, calibration or rig
-profile) is checked when the study is planned.
+(how long they may run is the service's limit: backend.studies.estimate). What only the
+resolver can check (an unknown object, calibration or rig profile) is checked when the study
+is planned.
 """
 
 from __future__ import annotations
@@ -54,9 +55,10 @@ PARAMETERS = {
 }
 SEARCHES = ("grid", "random", "optuna")
 STUDY_MODES = ("fasting", "postprandial", "custom")
-#: A study's size: points (baselines included) and control steps simulated in all.
+#: Most points any study has (baselines included; a stored study is read back with it). What the
+#: service takes is smaller: what it runs in ANTRUM_STUDY_MAX_S and stores in MAX_STORED_BYTES
+#: (backend.studies.estimate.check_size).
 MAX_POINTS = 100_000
-MAX_TOTAL_STEPS = 500_000_000
 #: The longest point: a study explores gains; long digestions are runs of their own.
 MAX_POINT_DURATION_S = 3600.0
 MAX_LIST = 1000
@@ -250,12 +252,10 @@ class StudySpec(BaseModel):
             raise ValueError("variations: each label once")
         points = self.n_points
         if points > MAX_POINTS:
-            raise ValueError(f"the study has {points} points, more than {MAX_POINTS}")
-        steps = points * round(self.base.duration_s * self.base.rate_hz)
-        if steps > MAX_TOTAL_STEPS:
+            field = "space" if self.search.kind == "grid" else "search.n_candidates"
             raise ValueError(
-                f"the study simulates {steps} control steps in all, more than {MAX_TOTAL_STEPS}: "
-                "fewer points or shorter runs"
+                f"{field}: the study has {points} points ({self.n_scenarios} scenarios x (1 + "
+                f"{self.n_candidates} candidates)), more than {MAX_POINTS}"
             )
         return self
 

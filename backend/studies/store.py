@@ -9,7 +9,9 @@ candidate are computed here, against its scenario's baseline as stored.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import Any
+from dataclasses import dataclass
+from datetime import datetime
+from typing import Any, NamedTuple
 
 from sqlalchemy import ColumnElement, Connection, func, select, update
 from sqlalchemy.orm import defer
@@ -97,6 +99,70 @@ def points(
     if not configs:
         query = query.options(defer(StudyPoint.config))  # type: ignore[arg-type]
     return list(session.scalars(query))
+
+
+class PointRow(NamedTuple):
+    """What a study's summary reads of a point: its place, outcome and figures, without its
+    RunConfig and metrics (backend.studies.pareto.PointFigures, and the scenario table's)."""
+
+    point_index: int
+    candidate: int | None
+    scenario: int
+    status: str
+    reason: str
+    params: dict[str, Any] | None
+    mean_force_n: float | None
+    peak_force_n: float | None
+    force_threshold_n: float | None
+    tracking_rms_m: float | None
+    mean_force_change_pct: float | None
+    peak_force_change_pct: float | None
+
+
+def point_rows(conn: Connection, *, study_id: int) -> list[PointRow]:
+    """The study's points as PointRows in index order: their columns only, no ORM object (a
+    99,000-point study's objects took 4 s to load)."""
+    columns = [getattr(StudyPoint, name) for name in PointRow._fields]
+    query = select(*columns).where(col(StudyPoint.study_id) == study_id)
+    rows = conn.execute(query.order_by(col(StudyPoint.point_index)))
+    return [PointRow(*row) for row in rows]
+
+
+@dataclass(frozen=True)
+class PointCounts:
+    """A study's points in figures: how many of each status, CPU and simulated seconds in
+    all, how many ran alone (not batched), and how many finished since a moment."""
+
+    counts: dict[str, int]
+    cpu_s: float
+    sim_s: float
+    alone: int
+    recent: int
+
+
+def point_counts(conn: Connection, *, study_id: int, since: datetime) -> PointCounts:
+    """The PointCounts of a study, counted by the database (no point is read here)."""
+    finished = col(StudyPoint.finished_at)
+    query = (
+        select(
+            col(StudyPoint.status),
+            func.count(),
+            func.total(col(StudyPoint.cpu_s)),
+            func.total(col(StudyPoint.sim_s)),
+            func.count().filter(col(StudyPoint.batched).is_(False)),
+            func.count().filter(finished.is_not(None), finished >= since),
+        )
+        .where(col(StudyPoint.study_id) == study_id)
+        .group_by(col(StudyPoint.status))
+    )
+    rows = conn.execute(query).all()
+    return PointCounts(
+        counts={str(r[0]): int(r[1]) for r in rows},
+        cpu_s=float(sum(r[2] for r in rows)),
+        sim_s=float(sum(r[3] for r in rows)),
+        alone=int(sum(r[4] for r in rows)),
+        recent=int(sum(r[5] for r in rows)),
+    )
 
 
 def get_point(session: Session, *, study_id: int, point_index: int) -> StudyPoint | None:

@@ -1,11 +1,21 @@
 """What GET /api/studies/{id} and `antrum study` report: progress, speed, the scenarios and their
-baselines, every candidate's figures per group, the fronts, and the recommended gain set."""
+baselines, every candidate's figures per group, the fronts, and the recommended gain set.
+
+A GET of a running study (a page polls every second) reads no point for its progress (the
+database counts them) and makes its report again only when points have finished and REFRESH_S
+has gone by, from the points' columns alone; the report is encoded once. Each GET of a running
+99,000-point study read every point as an object and summarised them again (5.6 s, a 72 MB
+answer), and the progress read them all again even when nothing had changed."""
 
 from __future__ import annotations
 
-from datetime import UTC, datetime
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
 from typing import Any
 
+import orjson
 from sqlmodel import Session
 
 from backend.db.models import utc_now
@@ -18,6 +28,11 @@ from controller.admittance import AdmittanceGains
 
 #: The window the current speed (and so the ETA) is measured over (s).
 RATE_WINDOW_S = 60.0
+#: While a study runs, its report (scenarios, fronts, recommendation) is made again at most
+#: this often (s): a page polls every second, and a 20,000-point report takes a few tenths.
+REFRESH_S = 5.0
+#: A point as the report reads it: a stored StudyPoint, or its columns (store.PointRow).
+Point = StudyPoint | store.PointRow
 
 
 def _utc(moment: datetime | None) -> datetime | None:
@@ -27,28 +42,36 @@ def _utc(moment: datetime | None) -> datetime | None:
     return moment.replace(tzinfo=UTC)
 
 
-def progress(study: Study, points: list[StudyPoint]) -> dict[str, Any]:
-    """done/total, counts by status, elapsed, speed over the last RATE_WINDOW_S and the ETA."""
-    now = utc_now()
+def counts_of(points: Sequence[StudyPoint], since: datetime) -> store.PointCounts:
+    """The PointCounts of points in hand (store.point_counts counts them in the database)."""
     counts: dict[str, int] = {}
     for p in points:
         counts[p.status] = counts.get(p.status, 0) + 1
+    recent = [t for p in points if (t := _utc(p.finished_at)) is not None and t >= since]
+    return store.PointCounts(
+        counts=counts,
+        cpu_s=sum(p.cpu_s or 0.0 for p in points),
+        sim_s=sum(p.sim_s or 0.0 for p in points),
+        alone=sum(1 for p in points if p.batched is False),
+        recent=len(recent),
+    )
+
+
+def progress(study: Study, figures: store.PointCounts, now: datetime) -> dict[str, Any]:
+    """done/total, counts by status, elapsed, speed over the last RATE_WINDOW_S (figures.recent
+    counts the points finished since now - RATE_WINDOW_S) and the ETA."""
     started = _utc(study.started_at)
     ended = _utc(study.ended_at)
     elapsed = ((ended or now) - started).total_seconds() if started else 0.0
-    finished = [t for p in points if (t := _utc(p.finished_at)) is not None]
-    recent = [t for t in finished if (now - t).total_seconds() <= RATE_WINDOW_S]
     window = min(RATE_WINDOW_S, elapsed) if started else 0.0
-    rate = len(recent) / window if window > 0 and study.status == "running" else None
+    rate = figures.recent / window if window > 0 and study.status == "running" else None
     remaining = study.n_points - study.n_done
     eta = remaining / rate if rate else None
-    cpu = sum(p.cpu_s or 0.0 for p in points)
-    sim = sum(p.sim_s or 0.0 for p in points)
-    alone = sum(1 for p in points if p.batched is False)
+    cpu, sim, alone = figures.cpu_s, figures.sim_s, figures.alone
     return {
         "done": study.n_done,
         "total": study.n_points,
-        "counts": counts,
+        "counts": figures.counts,
         "elapsed_s": elapsed,
         "points_per_s": rate,
         "eta_s": eta,
@@ -65,7 +88,16 @@ def progress(study: Study, points: list[StudyPoint]) -> dict[str, Any]:
     }
 
 
-def scenario_table(spec: StudySpec, points: list[StudyPoint]) -> list[dict[str, Any]]:
+def fresh_progress(session: Session, study: Study) -> dict[str, Any]:
+    """progress() from the database's counts: no point is read."""
+    assert study.id is not None
+    now = utc_now()
+    since = now - timedelta(seconds=RATE_WINDOW_S)
+    figures = store.point_counts(session.connection(), study_id=study.id, since=since)
+    return progress(study, figures, now)
+
+
+def scenario_table(spec: StudySpec, points: Sequence[Point]) -> list[dict[str, Any]]:
     """Every scenario with its baseline's figures (what the changes are measured against)."""
     baselines = {p.scenario: p for p in points if p.candidate is None}
     out = []
@@ -96,59 +128,93 @@ def scenario_table(spec: StudySpec, points: list[StudyPoint]) -> list[dict[str, 
 
 def gains_of(spec: StudySpec, params: dict[str, Any]) -> dict[str, float]:
     """The admittance gains a candidate runs with: the base's, then its varied ones."""
+    values = dict(_base_gains(spec))
+    values |= {k: float(v) for k, v in params.items() if PARAMETERS.get(k) == "admittance"}
+    return values
+
+
+def _base_gains(spec: StudySpec) -> dict[str, float]:
+    """The base's admittance gains (AdmittanceGains' defaults under the base's)."""
     base: dict[str, Any] = given(spec.base.admittance) if spec.base.admittance is not None else {}
     gains = AdmittanceGains(**base)
-    values = {
+    return {
         "mass_kg": gains.mass_kg,
         "damping_n_s_per_m": gains.damping_n_s_per_m,
         "stiffness_n_per_m": gains.stiffness_n_per_m,
         "force_setpoint_n": gains.force_setpoint_n,
     }
-    values |= {k: float(v) for k, v in params.items() if PARAMETERS.get(k) == "admittance"}
-    return values
 
 
-def fronts(spec: StudySpec, points: list[StudyPoint]) -> dict[str, Any]:
+def fronts(spec: StudySpec, points: Sequence[Point]) -> dict[str, Any]:
     """Per group (ALL_OBJECTS and each object): candidates, the front, the recommendation."""
     objects = [s.object for s in plan.scenarios(spec)]
+    base = _base_gains(spec)  # once: a dataclass a candidate cost 1 s in 50,000
+    gains: dict[int, dict[str, float]] = {}  # a candidate's, the same in every group
     out: dict[str, Any] = {}
     for group, figures in candidate_figures(points, objects).items():
         on_front = front(figures)
         best = recommend(on_front)
+        for f in figures:
+            if f.candidate not in gains:
+                gains[f.candidate] = _with(base, f.params)
         out[group] = {
-            "candidates": [f.to_dict() | {"gains": gains_of(spec, f.params)} for f in figures],
+            "candidates": [f.to_dict() | {"gains": gains[f.candidate]} for f in figures],
             "front": [f.candidate for f in on_front],
             "recommended": None if best is None else best.candidate,
         }
     return out
 
 
-_CACHE: dict[tuple[Any, ...], dict[str, Any]] = {}
+def _with(base: dict[str, float], params: dict[str, Any]) -> dict[str, float]:
+    return base | {k: float(v) for k, v in params.items() if PARAMETERS.get(k) == "admittance"}
+
+
+@dataclass(frozen=True)
+class _Report:
+    """A study's report (its summary but progress) as of n_done points done, and its JSON."""
+
+    key: tuple[Any, ...]
+    n_done: int
+    made_at: float
+    body: dict[str, Any]
+    encoded: bytes
+
+
+_LATEST: dict[int, _Report] = {}
+
+
+def _report_of(session: Session, study: Study) -> _Report:
+    """The study's report, made again only when it may have changed: its status, end or size
+    changed; or, while it runs, points finished and REFRESH_S went by since the last one."""
+    assert study.id is not None
+    key = (study.id, study.status, study.ended_at, study.n_points)
+    kept = _LATEST.get(study.id)
+    now = time.monotonic()
+    recent = kept is not None and (kept.n_done == study.n_done or now - kept.made_at < REFRESH_S)
+    if kept is not None and kept.key == key and recent:
+        return kept
+    points = store.point_rows(session.connection(), study_id=study.id)
+    body = report(StudySpec.model_validate(study.spec), points)
+    made = _Report(key, study.n_done, now, body, orjson.dumps(body)[1:-1])
+    _LATEST.clear()  # one study is looked at at a time; keep only the latest
+    _LATEST[study.id] = made
+    return made
 
 
 def cached_summary(session: Session, study: Study) -> dict[str, Any]:
-    """`study_summary`, computed again only when the study's state has changed (a page polls
-    a running study every second; its points change once per finished task). Progress (the
-    elapsed time, the speed, the ETA) is always fresh."""
-    assert study.id is not None
-    key = (study.id, study.n_done, study.status, study.ended_at, study.n_points)
-    cached = _CACHE.get(key)
-    points = None
-    if cached is None:
-        points = store.points(session, study_id=study.id, configs=False)
-        cached = study_summary(study, points)
-        _CACHE.clear()  # one study is looked at at a time; keep only the latest
-        _CACHE[key] = cached
-    if study.status in ("pending", "running"):
-        if points is None:
-            points = store.points(session, study_id=study.id, configs=False)
-        cached = cached | {"progress": progress(study, points)}
-    return cached
+    """The study's summary: its report (_report_of: while it runs, at most REFRESH_S old) and
+    its progress, always fresh and counted by the database."""
+    return {"progress": fresh_progress(session, study), **_report_of(session, study).body}
 
 
-def study_summary(study: Study, points: list[StudyPoint]) -> dict[str, Any]:
-    """The whole report of a study (module docstring)."""
-    spec = StudySpec.model_validate(study.spec)
+def summary_json(session: Session, study: Study) -> bytes:
+    """cached_summary as JSON, its report encoded once per report: a GET costs the progress."""
+    progress_json = orjson.dumps(fresh_progress(session, study), option=orjson.OPT_UTC_Z)
+    return b'{"progress":' + progress_json + b"," + _report_of(session, study).encoded + b"}"
+
+
+def report(spec: StudySpec, points: Sequence[Point]) -> dict[str, Any]:
+    """Everything of a study's summary but its progress (module docstring)."""
     groups = fronts(spec, points)
     across = groups[ALL_OBJECTS]
     recommended = None
@@ -164,10 +230,17 @@ def study_summary(study: Study, points: list[StudyPoint]) -> dict[str, Any]:
             "objectives scaled to [0, 1] over the front",
         }  # fmt: skip
     return {
-        "progress": progress(study, points),
         "objects": list(spec.objects),
         "parameters": list(spec.space),
         "scenarios": scenario_table(spec, points),
         "groups": groups,
         "recommended": recommended,
     }
+
+
+def study_summary(study: Study, points: list[StudyPoint]) -> dict[str, Any]:
+    """The whole summary of a study from its points in hand (`antrum study`'s)."""
+    now = utc_now()
+    since = now - timedelta(seconds=RATE_WINDOW_S)
+    spec = StudySpec.model_validate(study.spec)
+    return {"progress": progress(study, counts_of(points, since), now), **report(spec, points)}

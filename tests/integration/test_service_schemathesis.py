@@ -40,6 +40,8 @@ ACCEPTS_422 = {
 MAX_EXAMPLES = {"open": 30, "token": 5}
 SEED = 1
 TOKEN = "schemathesis-token"
+#: The studies schemathesis starts are expected to end within a minute (its seeded one: 5 s).
+SMALL_STUDIES = {"ANTRUM_STUDY_MAX_S": "60"}
 
 
 def config(parameters: dict[str, int], deletes: dict[str, int]) -> str:
@@ -103,7 +105,7 @@ def test_schemathesis_finds_no_failure_without_a_token_or_with_one(
 ) -> None:
     REPORTS.mkdir(exist_ok=True)
     (REPORTS / "schemathesis.md").write_text("# schemathesis --checks all on antrum serve\n\n")
-    unguarded = service_factory(db_name="open.db")
+    unguarded = service_factory(env=SMALL_STUDIES, db_name="open.db")
     parameters, deletes = seed_data(unguarded)
     run_schemathesis(unguarded, "open", config(parameters, deletes), [], tmp_path)
     unguarded.stop()

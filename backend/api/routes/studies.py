@@ -1,7 +1,9 @@
-"""Studies: start one, list them, progress and results, exports, a point as a run, apply gains.
+"""Studies: start one (or see its estimate first), list them, progress and results, exports, a
+point as a run, apply gains.
 
 A study runs in a runner process of its own (backend.studies.service); these handlers only
-read and write its rows and start or stop that process.
+read and write its rows and start or stop that process. A study is taken only if this service
+runs it in ANTRUM_STUDY_MAX_S and it stores at most MAX_STORED_BYTES (backend.studies.estimate).
 """
 
 from __future__ import annotations
@@ -11,11 +13,12 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Path, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy import Engine
 from sqlmodel import Session
 
-from backend.api.deps import EngineDep, LimitsDep, ManagerDep, SessionDep
+from backend.api.deps import EngineDep, LimitsDep, ManagerDep, SessionDep, SettingsDep
 from backend.api.encoded_json import encoded_json
 from backend.db.study_models import LIVE_STUDY_STATUSES, Study
 from backend.db.write_ops import EventOp
@@ -23,10 +26,12 @@ from backend.runconfig.model import MAX_ID
 from backend.runconfig.request import REQUEST, WHOLE
 from backend.services.read_slots import run_heavy
 from backend.services.run_config import DatabaseLookups, check_gains, software_version
+from backend.settings import Settings
 from backend.studies import export, plan, point_run, store
+from backend.studies.estimate import StudyEstimate, check_size, estimate
 from backend.studies.service import StudyBusyError, StudyService
 from backend.studies.spec import MAX_POINTS, StudySpec
-from backend.studies.summary import cached_summary, gains_of
+from backend.studies.summary import cached_summary, gains_of, summary_json
 from backend.worker.messages import SetGains
 from controller.admittance import AdmittanceGains
 
@@ -36,8 +41,9 @@ PointIndex = Annotated[int, Path(ge=0, le=MAX_ID, description="a point's index i
 
 
 class StudyPublic(BaseModel):
-    """A study: its spec and state; `summary` (progress, scenarios, fronts, recommendation) on
-    GET /api/studies/{id} and POST."""
+    """A study: its spec and state; `estimate` (its size and expected run time on this
+    service's cluster) on GET /api/studies/{id} and POST; `summary` (progress, scenarios,
+    fronts, recommendation) on GET /api/studies/{id}."""
 
     model_config = ConfigDict(from_attributes=True)
     id: int
@@ -53,6 +59,7 @@ class StudyPublic(BaseModel):
     ended_at: Any | None
     software_version: str
     spec: dict[str, Any] | None
+    estimate: StudyEstimate | None = None
     summary: dict[str, Any] | None = None
 
 
@@ -84,13 +91,6 @@ def _get(session: Session, study_id: int) -> Study:
     return study
 
 
-def _public(session: Session, study: Study, summary: bool) -> StudyPublic:
-    public = StudyPublic.model_validate(study)
-    if summary and study.id is not None:
-        public.summary = cached_summary(session, study)
-    return public
-
-
 def _check_resolvable(session: Session, spec: StudySpec, limits: Any) -> None:
     """plan.check_plannable: a 422 now rather than a failed or empty study later."""
     try:
@@ -99,16 +99,45 @@ def _check_resolvable(session: Session, spec: StudySpec, limits: Any) -> None:
         raise HTTPException(422, detail=str(exc)[:2000]) from exc
 
 
-@router.post("", status_code=201, response_model=StudyPublic)
-def create_study(
-    body: StudySpec, request: Request, session: SessionDep, limits: LimitsDep
-) -> StudyPublic:
-    service = _studies(request)
+_DRY_RUN = (
+    "true: check the study and answer its estimate (200), storing and starting nothing (a "
+    "study already running does not matter)"
+)
+_ESTIMATE_DOC: dict[int | str, dict[str, Any]] = {
+    200: {"model": StudyEstimate, "description": "the estimate of a dry run"}
+}
+
+
+def _estimate(spec: StudySpec, settings: Settings) -> StudyEstimate:
+    """The study's estimate on this service's cluster; 422 when it is too large to take."""
     try:
-        service.check_free()
-    except StudyBusyError as exc:
-        raise HTTPException(409, detail=str(exc)) from exc
+        return check_size(spec, workers=settings.study_workers, max_s=settings.study_max_s)
+    except ValueError as exc:
+        raise HTTPException(422, detail=str(exc)) from exc
+
+
+@router.post("", status_code=201, response_model=StudyPublic, responses=_ESTIMATE_DOC)
+def create_study(
+    body: StudySpec,
+    request: Request,
+    session: SessionDep,
+    limits: LimitsDep,
+    settings: SettingsDep,
+    dry_run: Annotated[bool, Query(description=_DRY_RUN)] = False,
+) -> Any:
+    """Start a study; its `estimate` says how many points and steps it runs and how long it
+    is expected to take. A study this service would not finish in ANTRUM_STUDY_MAX_S is a 422
+    that gives the estimate; dry_run=true answers the estimate and starts nothing."""
+    service = _studies(request)
+    if not dry_run:
+        try:
+            service.check_free()
+        except StudyBusyError as exc:
+            raise HTTPException(409, detail=str(exc)) from exc
+    found = _estimate(body, settings)
     _check_resolvable(session, body, limits)
+    if dry_run:
+        return JSONResponse(found.model_dump(mode="json"), status_code=200)
     row = Study(
         name=body.name,
         spec=body.to_dict(),
@@ -120,7 +149,7 @@ def create_study(
     study = store.create_study(session, study=row)
     assert study.id is not None
     service.launch(study.id)
-    return _public(session, study, summary=False)
+    return StudyPublic.model_validate(study).model_copy(update={"estimate": found})
 
 
 @router.get("", response_model=StudiesPublic)
@@ -137,13 +166,27 @@ async def list_studies(
 def _studies_answer(engine: Engine, offset: int, limit: int) -> Response:
     with Session(engine) as session:
         studies, count = store.list_studies(session, offset=offset, limit=limit)
-        data = [_public(session, s, summary=False) for s in studies]
+        data = [StudyPublic.model_validate(s) for s in studies]
         return encoded_json({"data": data, "count": count})
 
 
 @router.get("/{study_id}", response_model=StudyPublic)
-def read_study(study_id: StudyId, session: SessionDep) -> StudyPublic:
-    return _public(session, _get(session, study_id), summary=True)
+async def read_study(study_id: StudyId, engine: EngineDep, settings: SettingsDep) -> Response:
+    """The study with its estimate and summary: its progress counted afresh, its report (the
+    fronts) at most a few seconds old while it runs (backend.studies.summary)."""
+    return await run_heavy(_study_answer, engine, study_id, settings)
+
+
+def _study_answer(engine: Engine, study_id: int, settings: Settings) -> Response:
+    with Session(engine) as session:
+        study = _get(session, study_id)
+        public = StudyPublic.model_validate(study)
+        spec = StudySpec.model_validate(study.spec)
+        workers, max_s = settings.study_workers, settings.study_max_s
+        public.estimate = estimate(spec, workers=workers, max_s=max_s)
+        head = public.model_dump_json(exclude={"summary"}).encode()
+        body = head[:-1] + b',"summary":' + summary_json(session, study) + b"}"
+    return Response(body, media_type="application/json")
 
 
 @router.get("/{study_id}/points", response_model=list[dict[str, Any]])
@@ -190,7 +233,7 @@ def stop_study(study_id: StudyId, request: Request, session: SessionDep) -> Stud
             session, study_id=study_id, status="stopped", reason="stopped by a request"
         )
     session.expire_all()
-    return _public(session, _get(session, study_id), summary=False)
+    return StudyPublic.model_validate(_get(session, study_id))
 
 
 @router.delete("/{study_id}", status_code=204)
