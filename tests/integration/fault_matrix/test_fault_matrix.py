@@ -353,6 +353,40 @@ def _rss_mb(pid: int) -> float:
     raise AssertionError("no VmRSS")
 
 
+#: The heavy requests, from a process of their own (other computers' clients: their bodies are
+#: built and sent without this process's GIL, at nice 10 so that on this 2-core machine they do
+#: not take the server's CPU): three CSV uploads at the upload limit and two 80 MB JSON bodies.
+_HEAVY = """
+import os, sys, threading, httpx
+url, limit = sys.argv[1], int(sys.argv[2])
+os.nice(10)
+row = b"12.345678,0.0123456\\n"
+csv = b"delta_mm,force_n\\n" + row * ((limit - 4000) // len(row))
+floats = b"[" + b"1.0," * 20_000_000 + b"1.0]"
+clients = [httpx.Client(base_url=url, timeout=120.0) for _ in range(5)]
+codes = []
+def upload(client, i):
+    try:
+        files = {"file": (f"big{i}.csv", csv, "text/csv")}
+        codes.append(str(client.post("/api/calibrations", data={"name": f"big {i}"},
+                                     files=files).status_code))
+    except httpx.HTTPError as exc:  # cut off when the server stops
+        codes.append(type(exc).__name__)
+def oversized(client):
+    try:
+        codes.append(str(client.post("/api/runs", content=floats,
+                                     headers={"Content-Type": "application/json"}).status_code))
+    except httpx.HTTPError as exc:  # the server answered 413 and closed mid-body
+        codes.append(type(exc).__name__)
+threads = [threading.Thread(target=upload, args=(clients[i], i)) for i in range(3)]
+threads += [threading.Thread(target=oversized, args=(clients[3 + i],)) for i in range(2)]
+print("sending", flush=True)
+for th in threads: th.start()
+for th in threads: th.join()
+print(" ".join(codes), flush=True)
+"""
+
+
 def test_heavy_requests_in_flight(
     service_factory: ServiceFactory, matrix_row: dict[str, Any]
 ) -> None:
@@ -362,34 +396,12 @@ def test_heavy_requests_in_flight(
     service = service_factory()
     assert service.proc is not None
     limit = 10_000_000  # the default ANTRUM_UPLOAD_MAX_BYTES
-    row = b"12.345678,0.0123456\n"
-    csv = b"delta_mm,force_n\n" + row * ((limit - 4000) // len(row))
     idle_mb = _rss_mb(service.proc.pid)
     run = service.start_run(**REALTIME, duration_s=30.0)
     service.wait_steps(run["id"], 25)
-    codes: list[int | str] = []
-
-    def upload(i: int) -> None:
-        files = {"file": (f"big{i}.csv", csv, "text/csv")}
-        with (
-            httpx.Client(base_url=service.url, timeout=120.0) as client,
-            contextlib.suppress(httpx.HTTPError),  # cut off when the server stops
-        ):
-            codes.append(client.post("/api/calibrations", data={"name": f"big {i}"},
-                                     files=files).status_code)  # fmt: skip
-
-    def oversized() -> None:
-        body = b"[" + b"1.0," * 20_000_000 + b"1.0]"  # 80 MB of floats
-        with httpx.Client(base_url=service.url, timeout=30.0) as client:
-            try:
-                codes.append(client.post("/api/runs", content=body, headers=JSON).status_code)
-            except httpx.HTTPError as exc:  # the server answered 413 and closed mid-body
-                codes.append(type(exc).__name__)
-
-    threads = [threading.Thread(target=upload, args=(i,)) for i in range(3)]
-    threads += [threading.Thread(target=oversized) for _ in range(2)]
-    for th in threads:
-        th.start()
+    heavy = subprocess.Popen([sys.executable, "-c", _HEAVY, service.url, str(limit)],
+                             stdout=subprocess.PIPE, text=True)  # fmt: skip
+    assert heavy.stdout is not None and heavy.stdout.readline().strip() == "sending"
     time.sleep(1.5)  # the bodies are in, the fits queued in the twin's process
     busy_mb = _rss_mb(service.proc.pid)
     answered_ms, body = estop(service)
@@ -402,6 +414,6 @@ def test_heavy_requests_in_flight(
     assert ended["status"] == "aborted" and kept == produced
     assert busy_mb < idle_mb + 200, (idle_mb, busy_mb)  # three bodies held, never 80 MB parsed
     service.stop()  # the fits are abandoned with the twin's process
-    for th in threads:
-        th.join(30)
-    assert codes.count(413) + codes.count("WriteError") + codes.count("RemoteProtocolError") >= 2
+    out, _ = heavy.communicate(timeout=60)
+    codes = out.split()
+    assert codes.count("413") + codes.count("WriteError") + codes.count("RemoteProtocolError") >= 2
