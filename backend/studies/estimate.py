@@ -18,6 +18,11 @@ within 15 % of each row. Points that cannot be batched (actuator effects, a batc
 run alone, about 20x slower: the estimate is of a study whose points batch. Planning is serial
 in the runner before the first point runs: PLAN_S a point (resolving its RunConfig and storing
 it, STORED_BYTES a point in the database).
+
+The estimate is the time on an otherwise idle machine. Whole studies through StudyRunner on 2
+workers, while other work shared this machine's 2 cores (load average 3 to 6): 2002 points of
+60 s at 18 Hz took 38.7 and 72.6 s (estimate 35 s; their CPU time 50 and 62 s, the model's 56);
+1002 points of 280 s took 107 and 143 s (estimate 72 s; CPU 134 and 137 s, the model's 131).
 """
 
 from __future__ import annotations
