@@ -90,7 +90,9 @@ def open_cluster(scheduler: str | None, workers: int) -> Iterator[tuple[Any, Clu
         # on 8787 unless told otherwise ("Port 8787 is already in use" with a second cluster
         # or a lab's dashboard running): a free loopback port, nothing published.
         scheduler_kwargs={"dashboard_address": HTTP_ADDRESS},
-        silence_logs=logging.ERROR,
+        # CRITICAL: a worker's task errors reach the study through its futures; what its log
+        # adds is the heartbeat a closing cluster's workers fail to send (an ERROR traceback)
+        silence_logs=logging.CRITICAL,
         env=WORKER_ENV,
         protocol="tls://",
         security=security,

@@ -96,7 +96,8 @@ def test_a_reload_during_and_after_a_run_shows_that_runs_samples(page: Any, serv
     page.wait_for_selector("body[data-ready='true']")
     # the run's stored seconds are drawn at once, not only what the stream brings from now on
     page.wait_for_function(
-        "(sel) => (document.querySelector(sel)?.plotData?.[0] ?? []).length > 0",
+        # the stream's samples can arrive before the stored ones are read: wait for the latter
+        "(sel) => (document.querySelector(sel)?.plotData?.[0] ?? [99])[0] < 1.0",
         arg=figure("force_n"),
         timeout=LIVE_TIMEOUT_MS,
     )
