@@ -1,7 +1,7 @@
 """`antrum check`: the pre-run check of the sampled loop, printed as a table or JSON.
 
-It is the check every run passes before it starts (controller.loop_check): the spectral radius
-of the real sampled loop over the travel at the declared delay, the delay margin and the
+It is the check every run passes before it starts (controller.evaluation.loop_check): the spectral
+radius of the real sampled loop over the travel at the declared delay, the delay margin and the
 parameter margin. Exit status 0 when the loop is stable, 1 when a run would be refused.
 """
 
@@ -16,16 +16,16 @@ from typing import TextIO
 
 import numpy as np
 
-from controller.design import DEFAULT_RATE_HZ, LAWS, ControllerConfig
-from controller.horizon import HORIZONS
-from controller.loop_check import (
+from controller.evaluation.loop_check import (
     MAX_EXTRA_DELAY_PERIODS,
     PARAMETER_TARGET,
     LoopReport,
     check_loop,
 )
-from controller.params import BellowParams, default_weights
-from controller.trajectory import MAX_STROKE_M
+from controller.laws.design import DEFAULT_RATE_HZ, LAWS, ControllerConfig
+from controller.laws.horizon import HORIZONS
+from controller.model.params import BellowParams, default_weights
+from controller.motion.trajectory import MAX_STROKE_M
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

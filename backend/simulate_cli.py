@@ -18,9 +18,9 @@ from backend.runconfig.model import RunConfig
 from backend.runconfig.request import RunCreate
 from backend.runconfig.resolve import NoLookups, ServiceDefaults, readable, resolve
 from backend.services.exports import write_recordings_csv
-from controller.design import LAWS
-from controller.metrics import METRIC_NAMES
-from controller.paper import PAPER_RESULTS
+from controller.evaluation.metrics import METRIC_NAMES
+from controller.evaluation.paper import PAPER_RESULTS
+from controller.laws.design import LAWS
 from hardware.experiment import RunResult, change_pct, run_experiment
 from hardware.rig import Rig
 from hardware.simulated.actuator import VALVE_MODELS, ValveOptions

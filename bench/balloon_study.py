@@ -18,8 +18,8 @@ import statistics
 from dataclasses import replace
 from multiprocessing import Pool
 
-from controller.admittance import AdmittanceGains
-from controller.paper import PAPER_RESULTS
+from controller.evaluation.paper import PAPER_RESULTS
+from controller.laws.admittance import AdmittanceGains
 from hardware.closed_loop import LoopSettings
 from hardware.experiment import change_pct, run_experiment
 from hardware.simulated.actuator import ValveOptions

@@ -17,14 +17,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from controller.admittance import AdmittanceFilter, AdmittanceGains
-from controller.design import ControllerConfig
-from controller.ftsdre import finite_horizon_solution
-from controller.ftsdre_reference import solve_each
-from controller.paper import PAPER_RESULTS, PAPER_RICCATI_S
-from controller.reference import ReferencePoint
-from controller.sdc import C_OUT, disturbance_matrix, input_matrix, state_matrix
-from controller.tracking import Controller, make_controller
+from controller.evaluation.paper import PAPER_RESULTS, PAPER_RICCATI_S
+from controller.laws.admittance import AdmittanceFilter, AdmittanceGains
+from controller.laws.design import ControllerConfig
+from controller.laws.ftsdre import finite_horizon_solution
+from controller.laws.ftsdre_reference import solve_each
+from controller.laws.reference import ReferencePoint
+from controller.laws.tracking import Controller, make_controller
+from controller.model.sdc import C_OUT, disturbance_matrix, input_matrix, state_matrix
 from hardware.closed_loop import LoopSettings, run_closed_loop
 from hardware.experiment import change_pct, run_experiment
 from hardware.simulated.rig import SimulatedRig

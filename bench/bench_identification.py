@@ -24,11 +24,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from controller.excitation import identification_wave
-from controller.id_common import nrmse
-from controller.params import BellowParams
-from controller.rig_profile import identify
-from controller.trajectory import custom
+from controller.identification.common import nrmse
+from controller.identification.excitation import identification_wave
+from controller.identification.rig_profile import identify
+from controller.model.params import BellowParams
+from controller.motion.trajectory import custom
 from hardware.closed_loop import LoopSettings, run_closed_loop
 from hardware.simulated.rig import SimulatedRig, SimulationOptions
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from controller.design import UnstableDesignError
+from controller.laws.design import UnstableDesignError
 from hardware.closed_loop import LoopSettings, run_closed_loop
 from hardware.errors import SafetyLimitError
 from hardware.simulated.actuator import ValveOptions

@@ -55,7 +55,7 @@ from backend.db.sample_writer import SampleWriter  # noqa: E402
 from backend.runconfig.model import AdmittanceConfig, RunConfig  # noqa: E402
 from backend.services.run_end import store_end  # noqa: E402
 from backend.worker.messages import BATCH_COLUMNS, pack_row  # noqa: E402
-from controller.trajectory import custom, preset  # noqa: E402
+from controller.motion.trajectory import custom, preset  # noqa: E402
 from hardware.closed_loop import SAMPLE_FIELDS, ClosedLoop, LoopSettings, Recording  # noqa: E402
 from hardware.experiment import score  # noqa: E402
 from hardware.simulated.rig import SimulatedRig  # noqa: E402

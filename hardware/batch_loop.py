@@ -20,10 +20,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.admittance_bank import AdmittanceBank
-from controller.reference import ReferencePoint
-from controller.tracking import make_controller
-from controller.trajectory import Trajectory
+from controller.laws.admittance_bank import AdmittanceBank
+from controller.laws.reference import ReferencePoint
+from controller.laws.tracking import make_controller
+from controller.motion.trajectory import Trajectory
 from hardware.closed_loop import SAMPLE_FIELDS, LoopSettings, Recording
 from hardware.rig import N_BELLOWS
 from hardware.simulated.batch import BatchRig

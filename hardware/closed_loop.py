@@ -16,13 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from controller.admittance import AdmittanceFilter, AdmittanceGains
-from controller.design import DEFAULT_RATE_HZ, LAWS, ControllerConfig
-from controller.desired import DesiredMotion
-from controller.loop_check import LoopReport, check_loop
-from controller.params import BellowParams, SdreWeights, default_weights
-from controller.tracking import make_controller
-from controller.trajectory import Wave, custom
+from controller.evaluation.loop_check import LoopReport, check_loop
+from controller.laws.admittance import AdmittanceFilter, AdmittanceGains
+from controller.laws.design import DEFAULT_RATE_HZ, LAWS, ControllerConfig
+from controller.laws.tracking import make_controller
+from controller.model.params import BellowParams, SdreWeights, default_weights
+from controller.motion.desired import DesiredMotion
+from controller.motion.trajectory import Wave, custom
 from hardware.errors import SafetyLimitError
 from hardware.rig import FloatArray, Rig
 
@@ -45,7 +45,7 @@ SAMPLE_FIELDS = (
 class LoopSettings:
     """Everything a run is driven by. force_limit_n: a reading above it aborts the run.
 
-    law: the inner loop's law (`offset-free` or `paper`, controller.tracking); assumed_delay_s:
+    law: the inner loop's law (`offset-free` or `paper`, controller.laws.tracking); assumed_delay_s:
     the sensing-to-actuation delay the controller compensates (None: what the rig declares);
     model: one BellowParams per bellow (a rig profile) as the controller's model, on `bellow`'s
     limits and travel (None: `bellow` for every one).
@@ -225,7 +225,7 @@ class ClosedLoop:
             self.admittance.set_enabled(enabled)
 
     def set_trajectory(self, trajectory: Wave) -> None:
-        """Switch the reference live without a jump (controller.desired); the cycle horizon
+        """Switch the reference live without a jump (controller.motion.desired); the cycle horizon
         follows the new period, lags and origin."""
         self.desired.switch(trajectory, self.t_s)
         self.controller.set_cycle(trajectory.period_s, trajectory.start_s, self.desired.origin_s)

@@ -11,7 +11,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
-from controller.metrics import (
+from controller.evaluation.metrics import (
     RunMetrics,
     compute_metrics,
     default_force_threshold,

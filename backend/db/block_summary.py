@@ -1,7 +1,7 @@
 """A block's share of a run's threshold-free metrics, kept with the block as it is written.
 
-The metrics of controller/metrics.py integrate the piecewise-linear interpolant of the samples.
-Over a block's own segments (sample i to i + 1 inside the block) these are sums, so a run's
+The metrics of controller/evaluation/metrics.py integrate the piecewise-linear interpolant of the
+samples. Over a block's own segments (sample i to i + 1 inside the block) these are sums, so a run's
 totals are the blocks' sums plus the segments that join consecutive blocks (from each block's
 last sample to the next one's first, both kept here). Per bellow:
 
@@ -12,7 +12,7 @@ last sample to the next one's first, both kept here). Per bellow:
 
 and per block: the largest bellow-averaged force (the default threshold's peak), whether every
 value is finite and t_s strictly increases, and the first and last sample's t_s, F, e_d, e_r.
-The sums use controller.metrics' own segment integrals, so no formula is written twice.
+The sums use controller.evaluation.metrics' own segment integrals, so no formula is written twice.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from backend.db.sample_layout import N_BELLOWS
-from controller.metrics import _integral, _integral_sq
+from controller.evaluation.metrics import _integral, _integral_sq
 
 FloatArray = NDArray[np.float64]
 

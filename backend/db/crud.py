@@ -23,8 +23,8 @@ from backend.db.models import (
     utc_now,
 )
 from backend.db.sample_layout import N_BELLOWS, SIGNALS
-from controller.params import BellowParams
-from controller.rig_profile import models_from_dict
+from controller.identification.rig_profile import models_from_dict
+from controller.model.params import BellowParams
 from hardware.closed_loop import SAMPLE_FIELDS
 
 

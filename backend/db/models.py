@@ -207,8 +207,9 @@ class RigProfileBase(SQLModel):
 
 
 class RigProfile(RigProfileBase, table=True):
-    """A lab's own bellows as identified from a run (controller.rig_profile): per-bellow
-    parameters with their sources and intervals, the declared delay, and the run it came from."""
+    """A lab's own bellows as identified from a run (controller.identification.rig_profile):
+    per-bellow parameters with their sources and intervals, the declared delay, and the run it came
+    from."""
 
     __tablename__ = "rig_profile"
     __table_args__ = NEVER_REUSED

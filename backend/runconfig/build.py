@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 
 from backend.runconfig.model import LOOP_BELLOW, CalibrationObject, RunConfig
-from controller.params import BellowParams
+from controller.model.params import BellowParams
 from hardware.closed_loop import LoopSettings
 from hardware.simulated.objects import ContactObject, ThreePhaseObject, make_object
 from hardware.simulated.rig import SimulatedRig

@@ -26,12 +26,12 @@ from typing import Annotated, Any, Final, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, model_validator
 
-from controller.admittance import AdmittanceGains
-from controller.contact import ThreePhaseParams
-from controller.design import DEFAULT_RATE_HZ, LAWS
-from controller.excitation import Multisine
-from controller.horizon import HORIZONS
-from controller.params import (
+from controller.contact.model import ThreePhaseParams
+from controller.identification.excitation import Multisine
+from controller.laws.admittance import AdmittanceGains
+from controller.laws.design import DEFAULT_RATE_HZ, LAWS
+from controller.laws.horizon import HORIZONS
+from controller.model.params import (
     DEFAULT_Q_POSITION_PER_M2,
     DEFAULT_Q_VELOCITY_S2_PER_M2,
     DEFAULT_TERMINAL_SCALE,
@@ -39,7 +39,7 @@ from controller.params import (
     SdreWeights,
     default_weights,
 )
-from controller.trajectory import MAX_FREQUENCY_HZ, MODES, Trajectory
+from controller.motion.trajectory import MAX_FREQUENCY_HZ, MODES, Trajectory
 from hardware.closed_loop import DEFAULT_FORCE_LIMIT_N
 from hardware.rig import N_BELLOWS
 from hardware.simulated.objects import OBJECT_NAMES
@@ -51,7 +51,7 @@ MAX_DURATION_S = 6 * 3600.0
 #: Highest control rate (Hz): the serial link carries about 260 cycles a second.
 MAX_RATE_HZ = 1000.0
 #: Lowest control rate a request may ask for (Hz): the Nyquist rate of the fastest wave a run
-#: plays (controller.trajectory.MAX_FREQUENCY_HZ). It also bounds a step at 1 s, i.e. the
+#: plays (controller.motion.trajectory.MAX_FREQUENCY_HZ). It also bounds a step at 1 s, i.e. the
 #: simulated rig's 1 ms substeps at 1000 a step (a rate of 5e-324 Hz asked for 10^323 of them).
 MIN_RATE_HZ = 2 * MAX_FREQUENCY_HZ
 #: Row ids: positive and within SQLite's INTEGER (a bigger one is a 422, not an OverflowError).

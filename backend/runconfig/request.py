@@ -36,8 +36,8 @@ from backend.runconfig.model import (
     Mode,
     WeightsConfig,
 )
-from controller.admittance import AdmittanceGains
-from controller.trajectory import MAX_STROKE_M, Trajectory
+from controller.laws.admittance import AdmittanceGains
+from controller.motion.trajectory import MAX_STROKE_M, Trajectory
 from hardware.simulated.actuator import ValveOptions
 from hardware.simulated.objects import OBJECT_NAMES
 from hardware.simulated.rig import SimulationOptions

@@ -18,13 +18,13 @@ from pydantic import ValidationError
 
 from backend.runconfig.model import LOOP_BELLOW, RunConfig
 from backend.runconfig.request import CALIBRATION_PREFIX, RunCreate, given
-from controller.admittance import AdmittanceGains
-from controller.contact import ThreePhaseParams
-from controller.design import DEFAULT_RATE_HZ
-from controller.excitation import identification_wave
-from controller.id_common import MIN_IDENTIFY_STEPS
-from controller.params import BellowParams
-from controller.trajectory import MODE_ADMITTANCE_DEFAULT, Wave, preset
+from controller.contact.model import ThreePhaseParams
+from controller.identification.common import MIN_IDENTIFY_STEPS
+from controller.identification.excitation import identification_wave
+from controller.laws.admittance import AdmittanceGains
+from controller.laws.design import DEFAULT_RATE_HZ
+from controller.model.params import BellowParams
+from controller.motion.trajectory import MODE_ADMITTANCE_DEFAULT, Wave, preset
 from hardware.closed_loop import DEFAULT_FORCE_LIMIT_N
 from hardware.simulated.actuator import ValveOptions
 from hardware.simulated.objects import OBJECT_NAMES

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from backend.runconfig.model import parse_wave
-from controller.admittance import AdmittanceGains
+from controller.laws.admittance import AdmittanceGains
 from hardware.closed_loop import ClosedLoop
 
 
@@ -45,7 +45,8 @@ class TimelineEnd:
 
 
 def apply_mode(loop: ClosedLoop, trajectory: dict[str, Any], admittance_enabled: bool) -> None:
-    """Switch the wave without a jump and fade the admittance in or out (controller.desired)."""
+    """Switch the wave without a jump and fade the admittance in or out
+    (controller.motion.desired)."""
     loop.set_trajectory(parse_wave(trajectory))
     loop.set_admittance_enabled(admittance_enabled)
 

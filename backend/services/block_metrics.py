@@ -22,7 +22,7 @@ from backend.db import sample_reads
 from backend.db.block_summary import SUMMARY_SIGNALS, BlockSummary, segment_sums, summarise
 from backend.db.sample_layout import N_BELLOWS
 from backend.services.threshold_pass import threshold_pass
-from controller.metrics import (
+from controller.evaluation.metrics import (
     DEFAULT_HYSTERESIS_FRACTION,
     METRIC_NAMES,
     RunMetrics,

@@ -21,8 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.stats import theilslopes
 
-from controller.contact_baselines import BASELINES
-from controller.contact_fit import ThreePhaseFit, contact_samples, fit_three_phase
+from controller.contact.baselines import BASELINES
+from controller.contact.fit import ThreePhaseFit, contact_samples, fit_three_phase
 from hardware.simulated.objects import ROUND_CONTACT_M
 
 FloatArray = NDArray[np.float64]

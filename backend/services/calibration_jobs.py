@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from backend.services import calibration as cal
 from backend.services import calibration_form as forms
-from controller.contact_fit import fit_three_phase
+from controller.contact.fit import fit_three_phase
 
 FloatArray = NDArray[np.float64]
 Progress = Callable[[float, str], None]

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from backend.db.models import Run
-from controller.paper import PAPER_RESULTS
+from controller.evaluation.paper import PAPER_RESULTS
 
 Config = dict[str, Any]
 

@@ -20,7 +20,7 @@ from backend.db import crud
 from backend.db.models import Run
 from backend.services.compare_labels import column_labels, paper_figures
 from backend.services.metrics import metrics_or_reason, period_of
-from controller.metrics import METRIC_NAMES, RunMetrics, percent_change
+from controller.evaluation.metrics import METRIC_NAMES, RunMetrics, percent_change
 
 #: Event kinds that change a run's settings while it runs.
 LIVE_CHANGE_KINDS = ("gains", "mode")

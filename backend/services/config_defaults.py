@@ -26,7 +26,7 @@ from backend.runconfig.request import CALIBRATION_PREFIX, RunCreate
 from backend.runconfig.resolve import NoLookups, resolve
 from backend.services.run_config import Limits
 from backend.studies.spec import base_defaults
-from controller.design import LAWS
+from controller.laws.design import LAWS
 from hardware.rig import N_BELLOWS
 from hardware.simulated.actuator import VALVE_MODELS
 from hardware.simulated.objects import OBJECT_DESCRIPTIONS, ThreePhaseObject, make_object

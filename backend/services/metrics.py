@@ -11,7 +11,7 @@ from sqlalchemy import Connection
 from backend.db import crud
 from backend.runconfig.model import RunConfig
 from backend.services.block_metrics import NotSummarisableError, stored_metrics
-from controller.metrics import METRIC_NAMES, RunMetrics
+from controller.evaluation.metrics import METRIC_NAMES, RunMetrics
 from hardware.closed_loop import Recording
 from hardware.experiment import score
 

@@ -1,8 +1,8 @@
 """Rig profiles: identified from a stored run in the twin process, stored, listed, compared.
 
 An identification reads the run's commanded pressure, displacement, force and (where the rig
-measures it) pressure, and fits every bellow (controller.rig_profile.identify) in the twin
-process with its progress reported per bellow; the result is stored as a `rig_profile` row
+measures it) pressure, and fits every bellow (controller.identification.rig_profile.identify) in
+the twin process with its progress reported per bellow; the result is stored as a `rig_profile` row
 with the run it came from, its rate and the delay the controller should assume (the largest
 dead time found). A run that is not an identification run (mode `identify`) may be used, with a
 note saying so: the fit reports what its excitation could not fix.
@@ -22,7 +22,7 @@ from backend.services.read_slots import heavy_read
 from backend.services.twin import pressure_measured
 from backend.twin.pool import Job, TwinPool
 from backend.twin.tasks import identify_task
-from controller.id_common import MIN_IDENTIFY_STEPS
+from controller.identification.common import MIN_IDENTIFY_STEPS
 
 
 class ProfileError(ValueError):

@@ -23,9 +23,9 @@ from backend.runconfig.model import LOOP_BELLOW, RunConfig
 from backend.runconfig.request import RunCreate
 from backend.runconfig.resolve import ServiceDefaults, resolve
 from backend.settings import Settings
-from controller.admittance import AdmittanceGains, zoh_matrices
-from controller.loop_check import check_loop, require_stable
-from controller.params import BellowParams
+from controller.evaluation.loop_check import check_loop, require_stable
+from controller.laws.admittance import AdmittanceGains, zoh_matrices
+from controller.model.params import BellowParams
 
 
 def software_version() -> str:
@@ -81,7 +81,7 @@ STABILITY_MARGIN = 1e-9
 def check_gains(gains: AdmittanceGains, rate_hz: float) -> None:
     """Raise ValueError unless the admittance filter is usable at rate_hz: ω_a below Nyquist
     (AdmittanceGains.validate_for_rate), and its exact ZOH discretisation s_{k+1} = Φ s_k + Γ u_k
-    (controller.admittance.zoh_matrices) finite with spectral radius ρ(Φ) < 1, so a NaN or a
+    (controller.laws.admittance.zoh_matrices) finite with spectral radius ρ(Φ) < 1, so a NaN or a
     growing reference can never come out of it. (The FT-SDRE inner loop and its sampled-loop
     check do not depend on these gains: it is checked once per run, in resolve_run.)"""
     gains.validate_for_rate(rate_hz)

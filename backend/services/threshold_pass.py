@@ -1,6 +1,6 @@
 """The metrics that depend on the force threshold, in one pass over a stored run's force.
 
-Time above threshold and upward crossings (controller/metrics.py: `_time_above`,
+Time above threshold and upward crossings (controller/evaluation/metrics.py: `_time_above`,
 `count_upward_crossings`) need every force sample, so they are computed over the decoded force
 a few blocks at a time, each chunk joined to the one before by its last sample (the segment
 between them) and by each bellow's last low/high label (a crossing may span chunks). The

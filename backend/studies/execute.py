@@ -5,7 +5,8 @@ configuration, the hardware layer and the controller (no database, no web framew
 `dask worker` with Antrum installed can run it. Per chunk:
 
 1. each point's RunConfig becomes the loop's settings and its simulated rig (backend.runconfig);
-2. the pre-run check of its sampled loop (controller.loop_check, the spectral radius at the
+2. the pre-run check of its sampled loop (controller.evaluation.loop_check, the spectral radius at
+the
    rig's declared delay): a point whose loop is unstable is reported `unstable` and not run;
 3. the stable points are grouped by `hardware.batch_loop.batch_key` and each group runs in one
    batched numpy loop (every point computes what it would alone); points with actuator effects
@@ -33,8 +34,8 @@ from typing import Any
 
 from backend.runconfig.build import loop_settings, simulated_rig
 from backend.runconfig.model import RunConfig
-from controller.loop_check import check_loop
-from controller.metrics import METRIC_NAMES
+from controller.evaluation.loop_check import check_loop
+from controller.evaluation.metrics import METRIC_NAMES
 from hardware.batch_loop import batch_key, run_batch
 from hardware.closed_loop import LoopSettings, Recording, run_closed_loop
 from hardware.errors import SafetyLimitError

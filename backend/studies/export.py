@@ -18,7 +18,7 @@ import pyarrow.parquet as pq
 from backend.db.study_models import StudyPoint
 from backend.studies import plan
 from backend.studies.spec import StudySpec
-from controller.metrics import METRIC_NAMES
+from controller.evaluation.metrics import METRIC_NAMES
 
 _HEAD = ("point_index", "kind", "candidate", "generation", "scenario")
 _SCENARIO = ("object", "mode", "variation", "seed")

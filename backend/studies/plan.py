@@ -24,8 +24,8 @@ from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import Lookups, ServiceDefaults, readable, resolve
 from backend.services.run_config import check_gains
 from backend.studies.spec import PARAMETERS, ParameterRange, StudyBase, StudySpec, Variation
-from controller.metrics import MetricsWindowError, kept_window_start
-from controller.params import BellowParams
+from controller.evaluation.metrics import MetricsWindowError, kept_window_start
+from controller.model.params import BellowParams
 
 Params = dict[str, float]
 

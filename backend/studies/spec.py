@@ -41,7 +41,7 @@ from backend.runconfig.request import (
     Text,
     TrajectoryIn,
 )
-from controller.design import DEFAULT_RATE_HZ
+from controller.laws.design import DEFAULT_RATE_HZ
 
 #: What a study may vary, and the section of a run request each value goes to.
 PARAMETERS = {

@@ -20,7 +20,7 @@ from sqlmodel import Session, col
 from backend.db.models import utc_now
 from backend.db.study_models import LIVE_STUDY_STATUSES, Study, StudyPoint
 from backend.studies.execute import PointOutcome
-from controller.metrics import percent_change
+from controller.evaluation.metrics import percent_change
 
 #: Baseline figures of a scenario: (mean force, peak force, threshold), N.
 Baseline = tuple[float, float, float]

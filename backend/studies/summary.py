@@ -24,7 +24,7 @@ from backend.runconfig.request import given
 from backend.studies import plan, store
 from backend.studies.pareto import ALL_OBJECTS, candidate_figures, front, recommend
 from backend.studies.spec import PARAMETERS, StudySpec
-from controller.admittance import AdmittanceGains
+from controller.laws.admittance import AdmittanceGains
 
 #: The window the current speed (and so the ETA) is measured over (s).
 RATE_WINDOW_S = 60.0

@@ -15,7 +15,7 @@ from dataclasses import replace
 from typing import Any
 
 from backend.runconfig.model import RunConfig
-from controller.params import BellowParams
+from controller.model.params import BellowParams
 
 IDEAL_SENSORS: dict[str, Any] = {
     "disp_noise_m": 0.0,

@@ -1,6 +1,7 @@
 """How far a twin is from the measurement: NRMSE per signal and bellow, and the curves to plot.
 
-    NRMSE = RMS(simulated − measured) / (max − min of measured)      (controller.id_common)
+    NRMSE = RMS(simulated − measured) / (max − min of measured)
+    (controller.identification.common)
 
 over every step both hold, for displacement, contact force and chamber pressure. A signal whose
 measured span is below MIN_SPAN (force in free space, pressure of a rig that does not measure it)
@@ -15,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.id_common import nrmse
+from controller.identification.common import nrmse
 from hardware.closed_loop import Recording
 
 FloatArray = NDArray[np.float64]

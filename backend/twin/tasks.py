@@ -14,8 +14,8 @@ from backend.runconfig.timeline import TimelineChange
 from backend.twin.config import plays, twin_config
 from backend.twin.overlay import overlay
 from backend.twin.simulate import simulate_run
-from controller.params import BellowParams
-from controller.rig_profile import identify
+from controller.identification.rig_profile import identify
+from controller.model.params import BellowParams
 
 FloatArray = NDArray[np.float64]
 Progress = Callable[[float, str], None]
@@ -30,8 +30,8 @@ def identify_task(
     *,
     progress: Progress,
 ) -> dict[str, Any]:
-    """The identification of a stored run (controller.rig_profile.identify) as stored in a
-    profile, on the design bellow with the run's limits."""
+    """The identification of a stored run (controller.identification.rig_profile.identify) as
+    stored in a profile, on the design bellow with the run's limits."""
     run = RunConfig.from_dict(config)
 
     def per_bellow(done: int, total: int) -> None:

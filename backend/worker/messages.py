@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from backend.runconfig.model import RunConfig
 from backend.runconfig.timeline import TimelineChange, TimelineEnd
-from controller.admittance import AdmittanceGains
+from controller.laws.admittance import AdmittanceGains
 from hardware.closed_loop import SAMPLE_FIELDS, Sample
 
 N_BELLOWS = 5

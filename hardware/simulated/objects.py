@@ -15,7 +15,7 @@ import numpy as np
 from numpy._core.multiarray import interp as _compiled_interp
 from numpy.typing import NDArray
 
-from controller.contact import (
+from controller.contact.model import (
     GELATIN_IRREGULAR,
     GELATIN_ROUND,
     ThreePhaseParams,

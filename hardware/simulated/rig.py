@@ -24,7 +24,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from controller.params import BellowParams
+from controller.model.params import BellowParams
 from hardware.rig import N_BELLOWS, FloatArray, Reading, RigInfo
 from hardware.simulated.actuator import SolenoidBank, ValveOptions
 from hardware.simulated.friction import Friction

@@ -5,7 +5,7 @@ becomes the RunConfig v1 JSON (backend/runconfig/model.py). Runs stored before t
 law ran the paper's: they convert to law "paper" with their stored weights and horizon and no
 terminal pressure weight, which is what ran. Their simulated rig had the default options.
 `source_run_id` links a replay to the run it replays (it may outlive that run). The
-`rig_profile` table holds identified rigs (controller/rig_profile.py).
+`rig_profile` table holds identified rigs (controller/identification/rig_profile.py).
 
 The conversion is written out here (not imported from the app) so the migration keeps doing
 exactly this whatever the code becomes. Generated skeleton by hand (a data migration), read;

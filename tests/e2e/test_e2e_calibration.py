@@ -16,7 +16,7 @@ MODELS = ("three_phase", "piecewise_linear", "power_law", "linear")
 
 
 def three_phase_force(delta_m: np.ndarray) -> np.ndarray:
-    """model.md §3 written out here (independent of controller.contact), round-gelatin values:
+    """model.md §3 written out here (independent of controller.contact.model), round-gelatin values:
     Hertz k_H δ^1.5, then the exponential GW phase, then k_P δ^n continuous at δ2, blended by
     logistic weights of width w."""
     k_h, d1, c_gw, sigma, d2, n, w = 4200.0, 1.0e-3, 1.0, 5e-3, 4.0e-3, 3.0, 1e-4

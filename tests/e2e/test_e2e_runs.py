@@ -14,7 +14,7 @@ import pyarrow.parquet as pq
 from e2e_support import SCREENSHOTS, Server, page_number, significant_figures
 from playwright.sync_api import expect
 
-from controller.metrics import METRIC_NAMES
+from controller.evaluation.metrics import METRIC_NAMES
 from hardware.closed_loop import SAMPLE_FIELDS
 
 #: What the page shows for a metric: SI value times this (mm for lengths).

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from backend.worker.messages import BATCH_COLUMNS, pack_row
-from controller.trajectory import custom
+from controller.motion.trajectory import custom
 from hardware.closed_loop import ClosedLoop, LoopSettings
 from hardware.simulated.rig import SimulatedRig
 

@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from controller.admittance import AdmittanceGains
-from controller.params import BellowParams
-from controller.trajectory import custom, peristaltic_phases, preset
+from controller.laws.admittance import AdmittanceGains
+from controller.model.params import BellowParams
+from controller.motion.trajectory import custom, peristaltic_phases, preset
 from hardware.batch_loop import batch_key, run_batch
 from hardware.closed_loop import LoopSettings, run_closed_loop
 from hardware.errors import SafetyLimitError
@@ -67,7 +67,7 @@ def test_a_batched_point_equals_its_single_run() -> None:
             continue
         assert len(result.recording) == len(single)
         np.testing.assert_array_equal(result.recording.t_s, single.t_s)
-        # Bit for bit: both paths share every operation (controller.admittance.zoh_step), so
+        # Bit for bit: both paths share every operation (controller.laws.admittance.zoh_step), so
         # no BLAS kernel can round them apart.
         for name, values in single.fields.items():
             np.testing.assert_array_equal(result.recording[name], values, err_msg=f"{obj} {name}")

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from controller.params import BellowParams
+from controller.model.params import BellowParams
 from hardware.closed_loop import LoopSettings, run_closed_loop
 from hardware.errors import SafetyLimitError
 from hardware.experiment import run_experiment
@@ -148,7 +148,7 @@ def test_cli_refuses_bad_values_with_a_message():
 def test_live_trajectory_switch_continues_without_a_jump(at_s):
     """Rising (3 s), falling (7 s) and above the new stroke (14 s: 18.8 mm > 16 mm, rising):
     bellow 0 continues on the new wave's phase; what is left is blended out, never stepped."""
-    from controller.trajectory import postprandial
+    from controller.motion.trajectory import postprandial
     from hardware.closed_loop import ClosedLoop
 
     settings = LoopSettings(rate_hz=18.0, duration_s=60.0)

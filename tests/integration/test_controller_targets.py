@@ -8,13 +8,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from controller.design import ControllerConfig
-from controller.lifted_loop import LinearisedLoop
-from controller.loop_check import check_loop, spectral_radii
-from controller.params import BellowParams, SdreWeights
-from controller.reference import ReferencePoint
-from controller.tracking import make_controller
-from controller.trajectory import Trajectory, custom, peristaltic_phases, preset
+from controller.evaluation.lifted_loop import LinearisedLoop
+from controller.evaluation.loop_check import check_loop, spectral_radii
+from controller.laws.design import ControllerConfig
+from controller.laws.reference import ReferencePoint
+from controller.laws.tracking import make_controller
+from controller.model.params import BellowParams, SdreWeights
+from controller.motion.trajectory import Trajectory, custom, peristaltic_phases, preset
 from hardware.closed_loop import ClosedLoop, LoopSettings, Recording, run_closed_loop
 from hardware.simulated.rig import SimulatedRig, SimulationOptions
 
@@ -98,7 +98,7 @@ def test_the_cycle_horizon_does_not_collapse_at_a_period_end(law: str) -> None:
 
 
 def _offset_free_weights() -> SdreWeights:
-    from controller.params import default_weights
+    from controller.model.params import default_weights
 
     return default_weights("offset-free")
 
@@ -106,7 +106,7 @@ def _offset_free_weights() -> SdreWeights:
 def test_admittance_toggles_ramps_and_mode_switches_never_step_the_reference() -> None:
     """On the round gelatin: the largest per-step move of x_r stays within 1.5 times the
     trajectory's own, through on/off toggles, a gain ramp and a mode switch."""
-    from controller.admittance import AdmittanceGains
+    from controller.laws.admittance import AdmittanceGains
 
     settings = LoopSettings(duration_s=60.0, trajectory=custom(phase_rad=peristaltic_phases()))
     loop = ClosedLoop(SimulatedRig("gelatin-round", seed=1), settings)

@@ -7,11 +7,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller.excitation import identification_wave
-from controller.id_common import nrmse
-from controller.params import BellowParams
-from controller.rig_profile import RigIdentification, identify
-from controller.trajectory import custom
+from controller.identification.common import nrmse
+from controller.identification.excitation import identification_wave
+from controller.identification.rig_profile import RigIdentification, identify
+from controller.model.params import BellowParams
+from controller.motion.trajectory import custom
 from hardware.closed_loop import LoopSettings, Recording, run_closed_loop
 from hardware.simulated.rig import SimulatedRig, SimulationOptions
 

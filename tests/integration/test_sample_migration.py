@@ -19,7 +19,7 @@ from backend.db.migrate import alembic_config
 from backend.db.sample_layout import PRECISION, SIGNALS, signal_columns
 from backend.runconfig.model import RunConfig
 from backend.services import metrics
-from controller.trajectory import custom
+from controller.motion.trajectory import custom
 from hardware.closed_loop import Recording
 from hardware.experiment import score
 

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from controller.trajectory import custom
+from controller.motion.trajectory import custom
 from hardware.closed_loop import LoopSettings
 from hardware.experiment import run_once
 from hardware.serial.rig import SerialRig

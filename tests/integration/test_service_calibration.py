@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pytest
 
-from controller.contact import GELATIN_ROUND, force_smooth
+from controller.contact.model import GELATIN_ROUND, force_smooth
 from hardware.simulated.objects import ROUND_CONTACT_M
 
 if TYPE_CHECKING:
@@ -76,7 +76,7 @@ def test_fit_to_a_run_finds_the_contact_point_and_the_force_law(
 
 
 def force_smooth_from(params: dict[str, float], delta: np.ndarray) -> np.ndarray:
-    from controller.contact import ThreePhaseParams
+    from controller.contact.model import ThreePhaseParams
 
     return force_smooth(ThreePhaseParams.from_dict(params), delta)
 

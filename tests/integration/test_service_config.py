@@ -8,7 +8,7 @@ import pytest
 
 from backend.runconfig.model import MAX_RATE_HZ, MIN_RATE_HZ
 from backend.studies.spec import MAX_POINT_DURATION_S, StudyBase
-from controller.design import DEFAULT_RATE_HZ
+from controller.laws.design import DEFAULT_RATE_HZ
 from hardware.rig import N_BELLOWS
 from hardware.simulated.objects import OBJECT_NAMES
 

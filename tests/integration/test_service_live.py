@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from backend.db.sample_layout import PRECISION
-from controller.trajectory import fasting
+from controller.motion.trajectory import fasting
 
 if TYPE_CHECKING:
     from service_fixtures import Service

@@ -14,10 +14,10 @@ import pytest
 
 from backend.db.sample_layout import PRECISION
 from backend.runconfig.model import RunConfig
-from controller.admittance import AdmittanceGains
-from controller.metrics import METRIC_NAMES
-from controller.params import BellowParams
-from controller.trajectory import custom
+from controller.evaluation.metrics import METRIC_NAMES
+from controller.laws.admittance import AdmittanceGains
+from controller.model.params import BellowParams
+from controller.motion.trajectory import custom
 from hardware.closed_loop import SAMPLE_FIELDS, LoopSettings
 from hardware.experiment import change_pct, run_experiment
 from hardware.simulated.rig import SimulatedRig

@@ -25,8 +25,13 @@ from backend.services import comparison
 from backend.services import metrics as service_metrics
 from backend.services.block_metrics import stored_metrics
 from backend.services.run_end import store_end
-from controller.metrics import METRIC_NAMES, MetricsWindowError, RunMetrics, percent_change
-from controller.trajectory import custom
+from controller.evaluation.metrics import (
+    METRIC_NAMES,
+    MetricsWindowError,
+    RunMetrics,
+    percent_change,
+)
+from controller.motion.trajectory import custom
 
 RATE_HZ = 100.0
 FREQUENCY_HZ = 0.5  # a 2 s period: the kept window starts inside the second block

@@ -11,7 +11,7 @@ from backend.runconfig.resolve import NoLookups, ServiceDefaults
 from backend.studies import plan
 from backend.studies.execute import PointTask, run_points
 from backend.studies.spec import StudySpec
-from controller.admittance import AdmittanceGains
+from controller.laws.admittance import AdmittanceGains
 from hardware.batch_loop import run_batch
 from hardware.closed_loop import LoopSettings, run_closed_loop
 from hardware.simulated.objects import Balloon
@@ -35,7 +35,7 @@ def test_balloons_evaluated_together_equal_each_point_alone() -> None:
     for (settings, obj, seed), result in zip(points, batch, strict=True):
         single = run_closed_loop(SimulatedRig(obj, seed=seed), settings)
         assert not result.aborted
-        # Bit for bit: both paths share every operation (controller.admittance.zoh_step), so
+        # Bit for bit: both paths share every operation (controller.laws.admittance.zoh_step), so
         # no BLAS kernel can round them apart.
         for name, values in single.fields.items():
             np.testing.assert_array_equal(result.recording[name], values, err_msg=f"{seed} {name}")

@@ -12,7 +12,7 @@ from backend.runconfig.resolve import NoLookups, ServiceDefaults
 from backend.studies import plan
 from backend.studies.execute import PointTask, run_points
 from backend.studies.spec import StudySpec
-from controller.metrics import METRIC_NAMES
+from controller.evaluation.metrics import METRIC_NAMES
 
 ANTRUM = Path(sys.executable).with_name("antrum")
 STIFFNESS = (350.0, 900.0, 2500.0)

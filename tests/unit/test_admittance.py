@@ -10,8 +10,8 @@ import pytest
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
-from controller.admittance import AdmittanceFilter, AdmittanceGains, zoh_matrices
-from controller.admittance_bank import AdmittanceBank
+from controller.laws.admittance import AdmittanceFilter, AdmittanceGains, zoh_matrices
+from controller.laws.admittance_bank import AdmittanceBank
 
 DT_S = 1.0 / 18.0  # the paper's control rate
 

@@ -8,9 +8,9 @@ from typing import Any
 from backend.db.models import Run
 from backend.runconfig.model import AdmittanceConfig, PresetObject, RunConfig
 from backend.services.compare_labels import column_labels, paper_figures
-from controller.admittance import AdmittanceGains
-from controller.paper import PAPER_RESULTS
-from controller.trajectory import custom
+from controller.evaluation.paper import PAPER_RESULTS
+from controller.laws.admittance import AdmittanceGains
+from controller.motion.trajectory import custom
 
 
 def cfg(**changes: Any) -> dict[str, Any]:

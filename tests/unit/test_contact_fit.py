@@ -1,4 +1,4 @@
-"""Identification of the three-phase model (controller.contact_fit) on synthetic rig records.
+"""Identification of the three-phase model (controller.contact.fit) on synthetic rig records.
 
 Records imitate the rig: five bellows pooled, a full-stroke sinusoid (20.8 mm, 0.05 Hz) sampled at
 18.3 Hz, so samples crowd at the top of the stroke; 3 % proportional plus 1 mN additive force noise.
@@ -15,14 +15,14 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from controller.contact import (
+from controller.contact.fit import ContactFitError, ThreePhaseFit, fit_three_phase
+from controller.contact.model import (
     GELATIN_IRREGULAR,
     GELATIN_ROUND,
     ThreePhaseParams,
     force_smooth,
     stiffness_smooth,
 )
-from controller.contact_fit import ContactFitError, ThreePhaseFit, fit_three_phase
 
 # Object 1 touches each bellow at its own x_c around 16.2 mm; Object 2 all at 14.75 mm (model.md).
 IRREGULAR_CONTACT_M = 16.2e-3 + np.array([-0.6, -0.3, 0.0, 0.3, 0.6]) * 1e-3
@@ -352,7 +352,7 @@ def _lstsq_sse(d: np.ndarray, f: np.ndarray, b1: float, b2: float) -> float:
 
 
 def test_the_hinge_normal_equations_give_the_least_squares_sse() -> None:
-    from controller.contact_baselines import _HingeSums
+    from controller.contact.baselines import _HingeSums
 
     rng = np.random.default_rng(3)
     d = rng.uniform(0, 10e-3, 4000)
@@ -383,7 +383,7 @@ def test_the_breakpoints_are_optimised_not_the_three_phase_ones(
 
 
 def test_known_breakpoints_are_recovered() -> None:
-    from controller.contact_baselines import fit_piecewise_linear
+    from controller.contact.baselines import fit_piecewise_linear
 
     rng = np.random.default_rng(5)
     d = np.sort(rng.uniform(0.1e-3, 10e-3, 5000))

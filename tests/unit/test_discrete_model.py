@@ -8,9 +8,9 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from controller.discrete_model import PlantArrays, ZohTable, tangent_force_n, tangent_zoh
-from controller.params import BellowParams
-from controller.sdc import derivative, input_matrix, jacobian_matrix
+from controller.model.discrete_model import PlantArrays, ZohTable, tangent_force_n, tangent_zoh
+from controller.model.params import BellowParams
+from controller.model.sdc import derivative, input_matrix, jacobian_matrix
 
 B = BellowParams(travel_max_m=31.2e-3)
 PLANT = PlantArrays.of(B)

@@ -7,10 +7,10 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from controller.ftsdre import FiniteHorizonProblem, StableBasis, finite_horizon_solution
-from controller.ftsdre_reference import solve_each
-from controller.params import BellowParams
-from controller.sdc import C_OUT, disturbance_matrix, input_matrix, state_matrix
+from controller.laws.ftsdre import FiniteHorizonProblem, StableBasis, finite_horizon_solution
+from controller.laws.ftsdre_reference import solve_each
+from controller.model.params import BellowParams
+from controller.model.sdc import C_OUT, disturbance_matrix, input_matrix, state_matrix
 
 
 def backward_integration(A, B, C, Q, R, F_T, z, w, tau_s):
@@ -201,7 +201,7 @@ def test_refuses_unstabilisable_and_negative_horizon():
 
 
 def test_small_linalg_eig_agrees_with_numpy():
-    from controller import small_linalg
+    from controller.laws import small_linalg
 
     rng = np.random.default_rng(11)
     H = rng.normal(size=(7, 6, 6))

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller.grid_table import GridTable
+from controller.laws.grid_table import GridTable
 
 
 def plain(table: np.ndarray, lo: float, step: float, x: np.ndarray) -> np.ndarray:

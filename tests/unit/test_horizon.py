@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller.horizon import Horizon
-from controller.trajectory import custom, peristaltic_phases
+from controller.laws.horizon import Horizon
+from controller.motion.trajectory import custom, peristaltic_phases
 
 
 @pytest.mark.parametrize(

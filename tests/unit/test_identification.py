@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from controller.excitation import Multisine, default_band
-from controller.id_mechanics import fit_mechanics, fit_without_pressure
-from controller.id_regulator import fit_regulator, simulate_regulator
-from controller.params import BellowParams
+from controller.identification.excitation import Multisine, default_band
+from controller.identification.mechanics import fit_mechanics, fit_without_pressure
+from controller.identification.regulator import fit_regulator, simulate_regulator
+from controller.model.params import BellowParams
 
 M, C, K0, K2, A = 0.006, 0.9, 70.0, 4e4, 3.0e-5
 TONES_HZ = np.array([0.05, 0.1, 0.2, 0.35, 0.65, 1.2, 2.3, 3.15])

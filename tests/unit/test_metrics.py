@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
-from controller.metrics import (
+from controller.evaluation.metrics import (
     METRIC_NAMES,
     MetricsWindowError,
     RunMetrics,

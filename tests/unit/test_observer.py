@@ -8,16 +8,16 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from controller.discrete_model import PlantArrays, tangent_zoh
-from controller.observer import (
+from controller.laws.observer import (
     DelayedObserver,
     ObserverTuning,
     augmented,
     filter_riccati,
     noise_covariances,
 )
-from controller.params import BellowParams
-from controller.sdc import derivative
+from controller.model.discrete_model import PlantArrays, tangent_zoh
+from controller.model.params import BellowParams
+from controller.model.sdc import derivative
 
 B = BellowParams(travel_max_m=31.2e-3)
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from controller.paper import PAPER_RESULTS
+from controller.evaluation.paper import PAPER_RESULTS
 
 
 def test_cycle_frequency_rise_is_reported_for_objects_1_and_2_only() -> None:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller.params import BellowParams, SdreWeights
-from controller.sdc import derivative, input_matrix, jacobian_matrix, state_matrix
+from controller.model.params import BellowParams, SdreWeights
+from controller.model.sdc import derivative, input_matrix, jacobian_matrix, state_matrix
 
 
 @pytest.mark.parametrize(

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller.design import ControllerConfig, design_problem
-from controller.ftsdre import StableBasis
-from controller.riccati_table import RiccatiTable
-from controller.sdc import state_matrix
+from controller.laws.design import ControllerConfig, design_problem
+from controller.laws.ftsdre import StableBasis
+from controller.laws.riccati_table import RiccatiTable
+from controller.model.sdc import state_matrix
 
 
 @pytest.mark.parametrize("law", ["offset-free", "paper"])

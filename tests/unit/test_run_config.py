@@ -14,8 +14,8 @@ from pydantic import ValidationError
 
 from backend.runconfig.build import loop_settings, simulated_rig
 from backend.runconfig.model import RunConfig
-from controller.contact import GELATIN_ROUND
-from controller.trajectory import peristaltic_phases
+from controller.contact.model import GELATIN_ROUND
+from controller.motion.trajectory import peristaltic_phases
 
 finite = lambda lo, hi: st.floats(lo, hi, allow_nan=False, allow_infinity=False)  # noqa: E731
 

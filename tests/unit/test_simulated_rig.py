@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from controller.params import BellowParams
+from controller.model.params import BellowParams
 from hardware.rig import Rig
 from hardware.simulated.objects import Balloon, make_object
 from hardware.simulated.rig import SimulatedRig, SimulationOptions

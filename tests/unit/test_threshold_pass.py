@@ -1,5 +1,5 @@
-"""The threshold kernels equal controller/metrics.py's definitions on any record, whole or cut
-into chunks: time above threshold to rounding, upward crossings exactly."""
+"""The threshold kernels equal controller/evaluation/metrics.py's definitions on any record, whole
+or cut into chunks: time above threshold to rounding, upward crossings exactly."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from backend.services.threshold_pass import crossings, time_above
-from controller.metrics import _time_above, count_upward_crossings
+from controller.evaluation.metrics import _time_above, count_upward_crossings
 
 
 def record(seed: int, n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -6,14 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller.design import ControllerConfig, UnstableDesignError
-from controller.ftsdre import FiniteHorizonProblem
-from controller.ftsdre_reference import solve_each
-from controller.loop_check import check_loop
-from controller.params import BellowParams, SdreWeights, default_weights
-from controller.reference import ReferencePoint
-from controller.sdc import C_OUT, disturbance_matrix, input_matrix, state_matrix
-from controller.tracking import make_controller
+from controller.evaluation.loop_check import check_loop
+from controller.laws.design import ControllerConfig, UnstableDesignError
+from controller.laws.ftsdre import FiniteHorizonProblem
+from controller.laws.ftsdre_reference import solve_each
+from controller.laws.reference import ReferencePoint
+from controller.laws.tracking import make_controller
+from controller.model.params import BellowParams, SdreWeights, default_weights
+from controller.model.sdc import C_OUT, disturbance_matrix, input_matrix, state_matrix
 
 LAWS = ("offset-free", "paper")
 

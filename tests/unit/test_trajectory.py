@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from controller.trajectory import (
+from controller.motion.trajectory import (
     MODE_ADMITTANCE_DEFAULT,
     MODES,
     Trajectory,

@@ -58,7 +58,7 @@ export function fieldValue(value, digits = 4) {
 
 /**
  * How a metric from the API (SI name with a unit suffix) is shown: label, unit and scale.
- * Metric names follow `antrum simulate --json` (controller.metrics.METRIC_NAMES).
+ * Metric names follow `antrum simulate --json` (controller.evaluation.metrics.METRIC_NAMES).
  */
 const METRIC_LABELS = {
   mean_force_n: ["Mean force", "N", 1],

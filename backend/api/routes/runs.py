@@ -21,8 +21,8 @@ from backend.runconfig.resolve import wave_of
 from backend.services.read_slots import run_heavy
 from backend.services.run_config import check_gains, pre_run_check, resolve_run
 from backend.worker.messages import SET_GAINS_FIELDS, SetGains
-from controller.admittance import AdmittanceGains
-from controller.trajectory import MODE_ADMITTANCE_DEFAULT
+from controller.laws.admittance import AdmittanceGains
+from controller.motion.trajectory import MODE_ADMITTANCE_DEFAULT
 
 router = APIRouter(prefix="/runs", tags=["runs"])
 

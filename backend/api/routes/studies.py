@@ -33,7 +33,7 @@ from backend.studies.service import StudyBusyError, StudyService
 from backend.studies.spec import MAX_POINTS, StudySpec
 from backend.studies.summary import cached_summary, gains_of, summary_json
 from backend.worker.messages import SetGains
-from controller.admittance import AdmittanceGains
+from controller.laws.admittance import AdmittanceGains
 
 router = APIRouter(prefix="/studies", tags=["studies"])
 StudyId = Annotated[int, Path(ge=1, le=MAX_ID, description="a study's id")]

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.reference import ReferencePoint
-from controller.trajectory import Wave
+from controller.laws.reference import ReferencePoint
+from controller.motion.trajectory import Wave
 
 FloatArray = NDArray[np.float64]
 

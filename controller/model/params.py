@@ -8,8 +8,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from controller import validation as check
-from controller.horizon import HORIZONS
+from controller.laws.horizon import HORIZONS
+from controller.model import validation as check
 
 
 @dataclass(frozen=True)
@@ -17,7 +17,7 @@ class BellowParams:
     """m ẍ + c ẋ + (k0 + k2 x²) x = A_b p − F ;  ṗ = (g u + b − p)/τ_p.  Every field in SI.
 
     The regulator's gain g and offset b (Pa) are 1 and 0 by design; a rig profile may identify
-    others (controller.rig_profile).
+    others (controller.identification.rig_profile).
     """
 
     mass_kg: float = 0.005
@@ -128,7 +128,7 @@ class SdreWeights:
 #: −27 rad/s (ωT ≈ 1.5 at 18 Hz): stable on the design plant, unstable on the corner of ±30 %
 #: with a softer, larger-area, faster bellow (spectral radius 1.49). 1e-8 keeps all 16 corners
 #: stable at 18 Hz for sensing delays of 0–2 periods and changes the free-space tracking RMS by
-#: under 0.01 mm (controller/loop_check.py, bench/bench_robustness.py).
+#: under 0.01 mm (controller/evaluation/loop_check.py, bench/bench_robustness.py).
 OFFSET_FREE_R_PER_PA2 = 1e-8
 
 

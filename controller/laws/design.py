@@ -9,12 +9,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.ftsdre import FiniteHorizonProblem, StableBasis
-from controller.horizon import Horizon
-from controller.observer import ObserverTuning
-from controller.params import BellowParams, SdreWeights, default_weights
-from controller.sdc import C_OUT, input_matrix, state_matrix
-from controller.validation import non_negative, positive
+from controller.laws.ftsdre import FiniteHorizonProblem, StableBasis
+from controller.laws.horizon import Horizon
+from controller.laws.observer import ObserverTuning
+from controller.model.params import BellowParams, SdreWeights, default_weights
+from controller.model.sdc import C_OUT, input_matrix, state_matrix
+from controller.model.validation import non_negative, positive
 
 FloatArray = NDArray[np.float64]
 #: solver(A, z, w, τ) -> (P, g): a replacement of the batched closed form (benchmark baselines).

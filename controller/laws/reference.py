@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.discrete_model import PlantArrays
+from controller.model.discrete_model import PlantArrays
 
 FloatArray = NDArray[np.float64]
 

@@ -19,7 +19,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from controller.design import (
+from controller.laws.design import (
     ControllerConfig,
     FloatArray,
     Regulators,
@@ -28,8 +28,8 @@ from controller.design import (
     design_problem,
     saturate,
 )
-from controller.discrete_model import plant_arrays
-from controller.reference import ReferencePoint
+from controller.laws.reference import ReferencePoint
+from controller.model.discrete_model import plant_arrays
 
 
 class PaperLaw:

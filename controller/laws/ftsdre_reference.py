@@ -1,7 +1,7 @@
 """The slow, obvious FT-SDRE solution: one system at a time through generic scipy solvers.
 
 P_ss from `scipy.linalg.solve_continuous_are` (Schur method), D from
-`solve_continuous_lyapunov`, Φ from `expm`, then the same closed form as `controller.ftsdre`.
+`solve_continuous_lyapunov`, Φ from `expm`, then the same closed form as `controller.laws.ftsdre`.
 It is the baseline the batched solver is benchmarked against and an independent check of its
 eigenbasis shortcuts in the tests; the control loop never uses it.
 """

@@ -1,7 +1,7 @@
 """The admittance law of many runs at once, each with its own fixed gains (a study's points).
 
 Per bellow b, with the gains of the point it belongs to, the same exact ZOH as
-`controller.admittance.AdmittanceFilter` (the force read now held over the period that ends
+`controller.laws.admittance.AdmittanceFilter` (the force read now held over the period that ends
 now):
 
     s_k = Φ_b s_{k−1} + Γ_b u_k,   u_k = −(F_k − F_d,b)₊ (or without the dead zone)
@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.admittance import AdmittanceGains, zoh_matrices, zoh_step
+from controller.laws.admittance import AdmittanceGains, zoh_matrices, zoh_step
 
 FloatArray = NDArray[np.float64]
 

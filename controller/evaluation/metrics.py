@@ -28,7 +28,7 @@ from typing import Any, Final
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controller import validation as check
+from controller.model import validation as check
 
 FloatArray = NDArray[np.float64]
 

@@ -1,8 +1,8 @@
 """State and disturbance estimation with a known sensing delay: offset-free and delay-robust.
 
 Augmented state per bellow ξ = [x, v, p, d_F, d_p] (m, m/s, Pa, N, Pa): the plant of
-`controller.discrete_model` plus two constant disturbances, an unmeasured force d_F that adds to
-the contact force and a regulator offset d_p that adds to the command (model.md §2 with what the
+`controller.model.discrete_model` plus two constant disturbances, an unmeasured force d_F that adds
+to the contact force and a regulator offset d_p that adds to the command (model.md §2 with what the
 design values miss):
 
     X⁺ = Φ X + Γ_u (u + d_p) + Γ_f (2 k2 x₀³ − F − d_F),   d⁺ = d
@@ -31,8 +31,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from controller import validation as check
-from controller.discrete_model import (
+from controller.laws.grid_table import GridTable
+from controller.model import validation as check
+from controller.model.discrete_model import (
     Models,
     PlantArrays,
     ZohTable,
@@ -41,7 +42,6 @@ from controller.discrete_model import (
     tangent_zoh,
     zoh_table,
 )
-from controller.grid_table import GridTable
 
 FloatArray = NDArray[np.float64]
 

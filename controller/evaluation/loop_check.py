@@ -30,8 +30,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.design import ControllerConfig, UnstableDesignError
-from controller.lifted_loop import LinearisedLoop, Variation
+from controller.evaluation.lifted_loop import LinearisedLoop, Variation
+from controller.laws.design import ControllerConfig, UnstableDesignError
 
 FloatArray = NDArray[np.float64]
 

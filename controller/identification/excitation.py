@@ -26,8 +26,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controller.params import BellowParams
-from controller.trajectory import N_BELLOWS, SYMMETRIC_STROKE_M
+from controller.model.params import BellowParams
+from controller.motion.trajectory import N_BELLOWS, SYMMETRIC_STROKE_M
 
 FloatArray = NDArray[np.float64]
 

@@ -1,7 +1,8 @@
 """A rig's own bellows from an identification run: per-bellow parameters and what fixed each.
 
-`identify` runs the regulator and mechanics fits (controller.id_regulator, controller.id_mechanics)
-on every bellow and turns the coefficients into the parameters of model.md §2:
+`identify` runs the regulator and mechanics fits (controller.identification.regulator,
+controller.identification.mechanics) on every bellow and turns the coefficients into the parameters
+of model.md §2:
 
     A_b = 1 / (1/A_b)            contact-force data; otherwise the geometry (the design A_b)
     k0, k2, c, m = ratio · A_b   each ratio the data fix; m usually from the defaults
@@ -23,10 +24,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.id_common import Estimate
-from controller.id_mechanics import MechanicsFit, fit_mechanics, fit_without_pressure
-from controller.id_regulator import RegulatorFit, fit_regulator
-from controller.params import BellowParams
+from controller.identification.common import Estimate
+from controller.identification.mechanics import MechanicsFit, fit_mechanics, fit_without_pressure
+from controller.identification.regulator import RegulatorFit, fit_regulator
+from controller.model.params import BellowParams
 
 FloatArray = NDArray[np.float64]
 

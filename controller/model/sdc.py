@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.params import BellowParams
+from controller.model.params import BellowParams
 
 FloatArray = NDArray[np.float64]
 

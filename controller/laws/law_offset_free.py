@@ -3,7 +3,7 @@
 Per control step k, for every bellow (model.md §5 on the deviation from the reference):
 
     ξ̂_k = [X̂, d̂_F, d̂_p]        Kalman filter on the (delayed) reading, rolled forward over the
-                                 delay with the commands already sent (controller.observer)
+                                 delay with the commands already sent (controller.laws.observer)
     X_ref = [x_r, ẋ_r, p_ref]     p_ref holds the design model on x_r against F + d̂_F
     u_ff                          the held command that moves p_ref(t_k) to p_ref(t_{k+1})
     P(τ)                          finite-horizon Riccati solution at the frozen A(X̂)
@@ -23,7 +23,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from controller.design import (
+from controller.laws.design import (
     ControllerConfig,
     FloatArray,
     Regulators,
@@ -32,11 +32,11 @@ from controller.design import (
     design_problem,
     saturate,
 )
-from controller.discrete_model import plant_arrays
-from controller.ftsdre import StableBasis
-from controller.observer import DelayedObserver
-from controller.reference import Feedforward, ReferencePoint, reference_pressure_pa
-from controller.riccati_table import RiccatiTable
+from controller.laws.ftsdre import StableBasis
+from controller.laws.observer import DelayedObserver
+from controller.laws.reference import Feedforward, ReferencePoint, reference_pressure_pa
+from controller.laws.riccati_table import RiccatiTable
+from controller.model.discrete_model import plant_arrays
 
 
 class OffsetFreeLaw:

@@ -30,8 +30,15 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-from controller.id_common import TRAIN_FRACTION, Z_95, Estimate, estimate, newey_west, nrmse
-from controller.id_regulator import MAX_DEAD_STEPS, simulate_regulator
+from controller.identification.common import (
+    TRAIN_FRACTION,
+    Z_95,
+    Estimate,
+    estimate,
+    newey_west,
+    nrmse,
+)
+from controller.identification.regulator import MAX_DEAD_STEPS, simulate_regulator
 
 FloatArray = NDArray[np.float64]
 

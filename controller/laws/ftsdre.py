@@ -34,7 +34,7 @@ from typing import TypeVar, cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controller import small_linalg
+from controller.laws import small_linalg
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]

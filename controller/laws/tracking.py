@@ -4,16 +4,16 @@ Per control step, for every bellow: estimate the state, freeze the SDC model A(X
 the finite-horizon Riccati solution P(τ) (and g(τ)) in closed form for the horizon's time to go,
 apply the law, saturate, and hold u until the next step. Two laws share that core:
 
-- `offset-free` (the default, `controller.law_offset_free`): a Kalman filter with force and
+- `offset-free` (the default, `controller.laws.law_offset_free`): a Kalman filter with force and
   regulator offsets estimates the state, a model-based predictor rolls it over the rig's known
   delay, and the FT-SDRE acts on the deviation from the reference with the exact feed-forward
   u_ff that holds the model on it: u = u_ff − R⁻¹Bᵀ P(τ) (X̂ − X_ref). For a reference at rest
   this is the FT-SDRE of model.md §5 with the input penalised as u − u_eq.
-- `paper` (`controller.law_paper`): model.md §5 as written, u = −R⁻¹Bᵀ (P X − g), with the
+- `paper` (`controller.laws.law_paper`): model.md §5 as written, u = −R⁻¹Bᵀ (P X − g), with the
   velocity from a filtered difference and the absolute pressure in the cost.
 
-Both are refused before they run when the pre-run check (`controller.loop_check`) finds the
-sampled loop unstable at the rate and the declared delay.
+Both are refused before they run when the pre-run check (`controller.evaluation.loop_check`) finds
+the sampled loop unstable at the rate and the declared delay.
 """
 
 from __future__ import annotations
@@ -23,11 +23,11 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.design import ControllerConfig, Solver
-from controller.law_offset_free import OffsetFreeLaw
-from controller.law_paper import PaperLaw
-from controller.loop_check import require_stable
-from controller.reference import ReferencePoint
+from controller.evaluation.loop_check import require_stable
+from controller.laws.design import ControllerConfig, Solver
+from controller.laws.law_offset_free import OffsetFreeLaw
+from controller.laws.law_paper import PaperLaw
+from controller.laws.reference import ReferencePoint
 
 FloatArray = NDArray[np.float64]
 

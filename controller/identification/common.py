@@ -1,5 +1,6 @@
 """What every identification fit shares: an estimate with its interval, the interval's
-covariance, and the held-out score (controller.id_regulator, controller.id_mechanics).
+covariance, and the held-out score (controller.identification.regulator,
+controller.identification.mechanics).
 
 Intervals use a Newey–West covariance: residuals of filtered or simulated signals are correlated
 over several samples, and the plain least-squares covariance would be too narrow. A quantity whose

@@ -23,7 +23,14 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 from scipy.signal import lfilter
 
-from controller.id_common import TRAIN_FRACTION, Z_95, Estimate, estimate, newey_west, nrmse
+from controller.identification.common import (
+    TRAIN_FRACTION,
+    Z_95,
+    Estimate,
+    estimate,
+    newey_west,
+    nrmse,
+)
 
 FloatArray = NDArray[np.float64]
 

@@ -27,8 +27,8 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from controller.grid_table import GridTable
-from controller.params import BellowParams
+from controller.laws.grid_table import GridTable
+from controller.model.params import BellowParams
 
 FloatArray = NDArray[np.float64]
 

@@ -20,7 +20,7 @@ from typing import Any, Final, Literal, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controller import validation as check
+from controller.model import validation as check
 
 FloatArray = NDArray[np.float64]
 
@@ -191,7 +191,7 @@ class Trajectory:
 
 class Wave(Protocol):
     """What a run's desired motion needs of a wave: the raised cosine (`Trajectory`) or the
-    identification multisine (`controller.excitation.Multisine`)."""
+    identification multisine (`controller.identification.excitation.Multisine`)."""
 
     @property
     def name(self) -> str: ...

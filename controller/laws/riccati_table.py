@@ -12,11 +12,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.discrete_model import GRID_MARGIN_M, GRID_POINTS
-from controller.ftsdre import FiniteHorizonProblem, StableBasis
-from controller.grid_table import GridTable
-from controller.params import BellowParams
-from controller.sdc import state_matrix
+from controller.laws.ftsdre import FiniteHorizonProblem, StableBasis
+from controller.laws.grid_table import GridTable
+from controller.model.discrete_model import GRID_MARGIN_M, GRID_POINTS
+from controller.model.params import BellowParams
+from controller.model.sdc import state_matrix
 
 FloatArray = NDArray[np.float64]
 
@@ -25,7 +25,7 @@ class RiccatiTable:
     """P(τ; x) at a fixed τ, per bellow model, interpolated at any displacements.
 
     models: one BellowParams for every bellow or one per bellow, with `problem` batched over
-    them (controller.design.design_problem).
+    them (controller.laws.design.design_problem).
     """
 
     def __init__(

@@ -25,7 +25,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from controller import validation as check
+from controller.model import validation as check
 
 FloatArray = NDArray[np.float64]
 

@@ -33,14 +33,14 @@ import numpy.typing as npt
 from scipy.optimize import least_squares, minimize_scalar
 from scipy.signal import savgol_filter
 
-from controller.contact import FloatArray, ThreePhaseParams, force_smooth
-from controller.contact_baselines import (
+from controller.contact.baselines import (
     BASELINES,
     baseline_force,
     fit_baselines,
     power_ols,
     r_squared,
 )
+from controller.contact.model import FloatArray, ThreePhaseParams, force_smooth
 
 MIN_POINTS_PER_PHASE = 8
 KAPPA_END_OF_HERTZ = 0.25  # κ falls from 0.5 (Hertz) to δ1/σ_s (GW) at δ1

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from scipy.optimize import least_squares, minimize
 
-from controller.contact import FloatArray
+from controller.contact.model import FloatArray
 
 BASELINES = ("linear", "power_law", "piecewise_linear")
 _EXP_CAP = 700.0

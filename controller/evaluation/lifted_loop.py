@@ -1,9 +1,9 @@
 """One-step maps of the linearised sampled loop, plant and controller together (loop_check).
 
-Every map acts on the lifted state of `controller.loop_check`, in deviations from an equilibrium
-at rest at x₀ (free space). It is built by pushing each unit vector through the linearised step
-of the real law: the offset-free law's Kalman gain, its ZOH tables and predictor (taken from a
-`DelayedObserver` built exactly as the controller builds it) and the FT-SDRE gain
+Every map acts on the lifted state of `controller.evaluation.loop_check`, in deviations from an
+equilibrium at rest at x₀ (free space). It is built by pushing each unit vector through the
+linearised step of the real law: the offset-free law's Kalman gain, its ZOH tables and predictor
+(taken from a `DelayedObserver` built exactly as the controller builds it) and the FT-SDRE gain
 K = R⁻¹Bᵀ P(τ) at A(x₀); or the paper law's filtered difference, model pressure and
 u = R⁻¹Bᵀ (g − P X), whose dependence on x through A(x) and g is taken by a central difference.
 The true plant is the exact ZOH of its Jacobian with its own (varied) parameters and delay.
@@ -17,12 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.design import ControllerConfig, design_problem
-from controller.discrete_model import PlantArrays, tangent_zoh
-from controller.ftsdre import FiniteHorizonProblem, StableBasis
-from controller.horizon import Horizon
-from controller.observer import DelayedObserver, augmented
-from controller.sdc import state_matrix
+from controller.laws.design import ControllerConfig, design_problem
+from controller.laws.ftsdre import FiniteHorizonProblem, StableBasis
+from controller.laws.horizon import Horizon
+from controller.laws.observer import DelayedObserver, augmented
+from controller.model.discrete_model import PlantArrays, tangent_zoh
+from controller.model.sdc import state_matrix
 
 FloatArray = NDArray[np.float64]
 _FD_STEP_M = 1e-6

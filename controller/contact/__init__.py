@@ -1,0 +1,1 @@
+"""The three-phase contact model of a bellow on soft contents, its baselines and its fit."""

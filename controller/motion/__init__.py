@@ -1,0 +1,1 @@
+"""The desired motion: contraction-wave trajectories and the live switches that never step them."""
