@@ -20,6 +20,7 @@ RUN pip install -r requirements.lock
 COPY pyproject.toml README.md alembic.ini ./
 COPY controller ./controller
 COPY hardware ./hardware
+COPY loop ./loop
 COPY backend ./backend
 COPY migrations ./migrations
 COPY web ./web

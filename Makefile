@@ -43,7 +43,7 @@ compare: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/mypy controller hardware backend
+	$(BIN)/mypy controller hardware loop backend
 
 # The browser tests need Debian's Chromium, the deployment test docker-compose (no engine), the
 # firmware test the AVR toolchain and Arduino core, the hardware-in-the-loop tests simavr (its
@@ -91,4 +91,4 @@ $(EMULATOR): $(wildcard hardware/firmware/core/*.cpp hardware/firmware/core/*.h 
 # The Mega 2560 build run on simavr with the board's sensors, valves and the bellow plant (the
 # hardware-in-the-loop harness, hardware/firmware/hil): builds it and the .elf it loads.
 hil: $(STAMP) system-tools
-	$(BIN)/python -m hardware.serial.hil --build
+	$(BIN)/python -m hardware.firmware.host.hil --build

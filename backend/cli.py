@@ -72,11 +72,11 @@ def main(argv: list[str] | None = None) -> int:
                 raise SystemExit(f"antrum study: unrecognised arguments: {' '.join(rest)}")
             return study_cli.run(args)
         if args.command == "emulator":
-            from hardware.serial.emulator import emulator_main
+            from hardware.firmware.host.emulator import emulator_main
 
             return emulator_main(rest)
         if args.command == "hil":
-            from hardware.serial.hil import hil_main
+            from hardware.firmware.host.hil import hil_main
 
             return hil_main(rest)
         if args.command == "serve":

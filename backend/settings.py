@@ -15,7 +15,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from backend.runconfig.model import LOOP_BELLOW, MAX_RATE_HZ, MIN_RATE_HZ
 from controller.laws.design import DEFAULT_RATE_HZ
-from hardware.closed_loop import DEFAULT_FORCE_LIMIT_N
+from loop.closed_loop import DEFAULT_FORCE_LIMIT_N
 
 LOOPBACK_NAMES = ("localhost",)
 

@@ -21,11 +21,11 @@ from backend.services.exports import write_recordings_csv
 from controller.evaluation.metrics import METRIC_NAMES
 from controller.evaluation.paper import PAPER_RESULTS
 from controller.laws.design import LAWS
-from hardware.experiment import RunResult, change_pct, run_experiment
 from hardware.rig import Rig
 from hardware.simulated.actuator import VALVE_MODELS, ValveOptions
 from hardware.simulated.objects import OBJECT_NAMES
 from hardware.simulated.rig import SimulationOptions
+from loop.experiment import RunResult, change_pct, run_experiment
 
 #: How each metric is shown in the table: label, SI-to-display factor, unit.
 DISPLAY = {

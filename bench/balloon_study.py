@@ -20,11 +20,11 @@ from multiprocessing import Pool
 
 from controller.evaluation.paper import PAPER_RESULTS
 from controller.laws.admittance import AdmittanceGains
-from hardware.closed_loop import LoopSettings
-from hardware.experiment import change_pct, run_experiment
 from hardware.simulated.actuator import ValveOptions
 from hardware.simulated.objects import Balloon
 from hardware.simulated.rig import SimulatedRig, SimulationOptions
+from loop.closed_loop import LoopSettings
+from loop.experiment import change_pct, run_experiment
 
 OBJECTS = ("balloon", "gelatin-round", "gelatin-irregular")
 _D = SimulationOptions()

@@ -25,9 +25,9 @@ from controller.laws.ftsdre_reference import solve_each
 from controller.laws.reference import ReferencePoint
 from controller.laws.tracking import Controller, make_controller
 from controller.model.sdc import C_OUT, disturbance_matrix, input_matrix, state_matrix
-from hardware.closed_loop import LoopSettings, run_closed_loop
-from hardware.experiment import change_pct, run_experiment
 from hardware.simulated.rig import SimulatedRig
+from loop.closed_loop import LoopSettings, run_closed_loop
+from loop.experiment import change_pct, run_experiment
 
 
 def _median_us(fn: Callable[[], object], repeat: int) -> float:

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import serial
 
+from hardware.firmware.host.hil import HilProcess, build_hil, firmware_elf
 from hardware.serial.codec import Heartbeat, HelloRequest, encode_message
-from hardware.serial.hil import HilProcess, build_hil, firmware_elf
 from hardware.serial.rig import SerialRig
 
 F_CPU_HZ = 16e6

@@ -21,8 +21,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from hardware.serial.emulator import EmulatorProcess, build_emulator
-from hardware.serial.hil import BOARD_EMULATOR_FLAGS, HilProcess, build_hil, firmware_elf
+from hardware.firmware.host.emulator import EmulatorProcess, build_emulator
+from hardware.firmware.host.hil import BOARD_EMULATOR_FLAGS, HilProcess, build_hil, firmware_elf
 
 ROOT = Path(__file__).resolve().parent.parent
 DURATION_S = 20.0  # two reference cycles; the metrics discard the first

@@ -29,8 +29,8 @@ from controller.identification.excitation import identification_wave
 from controller.identification.rig_profile import identify
 from controller.model.params import BellowParams
 from controller.motion.trajectory import custom
-from hardware.closed_loop import LoopSettings, run_closed_loop
 from hardware.simulated.rig import SimulatedRig, SimulationOptions
+from loop.closed_loop import LoopSettings, run_closed_loop
 
 DESIGN = BellowParams(travel_max_m=31.2e-3)
 HIDDEN = SimulationOptions(perturbation=0.3)

@@ -25,7 +25,7 @@ sys.path.insert(0, str(REPO / "tests" / "integration"))
 
 from service_fixtures import Service  # noqa: E402
 
-from hardware.serial.emulator import EmulatorProcess, build_emulator  # noqa: E402
+from hardware.firmware.host.emulator import EmulatorProcess, build_emulator  # noqa: E402
 
 
 def serial_clock(seconds: float) -> None:

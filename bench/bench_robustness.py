@@ -21,10 +21,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from controller.laws.design import UnstableDesignError
-from hardware.closed_loop import LoopSettings, run_closed_loop
 from hardware.errors import SafetyLimitError
 from hardware.simulated.actuator import ValveOptions
 from hardware.simulated.rig import SimulatedRig, SimulationOptions
+from loop.closed_loop import LoopSettings, run_closed_loop
 
 LAWS = ("offset-free", "paper")
 RATES = (18.0, 100.0)

@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from hardware.firmware.host.emulator import EmulatorProcess, build_emulator
 from hardware.rig import Reading
 from hardware.serial.calibration import Calibration
 from hardware.serial.codec import (
@@ -22,7 +23,6 @@ from hardware.serial.codec import (
     decode_message,
     encode_message,
 )
-from hardware.serial.emulator import EmulatorProcess, build_emulator
 from hardware.serial.rig import SerialRig
 
 BYTES_PER_S = 115200 / 10  # 8N1

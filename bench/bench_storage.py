@@ -56,9 +56,9 @@ from backend.runconfig.model import AdmittanceConfig, RunConfig  # noqa: E402
 from backend.services.run_end import store_end  # noqa: E402
 from backend.worker.messages import BATCH_COLUMNS, pack_row  # noqa: E402
 from controller.motion.trajectory import custom, preset  # noqa: E402
-from hardware.closed_loop import SAMPLE_FIELDS, ClosedLoop, LoopSettings, Recording  # noqa: E402
-from hardware.experiment import score  # noqa: E402
 from hardware.simulated.rig import SimulatedRig  # noqa: E402
+from loop.closed_loop import SAMPLE_FIELDS, ClosedLoop, LoopSettings, Recording  # noqa: E402
+from loop.experiment import score  # noqa: E402
 
 RATE_HZ = 100.0
 SEGMENT_S = 200.0  # 10 periods of the postprandial wave (3 per minute)

@@ -25,7 +25,7 @@ from backend.db.models import (
 from backend.db.sample_layout import N_BELLOWS, SIGNALS
 from controller.identification.rig_profile import models_from_dict
 from controller.model.params import BellowParams
-from hardware.closed_loop import SAMPLE_FIELDS
+from loop.closed_loop import SAMPLE_FIELDS
 
 
 def create_run(session: Session, *, run: Run) -> Run:

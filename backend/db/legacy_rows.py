@@ -26,7 +26,7 @@ from sqlalchemy import (
 )
 
 from backend.db.sample_layout import N_BELLOWS
-from hardware.closed_loop import SAMPLE_FIELDS
+from loop.closed_loop import SAMPLE_FIELDS
 
 FloatArray = NDArray[np.float64]
 

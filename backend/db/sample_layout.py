@@ -24,7 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Final
 
-from hardware.closed_loop import SAMPLE_FIELDS
+from loop.closed_loop import SAMPLE_FIELDS
 
 N_BELLOWS: Final = 5
 #: Steps a block row holds at most (10 s at 100 Hz; see backend/db/sample_blocks.py).

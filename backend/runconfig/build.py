@@ -8,9 +8,9 @@ import numpy as np
 
 from backend.runconfig.model import LOOP_BELLOW, CalibrationObject, RunConfig
 from controller.model.params import BellowParams
-from hardware.closed_loop import LoopSettings
 from hardware.simulated.objects import ContactObject, ThreePhaseObject, make_object
 from hardware.simulated.rig import SimulatedRig
+from loop.closed_loop import LoopSettings
 
 
 def loop_bellow(config: RunConfig) -> BellowParams:

@@ -40,10 +40,10 @@ from controller.model.params import (
     default_weights,
 )
 from controller.motion.trajectory import MAX_FREQUENCY_HZ, MODES, Trajectory
-from hardware.closed_loop import DEFAULT_FORCE_LIMIT_N
 from hardware.rig import N_BELLOWS
 from hardware.simulated.objects import OBJECT_NAMES
 from hardware.simulated.rig import SimulationOptions
+from loop.closed_loop import DEFAULT_FORCE_LIMIT_N
 
 CONFIG_VERSION: Final = 1
 #: Longest run a request may ask for (s): a fed-state digestion runs to 4.5 h.

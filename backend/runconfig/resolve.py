@@ -25,10 +25,10 @@ from controller.laws.admittance import AdmittanceGains
 from controller.laws.design import DEFAULT_RATE_HZ
 from controller.model.params import BellowParams
 from controller.motion.trajectory import MODE_ADMITTANCE_DEFAULT, Wave, preset
-from hardware.closed_loop import DEFAULT_FORCE_LIMIT_N
 from hardware.simulated.actuator import ValveOptions
 from hardware.simulated.objects import OBJECT_NAMES
 from hardware.simulated.rig import SimulationOptions
+from loop.closed_loop import DEFAULT_FORCE_LIMIT_N
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from typing import Any
 
 from backend.runconfig.model import parse_wave
 from controller.laws.admittance import AdmittanceGains
-from hardware.closed_loop import ClosedLoop
+from loop.closed_loop import ClosedLoop
 
 
 @dataclass(frozen=True)

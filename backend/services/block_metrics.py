@@ -1,7 +1,7 @@
 """A stored run's metrics from its blocks: the threshold-free ones from the block summaries, the
 threshold ones from one pass over the decoded force (backend/services/threshold_pass.py).
 
-The result is `hardware.experiment.score` of the whole recording: the same window (one reference
+The result is `loop.experiment.score` of the whole recording: the same window (one reference
 period discarded, at least one full period kept, else MetricsWindowError), the threshold rule
 over that same window, and the hysteresis; sums agree to rounding
 (they are added in another order), counts and maxima exactly (tests/integration/

@@ -35,7 +35,7 @@ from backend.db.sample_codec import as_sealed, decimal_parts, decode_signal, is_
 from backend.db.sample_layout import N_BELLOWS, PRECISION, SIGNALS
 from backend.db.sample_reads import TABLE
 from backend.services.csv_rows import CsvColumn, Decimals, csv_rows
-from hardware.closed_loop import SAMPLE_FIELDS
+from loop.closed_loop import SAMPLE_FIELDS
 
 FloatArray = NDArray[np.float64]
 

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from backend.runconfig.build import contact_object
 from backend.runconfig.model import RunConfig
 from backend.worker.messages import unpack_field
-from hardware.closed_loop import SAMPLE_FIELDS
+from loop.closed_loop import SAMPLE_FIELDS
 
 log = logging.getLogger(__name__)
 

@@ -12,8 +12,8 @@ from backend.db import crud
 from backend.runconfig.model import RunConfig
 from backend.services.block_metrics import NotSummarisableError, stored_metrics
 from controller.evaluation.metrics import METRIC_NAMES, RunMetrics
-from hardware.closed_loop import Recording
-from hardware.experiment import score
+from loop.closed_loop import Recording
+from loop.experiment import score
 
 log = logging.getLogger(__name__)
 

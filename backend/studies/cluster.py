@@ -15,7 +15,7 @@ runner lowers its own first), and every task lowers its own thread again
 (backend.studies.execute), so a study yields to the rig's loop on any worker.
 
 `chunks` cuts points into tasks of points that can share one batched loop: grouped by what
-decides hardware.batch_loop.batch_key (rate, duration, controller, limits, simulated rig
+decides loop.batch_loop.batch_key (rate, duration, controller, limits, simulated rig
 options), at most `batch_points` a task, at most what fits MAX_BATCH_BYTES of recording, and
 small enough that every worker gets about two tasks of a small study.
 
@@ -36,8 +36,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from backend.studies.execute import PointOutcome, PointTask, run_points
-from hardware.closed_loop import SAMPLE_FIELDS
 from hardware.rig import N_BELLOWS
+from loop.closed_loop import SAMPLE_FIELDS
 
 #: Recording memory one task may hold (every field of every bellow of every step, float64).
 MAX_BATCH_BYTES = 256e6

@@ -2,7 +2,7 @@
 user sees before it starts (POST /api/studies?dry_run=true, and `estimate` on every study), and
 what refuses a study larger than the service runs in its stated time (ANTRUM_STUDY_MAX_S).
 
-A point's computing time is that of the batched loop (hardware.batch_loop) on this machine,
+A point's computing time is that of the batched loop (loop.batch_loop) on this machine,
 measured with bench/bench_studies.py's batches (200 points over both gels, CPU time of the
 computing thread, the best of two, load average about 4):
 

@@ -8,11 +8,11 @@ configuration, the hardware layer and the controller (no database, no web framew
 2. the pre-run check of its sampled loop (controller.evaluation.loop_check, the spectral radius at
 the
    rig's declared delay): a point whose loop is unstable is reported `unstable` and not run;
-3. the stable points are grouped by `hardware.batch_loop.batch_key` and each group runs in one
+3. the stable points are grouped by `loop.batch_loop.batch_key` and each group runs in one
    batched numpy loop (every point computes what it would alone); points with actuator effects
    (valves, friction, latency) cannot be batched and run alone (`run_closed_loop`), which the
    outcome says (batched False);
-4. each recording is scored with `hardware.experiment.score` over the run after its first
+4. each recording is scored with `loop.experiment.score` over the run after its first
    reference period, at the threshold given with the point (its scenario's baseline's), or at
    its own (a baseline: half the peak of its bellow-averaged force).
 
@@ -36,11 +36,11 @@ from backend.runconfig.build import loop_settings, simulated_rig
 from backend.runconfig.model import RunConfig
 from controller.evaluation.loop_check import check_loop
 from controller.evaluation.metrics import METRIC_NAMES
-from hardware.batch_loop import batch_key, run_batch
-from hardware.closed_loop import LoopSettings, Recording, run_closed_loop
 from hardware.errors import SafetyLimitError
-from hardware.experiment import score
 from hardware.simulated.rig import SimulatedRig
+from loop.batch_loop import batch_key, run_batch
+from loop.closed_loop import LoopSettings, Recording, run_closed_loop
+from loop.experiment import score
 
 #: The niceness of a study's computing threads (only ever raised: never above the caller).
 STUDY_NICE = 10

@@ -149,7 +149,7 @@ class CachedLookups:
 
 
 def _check_scorable(config: RunConfig) -> None:
-    """A point is scored over its run after the first reference cycle (hardware.experiment
+    """A point is scored over its run after the first reference cycle (loop.experiment
     .score): refuse, before anything runs, a duration that keeps less than one full cycle."""
     n = config.n_steps
     kept_window_start(0.0, (n - 1) / config.rate_hz, n, config.trajectory.period_s)

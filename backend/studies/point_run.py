@@ -35,8 +35,8 @@ from backend.services.run_end import store_end
 from backend.studies import plan, store
 from backend.studies.execute import lower_priority
 from backend.studies.spec import StudySpec
-from hardware.closed_loop import SAMPLE_FIELDS, ClosedLoop, Recording, Sample
 from hardware.errors import SafetyLimitError
+from loop.closed_loop import SAMPLE_FIELDS, ClosedLoop, Recording, Sample
 
 _EXECUTOR: ProcessPoolExecutor | None = None
 #: One point made into a run at a time (two clicks on one point make one run).

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller.identification.common import nrmse
-from hardware.closed_loop import Recording
+from loop.closed_loop import Recording
 
 FloatArray = NDArray[np.float64]
 SIGNALS = ("disp_m", "force_n", "pressure_pa")

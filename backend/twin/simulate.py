@@ -8,7 +8,7 @@ from collections.abc import Callable
 from backend.runconfig.build import loop_settings, simulated_rig
 from backend.runconfig.model import RunConfig
 from backend.runconfig.timeline import TimelineChange, apply_change, by_step
-from hardware.closed_loop import ClosedLoop, Recording, Sample
+from loop.closed_loop import ClosedLoop, Recording, Sample
 
 Progress = Callable[[float, str], None]
 

@@ -11,9 +11,9 @@ from numpy.typing import NDArray
 from backend.runconfig.build import loop_settings
 from backend.runconfig.timeline import by_step
 from backend.worker.messages import BATCH_COLUMNS, N_BELLOWS, RunSpec
-from hardware.closed_loop import SAMPLE_FIELDS, ClosedLoop
 from hardware.pacing import DeadlinePacer
 from hardware.rig import Rig, line_service
+from loop.closed_loop import SAMPLE_FIELDS, ClosedLoop
 
 
 class LiveRun:

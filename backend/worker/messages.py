@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from backend.runconfig.model import RunConfig
 from backend.runconfig.timeline import TimelineChange, TimelineEnd
 from controller.laws.admittance import AdmittanceGains
-from hardware.closed_loop import SAMPLE_FIELDS, Sample
+from loop.closed_loop import SAMPLE_FIELDS, Sample
 
 N_BELLOWS = 5
 BATCH_COLUMNS = 1 + len(SAMPLE_FIELDS) * N_BELLOWS

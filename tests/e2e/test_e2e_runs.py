@@ -15,7 +15,7 @@ from e2e_support import SCREENSHOTS, Server, page_number, significant_figures
 from playwright.sync_api import expect
 
 from controller.evaluation.metrics import METRIC_NAMES
-from hardware.closed_loop import SAMPLE_FIELDS
+from loop.closed_loop import SAMPLE_FIELDS
 
 #: What the page shows for a metric: SI value times this (mm for lengths).
 DISPLAY_SCALE = {"tracking_rms_m": 1e3, "tracking_max_m": 1e3}

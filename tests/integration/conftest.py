@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from hardware.serial.emulator import EmulatorProcess, build_emulator
+from hardware.firmware.host.emulator import EmulatorProcess, build_emulator
 
 StartEmulator = Callable[..., EmulatorProcess]
 

@@ -1,5 +1,5 @@
 """Fixtures for the hardware-in-the-loop tests: the Mega 2560 .elf of `make firmware-avr` on
-simavr behind a pty (hardware/serial/hil.py). Helpers to read what it did: hil_support.py."""
+simavr behind a pty (hardware/firmware/host/hil.py). Helpers to read what it did: hil_support.py."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from hil_support import StartHil
 
-from hardware.serial.hil import HilProcess, build_hil, firmware_elf
+from hardware.firmware.host.hil import HilProcess, build_hil, firmware_elf
 
 
 @pytest.fixture(scope="session")

@@ -14,8 +14,8 @@ from collections.abc import Callable
 import serial
 
 from hardware.errors import FrameError
+from hardware.firmware.host.hil import HilProcess
 from hardware.serial.codec import Deframer, Message, decode_message, encode_message
-from hardware.serial.hil import HilProcess
 
 StartHil = Callable[..., HilProcess]
 

@@ -6,8 +6,8 @@ import numpy as np
 
 from backend.worker.messages import BATCH_COLUMNS, pack_row
 from controller.motion.trajectory import custom
-from hardware.closed_loop import ClosedLoop, LoopSettings
 from hardware.simulated.rig import SimulatedRig
+from loop.closed_loop import ClosedLoop, LoopSettings
 
 
 def simulate_rows(

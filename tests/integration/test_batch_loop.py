@@ -10,10 +10,10 @@ import pytest
 from controller.laws.admittance import AdmittanceGains
 from controller.model.params import BellowParams
 from controller.motion.trajectory import custom, peristaltic_phases, preset
-from hardware.batch_loop import batch_key, run_batch
-from hardware.closed_loop import LoopSettings, run_closed_loop
 from hardware.errors import SafetyLimitError
 from hardware.simulated.rig import SimulatedRig, SimulationOptions
+from loop.batch_loop import batch_key, run_batch
+from loop.closed_loop import LoopSettings, run_closed_loop
 
 
 def _points() -> list[tuple[LoopSettings, str, int, dict]]:

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from controller.model.params import BellowParams
-from hardware.closed_loop import LoopSettings, run_closed_loop
 from hardware.errors import SafetyLimitError
-from hardware.experiment import run_experiment
 from hardware.simulated.rig import SimulatedRig, SimulationOptions
+from loop.closed_loop import LoopSettings, run_closed_loop
+from loop.experiment import run_experiment
 
 
 @pytest.fixture(scope="module")
@@ -149,7 +149,7 @@ def test_live_trajectory_switch_continues_without_a_jump(at_s):
     """Rising (3 s), falling (7 s) and above the new stroke (14 s: 18.8 mm > 16 mm, rising):
     bellow 0 continues on the new wave's phase; what is left is blended out, never stepped."""
     from controller.motion.trajectory import postprandial
-    from hardware.closed_loop import ClosedLoop
+    from loop.closed_loop import ClosedLoop
 
     settings = LoopSettings(rate_hz=18.0, duration_s=60.0)
     loop = ClosedLoop(SimulatedRig("none", seed=2), settings)

@@ -15,8 +15,8 @@ from controller.laws.reference import ReferencePoint
 from controller.laws.tracking import make_controller
 from controller.model.params import BellowParams, SdreWeights
 from controller.motion.trajectory import Trajectory, custom, peristaltic_phases, preset
-from hardware.closed_loop import ClosedLoop, LoopSettings, Recording, run_closed_loop
 from hardware.simulated.rig import SimulatedRig, SimulationOptions
+from loop.closed_loop import ClosedLoop, LoopSettings, Recording, run_closed_loop
 
 TRAVEL = BellowParams(travel_max_m=31.2e-3)
 

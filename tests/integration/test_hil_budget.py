@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from hil_support import StartHil
 
-from hardware.serial.hil import HilProcess, firmware_elf
+from hardware.firmware.host.hil import HilProcess, firmware_elf
 from hardware.serial.rig import SerialRig
 
 pytest_plugins = ["hil_fixtures"]

@@ -23,8 +23,8 @@ from typing import Any
 
 import pytest
 
-from hardware.serial.emulator import EmulatorProcess, build_emulator
-from hardware.serial.hil import BOARD_EMULATOR_FLAGS, HilProcess, build_hil, firmware_elf
+from hardware.firmware.host.emulator import EmulatorProcess, build_emulator
+from hardware.firmware.host.hil import BOARD_EMULATOR_FLAGS, HilProcess, build_hil, firmware_elf
 
 DURATION_S = 20.0  # two reference cycles; the metrics discard the first
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import pytest
 from hil_support import RawHost, StartHil, first_after, times
 
+from hardware.firmware.host.hil import HilProcess
 from hardware.serial.codec import (
     FLAG_VENTED,
     Command,
@@ -19,7 +20,6 @@ from hardware.serial.codec import (
     HelloRequest,
     Sensors,
 )
-from hardware.serial.hil import HilProcess
 
 pytest_plugins = ["hil_fixtures"]
 

@@ -12,8 +12,8 @@ from controller.identification.excitation import identification_wave
 from controller.identification.rig_profile import RigIdentification, identify
 from controller.model.params import BellowParams
 from controller.motion.trajectory import custom
-from hardware.closed_loop import LoopSettings, Recording, run_closed_loop
 from hardware.simulated.rig import SimulatedRig, SimulationOptions
+from loop.closed_loop import LoopSettings, Recording, run_closed_loop
 
 DESIGN = BellowParams(travel_max_m=31.2e-3)
 HIDDEN = SimulationOptions(perturbation=0.3)

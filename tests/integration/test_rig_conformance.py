@@ -9,8 +9,8 @@ from collections.abc import Callable, Iterator
 import numpy as np
 import pytest
 
+from hardware.firmware.host.emulator import EmulatorProcess
 from hardware.rig import Rig
-from hardware.serial.emulator import EmulatorProcess
 
 StartEmulator = Callable[..., EmulatorProcess]
 

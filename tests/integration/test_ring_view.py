@@ -16,9 +16,9 @@ from backend.view import RingView
 from backend.view import geometry as geo
 from backend.view.colormap import MIN_RANGE_N, nice_range, viridis_rgb
 from backend.view.scene import IDLE_TEXT, WORLD_PER_M
-from hardware.closed_loop import LoopSettings, Recording, run_closed_loop
 from hardware.simulated.objects import ROUND_CONTACT_M
 from hardware.simulated.rig import SimulatedRig
+from loop.closed_loop import LoopSettings, Recording, run_closed_loop
 
 
 def _free_port() -> int:

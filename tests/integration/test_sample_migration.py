@@ -20,8 +20,8 @@ from backend.db.sample_layout import PRECISION, SIGNALS, signal_columns
 from backend.runconfig.model import RunConfig
 from backend.services import metrics
 from controller.motion.trajectory import custom
-from hardware.closed_loop import Recording
-from hardware.experiment import score
+from loop.closed_loop import Recording
+from loop.experiment import score
 
 #: The config as a revision-0001 row held it (0003_run_config converts it to a RunConfig).
 CONFIG = {"trajectory": {"frequency_hz": 0.5}, "admittance_enabled": True}

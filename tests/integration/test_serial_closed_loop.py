@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from controller.motion.trajectory import custom
-from hardware.closed_loop import LoopSettings
-from hardware.experiment import run_once
 from hardware.serial.rig import SerialRig
+from loop.closed_loop import LoopSettings
+from loop.experiment import run_once
 
 
 @pytest.mark.parametrize("rate_hz", [18.0, 100.0])

@@ -17,8 +17,8 @@ from ctrl_c import default_sigint
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
+from hardware.firmware.host.emulator import EmulatorProcess
 from hardware.rig import Reading
-from hardware.serial.emulator import EmulatorProcess
 from hardware.serial.rig import SerialRig
 
 StartEmulator = Callable[..., EmulatorProcess]
@@ -172,7 +172,7 @@ def test_board_valves_and_proximity_sensor_as_the_board(start_emulator: StartEmu
 
 def test_emulator_main_prints_the_port_first_and_stops_on_ctrl_c(emulator_binary: Path) -> None:
     proc = subprocess.Popen(
-        [sys.executable, "-m", "hardware.serial.emulator", "--stream-hz", "100"],
+        [sys.executable, "-m", "hardware.firmware.host.emulator", "--stream-hz", "100"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -12,6 +12,7 @@ import pytest
 import serial
 
 from hardware.errors import FrameError, RigConnectionError, SafetyLimitError
+from hardware.firmware.host.emulator import EmulatorProcess
 from hardware.serial.codec import (
     FLAG_VENTED,
     Command,
@@ -24,7 +25,6 @@ from hardware.serial.codec import (
     decode_message,
     encode_message,
 )
-from hardware.serial.emulator import EmulatorProcess
 from hardware.serial.rig import SerialRig
 
 StartEmulator = Callable[..., EmulatorProcess]

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from hardware.errors import RigConnectionError, SafetyLimitError
+from hardware.firmware.host.emulator import EmulatorProcess
 from hardware.serial.calibration import Calibration
-from hardware.serial.emulator import EmulatorProcess
 from hardware.serial.rig import SerialRig
 
 StartEmulator = Callable[..., EmulatorProcess]

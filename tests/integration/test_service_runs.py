@@ -1,6 +1,6 @@
 """A scripted run against the real server: start to completed, samples, metrics, CSV, compare,
 listing and deletion. References are computed independently in-process (the same deterministic
-simulated run through hardware.experiment) or read straight from the SQLite file."""
+simulated run through loop.experiment) or read straight from the SQLite file."""
 
 from __future__ import annotations
 
@@ -18,9 +18,9 @@ from controller.evaluation.metrics import METRIC_NAMES
 from controller.laws.admittance import AdmittanceGains
 from controller.model.params import BellowParams
 from controller.motion.trajectory import custom
-from hardware.closed_loop import SAMPLE_FIELDS, LoopSettings
-from hardware.experiment import change_pct, run_experiment
 from hardware.simulated.rig import SimulatedRig
+from loop.closed_loop import SAMPLE_FIELDS, LoopSettings
+from loop.experiment import change_pct, run_experiment
 
 if TYPE_CHECKING:
     from service_fixtures import Service
@@ -40,7 +40,7 @@ def stored_abs(name: str) -> float:
 
 
 def reference(admittance: str, frequency_hz: float = FREQUENCY_HZ) -> dict:
-    """The same runs through hardware.experiment, in this process (the sim is deterministic)."""
+    """The same runs through loop.experiment, in this process (the sim is deterministic)."""
     settings = LoopSettings(
         rate_hz=RATE_HZ,
         duration_s=DURATION_S,

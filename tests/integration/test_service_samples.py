@@ -13,7 +13,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from backend.services.sample_window import DEFAULT_POINTS, MAX_POINTS
-from hardware.closed_loop import SAMPLE_FIELDS
+from loop.closed_loop import SAMPLE_FIELDS
 
 if TYPE_CHECKING:
     from service_fixtures import Service

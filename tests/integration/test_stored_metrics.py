@@ -1,5 +1,5 @@
 """Metrics from the block summaries and one pass over the force (what run pages and compare use)
-equal hardware.experiment.score of the whole decoded recording (the definition) on the same
+equal loop.experiment.score of the whole decoded recording (the definition) on the same
 stored runs: simulated runs written through the real sample writer, with the run still open and
 after it is sealed, at the run's own threshold and at a shared one; and compare() equals the
 comparison done the old way, one full recording per run."""

@@ -12,10 +12,10 @@ from backend.studies import plan
 from backend.studies.execute import PointTask, run_points
 from backend.studies.spec import StudySpec
 from controller.laws.admittance import AdmittanceGains
-from hardware.batch_loop import run_batch
-from hardware.closed_loop import LoopSettings, run_closed_loop
 from hardware.simulated.objects import Balloon
 from hardware.simulated.rig import SimulatedRig
+from loop.batch_loop import run_batch
+from loop.closed_loop import LoopSettings, run_closed_loop
 
 
 def test_balloons_evaluated_together_equal_each_point_alone() -> None:

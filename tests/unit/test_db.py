@@ -22,7 +22,7 @@ from backend.db.sample_layout import PRECISION
 from backend.db.sample_writer import SampleWriter
 from backend.services.run_end import store_end
 from backend.worker.messages import BATCH_COLUMNS, pack_row, unpack_field
-from hardware.closed_loop import SAMPLE_FIELDS, Sample
+from loop.closed_loop import SAMPLE_FIELDS, Sample
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,5 @@
-"""Layers point one way: backend -> hardware -> controller; controller is numpy + scipy only."""
+"""Layers point one way: backend -> loop -> hardware -> controller; controller is numpy, scipy
+and the standard library only."""
 
 from __future__ import annotations
 
@@ -33,17 +34,21 @@ def test_controller_imports_only_numpy_scipy_and_stdlib():
     assert not bad, f"controller/ must import only numpy, scipy and the stdlib: {bad}"
 
 
-@pytest.mark.parametrize(
-    "forbidden", ["backend", "fastapi", "sqlmodel", "sqlalchemy", "viser", "uvicorn", "starlette"]
-)
-def test_hardware_knows_nothing_of_the_service(forbidden):
-    bad = [f for f, n in imported_top_levels("hardware").items() if forbidden in n]
-    assert not bad, f"hardware/ must not import {forbidden}: {bad}"
+SERVICE_PACKAGES = ["fastapi", "sqlmodel", "sqlalchemy", "viser", "uvicorn", "starlette"]
+
+#: Each layer and the layers above it, which it must never import.
+LAYERS = {
+    "controller": {"loop", "hardware", "backend"},
+    "hardware": {"loop", "backend"},
+    "loop": {"backend"},
+}
 
 
-def test_controller_does_not_reach_up():
-    bad = [f for f, n in imported_top_levels("controller").items() if n & {"hardware", "backend"}]
-    assert not bad
+@pytest.mark.parametrize("layer", sorted(LAYERS))
+def test_layers_do_not_reach_up(layer):
+    above = LAYERS[layer] | set(SERVICE_PACKAGES)
+    bad = {f: sorted(n & above) for f, n in imported_top_levels(layer).items() if n & above}
+    assert not bad, f"{layer}/ must not import {sorted(above)}: {bad}"
 
 
 def imported_modules(package: str) -> dict[str, set[str]]:

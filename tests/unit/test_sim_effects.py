@@ -15,12 +15,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hardware.closed_loop import LoopSettings
-from hardware.experiment import run_experiment
 from hardware.simulated.actuator import SolenoidBank, ValveOptions
 from hardware.simulated.friction import Friction
 from hardware.simulated.objects import P_ATM_PA, Balloon
 from hardware.simulated.rig import SimulatedRig, SimulationOptions
+from loop.closed_loop import LoopSettings
+from loop.experiment import run_experiment
 
 IDEAL = SimulationOptions().ideal()
 T_S = 0.05  # a 20 Hz control period: 50 substeps of exactly 1 ms

@@ -1,4 +1,4 @@
-"""What runs on a Dask worker imports only the run configuration, hardware and controller."""
+"""What runs on a Dask worker imports only the run configuration, loop, hardware and controller."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 WORKER_SIDE = ROOT / "backend" / "studies" / "execute.py"
-ALLOWED = ("backend.runconfig", "hardware", "controller", "numpy", "scipy", "pydantic")
+ALLOWED = ("backend.runconfig", "loop", "hardware", "controller", "numpy", "scipy", "pydantic")
 
 
 def test_the_worker_side_of_a_study_imports_no_database_and_no_web_framework() -> None:

@@ -23,7 +23,7 @@ from backend.db.models import LIVE_STATUSES, RUN_STATUSES, Run
 from backend.services import exports
 from backend.services.read_slots import run_heavy
 from backend.services.sample_window import DEFAULT_POINTS, MAX_POINTS, read_window
-from hardware.closed_loop import SAMPLE_FIELDS
+from loop.closed_loop import SAMPLE_FIELDS
 
 router = APIRouter(prefix="/runs", tags=["samples"])
 

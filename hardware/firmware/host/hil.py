@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 from typing import IO
 
-from hardware.serial.emulator import (
+from hardware.firmware.host.emulator import (
     FIRMWARE_DIR,
     EmulatorError,
     EmulatorProcess,
@@ -166,7 +166,8 @@ def hil_main(argv: list[str] | None = None) -> int:
 
 
 def main() -> int:
-    """`python -m hardware.serial.hil --build`: build both and print their paths (make hil)."""
+    """`python -m hardware.firmware.host.hil --build`: build both and print their paths
+    (make hil)."""
     if sys.argv[1:] == ["--build"]:
         try:
             print(build_hil())

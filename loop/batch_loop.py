@@ -1,7 +1,7 @@
 """The closed loop of many simulated runs at once: a study's points in one batched call.
 
 Every point is a (LoopSettings, SimulatedRig) pair as a single run takes them
-(`hardware.closed_loop.run_closed_loop`). The batch runs one controller over all 5N bellows
+(`loop.closed_loop.run_closed_loop`). The batch runs one controller over all 5N bellows
 (each point's own model and start lags), one admittance bank (each point's own gains), the
 points' raised-cosine waves evaluated together and one `BatchRig`, so the per-step cost of
 numpy calls is shared by every point while each point computes what it would alone (the tests
@@ -24,10 +24,10 @@ from controller.laws.admittance_bank import AdmittanceBank
 from controller.laws.reference import ReferencePoint
 from controller.laws.tracking import make_controller
 from controller.motion.trajectory import Trajectory
-from hardware.closed_loop import SAMPLE_FIELDS, LoopSettings, Recording
 from hardware.rig import N_BELLOWS
 from hardware.simulated.batch import BatchRig
 from hardware.simulated.rig import SimulatedRig
+from loop.closed_loop import SAMPLE_FIELDS, LoopSettings, Recording
 
 FloatArray = NDArray[np.float64]
 

@@ -3,7 +3,7 @@
 `build_emulator()` compiles hardware/firmware/{core,emulator}/*.cpp with the Makefile's g++ line
 when the binary is missing or older than a source; `EmulatorProcess` runs it and reads the pty
 path from its first stdout line; `emulator_main` is the `antrum emulator` command. The
-hardware-in-the-loop harness (hardware/serial/hil.py) builds and runs the same way.
+hardware-in-the-loop harness (hardware/firmware/host/hil.py) builds and runs the same way.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 from typing import IO
 
-FIRMWARE_DIR = Path(__file__).resolve().parents[1] / "firmware"
+FIRMWARE_DIR = Path(__file__).resolve().parents[1]
 BINARY_NAME = "antrum-emulator"
 
 

@@ -19,8 +19,8 @@ from controller.evaluation.metrics import (
     percent_change,
     window_cut_s,
 )
-from hardware.closed_loop import LoopSettings, Recording, run_closed_loop
 from hardware.rig import Rig
+from loop.closed_loop import LoopSettings, Recording, run_closed_loop
 
 Progress = Callable[[str, int, int], None]
 
