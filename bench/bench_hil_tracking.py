@@ -32,7 +32,7 @@ IDEAL_SENSING = ("--stream-hz", "100", "--no-pressure-sensor")  # set-points as 
 
 def tracking_rms_m(port: str, rate_hz: float) -> float:
     """The run's tracking RMS against x_d (m), `antrum simulate` with admittance on."""
-    cmd = [sys.executable, "-m", "backend.cli", "simulate", "--rig", "serial", "--port", port,
+    cmd = [sys.executable, "-m", "backend.cli.main", "simulate", "--rig", "serial", "--port", port,
            "--mode", "custom", "--admittance", "on", "--duration-s", str(DURATION_S),
            "--rate-hz", str(rate_hz), "--json"]  # fmt: skip
     out = subprocess.run(

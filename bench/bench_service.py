@@ -35,9 +35,9 @@ from backend.db import crud  # noqa: E402
 from backend.db.engine import make_engine, make_writer_engine  # noqa: E402
 from backend.db.migrate import upgrade_head  # noqa: E402
 from backend.db.models import Run  # noqa: E402
-from backend.db.sample_writer import SampleWriter  # noqa: E402
-from backend.services.exports import csv_chunks  # noqa: E402
-from backend.services.run_end import store_end  # noqa: E402
+from backend.runs.run_end import store_end  # noqa: E402
+from backend.storage.exports import csv_chunks  # noqa: E402
+from backend.storage.writer import SampleWriter  # noqa: E402
 from backend.worker.messages import BATCH_COLUMNS  # noqa: E402
 
 

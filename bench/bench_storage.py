@@ -46,14 +46,15 @@ sys.path.insert(0, str(REPO / "tests" / "integration"))
 
 from service_fixtures import Service  # noqa: E402
 
-from backend.db import crud, legacy_rows  # noqa: E402
+from backend.db import crud  # noqa: E402
 from backend.db.engine import make_engine  # noqa: E402
 from backend.db.migrate import alembic_config, upgrade_head  # noqa: E402
 from backend.db.models import Run  # noqa: E402
-from backend.db.sample_layout import SIGNALS  # noqa: E402
-from backend.db.sample_writer import SampleWriter  # noqa: E402
 from backend.runconfig.model import AdmittanceConfig, RunConfig  # noqa: E402
-from backend.services.run_end import store_end  # noqa: E402
+from backend.runs.run_end import store_end  # noqa: E402
+from backend.storage import legacy_rows, run_samples  # noqa: E402
+from backend.storage.layout import SIGNALS  # noqa: E402
+from backend.storage.writer import SampleWriter  # noqa: E402
 from backend.worker.messages import BATCH_COLUMNS, pack_row  # noqa: E402
 from controller.motion.trajectory import custom, preset  # noqa: E402
 from hardware.simulated.rig import SimulatedRig  # noqa: E402
@@ -130,7 +131,7 @@ def write_new(path: Path, segments: dict[bool, np.ndarray], n_steps: int) -> tup
     assert writer.flush(timeout_s=3600)
     for run_id in ids.values():  # what the run's final metrics do when it ends
         with engine.begin() as conn:
-            assert crud.seal_samples(conn, run_id=run_id)
+            assert run_samples.seal_samples(conn, run_id=run_id)
     seconds = time.perf_counter() - start
     writer.close()
     with Session(engine) as session:
@@ -333,7 +334,7 @@ def new_reads(db: Path, n_steps: int) -> dict[str, Any]:
 
 def segment_bytes_per_step(segment: np.ndarray) -> float:
     """Packed bytes per step of the plain simulated segment (no repetition)."""
-    from backend.db.sample_blocks import packed_row
+    from backend.storage.blocks import packed_row
 
     n = (segment.shape[0] // 1024) * 1024
     total = 0

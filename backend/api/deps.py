@@ -17,10 +17,10 @@ from sqlalchemy import Engine
 from sqlmodel import Session
 
 from backend.runconfig.model import MAX_ID
-from backend.services.run_config import Limits
-from backend.services.run_manager import RunManager
-from backend.services.twin import TwinService
+from backend.runs.admission import Limits
+from backend.runs.manager import RunManager
 from backend.settings import Settings
+from backend.twin.service import TwinService
 
 
 async def get_settings(request: Request) -> Settings:

@@ -22,8 +22,8 @@ from sqlalchemy.exc import OperationalError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from backend.runconfig.refusal import split_sentence
-from backend.services.run_manager import RunConflictError
-from backend.services.worker_handle import WorkerBusyError, WorkerGoneError
+from backend.runs.manager import RunConflictError
+from backend.runs.worker_handle import WorkerBusyError, WorkerGoneError
 
 
 def json_safe(value: Any) -> Any:

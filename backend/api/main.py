@@ -44,14 +44,14 @@ from backend.api.routes import (
 from backend.db.engine import check_writable, dispose_safely, make_engine, make_writer_engine
 from backend.db.migrate import REPO_ROOT, upgrade_head
 from backend.heap import freeze_long_lived
-from backend.services.run_config import Limits, service_defaults
-from backend.services.run_manager import RunManager
-from backend.services.stream_hub import StreamHub
-from backend.services.twin import TwinService
+from backend.runs.admission import Limits, service_defaults
+from backend.runs.manager import RunManager
+from backend.runs.stream_hub import StreamHub
 from backend.settings import Settings, sqlite_path
 from backend.studies import point_run
 from backend.studies.service import StudyService
-from backend.twin.pool import TwinPool
+from backend.twin.process.pool import TwinPool
+from backend.twin.service import TwinService
 from backend.worker.messages import WorkerConfig
 
 log = logging.getLogger(__name__)

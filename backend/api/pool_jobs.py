@@ -1,5 +1,5 @@
-"""A request that waits for a job of the twin's process (backend.twin.pool) without holding a
-thread or the event loop: it looks at the job every POLL_S, and answers 503 when the job takes
+"""A request that waits for a job of the twin's process (backend.twin.process.pool) without holding
+a thread or the event loop: it looks at the job every POLL_S, and answers 503 when the job takes
 longer than its bound or the process died (retry), 422 with the job's own error otherwise."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from typing import Any
 
 from fastapi import HTTPException
 
-from backend.twin.pool import TwinPool
+from backend.twin.process.pool import TwinPool
 
 POLL_S = 0.05
 #: The longest a request waits for its job: the largest calibration upload fits in about 30 s.

@@ -85,7 +85,7 @@ class ProfileCreate(BaseModel):
 
 ContactM = Annotated[float, Field(ge=0, le=0.1)]
 #: contact_m as a list: one value (for every bellow) or one per bellow, as
-#: backend.services.calibration.contact_list takes it (it refuses the others, naming contact_m).
+#: backend.twin.calibration.contact_list takes it (it refuses the others, naming contact_m).
 ContactList = Annotated[
     list[ContactM],
     Field(
@@ -147,7 +147,7 @@ class CompareRun(BaseModel):
 
 
 class ComparePublic(BaseModel):
-    """GET /api/compare: the paper's Table 3/4 for two runs (backend.services.comparison).
+    """GET /api/compare: the paper's Table 3/4 for two runs (backend.analysis.comparison).
 
     force_threshold_n (N) is the baseline's, over its kept window threshold_window_s; None when
     the baseline's metrics cannot be computed. paper: the paper's figures for its objects

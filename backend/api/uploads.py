@@ -1,6 +1,6 @@
 """Request bodies read with a size limit: a body past the limit is refused with 413 as soon as
 its Content-Length says so, or as soon as that many bytes have arrived; nothing larger is ever
-held. (What an upload holds is parsed in the twin's process: backend.services.calibration_form.)
+held. (What an upload holds is parsed in the twin's process: backend.twin.calibration_form.)
 """
 
 from __future__ import annotations

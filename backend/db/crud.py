@@ -6,12 +6,9 @@ from collections.abc import Sequence
 from datetime import UTC, datetime
 from typing import Any
 
-import numpy as np
-from numpy.typing import NDArray
 from sqlalchemy import ColumnElement, Connection, delete, func, select, update
 from sqlmodel import Session, col
 
-from backend.db import sample_blocks, sample_reads
 from backend.db.models import (
     LIVE_STATUSES,
     Calibration,
@@ -20,12 +17,9 @@ from backend.db.models import (
     Run,
     SampleBlock,
     SampleEnvelope,
-    utc_now,
 )
-from backend.db.sample_layout import N_BELLOWS, SIGNALS
 from controller.identification.rig_profile import models_from_dict
 from controller.model.params import BellowParams
-from loop.closed_loop import SAMPLE_FIELDS
 
 
 def create_run(session: Session, *, run: Run) -> Run:
@@ -94,24 +88,6 @@ def live_run_ids(session: Session) -> list[int]:
     """Runs still pending or running, oldest first."""
     query = select(col(Run.id)).where(col(Run.status).in_(LIVE_STATUSES)).order_by(col(Run.id))
     return [int(i) for i in session.scalars(query) if i is not None]
-
-
-def interrupt_live_runs(session: Session, *, reason: str) -> list[int]:
-    """Mark every run left pending/running as interrupted (a server start-up after a crash)."""
-    query = select(col(Run.id)).where(col(Run.status).in_(LIVE_STATUSES))
-    ids = [int(i) for i in session.scalars(query) if i is not None]
-    for run_id in ids:
-        seal_samples(session.connection(), run_id=run_id)
-        n = count_samples(session.connection(), run_id=run_id)
-        update_run(
-            session,
-            run_id=run_id,
-            status="interrupted",
-            reason=reason,
-            ended_at=utc_now(),
-            n_samples=n // N_BELLOWS,
-        )
-    return ids
 
 
 def add_event(
@@ -242,43 +218,3 @@ def count_rows(conn: Connection, *, table: str) -> int:
         "rig_profile": RigProfile,
     }
     return int(conn.execute(select(func.count()).select_from(tables[table])).scalar_one())
-
-
-def count_samples(conn: Connection, *, run_id: int) -> int:
-    """Stored bellow-samples of a run (5 per control step)."""
-    return sample_reads.count_steps(conn, run_id=run_id) * N_BELLOWS
-
-
-def insert_samples(
-    conn: Connection, *, run_id: int, start_step: int, batch: NDArray[np.float64]
-) -> int:
-    """Store a packed batch (k, BATCH_COLUMNS) of steps start_step.. (t_s, then each
-    SAMPLE_FIELDS name for bellows 0..4, field-major); returns the bellow-samples added. The
-    caller commits. Blocks, summaries and envelope: backend/db/sample_blocks.py."""
-    return sample_blocks.insert_samples(conn, run_id=run_id, start_step=start_step, batch=batch)
-
-
-def seal_samples(conn: Connection, *, run_id: int) -> int:
-    """Pack the run's open tail into blocks (its samples are complete), in the caller's
-    transaction (with the run's end, so a retried end seals again); returns the tails sealed.
-    Reads are the same before and after: sealing makes them cheaper and the run smaller."""
-    return sample_blocks.seal_open_blocks(conn, run_id=run_id)
-
-
-def read_samples(
-    conn: Connection, *, run_id: int, t0: float | None = None, t1: float | None = None
-) -> tuple[NDArray[np.int64], NDArray[np.float64], dict[str, NDArray[np.float64]]]:
-    """(steps (n,), t_s (n,), {field: (n, 5)}) of the run's samples with t0 <= t_s <= t1, in
-    step order. Decodes the whole range: for bounded reads use backend/db/sample_reads.py."""
-    step_from = 0
-    step_to = None
-    if t0 is not None:
-        first = sample_reads.step_at_time(conn, run_id=run_id, t_s=t0, after=True)
-        step_from = first if first is not None else np.iinfo(np.int64).max
-    if t1 is not None:
-        last = sample_reads.step_at_time(conn, run_id=run_id, t_s=t1, after=False)
-        step_to = last + 1 if last is not None else -1
-    steps, values = sample_reads.read_range(
-        conn, run_id=run_id, signals=SIGNALS, step_from=step_from, step_to=step_to
-    )
-    return steps, values["t_s"][:, 0].copy(), {name: values[name] for name in SAMPLE_FIELDS}

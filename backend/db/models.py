@@ -97,9 +97,9 @@ def _blob() -> Any:
 class SampleBlock(SQLModel, table=True):
     """Up to BLOCK_STEPS contiguous control steps of one run, one packed blob per signal.
 
-    Each blob is `backend.db.sample_codec`'s encoding of that signal over the block's steps
+    Each blob is `backend.storage.codec`'s encoding of that signal over the block's steps
     start_step .. start_step + n_steps − 1 (t_s (n, 1), each field (n, 5), SI units); `summary`
-    holds the block's metric sums (`backend.db.block_summary`). t_first_s / t_last_s are the
+    holds the block's metric sums (`backend.storage.block_summary`). t_first_s / t_last_s are the
     block's first and last sample times, so time windows select blocks without decoding.
     """
 
@@ -127,7 +127,8 @@ class SampleBlock(SQLModel, table=True):
 
 class SampleEnvelope(SQLModel, table=True):
     """Min/max of every batch column over buckets of 64·4^level steps, ENVELOPE_CHUNK buckets a
-    row (`backend.db.envelope`): bucket b of a level covers steps b·size .. (b + 1)·size − 1."""
+    row (`backend.storage.envelope`): bucket b of a level covers steps b·size .. (b + 1)·size −
+    1."""
 
     __tablename__ = "sample_envelope"
 
@@ -243,7 +244,7 @@ class RigProfilePublic(RigProfileBase):
 class AlarmAck(SQLModel, table=True):
     """Who acknowledged an alarm, and when. An alarm is an event of an alarm kind (event_id) or
     a run that ended abnormally without one (run_id): exactly one of the two is set, and each
-    is acknowledged once (backend.services.alarms)."""
+    is acknowledged once (backend.runs.alarms)."""
 
     __tablename__ = "alarm_ack"
     __table_args__ = NEVER_REUSED

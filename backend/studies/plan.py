@@ -22,7 +22,7 @@ from backend.runconfig.model import RunConfig
 from backend.runconfig.refusal import split_sentence
 from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import Lookups, ServiceDefaults, readable, resolve
-from backend.services.run_config import check_gains
+from backend.runs.admission import check_gains
 from backend.studies.spec import PARAMETERS, ParameterRange, StudyBase, StudySpec, Variation
 from controller.evaluation.metrics import MetricsWindowError, kept_window_start
 from controller.model.params import BellowParams

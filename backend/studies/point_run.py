@@ -26,12 +26,13 @@ from sqlmodel import Session
 
 from backend.db import crud
 from backend.db.models import Run, utc_now
-from backend.db.write_ops import EndOp
 from backend.process_pool import stop_pool
 from backend.runconfig.build import loop_settings, simulated_rig
 from backend.runconfig.model import RunConfig
-from backend.services.run_config import software_version
-from backend.services.run_end import store_end
+from backend.runs.admission import software_version
+from backend.runs.run_end import store_end
+from backend.storage import run_samples
+from backend.storage.write_ops import EndOp
 from backend.studies import plan, store
 from backend.studies.execute import lower_priority
 from backend.studies.spec import StudySpec
@@ -130,7 +131,9 @@ def _point_run(engine: Engine, study_id: int, point_index: int) -> int:
         assert run.id is not None
         run_id = run.id
         if len(batch):
-            crud.insert_samples(session.connection(), run_id=run_id, start_step=0, batch=batch)
+            run_samples.insert_samples(
+                session.connection(), run_id=run_id, start_step=0, batch=batch
+            )
             session.commit()
         status = "aborted" if aborted else "completed"
         store_end(session, EndOp(run_id, status, aborted, len(batch)))

@@ -32,7 +32,7 @@ from backend.db.engine import make_engine
 from backend.db.models import utc_now
 from backend.db.study_models import StudyPoint
 from backend.runconfig.resolve import ServiceDefaults
-from backend.services.run_config import DatabaseLookups
+from backend.runs.admission import DatabaseLookups
 from backend.studies import plan, store
 from backend.studies.adaptive import NsgaSearch
 from backend.studies.cluster import ClusterInfo, chunks, open_cluster, run_tasks

@@ -2,9 +2,9 @@
 and sample_envelope (multi-resolution min/max); every run's `sample` rows are converted, then
 the row-per-sample table is dropped. The downgrade converts the blocks back into rows.
 
-The conversion writes through the service's own store (`backend.db.sample_blocks`), so a
+The conversion writes through the service's own store (`backend.storage.blocks`), so a
 converted run is exactly what the writer would have stored for the same batches; values are kept
-to the precision of `backend.db.sample_layout` (exact on the sensors' grids).
+to the precision of `backend.storage.layout` (exact on the sensors' grids).
 
 Revision ID: 0004_sample_blocks
 Revises: 0003_run_config
@@ -17,8 +17,10 @@ import numpy as np
 import sqlalchemy as sa
 from alembic import op
 
-from backend.db import legacy_rows, sample_blocks, sample_reads
-from backend.db.sample_layout import SIGNALS
+from backend.storage import blocks as sample_blocks
+from backend.storage import legacy_rows
+from backend.storage import reads as sample_reads
+from backend.storage.layout import SIGNALS
 
 revision: str = "0004_sample_blocks"
 down_revision: str | None = "0003_run_config"

@@ -54,7 +54,12 @@ def _server_command(port: int, viser_port: int, database_url: str) -> list[str]:
     script = Path(sys.executable).with_name("antrum")
     if script.exists():
         return [str(script), *flags]
-    return [sys.executable, "-c", "from backend.cli import main; raise SystemExit(main())", *flags]
+    return [
+        sys.executable,
+        "-c",
+        "from backend.cli.main import main; raise SystemExit(main())",
+        *flags,
+    ]
 
 
 def _wait_healthy(process: subprocess.Popen[bytes], base_url: str, log_path: Path) -> None:

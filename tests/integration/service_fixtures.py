@@ -57,7 +57,7 @@ class Service:
             "ANTRUM_VISER_PORT": "0",
             **self.extra_env,
         }
-        cmd = [self.python, "-m", "backend.cli", "serve", "--port", str(self.port)]
+        cmd = [self.python, "-m", "backend.cli.main", "serve", "--port", str(self.port)]
         log = self.log_path.open("ab")
         self.proc = subprocess.Popen(cmd, cwd=self.db_path.parent, env=env, stdout=log, stderr=log)
         deadline = time.monotonic() + 30

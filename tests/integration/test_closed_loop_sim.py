@@ -69,7 +69,7 @@ def test_force_above_the_limit_aborts_and_vents():
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "backend.cli", "simulate", *args],
+        [sys.executable, "-m", "backend.cli.main", "simulate", *args],
         capture_output=True,
         text=True,
         timeout=300,
@@ -110,7 +110,7 @@ def test_cli_json_compare(tmp_path):
     lines = csv_path.read_text().splitlines()
     assert len(lines) == 1 + 2 * 20 * 18
     # The service's export columns after `run`, every float given back exactly.
-    from backend.services.exports import COLUMNS
+    from backend.storage.exports import COLUMNS
 
     rows = list(csv.reader(lines))
     assert rows[0] == ["run", *COLUMNS]

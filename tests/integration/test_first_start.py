@@ -24,7 +24,7 @@ _CLEAN_ENV = {k: v for k, v in os.environ.items() if not k.startswith("ANTRUM_")
 
 def _serve(cwd: Path, *args: str, **env: str) -> subprocess.Popen[bytes]:
     return subprocess.Popen(
-        [sys.executable, "-m", "backend.cli", "serve", *args],
+        [sys.executable, "-m", "backend.cli.main", "serve", *args],
         cwd=cwd,
         env={**_CLEAN_ENV, **env},
         stdout=subprocess.PIPE,
@@ -125,7 +125,16 @@ def test_ctrl_c_to_the_process_group_stops_the_server_cleanly(tmp_path: Path, si
     too: the server stops it, no crash is reported and no worker is started again."""
     port = free_port()
     proc = subprocess.Popen(
-        [sys.executable, "-m", "backend.cli", "serve", "--port", str(port), "--viser-port", "0"],
+        [
+            sys.executable,
+            "-m",
+            "backend.cli.main",
+            "serve",
+            "--port",
+            str(port),
+            "--viser-port",
+            "0",
+        ],
         cwd=tmp_path,
         env={**_CLEAN_ENV, "PYTHONUNBUFFERED": "1"},
         stdout=subprocess.PIPE,

@@ -136,7 +136,7 @@ def test_bad_flag_is_refused(hil_binary: Path, production_elf: Path) -> None:
 
 def test_antrum_hil_prints_the_port_first_and_stops_on_ctrl_c(hil_binary: Path) -> None:
     proc = subprocess.Popen(
-        [sys.executable, "-m", "backend.cli", "hil"],
+        [sys.executable, "-m", "backend.cli.main", "hil"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

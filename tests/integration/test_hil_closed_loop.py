@@ -30,7 +30,7 @@ DURATION_S = 20.0  # two reference cycles; the metrics discard the first
 
 
 def simulate(port: str, rate_hz: float) -> dict[str, Any]:
-    cmd = [sys.executable, "-m", "backend.cli", "simulate", "--rig", "serial", "--port", port,
+    cmd = [sys.executable, "-m", "backend.cli.main", "simulate", "--rig", "serial", "--port", port,
            "--mode", "custom", "--admittance", "on", "--duration-s", str(DURATION_S),
            "--rate-hz", str(rate_hz), "--json"]  # fmt: skip
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=DURATION_S + 60)

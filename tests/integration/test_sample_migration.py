@@ -13,12 +13,12 @@ from alembic import command
 from sim_rows import simulate_rows
 from sqlalchemy import text
 
-from backend.db import crud, legacy_rows
+from backend.analysis import metrics
 from backend.db.engine import make_engine
 from backend.db.migrate import alembic_config
-from backend.db.sample_layout import PRECISION, SIGNALS, signal_columns
 from backend.runconfig.model import RunConfig
-from backend.services import metrics
+from backend.storage import legacy_rows, run_samples
+from backend.storage.layout import PRECISION, SIGNALS, signal_columns
 from controller.motion.trajectory import custom
 from loop.closed_loop import Recording
 from loop.experiment import score
@@ -84,7 +84,7 @@ def test_upgrade_converts_every_run_and_downgrade_restores_the_rows(tmp_path: Pa
     engine = make_engine(url)
     with engine.connect() as conn:
         for run_id, (steps, rows) in runs.items():
-            got_steps, t_s, fields = crud.read_samples(conn, run_id=run_id)
+            got_steps, t_s, fields = run_samples.read_samples(conn, run_id=run_id)
             np.testing.assert_array_equal(got_steps, steps)  # the gap stays a gap
             got = np.concatenate([t_s[:, None], *(fields[f] for f in SIGNALS[1:])], axis=1)
             assert_converted(got, rows)

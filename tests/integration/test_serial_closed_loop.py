@@ -38,7 +38,7 @@ def test_closed_loop_through_the_emulator(emulator, rate_hz):
 
 
 def simulate_command(*args: str) -> list[str]:
-    return [sys.executable, "-m", "backend.cli", "simulate", *args]
+    return [sys.executable, "-m", "backend.cli.main", "simulate", *args]
 
 
 def run_cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:

@@ -18,7 +18,7 @@ from backend.db import crud
 from backend.db.engine import make_engine
 from backend.db.migrate import upgrade_head
 from backend.db.models import Run, utc_now
-from backend.services import alarms
+from backend.runs import alarms
 
 if TYPE_CHECKING:
     from service_fixtures import Service

@@ -227,7 +227,7 @@ def test_serve_refuses_a_public_host_without_a_token(tmp_path: Any) -> None:
     env = {k: v for k, v in os.environ.items() if k != "ANTRUM_API_TOKEN"}
     env["ANTRUM_DATABASE_URL"] = f"sqlite:///{tmp_path}/x.db"
     result = subprocess.run(
-        [sys.executable, "-m", "backend.cli", "serve", "--host", "0.0.0.0", "--port", "1"],
+        [sys.executable, "-m", "backend.cli.main", "serve", "--host", "0.0.0.0", "--port", "1"],
         capture_output=True,
         text=True,
         env=env,

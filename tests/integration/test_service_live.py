@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pytest
 
-from backend.db.sample_layout import PRECISION
+from backend.storage.layout import PRECISION
 from controller.motion.trajectory import fasting
 
 if TYPE_CHECKING:
@@ -106,7 +106,7 @@ def test_mode_change_switches_the_reference_live(service: Service) -> None:
     origin = event["data"]["trajectory_origin_s"]
     x_d, _ = fasting().reference(t[after] - origin)
     ref = np.array(s["ref_m"])
-    # stored to the references' grid (backend/db/sample_layout.py PRECISION)
+    # stored to the references' grid (backend/storage/layout.py PRECISION)
     np.testing.assert_allclose(ref[after], x_d, rtol=0, atol=PRECISION["ref_m"].tolerance * 1.001)
     # The switch continues the wave where it was: no jump beyond one period's travel.
     k = int(np.argmax(after))

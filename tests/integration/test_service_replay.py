@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from sqlalchemy import create_engine
 
-from backend.db import crud
-from backend.db.sample_layout import SAMPLE_FIELDS
+from backend.storage import run_samples
+from backend.storage.layout import SAMPLE_FIELDS
 
 if TYPE_CHECKING:
     from service_fixtures import Service
@@ -39,7 +39,7 @@ def stored(service: Service, run_id: int) -> tuple[np.ndarray, np.ndarray, dict[
     engine = create_engine(f"sqlite:///file:{service.db_path}?mode=ro&uri=true")
     try:
         with engine.connect() as conn:
-            return crud.read_samples(conn, run_id=run_id)
+            return run_samples.read_samples(conn, run_id=run_id)
     finally:
         engine.dispose()
 
@@ -192,7 +192,15 @@ def test_the_replay_command_replays_through_the_service(service: Service) -> Non
     source = service.wait_run(
         service.start_run(**{**LIVE, "realtime": False}, duration_s=2.0)["id"]
     )
-    cmd = [sys.executable, "-m", "backend.cli", "replay", str(source["id"]), "--url", service.url]
+    cmd = [
+        sys.executable,
+        "-m",
+        "backend.cli.main",
+        "replay",
+        str(source["id"]),
+        "--url",
+        service.url,
+    ]
     done = subprocess.run([*cmd, "--check"], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert f"replays run {source['id']}" in done.stdout

@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pytest
 
-from backend.db.sample_layout import PRECISION
 from backend.runconfig.model import RunConfig
+from backend.storage.layout import PRECISION
 from controller.evaluation.metrics import METRIC_NAMES
 from controller.laws.admittance import AdmittanceGains
 from controller.model.params import BellowParams

@@ -12,7 +12,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from backend.services.sample_window import DEFAULT_POINTS, MAX_POINTS
+from backend.storage.window import DEFAULT_POINTS, MAX_POINTS
 from loop.closed_loop import SAMPLE_FIELDS
 
 if TYPE_CHECKING:

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from websockets.sync.client import connect
 
-from backend.services.stream_hub import StreamHub
+from backend.runs.stream_hub import StreamHub
 
 if TYPE_CHECKING:
     from service_fixtures import Service

@@ -12,10 +12,10 @@ import pytest
 from sqlalchemy import create_engine
 from sqlmodel import Session
 
-from backend.db import crud
-from backend.db.sample_layout import PRECISION
-from backend.services.replay import plan_replay
-from backend.twin.simulate import simulate_run
+from backend.runs.replay import plan_replay
+from backend.storage import run_samples
+from backend.storage.layout import PRECISION
+from backend.twin.process.simulate import simulate_run
 
 if TYPE_CHECKING:
     from service_fixtures import Service
@@ -140,7 +140,7 @@ def test_the_twin_applies_live_changes_as_the_worker_does(service: Service) -> N
     engine = create_engine(f"sqlite:///file:{service.db_path}?mode=ro&uri=true")
     with Session(engine) as session:
         plan = plan_replay(session, run["id"])
-        _, _, stored = crud.read_samples(session.connection(), run_id=run["id"])
+        _, _, stored = run_samples.read_samples(session.connection(), run_id=run["id"])
     engine.dispose()
     assert len(plan.timeline) == 2
     again = simulate_run(plan.config, plan.timeline)
@@ -166,7 +166,7 @@ def test_the_identify_and_twin_commands(service: Service, identified: dict[str, 
     import sys
 
     run_id = identified["run"]["id"]
-    base = [sys.executable, "-m", "backend.cli"]
+    base = [sys.executable, "-m", "backend.cli.main"]
     url = ["--url", service.url]
     done = subprocess.run(
         [*base, "identify", str(run_id), "--name", "from the CLI", *url],

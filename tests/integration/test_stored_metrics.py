@@ -15,16 +15,17 @@ from sim_rows import simulate_rows
 from sqlalchemy import Engine
 from sqlmodel import Session
 
+from backend.analysis import comparison
+from backend.analysis import metrics as service_metrics
+from backend.analysis.block_metrics import stored_metrics
 from backend.db import crud
 from backend.db.engine import make_engine
 from backend.db.migrate import upgrade_head
 from backend.db.models import Run
-from backend.db.sample_writer import SampleWriter
 from backend.runconfig.model import AdmittanceConfig, RunConfig
-from backend.services import comparison
-from backend.services import metrics as service_metrics
-from backend.services.block_metrics import stored_metrics
-from backend.services.run_end import store_end
+from backend.runs.run_end import store_end
+from backend.storage import run_samples
+from backend.storage.writer import SampleWriter
 from controller.evaluation.metrics import (
     METRIC_NAMES,
     MetricsWindowError,
@@ -100,7 +101,7 @@ def test_stored_metrics_equal_score_of_the_recording(
     if sealed:
         for run_id in runs.values():
             with engine.begin() as conn:
-                assert crud.seal_samples(conn, run_id=run_id)
+                assert run_samples.seal_samples(conn, run_id=run_id)
     with engine.connect() as conn:
         for label, run_id in runs.items():
             cfg = config(label == "on")
@@ -164,7 +165,7 @@ def test_a_run_with_non_finite_samples_gets_the_definitions_own_error(engine: En
             session, run=Run(object="none", mode="custom", config=config(True))
         ).id
     with engine.begin() as conn:
-        crud.insert_samples(conn, run_id=run_id, start_step=0, batch=rows)
+        run_samples.insert_samples(conn, run_id=run_id, start_step=0, batch=rows)
     with engine.connect() as conn, pytest.raises(ValueError, match="force_n: every sample"):
         service_metrics.run_metrics(conn, run_id=run_id, config=config(True), threshold_n=None)
 
@@ -175,7 +176,7 @@ def _store(engine: Engine, rows: np.ndarray, admittance: bool) -> int:
         run_id = crud.create_run(session, run=run).id
     assert run_id is not None
     with engine.begin() as conn:
-        crud.insert_samples(conn, run_id=run_id, start_step=0, batch=rows)
+        run_samples.insert_samples(conn, run_id=run_id, start_step=0, batch=rows)
     return run_id
 
 
@@ -188,7 +189,7 @@ def test_a_run_stopped_early_takes_its_threshold_from_the_metrics_window(engine:
         full = service_metrics.recording_metrics(
             conn, run_id=run_id, config=config(False), threshold_n=None
         )
-        _steps, t_s, fields = crud.read_samples(conn, run_id=run_id)
+        _steps, t_s, fields = run_samples.read_samples(conn, run_id=run_id)
     assert fast is not None and full is not None
     assert_same(fast, full)
     kept = t_s >= t_s[0] + 1 / FREQUENCY_HZ - 1e-9

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import pyarrow.parquet as pq
 import pytest
 
-from backend.db.sample_layout import PRECISION
+from backend.storage.layout import PRECISION
 
 if TYPE_CHECKING:
     from service_fixtures import ServiceFactory

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from backend.analysis.compare_labels import column_labels, paper_figures
 from backend.db.models import Run
 from backend.runconfig.model import AdmittanceConfig, PresetObject, RunConfig
-from backend.services.compare_labels import column_labels, paper_figures
 from controller.evaluation.paper import PAPER_RESULTS
 from controller.laws.admittance import AdmittanceGains
 from controller.motion.trajectory import custom

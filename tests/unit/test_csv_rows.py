@@ -13,7 +13,7 @@ import pyarrow.csv as pa_csv
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from backend.services.csv_rows import CsvColumn, Decimals, csv_rows
+from backend.storage.csv_rows import CsvColumn, Decimals, csv_rows
 
 INT64 = st.integers(-(2**63), 2**63 - 1)
 ROWS = st.integers(1, 40)

@@ -14,13 +14,14 @@ from hypothesis.extra.numpy import arrays
 from sqlalchemy import Engine
 from sqlmodel import Session
 
-from backend.db import crud, sample_reads
+from backend.db import crud
 from backend.db.engine import make_engine
 from backend.db.migrate import upgrade_head
 from backend.db.models import Run
-from backend.db.sample_layout import PRECISION
-from backend.db.sample_writer import SampleWriter
-from backend.services.run_end import store_end
+from backend.runs.run_end import store_end
+from backend.storage import run_samples
+from backend.storage.layout import PRECISION
+from backend.storage.writer import SampleWriter
 from backend.worker.messages import BATCH_COLUMNS, pack_row, unpack_field
 from loop.closed_loop import SAMPLE_FIELDS, Sample
 
@@ -63,7 +64,7 @@ def test_batches_round_trip_to_their_precision(engine: Engine, batches: list[np.
     start = 0
     with engine.begin() as conn:
         for batch in batches:
-            assert crud.insert_samples(
+            assert run_samples.insert_samples(
                 conn, run_id=run_id, start_step=start, batch=batch
             ) == 5 * len(batch)
             start += len(batch)
@@ -71,10 +72,10 @@ def test_batches_round_trip_to_their_precision(engine: Engine, batches: list[np.
     for sealed in (False, True):
         if sealed:
             with engine.begin() as conn:
-                assert crud.seal_samples(conn, run_id=run_id)
+                assert run_samples.seal_samples(conn, run_id=run_id)
         with engine.connect() as conn:
-            steps, t_s, fields = crud.read_samples(conn, run_id=run_id)
-            assert crud.count_samples(conn, run_id=run_id) == 5 * len(whole)
+            steps, t_s, fields = run_samples.read_samples(conn, run_id=run_id)
+            assert run_samples.count_samples(conn, run_id=run_id) == 5 * len(whole)
         np.testing.assert_array_equal(steps, np.arange(len(whole)))
         assert_stored(t_s, whole[:, 0], "t_s")
         for name in SAMPLE_FIELDS:
@@ -100,7 +101,7 @@ def test_writer_orders_calls_after_batches_and_counts_rows(engine: Engine) -> No
 
     def check() -> None:
         with engine.connect() as conn:
-            seen.append(crud.count_samples(conn, run_id=run_id))
+            seen.append(run_samples.count_samples(conn, run_id=run_id))
 
     writer.call(check)
     assert writer.flush()
@@ -113,36 +114,22 @@ def test_time_range(engine: Engine) -> None:
     batch = np.zeros((50, BATCH_COLUMNS))
     batch[:, 0] = np.arange(50) * 0.1
     with engine.begin() as conn:
-        crud.insert_samples(conn, run_id=run_id, start_step=0, batch=batch)
+        run_samples.insert_samples(conn, run_id=run_id, start_step=0, batch=batch)
     with engine.connect() as conn:
-        steps, t_s, _ = crud.read_samples(conn, run_id=run_id, t0=1.0, t1=2.0)
-        assert crud.read_samples(conn, run_id=run_id, t0=9.0)[0].size == 0
+        steps, t_s, _ = run_samples.read_samples(conn, run_id=run_id, t0=1.0, t1=2.0)
+        assert run_samples.read_samples(conn, run_id=run_id, t0=9.0)[0].size == 0
     assert steps.tolist() == list(range(10, 21))
     np.testing.assert_array_equal(t_s, np.arange(10, 21) * 0.1)
-
-
-def test_live_runs_become_interrupted_with_their_sample_count(engine: Engine) -> None:
-    running, done = new_run(engine, "running"), new_run(engine, "completed")
-    with engine.begin() as conn:
-        crud.insert_samples(conn, run_id=running, start_step=0, batch=np.zeros((7, BATCH_COLUMNS)))
-        assert sample_reads.summaries(conn, run_id=running)[2] == [None]  # an open tail
-    with Session(engine) as session:
-        ids = crud.interrupt_live_runs(session, reason="server stopped")
-        assert running in ids and done not in ids
-        run = crud.get_run(session, run_id=running)
-        assert run is not None and run.status == "interrupted" and run.n_samples == 7
-        assert run.reason == "server stopped" and run.ended_at is not None
-        assert crud.get_run(session, run_id=done).status == "completed"  # type: ignore[union-attr]
-    with engine.connect() as conn:  # its tail was sealed into a block
-        assert [s is not None for s in sample_reads.summaries(conn, run_id=running)[2]] == [True]
 
 
 def test_delete_cascades_to_samples_and_events(engine: Engine) -> None:
     run_id = new_run(engine)
     with engine.begin() as conn:
-        crud.insert_samples(conn, run_id=run_id, start_step=0, batch=np.zeros((3, BATCH_COLUMNS)))
+        run_samples.insert_samples(
+            conn, run_id=run_id, start_step=0, batch=np.zeros((3, BATCH_COLUMNS))
+        )
     with engine.begin() as conn:  # a block and its envelope rows
-        assert crud.seal_samples(conn, run_id=run_id)
+        assert run_samples.seal_samples(conn, run_id=run_id)
     with engine.connect() as conn:
         assert crud.count_rows(conn, table="sample_envelope") > 0
     with Session(engine) as session:
@@ -151,7 +138,7 @@ def test_delete_cascades_to_samples_and_events(engine: Engine) -> None:
         assert not crud.delete_run(session, run_id=run_id)
         assert crud.list_events(session, run_id=run_id) == []
     with engine.connect() as conn:
-        assert crud.count_samples(conn, run_id=run_id) == 0
+        assert run_samples.count_samples(conn, run_id=run_id) == 0
         for table in ("sample_block", "sample_envelope"):
             rows = conn.exec_driver_sql(f"SELECT COUNT(*) FROM {table} WHERE run_id = ?", (run_id,))
             assert rows.scalar_one() == 0

@@ -139,7 +139,7 @@ def test_dockerfile_base_user_ports_and_command():
 
 def test_the_container_command_is_a_real_antrum_command():
     done = subprocess.run(
-        [sys.executable, "-m", "backend.cli", "serve", "--help"],
+        [sys.executable, "-m", "backend.cli.main", "serve", "--help"],
         capture_output=True,
         text=True,
         timeout=60,

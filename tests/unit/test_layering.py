@@ -65,27 +65,63 @@ def imported_modules(package: str) -> dict[str, set[str]]:
     return found
 
 
-def test_the_twin_imports_only_runconfig_hardware_and_controller():
-    """backend/twin runs in a process of its own: no database, no HTTP, no worker internals."""
-    # backend.process_pool: how a pool's processes are stopped (no database, no HTTP)
-    allowed_backend = ("backend.twin", "backend.runconfig", "backend.process_pool")
+#: backend/ in tiers, lowest first: a package imports only packages of lower tiers. The worker
+#: and the twin's process run in processes of their own and sit below the database.
+BACKEND_TIERS = [
+    ["runconfig"],
+    ["settings", "heap", "process_pool"],
+    ["db", "worker", "view", "twin.process"],
+    ["storage"],
+    ["analysis"],
+    ["runs"],
+    ["twin", "studies"],
+    ["api"],
+    ["cli"],
+]
+
+
+def backend_package(module: str) -> str | None:
+    """The tier package of a backend module: backend.twin.process.pool -> 'twin.process'."""
+    parts = module.split(".")
+    if parts[0] != "backend" or len(parts) < 2:
+        return None
+    if parts[1:3] == ["twin", "process"]:
+        return "twin.process"
+    return parts[1]
+
+
+def test_backend_packages_import_only_lower_tiers():
+    tier = {name: i for i, names in enumerate(BACKEND_TIERS) for name in names}
+    on_disk = {
+        backend_package(".".join(p.relative_to(ROOT).with_suffix("").parts))
+        for p in (ROOT / "backend").rglob("*.py")
+    } - {None, "__init__"}
+    assert on_disk <= set(tier), (
+        f"backend packages missing from BACKEND_TIERS: {on_disk - set(tier)}"
+    )
     bad = {}
-    for f, names in imported_modules("backend/twin").items():
-        wrong = {
+    for f, names in imported_modules("backend").items():
+        here = backend_package(".".join(Path(f).with_suffix("").parts))
+        if here is None or here == "__init__":
+            continue
+        wrong = sorted(
             n
             for n in names
-            if (n.startswith("backend") and not n.startswith(allowed_backend))
-            or n.split(".")[0] in {"fastapi", "sqlmodel", "sqlalchemy", "starlette", "uvicorn"}
-        }
+            if (there := backend_package(n)) not in (None, here) and tier[there] >= tier[here]
+        )
         if wrong:
-            bad[f] = sorted(wrong)
-    assert not bad, f"backend/twin must import only runconfig, hardware and controller: {bad}"
+            bad[f] = wrong
+    assert not bad, f"backend packages must import only lower tiers ({BACKEND_TIERS}): {bad}"
 
 
-def test_services_do_not_import_the_api_layer():
-    bad = {
-        f: sorted(n for n in names if n.startswith("backend.api"))
-        for f, names in imported_modules("backend/services").items()
-        if any(n.startswith("backend.api") for n in names)
-    }
-    assert not bad, f"backend/services must not import backend.api: {bad}"
+def test_the_twin_process_and_the_worker_import_no_database_and_no_web_framework():
+    """backend/twin/process and backend/worker run in processes of their own: no database, no
+    HTTP (the worker's vent path never waits on either)."""
+    frameworks = {"fastapi", "sqlmodel", "sqlalchemy", "starlette", "uvicorn"}
+    bad = {}
+    for package in ("backend/twin/process", "backend/worker"):
+        for f, names in imported_modules(package).items():
+            wrong = {n for n in names if n.split(".")[0] in frameworks}
+            if wrong:
+                bad[f] = sorted(wrong)
+    assert not bad, f"must not import a database or web framework: {bad}"

@@ -7,7 +7,7 @@ import pytest
 
 from backend.db.models import Event, Run
 from backend.runconfig.model import RunConfig
-from backend.services.replay import ReplayRefusedError, replay_config, replay_ending, timeline_of
+from backend.runs.replay import ReplayRefusedError, replay_config, replay_ending, timeline_of
 
 RATE_HZ = 18.0
 GAINS = {"mass_kg": 9.0, "damping_n_s_per_m": 100.0, "stiffness_n_per_m": 500.0}

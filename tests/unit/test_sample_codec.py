@@ -10,14 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from backend.db.sample_codec import (
-    BlobError,
-    as_sealed,
-    decode_signal,
-    encode_plain,
-    encode_signal,
-)
-from backend.db.sample_layout import PRECISION, SIGNALS, quantum
+from backend.storage.codec import BlobError, as_sealed, decode_signal, encode_plain, encode_signal
+from backend.storage.layout import PRECISION, SIGNALS, quantum
 
 finite = st.floats(-1e7, 1e7, allow_nan=False, allow_infinity=False)
 blocks = st.integers(1, 300).flatmap(lambda n: arrays(np.float64, (n, 5), elements=finite))

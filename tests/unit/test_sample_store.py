@@ -12,11 +12,13 @@ from hypothesis import strategies as st
 from sqlalchemy import Engine, text
 from sqlmodel import Session
 
-from backend.db import crud, envelope, sample_reads
+from backend.db import crud
 from backend.db.engine import make_engine
 from backend.db.migrate import upgrade_head
 from backend.db.models import Run
-from backend.db.sample_layout import BATCH_COLUMNS, BLOCK_STEPS, PRECISION, SIGNALS
+from backend.storage import envelope, run_samples
+from backend.storage import reads as sample_reads
+from backend.storage.layout import BATCH_COLUMNS, BLOCK_STEPS, PRECISION, SIGNALS
 
 SEALED = "length(summary) > 0"
 
@@ -115,7 +117,9 @@ def test_any_batches_are_stored_once_each_and_the_envelope_matches(
         batch = rows_of(start, n, seed)
         try:
             with engine.begin() as conn:
-                added = crud.insert_samples(conn, run_id=run_id, start_step=start, batch=batch)
+                added = run_samples.insert_samples(
+                    conn, run_id=run_id, start_step=start, batch=batch
+                )
                 if not commits:
                     raise RuntimeError("roll this batch back")
         except RuntimeError:
@@ -131,7 +135,7 @@ def test_any_batches_are_stored_once_each_and_the_envelope_matches(
     for phase in ("open", "sealed"):
         if phase == "sealed":
             with engine.begin() as conn:  # (there may be no open tail to seal)
-                crud.seal_samples(conn, run_id=run_id)
+                run_samples.seal_samples(conn, run_id=run_id)
         steps, values = stored(engine, run_id)
         reads[phase] = values
         assert steps.tolist() == sorted(expected)
@@ -154,7 +158,7 @@ def test_the_writer_pattern_seals_every_full_block_and_leaves_one_open_tail(
     run_id = new_run(engine)
     for start in range(0, 3000, 64):  # the worker's 64-step batches
         with engine.begin() as conn:
-            crud.insert_samples(
+            run_samples.insert_samples(
                 conn, run_id=run_id, start_step=start, batch=rows_of(start, 64, start)
             )
     with engine.connect() as conn:
@@ -164,7 +168,7 @@ def test_the_writer_pattern_seals_every_full_block_and_leaves_one_open_tail(
     assert counts[:2].tolist() == [BLOCK_STEPS, BLOCK_STEPS] and not any(sealed[2:])
     assert counts[2:].sum() == 3008 - 2048  # one row per batch in the tail
     with engine.begin() as conn:
-        assert crud.seal_samples(conn, run_id=run_id)
+        assert run_samples.seal_samples(conn, run_id=run_id)
     with engine.connect() as conn:
         starts, counts, summaries = sample_reads.summaries(conn, run_id=run_id)
     assert starts.tolist() == [0, 1024, 2048] and counts.tolist() == [1024, 1024, 960]
@@ -183,7 +187,7 @@ def test_a_filled_hole_that_joins_two_tails_longer_than_a_block_is_sealed(
     for start, n, fresh in ((0, 600, 600), (700, 600, 600), (600, 100, 100), (1000, 400, 100)):
         batch = rows_of(start, n, start)
         with engine.begin() as conn:
-            added = crud.insert_samples(conn, run_id=run_id, start_step=start, batch=batch)
+            added = run_samples.insert_samples(conn, run_id=run_id, start_step=start, batch=batch)
         assert added == 5 * fresh
         sent[start + n - fresh : start + n] = batch[n - fresh :]
     check_blocks(engine, run_id)
@@ -196,9 +200,9 @@ def test_a_filled_hole_that_joins_two_tails_longer_than_a_block_is_sealed(
 def test_a_batch_of_the_wrong_shape_is_refused_naming_it(engine: Engine) -> None:
     run_id = new_run(engine)
     with engine.begin() as conn, pytest.raises(ValueError, match=r"batch: expected shape"):
-        crud.insert_samples(conn, run_id=run_id, start_step=0, batch=np.zeros((3, 35)))
+        run_samples.insert_samples(conn, run_id=run_id, start_step=0, batch=np.zeros((3, 35)))
     with engine.begin() as conn, pytest.raises(ValueError, match="start_step"):
-        crud.insert_samples(conn, run_id=run_id, start_step=-1, batch=np.zeros((3, 36)))
+        run_samples.insert_samples(conn, run_id=run_id, start_step=-1, batch=np.zeros((3, 36)))
 
 
 def test_the_model_has_one_blob_column_per_signal() -> None:
@@ -228,7 +232,7 @@ def test_a_second_database_with_the_same_run_id_is_independent(tmp_path: object)
     for seed, e in enumerate(engines):
         for start in range(0, 1100, 100):
             with e.begin() as conn:
-                crud.insert_samples(
+                run_samples.insert_samples(
                     conn, run_id=ids[0], start_step=start, batch=rows_of(start, 100, seed * 99)
                 )
     a, b = stored(engines[0], ids[0])[1], stored(engines[1], ids[1])[1]

@@ -16,12 +16,12 @@ from sqlmodel import Session
 
 from backend.db import crud
 from backend.db.engine import make_writer_engine
-from backend.db.journal import Journal, encode_record
 from backend.db.migrate import upgrade_head
 from backend.db.models import Run
-from backend.db.sample_writer import SampleWriter
-from backend.db.write_ops import EndOp, EventOp
-from backend.services.run_end import store_end
+from backend.runs.run_end import store_end
+from backend.storage.journal import Journal, encode_record
+from backend.storage.write_ops import EndOp, EventOp
+from backend.storage.writer import SampleWriter
 from backend.worker.messages import BATCH_COLUMNS
 
 

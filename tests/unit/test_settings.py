@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
-from backend.serve import add_arguments, settings_from_args
+from backend.cli.serve import add_arguments, settings_from_args
 from backend.settings import Settings, check_bind, ensure_database_folder, is_loopback, sqlite_path
 
 

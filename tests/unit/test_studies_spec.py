@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 from pydantic import ValidationError
 
-from backend import simulate_cli
-from backend.cli import _parser
+from backend.cli import simulate as simulate_cli
+from backend.cli.main import _parser
 from backend.runconfig.refusal import split_sentence
 from backend.runconfig.resolve import NoLookups, ServiceDefaults
 from backend.studies import plan

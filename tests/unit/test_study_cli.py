@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import io
 
+from backend.cli.study import StudyProgress, counts_in_words, print_summary
 from backend.studies.pareto import ALL_OBJECTS
-from backend.study_cli import StudyProgress, counts_in_words, print_summary
 
 
 class Terminal(io.StringIO):

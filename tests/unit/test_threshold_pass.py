@@ -9,7 +9,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from backend.services.threshold_pass import crossings, time_above
+from backend.analysis.threshold_pass import crossings, time_above
 from controller.evaluation.metrics import _time_above, count_upward_crossings
 
 

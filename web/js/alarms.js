@@ -8,7 +8,7 @@ import { clearRefusals, showRefusals } from "./fielderrors.js";
 import { publish, subscribe } from "./state.js";
 import { fmt } from "./units.js";
 
-/** Event kinds the server raises alarms for (backend.services.alarms.ALARM_KINDS). */
+/** Event kinds the server raises alarms for (backend.runs.alarms.ALARM_KINDS). */
 const ALARM_KINDS = new Set(["safety", "fault", "estop", "error"]);
 const OPERATOR_KEY = "antrum.operator";
 const POLL_MS = 5000;

@@ -1,4 +1,4 @@
-"""Alarms kept by the server (backend.services.alarms): GET /api/alarms lists the recent ones
+"""Alarms kept by the server (backend.runs.alarms): GET /api/alarms lists the recent ones
 with who acknowledged them, POST /api/alarms/ack acknowledges some in an operator's name and
 tells every open page (a stream message `{"type": "alarms"}`), so all browsers show the same."""
 
@@ -12,7 +12,7 @@ from fastapi import APIRouter, HTTPException, Query, Request
 from backend.api.deps import SessionDep
 from backend.api.schemas import AlarmAckIn, AlarmsPublic, IsoDatetime
 from backend.db.models import utc_now
-from backend.services import alarms as alarm_service
+from backend.runs import alarms as alarm_service
 
 router = APIRouter(prefix="/alarms", tags=["alarms"])
 #: Without `since`, the alarms of the last day.

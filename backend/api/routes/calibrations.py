@@ -18,9 +18,10 @@ from backend.api.pool_jobs import run_job
 from backend.api.schemas import CalibrationFromRun
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES, Calibration, CalibrationPublic
-from backend.services import calibration as cal
-from backend.services import calibration_jobs as jobs
-from backend.services.read_slots import run_heavy
+from backend.storage import run_samples
+from backend.storage.read_slots import run_heavy
+from backend.twin import calibration as cal
+from backend.twin import calibration_jobs as jobs
 
 router = APIRouter(prefix="/calibrations", tags=["calibrations"])
 
@@ -91,7 +92,7 @@ async def create_calibration(request: Request, engine: EngineDep, twin: TwinDep)
     """JSON {"name", "run_id", "contact_m"?} or multipart form {name, file (CSV), contact_m?}.
 
     The body is read up to the upload limit (413 past it); the form, the CSV and the fit are
-    jobs of the twin's process (backend.services.calibration_jobs), never the server's."""
+    jobs of the twin's process (backend.twin.calibration_jobs), never the server's."""
     limit = request.app.state.settings.upload_max_bytes
     body = await uploads.read_capped(request, limit)
     content_type = request.headers.get("content-type", "")
@@ -136,5 +137,5 @@ def _run_samples(engine: Engine, run_id: int) -> tuple[Any, Any]:
             raise HTTPException(404, detail=f"run_id: run {run_id} not found")
         if run.status in LIVE_STATUSES:
             raise HTTPException(409, detail=f"run_id: run {run_id} is still {run.status}")
-        _steps, _t, fields = crud.read_samples(session.connection(), run_id=run_id)
+        _steps, _t, fields = run_samples.read_samples(session.connection(), run_id=run_id)
     return fields["disp_m"], fields["force_n"]

@@ -1,6 +1,6 @@
 """GET /api/compare?a=ID&b=ID[&baseline=ID]: the paper's Table 3/4 for two ended runs, every
 metric at the baseline's threshold and the change from the baseline
-(backend.services.comparison)."""
+(backend.analysis.comparison)."""
 
 from __future__ import annotations
 
@@ -8,13 +8,13 @@ from typing import Any
 
 from fastapi import APIRouter, HTTPException, Query
 
+from backend.analysis.comparison import compare
 from backend.api.deps import SessionDep
 from backend.api.schemas import ComparePublic
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES
 from backend.runconfig.model import MAX_ID
-from backend.services.comparison import compare
-from backend.services.read_slots import heavy_read
+from backend.storage.read_slots import heavy_read
 
 router = APIRouter(tags=["compare"])
 
@@ -37,7 +37,7 @@ def compare_runs(
             raise HTTPException(409, detail=f"{key}: run {run_id} is still {run.status}")
         runs[key] = run
     try:
-        with heavy_read():  # a pass over each run's stored force (backend.services.read_slots)
+        with heavy_read():  # a pass over each run's stored force (backend.storage.read_slots)
             return compare(session, runs["a"], runs["b"], baseline_id=baseline)
     except ValueError as exc:
         raise HTTPException(422, detail=str(exc)) from exc

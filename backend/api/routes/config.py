@@ -9,7 +9,7 @@ from typing import Any
 from fastapi import APIRouter
 
 from backend.api.deps import LimitsDep, SessionDep
-from backend.services.config_defaults import defaults_document, objects_list
+from backend.api.page_defaults import defaults_document, objects_list
 
 router = APIRouter(tags=["config"])
 

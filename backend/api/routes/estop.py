@@ -1,6 +1,6 @@
 """POST /api/estop: vent now, from any state; the live run (if any) becomes `aborted`.
 
-The answer says what actually happened (backend.services.estop.EstopResult): whether the worker
+The answer says what actually happened (backend.runs.estop.EstopResult): whether the worker
 confirmed the vent, or was killed because it did not (on the serial rig the firmware watchdog
 then vents), how long it took, and which run was aborted. No database, no session, no lock:
 the handler is async so it does not need a free thread either. `received_unix_s` is when the

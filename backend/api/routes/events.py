@@ -15,7 +15,7 @@ from backend.api.encoded_json import encoded_json
 from backend.api.schemas import IsoDatetime
 from backend.db import crud
 from backend.db.models import EventPublic
-from backend.services.read_slots import run_heavy
+from backend.storage.read_slots import run_heavy
 
 router = APIRouter(tags=["events"])
 

@@ -13,7 +13,7 @@ from backend.api.schemas import ProfileCreate
 from backend.db import crud
 from backend.db.models import RigProfile, RigProfilePublic
 from backend.runconfig.model import MAX_ID
-from backend.services.profiles import ProfileError, compare_profiles, start_identification
+from backend.twin.profiles import ProfileError, compare_profiles, start_identification
 
 router = APIRouter(tags=["profiles"])
 MAX_COMPARED = 12

@@ -7,15 +7,15 @@ from typing import Any
 from fastapi import APIRouter, HTTPException, Query
 from sqlmodel import Session
 
+from backend.analysis.sample_difference import sample_difference
 from backend.api.deps import EngineDep, LimitsDep, ManagerDep, RunId, SessionDep
 from backend.api.schemas import ReplayCreate
 from backend.db import crud
 from backend.db.models import Run, RunPublic
 from backend.runconfig.model import MAX_ID
-from backend.services.read_slots import heavy_read
-from backend.services.replay import ReplayRefusedError, plan_replay, replay_meta
-from backend.services.run_config import check_config, pre_run_check
-from backend.services.sample_difference import sample_difference
+from backend.runs.admission import check_config, pre_run_check
+from backend.runs.replay import ReplayRefusedError, plan_replay, replay_meta
+from backend.storage.read_slots import heavy_read
 
 router = APIRouter(prefix="/runs", tags=["replay"])
 

@@ -15,11 +15,11 @@ from backend.api.encoded_json import encoded_json
 from backend.api.schemas import AdmittanceUpdate, IsoDatetime, ModeUpdate, StopRequest
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES, RUN_STATUSES, EventPublic, Run, RunPublic, RunsPublic
-from backend.db.sample_writer import SampleWriter
 from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import wave_of
-from backend.services.read_slots import run_heavy
-from backend.services.run_config import check_gains, pre_run_check, resolve_run
+from backend.runs.admission import check_gains, pre_run_check, resolve_run
+from backend.storage.read_slots import run_heavy
+from backend.storage.writer import SampleWriter
 from backend.worker.messages import SET_GAINS_FIELDS, SetGains
 from controller.laws.admittance import AdmittanceGains
 from controller.motion.trajectory import MODE_ADMITTANCE_DEFAULT
@@ -69,7 +69,7 @@ async def list_runs(
 ) -> Response:
     """Newest first, with the total count of matches."""
     # Up to 1000 runs with their configurations (2 MB): read and encoded in a heavy-read turn,
-    # off the event loop (backend.services.read_slots, backend.api.encoded_json).
+    # off the event loop (backend.storage.read_slots, backend.api.encoded_json).
     filters = {
         "status": status_,
         "object_name": object_name,

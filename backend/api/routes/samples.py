@@ -20,9 +20,9 @@ from backend.api.encoded_json import encoded_json
 from backend.api.schemas import MAX_TIME_S, SamplesPublic
 from backend.db import crud
 from backend.db.models import LIVE_STATUSES, RUN_STATUSES, Run
-from backend.services import exports
-from backend.services.read_slots import run_heavy
-from backend.services.sample_window import DEFAULT_POINTS, MAX_POINTS, read_window
+from backend.storage import exports
+from backend.storage.read_slots import run_heavy
+from backend.storage.window import DEFAULT_POINTS, MAX_POINTS, read_window
 from loop.closed_loop import SAMPLE_FIELDS
 
 router = APIRouter(prefix="/runs", tags=["samples"])
@@ -54,7 +54,7 @@ def _export_status(engine: Engine, run_id: int) -> str:
 
 async def _one_at_a_time(chunks: Iterator[bytes]) -> AsyncIterator[bytes]:
     """Each chunk of an export made in its turn under the heavy-read limit, waiting for it on the
-    event loop (backend.services.read_slots): no connection is held between chunks, reads of
+    event loop (backend.storage.read_slots): no connection is held between chunks, reads of
     several clients do not pile up, and a waiting export holds no request thread."""
     while True:
         chunk = await run_heavy(next, chunks, None)

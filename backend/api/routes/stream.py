@@ -11,7 +11,7 @@ import contextlib
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
-from backend.services.stream_hub import StreamHub
+from backend.runs.stream_hub import StreamHub
 
 router = APIRouter(tags=["stream"])
 

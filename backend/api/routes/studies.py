@@ -21,12 +21,12 @@ from sqlmodel import Session
 from backend.api.deps import EngineDep, LimitsDep, ManagerDep, SessionDep, SettingsDep
 from backend.api.encoded_json import encoded_json
 from backend.db.study_models import LIVE_STUDY_STATUSES, Study
-from backend.db.write_ops import EventOp
 from backend.runconfig.model import MAX_ID
 from backend.runconfig.request import REQUEST, WHOLE
-from backend.services.read_slots import run_heavy
-from backend.services.run_config import DatabaseLookups, check_gains, software_version
+from backend.runs.admission import DatabaseLookups, check_gains, software_version
 from backend.settings import Settings
+from backend.storage.read_slots import run_heavy
+from backend.storage.write_ops import EventOp
 from backend.studies import export, plan, point_run, store
 from backend.studies.estimate import StudyEstimate, check_size, estimate
 from backend.studies.service import StudyBusyError, StudyService

@@ -11,8 +11,8 @@ from fastapi.responses import Response
 from backend.api.deps import RunId, TwinDep
 from backend.api.encoded_json import encoded_json
 from backend.runconfig.model import MAX_ID
-from backend.services.read_slots import run_heavy
-from backend.services.twin import TwinError
+from backend.storage.read_slots import run_heavy
+from backend.twin.service import TwinError
 
 router = APIRouter(prefix="/runs", tags=["twin"])
 

@@ -1,1 +1,0 @@
-"""Service logic between the HTTP routes and the worker: runs, streaming, calibration, compare."""
