@@ -28,9 +28,9 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tests" / "integration"))
+sys.path.insert(0, str(REPO / "tests" / "support"))
 
-from service_fixtures import Readers, Service  # noqa: E402
+from harness import Readers, Service  # noqa: E402
 
 #: What the readers GET: a 1200-bucket window of the run, or the list of 1000 runs.
 READS = {"samples": "/api/runs/{run_id}/samples?points=1200", "runs": "/api/runs?limit=1000"}

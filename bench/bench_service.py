@@ -27,9 +27,9 @@ from sqlmodel import Session
 from websockets.sync.client import connect
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tests" / "integration"))
+sys.path.insert(0, str(REPO / "tests" / "support"))
 
-from service_fixtures import Service, free_port  # noqa: E402
+from harness import Service, free_port  # noqa: E402
 
 from backend.db import crud  # noqa: E402
 from backend.db.engine import make_engine, make_writer_engine  # noqa: E402

@@ -42,9 +42,9 @@ from sqlalchemy import Connection, text
 from sqlmodel import Session
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tests" / "integration"))
+sys.path.insert(0, str(REPO / "tests" / "support"))
 
-from service_fixtures import Service  # noqa: E402
+from harness import Service  # noqa: E402
 
 from backend.db import crud  # noqa: E402
 from backend.db.engine import make_engine  # noqa: E402

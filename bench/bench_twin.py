@@ -21,9 +21,9 @@ from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tests" / "integration"))
+sys.path.insert(0, str(REPO / "tests" / "support"))
 
-from service_fixtures import Service  # noqa: E402
+from harness import Service  # noqa: E402
 
 HIDDEN = {"seed": 31, "options": {"perturbation": 0.3}}
 

@@ -6,7 +6,7 @@ a few blocks at a time, each chunk joined to the one before by its last sample (
 between them) and by each bellow's last low/high label (a crossing may span chunks). The
 kernels work on (bellow, step) arrays, the layout the codec decodes to, and only visit the
 segments that touch the threshold: the same per-segment terms as the controller's functions,
-added in another order (tests/unit/test_threshold_pass.py compares them).
+added in another order (tests/unit/backend/analysis/test_threshold_pass.py compares them).
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ above) with the force colour bar beside it; its lower half the space-time surfac
 paper's Fig. 7: bellow (angle) across, time from the front edge (now) to the back (-window),
 displacement as height, force as colour, each axis with ticks. Labels have a size in the
 scene (not on the screen), so their layout scales with the view and `label_boxes_px` can check
-that none overlaps another in the framed view (tests/unit/test_view_layout.py).
+that none overlaps another in the framed view (tests/unit/backend/view/test_view_layout.py).
 """
 
 from __future__ import annotations

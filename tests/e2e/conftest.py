@@ -1,11 +1,11 @@
 """Browser tests against the real service: `antrum serve` in a subprocess on free ports with a
 temporary SQLite database and the viser 3D view, driven by Debian's Chromium through Playwright.
 
-Fixtures: `server` (base URL, viser URL, an API helper), `browser_context` (one Chromium for the
-module, a fresh user-data-dir), `other_browser` (a tab in a second Chromium with its own
-profile), and `page` (a new tab per test that records console errors, page errors and failed
-requests, saves a screenshot under test-output/screenshots/ and fails the test on any error it
-was not told to expect).
+Fixtures: `server` (tests/support/harness.py's Service, with its 3D view), `browser_context`
+(one Chromium for the module, a fresh user-data-dir), `other_browser` (a tab in a second Chromium
+with its own profile), and `page` (a new tab per test that records console errors, page errors and
+failed requests, saves a screenshot under test-output/screenshots/ and fails the test on any error
+it was not told to expect).
 """
 
 from __future__ import annotations
@@ -13,18 +13,13 @@ from __future__ import annotations
 import contextlib
 import os
 import re
-import signal
-import socket
-import subprocess
-import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import httpx
 import pytest
-from e2e_support import SCREENSHOTS, PageErrors, Server
+from e2e_support import SCREENSHOTS, PageErrors
+from harness import Service
 
 CHROMIUM = Path(os.environ.get("ANTRUM_CHROMIUM", "/usr/bin/chromium"))
 CHROMIUM_ARGS = [
@@ -38,86 +33,20 @@ CHROMIUM_ARGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
-START_TIMEOUT_S = 60.0
 PAGE_TIMEOUT_MS = 20_000
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
-
-
-def _server_command(port: int, viser_port: int, database_url: str) -> list[str]:
-    flags = ["serve", "--host", "127.0.0.1", "--port", str(port), "--viser-port", str(viser_port)]
-    flags += ["--database-url", database_url, "--rig", "sim"]
-    script = Path(sys.executable).with_name("antrum")
-    if script.exists():
-        return [str(script), *flags]
-    return [
-        sys.executable,
-        "-c",
-        "from backend.cli.main import main; raise SystemExit(main())",
-        *flags,
-    ]
-
-
-def _wait_healthy(process: subprocess.Popen[bytes], base_url: str, log_path: Path) -> None:
-    deadline = time.monotonic() + START_TIMEOUT_S
-    while time.monotonic() < deadline:
-        if process.poll() is not None:
-            raise RuntimeError(
-                f"antrum serve exited ({process.returncode}):\n{log_path.read_text()}"
-            )
-        with contextlib.suppress(httpx.HTTPError):
-            if httpx.get(f"{base_url}/api/health", timeout=1.0).status_code == 200:
-                return
-        time.sleep(0.2)
-    raise RuntimeError(
-        f"antrum serve not healthy after {START_TIMEOUT_S} s:\n{log_path.read_text()}"
-    )
-
-
-def _stop(process: subprocess.Popen[bytes]) -> None:
-    """SIGINT for uvicorn's graceful shutdown (it stops the worker), then the process group."""
-    if process.poll() is None:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait(timeout=5)
-    with contextlib.suppress(ProcessLookupError):
-        os.killpg(process.pid, signal.SIGKILL)  # a worker left behind by a crashed server
 
 
 # Module scope, not session: Playwright's sync API keeps an event loop running in this thread
 # while it is open, which would break every later test in the session that calls asyncio.run().
 @pytest.fixture(scope="module")
-def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]:
+    """The real service with its 3D view, its live stream at 20 Hz."""
     folder = tmp_path_factory.mktemp("antrum-e2e")
-    port, viser_port = free_port(), free_port()
-    log_path = folder / "server.log"
-    # only our settings: the developer's ANTRUM_* variables or .env must not leak in
-    env = {k: v for k, v in os.environ.items() if not k.startswith("ANTRUM_")}
-    env["ANTRUM_STREAM_HZ"] = "20"
-    command = _server_command(port, viser_port, f"sqlite:///{folder / 'antrum.db'}")
-    with log_path.open("wb") as log:
-        process = subprocess.Popen(
-            command,
-            cwd=folder,
-            env=env,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,
-        )
-    base_url = f"http://127.0.0.1:{port}"
+    service = Service(folder / "antrum.db", env={"ANTRUM_STREAM_HZ": "20"}, viser=True)
     try:
-        _wait_healthy(process, base_url, log_path)
-        with httpx.Client(base_url=base_url, timeout=30.0) as client:
-            yield Server(base_url, viser_port, log_path, client)
+        yield service.start()
     finally:
-        _stop(process)
+        service.close()
 
 
 @pytest.fixture(scope="module")
@@ -155,7 +84,7 @@ def browser_context(
 
 
 @pytest.fixture
-def other_browser(playwright_driver: Any, server: Server) -> Iterator[Any]:
+def other_browser(playwright_driver: Any, server: Service) -> Iterator[Any]:
     """A second Chromium with its own profile (another operator's browser): a tab on the page."""
     browser = playwright_driver.chromium.launch(
         executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS
@@ -166,7 +95,7 @@ def other_browser(playwright_driver: Any, server: Server) -> Iterator[Any]:
         tab.add_init_script(
             "if (window === window.top) window.localStorage.setItem('antrum.view3d', 'off')"
         )
-        tab.goto(server.base_url + "/")
+        tab.goto(server.url + "/")
         tab.wait_for_selector("body[data-ready='true']")
         yield tab
     finally:
@@ -186,7 +115,7 @@ def page_errors() -> PageErrors:
 
 @pytest.fixture
 def page(
-    browser_context: Any, server: Server, page_errors: PageErrors, request: pytest.FixtureRequest
+    browser_context: Any, server: Service, page_errors: PageErrors, request: pytest.FixtureRequest
 ) -> Iterator[Any]:
     tab = browser_context.new_page()
 
@@ -205,7 +134,7 @@ def page(
     tab.add_init_script(
         "if (window === window.top) window.localStorage.setItem('antrum.view3d', 'off')"
     )
-    tab.goto(server.base_url + "/")
+    tab.goto(server.url + "/")
     tab.wait_for_selector("body[data-ready='true']")
     try:
         yield tab

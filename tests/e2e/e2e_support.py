@@ -1,15 +1,12 @@
-"""What the browser tests share: the running server's client and the page error record."""
+"""What the browser tests share besides the server (tests/support/harness.py): the page's number
+format and the page error record."""
 
 from __future__ import annotations
 
 import math
 import re
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
-
-import httpx
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 SCREENSHOTS = REPO_ROOT / "test-output" / "screenshots"
@@ -38,49 +35,6 @@ def significant_figures(text: str) -> int:
     """How many significant figures a fixed-notation number shows ("0.3000": 4, "0.3": 1)."""
     digits = text.lstrip("\u2212-+").replace(".", "").lstrip("0")
     return len(digits)
-
-
-@dataclass
-class Server:
-    """The running service: its base URL, the viser port, its log and a small JSON client."""
-
-    base_url: str
-    viser_port: int
-    log_path: Path
-    client: httpx.Client
-
-    def get(self, path: str, **params: Any) -> Any:
-        response = self.client.get(path, params=params or None)
-        response.raise_for_status()
-        return response.json()
-
-    def post(self, path: str, body: dict[str, Any] | None = None) -> httpx.Response:
-        return self.client.post(path, json=body or {})
-
-    def start_run(self, **body: Any) -> dict[str, Any]:
-        response = self.post("/api/runs", body)
-        assert response.status_code == 201, response.text
-        return dict(response.json())
-
-    def wait_run(self, run_id: int, timeout_s: float = 60.0) -> dict[str, Any]:
-        """Poll until the run has ended and its metrics are stored (the writer finalises it)."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            run = self.get(f"/api/runs/{run_id}")
-            if run["status"] not in ("pending", "running") and self.idle():
-                return dict(run)
-            time.sleep(0.2)
-        raise AssertionError(f"run {run_id} still live after {timeout_s} s: {run}")
-
-    def idle(self) -> bool:
-        return self.get("/api/status")["live_run_id"] is None
-
-    def stop_live(self) -> None:
-        """Leave the server idle for the next test (stop whatever is live and wait)."""
-        live = self.get("/api/status")["live_run_id"]
-        if live is not None:
-            self.post(f"/api/runs/{live}/stop")
-            self.wait_run(live)
 
 
 @dataclass

@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from e2e_support import SCREENSHOTS, PageErrors, Server
+from e2e_support import SCREENSHOTS, PageErrors
+from harness import Service
 from playwright.sync_api import expect
 
 MODELS = ("three_phase", "piecewise_linear", "power_law", "linear")
@@ -40,7 +41,7 @@ def write_csv(path: Path, seed: int = 7) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_fit_an_uploaded_csv_and_see_the_four_models(
-    page: Any, server: Server, tmp_path: Path
+    page: Any, server: Service, tmp_path: Path
 ) -> None:
     csv_path = tmp_path / "compression.csv"
     write_csv(csv_path)
@@ -85,7 +86,7 @@ def test_fit_an_uploaded_csv_and_see_the_four_models(
 
 
 def test_malformed_csv_shows_the_servers_message(
-    page: Any, server: Server, page_errors: PageErrors, tmp_path: Path
+    page: Any, server: Service, page_errors: PageErrors, tmp_path: Path
 ) -> None:
     page_errors.expect_http(422, r"/api/calibrations$")
     bad = tmp_path / "bad.csv"
@@ -115,7 +116,7 @@ def test_malformed_csv_shows_the_servers_message(
     assert all(c["name"] != "e2e bad" for c in server.get("/api/calibrations"))
 
 
-def test_fit_the_loading_samples_of_a_run(page: Any, server: Server) -> None:
+def test_fit_the_loading_samples_of_a_run(page: Any, server: Service) -> None:
     body = {"name": "e2e to fit", "object": "gelatin-round", "duration_s": 25, "realtime": False}
     run = server.wait_run(server.start_run(**body)["id"])
     page.click("nav a[data-view='calibration']")
@@ -152,7 +153,7 @@ OUTSIDE_JS = """() => {
 
 
 def test_the_form_fits_its_card_at_1440_and_says_what_each_source_fits(
-    page: Any, server: Server
+    page: Any, server: Service
 ) -> None:
     name = "round gelatin, admittance on, stiffness sweep point 3 of 8 after recalibration"
     body = {"name": name, "object": "gelatin-round", "duration_s": 12, "realtime": False}

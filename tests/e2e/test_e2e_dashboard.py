@@ -10,7 +10,8 @@ import time
 from typing import Any
 from urllib.parse import urlsplit
 
-from e2e_support import REPO_ROOT, SCREENSHOTS, PageErrors, Server
+from e2e_support import REPO_ROOT, SCREENSHOTS, PageErrors
+from harness import Service
 from playwright.sync_api import expect
 
 FORCE_PLOT = "#live-plots figure[data-chart='force_n']"
@@ -34,7 +35,7 @@ def live_run_in_page(page: Any, run_id: int) -> None:
     expect(page.locator("#st-run")).to_contain_text(f"#{run_id}", timeout=LIVE_TIMEOUT_MS)
 
 
-def wait_running(server: Server, run_id: int, timeout_s: float = 30.0) -> None:
+def wait_running(server: Service, run_id: int, timeout_s: float = 30.0) -> None:
     deadline = time.monotonic() + timeout_s
     while (status := server.get(f"/api/runs/{run_id}")["status"]) == "pending":
         assert time.monotonic() < deadline, f"run {run_id} still pending after {timeout_s} s"
@@ -42,7 +43,7 @@ def wait_running(server: Server, run_id: int, timeout_s: float = 30.0) -> None:
     assert status == "running", status
 
 
-def server_message(server: Server, method: str, path: str, body: dict[str, Any]) -> str:
+def server_message(server: Service, method: str, path: str, body: dict[str, Any]) -> str:
     """The server's own words for a refused request (what the page must show)."""
     response = server.client.request(method, path, json=body)
     assert response.status_code == 422, response.text
@@ -63,7 +64,7 @@ def save_docs_screenshot(page: Any) -> None:
     page.set_viewport_size({"width": 1440, "height": 900})
 
 
-def test_page_loads_with_its_assets_and_labelled_controls(page: Any, server: Server) -> None:
+def test_page_loads_with_its_assets_and_labelled_controls(page: Any, server: Service) -> None:
     expect(page.locator("#st-rig")).to_contain_text("simulated")
     expect(page.locator("#st-stream")).to_have_text("live")
     # the worker process of a fresh server imports for seconds on a loaded machine
@@ -74,8 +75,8 @@ def test_page_loads_with_its_assets_and_labelled_controls(page: Any, server: Ser
         "() => performance.getEntriesByType('resource').map((e) => new URL(e.name).origin)"
     )
     viser_origin = f"http://127.0.0.1:{server.viser_port}"
-    assert server.base_url in origins
-    assert set(origins) <= {server.base_url, viser_origin}, origins
+    assert server.url in origins
+    assert set(origins) <= {server.url, viser_origin}, origins
     icon = page.locator("link[rel='icon']").get_attribute("href")
     assert server.client.get("/" + icon).status_code == 200
     # keyboard and screen readers: every field has a label
@@ -100,7 +101,7 @@ def test_page_loads_with_its_assets_and_labelled_controls(page: Any, server: Ser
 
 
 def test_live_run_updates_plots_and_view_and_takes_a_stiffness_change(
-    page: Any, server: Server
+    page: Any, server: Service
 ) -> None:
     page.fill("#run-name", "e2e live")
     page.fill("#run-operator", "playwright")
@@ -203,7 +204,7 @@ FIELD_INPUT = {
 
 
 def test_identify_mode_empties_the_lumen_and_a_rate_that_is_no_number_is_refused(
-    page: Any, server: Server
+    page: Any, server: Service
 ) -> None:
     page.select_option("#run-object", "gelatin-round")
     page.select_option("#run-mode", "identify")
@@ -219,7 +220,7 @@ def test_identify_mode_empties_the_lumen_and_a_rate_that_is_no_number_is_refused
 
 
 def test_invalid_values_show_the_servers_message(
-    page: Any, server: Server, page_errors: PageErrors
+    page: Any, server: Service, page_errors: PageErrors
 ) -> None:
     page_errors.expect_http(422, r"/api/runs$")
     page_errors.expect_http(422, r"/api/runs/\d+/admittance$")

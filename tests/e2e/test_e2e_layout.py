@@ -9,7 +9,8 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from e2e_support import SCREENSHOTS, Server
+from e2e_support import SCREENSHOTS
+from harness import Service
 from playwright.sync_api import expect
 
 VIEWS = ("dashboard", "runs", "compare", "calibration", "profiles", "studies")
@@ -74,7 +75,7 @@ def show_view_in_sight(page: Any) -> None:
     expect(page.locator("#view3d")).to_have_attribute("data-state", "shown", timeout=30_000)
 
 
-def start_live_run_with_view(page: Any, server: Server) -> int:
+def start_live_run_with_view(page: Any, server: Service) -> int:
     run = server.start_run(
         name="e2e layout", object="gelatin-round", duration_s=120, rate_hz=100, realtime=True
     )
@@ -92,7 +93,7 @@ def start_live_run_with_view(page: Any, server: Server) -> int:
 
 
 def test_at_1440_the_controls_one_row_status_bar_and_force_plot_fit(
-    page: Any, server: Server
+    page: Any, server: Service
 ) -> None:
     start_live_run_with_view(page, server)
     page.set_viewport_size({"width": 1440, "height": 900})
@@ -116,7 +117,7 @@ def test_at_1440_the_controls_one_row_status_bar_and_force_plot_fit(
     page.screenshot(path=str(SCREENSHOTS / "layout_dashboard_1440x900.png"))
 
 
-def test_at_1024_nothing_overlaps_or_is_cut_off_on_any_view(page: Any, server: Server) -> None:
+def test_at_1024_nothing_overlaps_or_is_cut_off_on_any_view(page: Any, server: Service) -> None:
     start_live_run_with_view(page, server)
     page.set_viewport_size({"width": 1024, "height": 768})
     page.wait_for_timeout(500)
@@ -148,7 +149,7 @@ LAG_JS = """(ms) => new Promise((resolve) => {
 })"""
 
 
-def test_with_the_view_shown_the_page_stays_responsive(page: Any, server: Server) -> None:
+def test_with_the_view_shown_the_page_stays_responsive(page: Any, server: Service) -> None:
     """During a 100 Hz run with the 3D view shown (software rendering): the page's event-loop
     lag stays under 50 ms at p95 and an e-stop click reaches the server within 100 ms."""
     run_id = start_live_run_with_view(page, server)

@@ -12,7 +12,8 @@ import math
 import time
 from typing import Any
 
-from e2e_support import SCREENSHOTS, Server
+from e2e_support import SCREENSHOTS
+from harness import Service
 from playwright.sync_api import expect
 
 LIVE_TIMEOUT_MS = 30_000
@@ -52,14 +53,14 @@ def assert_nice_ticks(labels: list[str], where: str) -> None:
     assert len(steps) == 1 and is_nice_step(steps.pop()), (where, labels)
 
 
-def stored_time(server: Server, run_id: int) -> float:
+def stored_time(server: Service, run_id: int) -> float:
     """The run time (s) of the run's newest stored sample (0 before its first)."""
     body = server.get(f"/api/runs/{run_id}/samples", points=1, fields="force_n")
     ends = body.get("t_end_s") or body.get("t_s") or [0.0]
     return float(ends[-1])
 
 
-def wait_run_time(server: Server, run_id: int, t_s: float) -> float:
+def wait_run_time(server: Service, run_id: int, t_s: float) -> float:
     """Wait until the live run has stored t_s seconds of samples; that time."""
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
@@ -70,7 +71,7 @@ def wait_run_time(server: Server, run_id: int, t_s: float) -> float:
 
 
 def test_before_the_first_run_the_plots_show_axes_units_and_say_so(
-    page: Any, server: Server
+    page: Any, server: Service
 ) -> None:
     assert server.get("/api/runs")["count"] == 0  # this module's own server: no run yet
     for chart in CHARTS:
@@ -89,7 +90,9 @@ def test_before_the_first_run_the_plots_show_axes_units_and_say_so(
     )
 
 
-def test_a_reload_during_and_after_a_run_shows_that_runs_samples(page: Any, server: Server) -> None:
+def test_a_reload_during_and_after_a_run_shows_that_runs_samples(
+    page: Any, server: Service
+) -> None:
     run = server.start_run(name="e2e reload", object="gelatin-round", duration_s=120)
     stored_s = wait_run_time(server, run["id"], 8.0)
     page.reload()
@@ -129,7 +132,7 @@ def test_a_reload_during_and_after_a_run_shows_that_runs_samples(page: Any, serv
 
 
 def test_the_plots_take_the_width_tell_the_bellows_apart_and_tick_nicely(
-    page: Any, server: Server
+    page: Any, server: Service
 ) -> None:
     page.set_viewport_size({"width": 1440, "height": 900})
     run = server.start_run(name="e2e width", object="gelatin-round", duration_s=120)
@@ -169,7 +172,7 @@ def test_the_plots_take_the_width_tell_the_bellows_apart_and_tick_nicely(
     page.locator("section.signals").screenshot(path=str(SCREENSHOTS / "live_plots_1440x900.png"))
 
 
-def test_a_force_axis_of_a_few_millinewtons_ticks_by_1_2_or_5(page: Any, server: Server) -> None:
+def test_a_force_axis_of_a_few_millinewtons_ticks_by_1_2_or_5(page: Any, server: Service) -> None:
     # the trial's force axis (idle noise, up to 8 mN) read 0, 0.003, 0.005, 0.008
     ticks = page.evaluate(
         """async () => {

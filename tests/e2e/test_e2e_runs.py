@@ -11,7 +11,8 @@ from pathlib import Path
 from typing import Any
 
 import pyarrow.parquet as pq
-from e2e_support import SCREENSHOTS, Server, page_number, significant_figures
+from e2e_support import SCREENSHOTS, page_number, significant_figures
+from harness import Service
 from playwright.sync_api import expect
 
 from controller.evaluation.metrics import METRIC_NAMES
@@ -31,14 +32,14 @@ def assert_shown(text: str, value: float) -> None:
     assert math.isclose(shown_number(text), value, rel_tol=1e-3, abs_tol=1e-12), (text, value)
 
 
-def fast_run(server: Server, **overrides: Any) -> dict[str, Any]:
+def fast_run(server: Service, **overrides: Any) -> dict[str, Any]:
     body = {"object": "gelatin-round", "mode": "custom", "duration_s": 20, "realtime": False}
     run = server.start_run(**(body | overrides))
     return server.wait_run(run["id"])
 
 
 def test_run_in_history_with_metrics_page_and_csv(
-    page: Any, server: Server, tmp_path: Path
+    page: Any, server: Service, tmp_path: Path
 ) -> None:
     # start it from the page, as fast as the worker can go
     page.fill("#run-name", "e2e history")
@@ -134,7 +135,7 @@ def test_run_in_history_with_metrics_page_and_csv(
         assert math.isclose(table.column(name)[-1].as_py(), float(text), rel_tol=1e-12)
 
 
-def test_compare_two_runs_shows_tables_and_force_traces(page: Any, server: Server) -> None:
+def test_compare_two_runs_shows_tables_and_force_traces(page: Any, server: Service) -> None:
     # the admittance-on run first: the baseline is still the run with admittance off
     on = fast_run(server, name="e2e on", admittance={"enabled": True})
     off = fast_run(server, name="e2e off", admittance={"enabled": False})
@@ -210,13 +211,13 @@ def test_compare_two_runs_shows_tables_and_force_traces(page: Any, server: Serve
     expect(page.locator("#compare-paper-note")).to_contain_text("admittance off (baseline)")
 
 
-def test_a_short_run_is_compared_with_a_warning_not_a_number(page: Any, server: Server) -> None:
+def test_a_short_run_is_compared_with_a_warning_not_a_number(page: Any, server: Service) -> None:
     """A run stopped before its second cycle: its metrics cannot be computed from one
     consistent window, and the page says so instead of showing a number."""
     short = fast_run(server, name="e2e short", duration_s=12, admittance={"enabled": True})
     full = fast_run(server, name="e2e full", admittance={"enabled": False})
     assert short["metrics"].get("unavailable")
-    page.goto(f"{server.base_url}/#/compare?a={full['id']}&b={short['id']}")
+    page.goto(f"{server.url}/#/compare?a={full['id']}&b={short['id']}")
     warnings = page.locator("#compare-warnings li")
     expect(warnings.first).to_contain_text(f"run #{short['id']}")
     row = page.locator("#compare-table tr[data-metric='mean_force_n'] td")
@@ -227,15 +228,15 @@ def test_a_short_run_is_compared_with_a_warning_not_a_number(page: Any, server: 
     cell = page.locator(f"#runs-table tr[data-run='{short['id']}'] td[data-metric='mean_force_n']")
     expect(cell).to_have_text("n/a")
     assert "cycle" in (cell.get_attribute("title") or "")
-    page.goto(f"{server.base_url}/#/runs/{short['id']}")
+    page.goto(f"{server.url}/#/runs/{short['id']}")
     expect(page.locator("#run-metrics tr[data-metric='unavailable']")).to_contain_text("cycle")
 
 
 def test_a_long_runs_plots_show_every_peak_and_zoom_to_full_resolution(
-    page: Any, server: Server
+    page: Any, server: Service
 ) -> None:
     run = fast_run(server, name="e2e long", duration_s=60, rate_hz=100)  # 6000 steps
-    page.goto(f"{server.base_url}/#/runs/{run['id']}")
+    page.goto(f"{server.url}/#/runs/{run['id']}")
     force_plot = page.locator("#run-plots figure[data-chart='force_n']")
     expect(force_plot).to_have_attribute("data-kind", "envelope")
     pages: list[float] = []  # every stored force of bellow 1, in raw pages
@@ -291,7 +292,7 @@ FMT_CASES = [
 ]
 
 
-def test_one_rule_for_numbers_in_the_runs_list_and_compare(page: Any, server: Server) -> None:
+def test_one_rule_for_numbers_in_the_runs_list_and_compare(page: Any, server: Service) -> None:
     for value, digits, text in FMT_CASES:
         shown = page.evaluate(
             "([v, d]) => import('/js/units.js').then((units) => units.fmt(v, d))",
@@ -313,7 +314,7 @@ def test_one_rule_for_numbers_in_the_runs_list_and_compare(page: Any, server: Se
         assert "e" not in text and significant_figures(text) == 4, text
     page.locator("#runs-table").screenshot(path=str(SCREENSHOTS / "numbers_runs_list.png"))
 
-    page.goto(f"{server.base_url}/#/compare?a={off['id']}&b={on['id']}")
+    page.goto(f"{server.url}/#/compare?a={off['id']}&b={on['id']}")
     table = page.locator("#compare-table")
     expect(table.locator("tbody tr").first).to_be_visible()
     compared = server.get("/api/compare", a=off["id"], b=on["id"])

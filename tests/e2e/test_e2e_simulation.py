@@ -6,11 +6,11 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from e2e_support import Server
+from harness import Service
 from playwright.sync_api import expect
 
 
-def started_run(page: Any, server: Server) -> dict[str, Any]:
+def started_run(page: Any, server: Service) -> dict[str, Any]:
     # the message follows the run to its end: a short simulated run may already be "completed"
     shown = re.compile(r"Run #\d+ (started|completed)")
     expect(page.locator("#run-message")).to_contain_text(shown)
@@ -18,7 +18,7 @@ def started_run(page: Any, server: Server) -> dict[str, Any]:
     return server.wait_run(run_id)
 
 
-def test_the_form_shows_the_services_objects_and_defaults(page: Any, server: Server) -> None:
+def test_the_form_shows_the_services_objects_and_defaults(page: Any, server: Service) -> None:
     objects = server.get("/api/objects")["data"]
     defaults = server.get("/api/config/defaults")
     options = page.locator("#run-object option")
@@ -39,7 +39,7 @@ def test_the_form_shows_the_services_objects_and_defaults(page: Any, server: Ser
     assert abs(amplitude - wave["amplitude_m"] * 1e3) < 1e-3
 
 
-def test_the_simulation_panel_sets_the_run(page: Any, server: Server) -> None:
+def test_the_simulation_panel_sets_the_run(page: Any, server: Service) -> None:
     page.click("#sim-panel summary")
     page.fill("#sim-seed", "42")
     page.fill("#sim-force-noise", "10")
@@ -64,7 +64,7 @@ def test_the_simulation_panel_sets_the_run(page: Any, server: Server) -> None:
     assert options["perturbation"] == base["perturbation"]
 
 
-def test_a_value_outside_its_limits_is_refused_next_to_the_form(page: Any, server: Server) -> None:
+def test_a_value_outside_its_limits_is_refused_next_to_the_form(page: Any, server: Service) -> None:
     page.click("#sim-panel summary")
     page.fill("#sim-force-noise", "5000")
     page.click("#btn-start")

@@ -8,7 +8,8 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from e2e_support import SCREENSHOTS, PageErrors, Server
+from e2e_support import SCREENSHOTS, PageErrors
+from harness import Service
 from playwright.sync_api import expect
 
 LIVE_TIMEOUT_MS = 30_000
@@ -18,7 +19,7 @@ def live_in_page(page: Any, run_id: int) -> None:
     expect(page.locator("#st-run")).to_contain_text(f"#{run_id}", timeout=LIVE_TIMEOUT_MS)
 
 
-def test_tuning_shows_the_runs_real_state_after_every_change(page: Any, server: Server) -> None:
+def test_tuning_shows_the_runs_real_state_after_every_change(page: Any, server: Service) -> None:
     run = server.start_run(
         name="e2e state", object="gelatin-round", mode="postprandial", duration_s=120, realtime=True
     )
@@ -67,7 +68,7 @@ def test_tuning_shows_the_runs_real_state_after_every_change(page: Any, server: 
     expect(cell).to_have_text("on → off → on")
 
 
-def test_run_message_follows_the_run_to_its_end(page: Any, server: Server) -> None:
+def test_run_message_follows_the_run_to_its_end(page: Any, server: Service) -> None:
     page.fill("#run-name", "e2e message")
     page.select_option("#run-object", "gelatin-round")
     page.fill("#run-duration", "5")
@@ -89,7 +90,7 @@ def test_run_message_follows_the_run_to_its_end(page: Any, server: Server) -> No
 
 
 def test_one_estop_is_one_alarm_acknowledged_for_every_browser(
-    page: Any, other_browser: Any, server: Server, page_errors: PageErrors
+    page: Any, other_browser: Any, server: Service, page_errors: PageErrors
 ) -> None:
     # earlier tests' alarms acknowledged first: this test counts its own
     active = [a["key"] for a in server.get("/api/alarms")["data"] if a["acked_at"] is None]
@@ -150,7 +151,7 @@ def test_one_estop_is_one_alarm_acknowledged_for_every_browser(
     expect(page.locator("#alarms")).to_be_hidden()
 
 
-def acknowledge_all_alarms(server: Server) -> None:
+def acknowledge_all_alarms(server: Service) -> None:
     """Earlier tests' alarms acknowledged, so a test counts and clears its own."""
     active = [a["key"] for a in server.get("/api/alarms")["data"] if a["acked_at"] is None]
     if active:
@@ -158,7 +159,7 @@ def acknowledge_all_alarms(server: Server) -> None:
 
 
 def test_the_estop_banner_stays_until_its_alarm_is_acknowledged_in_any_browser(
-    page: Any, other_browser: Any, server: Server
+    page: Any, other_browser: Any, server: Service
 ) -> None:
     acknowledge_all_alarms(server)
     expect(page.locator("#alarms")).to_be_hidden(timeout=LIVE_TIMEOUT_MS)
@@ -195,7 +196,7 @@ def test_the_estop_banner_stays_until_its_alarm_is_acknowledged_in_any_browser(
     page.screenshot(path=str(SCREENSHOTS / "estop_banner_cleared_by_another_browser.png"))
 
 
-def test_status_bar_shows_rig_port_firmware_and_speed(page: Any, server: Server) -> None:
+def test_status_bar_shows_rig_port_firmware_and_speed(page: Any, server: Service) -> None:
     # as fast as the worker can go: the speed is a multiple of real time, not two rates
     run = server.start_run(name="e2e fast", object="gelatin-round", duration_s=600, realtime=False)
     live_in_page(page, run["id"])

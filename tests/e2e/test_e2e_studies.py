@@ -8,11 +8,12 @@ import re
 import time
 from typing import Any
 
-from e2e_support import SCREENSHOTS, PageErrors, Server
+from e2e_support import SCREENSHOTS, PageErrors
+from harness import Service
 from playwright.sync_api import expect
 
 
-def wait_study(server: Server, study_id: int, timeout_s: float = 180.0) -> dict[str, Any]:
+def wait_study(server: Service, study_id: int, timeout_s: float = 180.0) -> dict[str, Any]:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         study = server.get(f"/api/studies/{study_id}")
@@ -40,7 +41,7 @@ def candidate_pixel(page: Any, candidate: int) -> tuple[float, float]:
     )
 
 
-def refused_fields(page: Any, server: Server, page_errors: PageErrors) -> None:
+def refused_fields(page: Any, server: Service, page_errors: PageErrors) -> None:
     """Every value the server refuses is shown beside its field in plain words, not only the
     first one under Start study; the next request clears the marks."""
     page_errors.expect_http(422, r"/api/studies$")
@@ -78,7 +79,7 @@ def refused_fields(page: Any, server: Server, page_errors: PageErrors) -> None:
 
 
 def test_a_study_from_the_page_to_a_run_and_applied_gains(
-    page: Any, server: Server, page_errors: PageErrors
+    page: Any, server: Service, page_errors: PageErrors
 ) -> None:
     page.click("nav a[data-view='studies']")
     page.fill("#study-name", "e2e study")

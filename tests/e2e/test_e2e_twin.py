@@ -8,14 +8,15 @@ import re
 from typing import Any
 
 import pytest
-from e2e_support import PageErrors, Server
+from e2e_support import PageErrors
+from harness import Service
 from playwright.sync_api import expect
 
 HIDDEN = {"seed": 21, "options": {"perturbation": 0.3}}
 
 
 @pytest.fixture(scope="module")
-def runs(server: Server) -> dict[str, dict[str, Any]]:
+def runs(server: Service) -> dict[str, dict[str, Any]]:
     """An identification run and an admittance off/on pair on the same hidden rig."""
     ident = server.start_run(
         mode="identify",
@@ -43,7 +44,7 @@ def runs(server: Server) -> dict[str, dict[str, Any]]:
 
 
 def test_identify_a_profile_from_the_page(
-    page: Any, server: Server, runs: dict, page_errors: PageErrors
+    page: Any, server: Service, runs: dict, page_errors: PageErrors
 ) -> None:
     page_errors.expect_http(422, r"/api/profiles$")
     page.click("nav a[data-view='profiles']")
@@ -73,12 +74,14 @@ def test_identify_a_profile_from_the_page(
     assert "hidden rig" in (options.nth(1).text_content() or "")
 
 
-def test_the_twin_overlay_with_the_four_force_curves(page: Any, server: Server, runs: dict) -> None:
+def test_the_twin_overlay_with_the_four_force_curves(
+    page: Any, server: Service, runs: dict
+) -> None:
     profiles = server.get("/api/profiles")
     assert profiles, "the previous test identifies a profile"
     profile = profiles[-1]
     off, on = runs["off"], runs["on"]
-    page.goto(f"{server.base_url}/#/runs/{off['id']}")
+    page.goto(f"{server.url}/#/runs/{off['id']}")
     expect(page.locator("#twin-profile option")).to_have_count(1 + len(profiles))
     page.select_option("#twin-profile", str(profile["id"]))
     page.select_option("#twin-partner", str(on["id"]))
@@ -97,9 +100,9 @@ def test_the_twin_overlay_with_the_four_force_curves(page: Any, server: Server, 
     assert int(fig5c.get_attribute("data-points")) >= len(twin["t_s"])
 
 
-def test_replay_from_the_run_page(page: Any, server: Server, runs: dict) -> None:
+def test_replay_from_the_run_page(page: Any, server: Service, runs: dict) -> None:
     source = runs["on"]
-    page.goto(f"{server.base_url}/#/runs/{source['id']}")
+    page.goto(f"{server.url}/#/runs/{source['id']}")
     page.click("#btn-replay")
     link = page.locator("#replay-message a")
     expect(link).to_contain_text("run #")

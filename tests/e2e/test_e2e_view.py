@@ -10,7 +10,8 @@ from typing import Any
 
 import imageio.v3 as iio
 import numpy as np
-from e2e_support import SCREENSHOTS, Server
+from e2e_support import SCREENSHOTS
+from harness import Service
 from playwright.sync_api import expect
 
 NOTICE = "Software WebGL rendering detected"
@@ -54,7 +55,7 @@ def changed_fraction(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def test_the_notice_stays_off_and_an_ended_run_leaves_the_idle_rig(
-    page: Any, server: Server
+    page: Any, server: Service
 ) -> None:
     frame = show_view(page)
     page.wait_for_timeout(SETTLE_MS)
@@ -71,7 +72,7 @@ def test_the_notice_stays_off_and_an_ended_run_leaves_the_idle_rig(
 
 
 def test_during_a_run_the_ring_and_the_surface_are_framed_at_1440_and_1024(
-    page: Any, server: Server
+    page: Any, server: Service
 ) -> None:
     frame = show_view(page)
     page.wait_for_timeout(SETTLE_MS)
@@ -92,7 +93,9 @@ def test_during_a_run_the_ring_and_the_surface_are_framed_at_1440_and_1024(
     server.stop_live()
 
 
-def test_viser_s_notice_never_shows_over_the_view_after_a_reload(page: Any, server: Server) -> None:
+def test_viser_s_notice_never_shows_over_the_view_after_a_reload(
+    page: Any, server: Service
+) -> None:
     """The trial's path: a reload with the view shown. At 1440x900 the view is below the live
     plots, so its frame loads out of sight, where viser's client keeps the notice (it applies
     the removal in a drawn frame) until the view is scrolled to."""

@@ -6,7 +6,8 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from e2e_support import SCREENSHOTS, Server
+from e2e_support import SCREENSHOTS
+from harness import Service
 from playwright.sync_api import expect
 
 #: The first start of a server runs its first pre-run check; a 60 s run then simulates in seconds.
@@ -22,7 +23,7 @@ def _start_and_finish(page: Any) -> int:
     return run_id
 
 
-def test_the_readme_walk_through_ends_in_a_clean_comparison(page: Any, server: Server) -> None:
+def test_the_readme_walk_through_ends_in_a_clean_comparison(page: Any, server: Service) -> None:
     # "keep the defaults (round gelatin, custom mode, 60 s) and press Start run"
     expect(page.locator("#run-object")).to_have_value("gelatin-round")
     expect(page.locator("#run-mode")).to_have_value("custom")

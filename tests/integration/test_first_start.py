@@ -16,7 +16,7 @@ from pathlib import Path
 import httpx
 import pytest
 from ctrl_c import default_sigint
-from service_fixtures import free_port
+from harness import free_port
 
 #: The variables a fresh shell has none of: the ports come from the test, the rest default.
 _CLEAN_ENV = {k: v for k, v in os.environ.items() if not k.startswith("ANTRUM_")}
@@ -91,7 +91,7 @@ def test_a_taken_port_is_refused_before_start_up(
 def test_a_second_server_on_the_same_database_is_refused(tmp_path: Path) -> None:
     """`make run PORT=...` twice in one clone: the second would take the first's live run for
     a dead server's and mark it interrupted."""
-    from service_fixtures import Service
+    from harness import Service
 
     first = Service(tmp_path / "antrum.db").start()
     try:

@@ -18,8 +18,6 @@ from hil_support import StartHil
 from hardware.errors import RigError
 from hardware.serial.rig import SerialRig
 
-pytest_plugins = ["hil_fixtures"]
-
 # The bellow model (docs/model.md section 2) at rest under a chamber pressure p: A_b p = k(x) x.
 AREA_M2, K0, K2 = 3.318e-5, 60.0, 5.0e4
 

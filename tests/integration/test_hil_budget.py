@@ -15,8 +15,6 @@ from hil_support import StartHil
 from hardware.firmware.host.hil import HilProcess, firmware_elf
 from hardware.serial.rig import SerialRig
 
-pytest_plugins = ["hil_fixtures"]
-
 F_CPU_HZ = 16e6
 FRAME_CYCLES = F_CPU_HZ / 100  # stream_hz 100
 WATCHDOG_CYCLES = F_CPU_HZ * 0.120  # WDTO_120MS

@@ -21,8 +21,6 @@ from hardware.serial.codec import (
     Sensors,
 )
 
-pytest_plugins = ["hil_fixtures"]
-
 FRAME_S = 1 / 100  # the sketch's stream_hz
 SWEEP_S = 0.003  # a sensor sweep takes 2.9 ms (test_hil_budget.py)
 WIRE_TIMEOUT_S = 0.003  # Wire.setWireTimeout(3000) in the sketch

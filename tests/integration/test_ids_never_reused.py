@@ -13,9 +13,7 @@ from alembic import command
 from backend.db.migrate import alembic_config, upgrade_head
 
 if TYPE_CHECKING:
-    from service_fixtures import Service
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service
 
 NOW = "2026-12-25 00:00:00"
 

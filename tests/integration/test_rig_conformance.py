@@ -1,6 +1,6 @@
 """One conformance test of the `Rig` interface, run against every rig body we have: the
 simulated rig, SerialRig on the firmware emulator, and SerialRig on the real firmware binary
-(hardware in the loop: the Mega 2560 .elf on simavr, hil_fixtures.py)."""
+(hardware in the loop: the Mega 2560 .elf on simavr, tests/conftest.py)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,6 @@ from hardware.firmware.host.emulator import EmulatorProcess
 from hardware.rig import Rig
 
 StartEmulator = Callable[..., EmulatorProcess]
-
-pytest_plugins = ["hil_fixtures"]
 
 
 @pytest.fixture(params=["simulated", "serial", "hil"])

@@ -10,6 +10,7 @@ import httpx
 import numpy as np
 import pytest
 import viser
+from harness import free_port
 from websockets.sync.client import connect
 
 from backend.view import RingView
@@ -19,12 +20,6 @@ from backend.view.scene import IDLE_TEXT, WORLD_PER_M
 from hardware.simulated.objects import ROUND_CONTACT_M
 from hardware.simulated.rig import SimulatedRig
 from loop.closed_loop import LoopSettings, Recording, run_closed_loop
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _wait_until(condition, timeout_s: float = 5.0) -> bool:
@@ -43,7 +38,7 @@ def recording() -> Recording:
 
 @pytest.fixture
 def view() -> Iterator[RingView]:
-    ring = RingView("127.0.0.1", _free_port())
+    ring = RingView("127.0.0.1", free_port())
     ring.start()
     yield ring
     ring.close()
@@ -160,7 +155,7 @@ def test_push_is_cheap_and_never_renders(view: RingView, recording: Recording):
 
 
 def test_close_is_idempotent_and_frees_the_port():
-    port = _free_port()
+    port = free_port()
     ring = RingView("127.0.0.1", port)
     ring.reset_run("balloon", 8.85e-3)  # before start: applied at the first frame
     ring.close()  # before start: nothing to stop

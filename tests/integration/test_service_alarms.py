@@ -21,9 +21,7 @@ from backend.db.models import Run, utc_now
 from backend.runs import alarms
 
 if TYPE_CHECKING:
-    from service_fixtures import Service
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service
 
 
 def test_one_estop_is_one_alarm_and_its_acknowledgement_is_the_servers(service: Service) -> None:

@@ -14,9 +14,7 @@ import pytest
 from backend.runconfig.model import MAX_DURATION_S
 
 if TYPE_CHECKING:
-    from service_fixtures import Service, ServiceFactory
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service, ServiceFactory
 
 TABLES = ("run", "sample_block", "sample_envelope", "event", "calibration")
 GOOD = {"object": "none", "mode": "custom", "duration_s": 1.0, "realtime": False}

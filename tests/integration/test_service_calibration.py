@@ -12,9 +12,7 @@ from controller.contact.model import GELATIN_ROUND, force_smooth
 from hardware.simulated.objects import ROUND_CONTACT_M
 
 if TYPE_CHECKING:
-    from service_fixtures import Service
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service
 
 
 @pytest.fixture(scope="module")

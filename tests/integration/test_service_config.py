@@ -13,9 +13,7 @@ from hardware.rig import N_BELLOWS
 from hardware.simulated.objects import OBJECT_NAMES
 
 if TYPE_CHECKING:
-    from service_fixtures import Service
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service
 
 
 @pytest.mark.parametrize("mode", ["fasting", "postprandial", "custom"])

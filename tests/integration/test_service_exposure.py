@@ -14,9 +14,7 @@ from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
 if TYPE_CHECKING:
-    from service_fixtures import Service, ServiceFactory
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service, ServiceFactory
 
 TOKEN = "s3cret-token"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -142,7 +140,7 @@ def test_open_reads_on_loopback_keeps_gets_open_only(service_factory: ServiceFac
 
 def test_with_a_token_the_3d_view_binds_to_loopback_only(service_factory: ServiceFactory) -> None:
     pytest.importorskip("backend.view.ring_view")
-    from service_fixtures import free_port
+    from harness import free_port
 
     port = free_port()
     env = {"ANTRUM_API_TOKEN": TOKEN, "ANTRUM_HOST": "127.0.0.2", "ANTRUM_VISER_PORT": str(port)}

@@ -12,9 +12,7 @@ import numpy as np
 import pytest
 
 if TYPE_CHECKING:
-    from service_fixtures import ServiceFactory
-
-pytest_plugins = ["service_fixtures"]
+    from harness import ServiceFactory
 
 REALTIME = dict(object="gelatin-round", mode="custom", rate_hz=50.0, realtime=True)
 

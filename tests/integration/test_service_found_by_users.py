@@ -8,9 +8,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from service_fixtures import ServiceFactory
-
-pytest_plugins = ["service_fixtures"]
+    from harness import ServiceFactory
 
 
 def _run(service: Any, duration_s: float, enabled: bool) -> int:

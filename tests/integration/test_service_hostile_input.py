@@ -13,9 +13,7 @@ from typing import TYPE_CHECKING, Any
 import pytest
 
 if TYPE_CHECKING:
-    from service_fixtures import Service, ServiceFactory
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service, ServiceFactory
 
 TABLES = ("run", "sample_block", "event", "calibration", "rig_profile")
 GOOD = {"object": "none", "mode": "custom", "duration_s": 1.0, "realtime": False}

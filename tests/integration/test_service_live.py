@@ -14,9 +14,7 @@ from backend.storage.layout import PRECISION
 from controller.motion.trajectory import fasting
 
 if TYPE_CHECKING:
-    from service_fixtures import Service
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service
 
 RATE_HZ = 50.0
 # A fast wave reaches the round gelatin (x_c = 14.75 mm) after 0.64 s: the admittance acts early.

@@ -16,9 +16,7 @@ from backend.storage import run_samples
 from backend.storage.layout import SAMPLE_FIELDS
 
 if TYPE_CHECKING:
-    from service_fixtures import Service
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service
 
 RATE_HZ = 50.0
 LIVE = dict(

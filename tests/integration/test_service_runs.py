@@ -23,9 +23,7 @@ from loop.closed_loop import SAMPLE_FIELDS, LoopSettings
 from loop.experiment import change_pct, run_experiment
 
 if TYPE_CHECKING:
-    from service_fixtures import Service
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service
 
 DURATION_S = 12.0
 RATE_HZ = 18.0

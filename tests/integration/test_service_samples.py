@@ -16,9 +16,7 @@ from backend.storage.window import DEFAULT_POINTS, MAX_POINTS
 from loop.closed_loop import SAMPLE_FIELDS
 
 if TYPE_CHECKING:
-    from service_fixtures import Service
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service
 
 RATE_HZ = 100.0
 DURATION_S = 60.0

@@ -12,9 +12,7 @@ import pytest
 from backend.runconfig.model import MAX_ID, MIN_RATE_HZ
 
 if TYPE_CHECKING:
-    from service_fixtures import Service, ServiceFactory
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service, ServiceFactory
 
 ABOVE_SQLITE = 2**63 + 191  # 9223372036854775999: a float's 2^63 let it through the schema
 

@@ -20,9 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from service_fixtures import Service, ServiceFactory
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service, ServiceFactory
 
 REPORTS = Path(__file__).resolve().parents[2] / "test-output"
 ACCEPTS_422 = {

@@ -15,10 +15,7 @@ from typing import TYPE_CHECKING
 import pytest
 
 if TYPE_CHECKING:
-    from conftest import StartEmulator
-    from service_fixtures import ServiceFactory
-
-pytest_plugins = ["service_fixtures"]
+    from harness import ServiceFactory, StartEmulator
 
 
 @pytest.mark.parametrize(("rate_hz", "duration_s"), [(18.0, 6.0), (50.0, 4.0), (100.0, 4.0)])

@@ -12,9 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from service_fixtures import ServiceFactory
-
-pytest_plugins = ["service_fixtures"]
+    from harness import ServiceFactory
 
 STUDY = {
     "space": {"stiffness_n_per_m": {"values": [400.0, 1600.0]}},

@@ -14,9 +14,7 @@ from websockets.sync.client import connect
 from backend.runs.stream_hub import StreamHub
 
 if TYPE_CHECKING:
-    from service_fixtures import Service
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service
 
 STREAM_HZ = 20.0  # the default setting
 

@@ -18,9 +18,7 @@ from backend.storage.layout import PRECISION
 from backend.twin.process.simulate import simulate_run
 
 if TYPE_CHECKING:
-    from service_fixtures import Service
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service
 
 HIDDEN = {"seed": 11, "options": {"perturbation": 0.3}}
 

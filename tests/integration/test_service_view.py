@@ -9,14 +9,12 @@ import httpx
 import pytest
 
 if TYPE_CHECKING:
-    from service_fixtures import ServiceFactory
-
-pytest_plugins = ["service_fixtures"]
+    from harness import ServiceFactory
 
 
 def test_viser_view_is_served_and_fed(service_factory: ServiceFactory) -> None:
     pytest.importorskip("backend.view.ring_view")
-    from service_fixtures import free_port
+    from harness import free_port
 
     port = free_port()
     service = service_factory(env={"ANTRUM_VISER_PORT": str(port)})
@@ -30,7 +28,7 @@ def test_viser_view_is_served_and_fed(service_factory: ServiceFactory) -> None:
 
 
 def test_the_view_refuses_a_foreign_host_and_origin(service_factory: ServiceFactory) -> None:
-    from service_fixtures import free_port
+    from harness import free_port
     from websockets.exceptions import InvalidStatus
     from websockets.sync.client import connect
 

@@ -6,7 +6,6 @@ comparison done the old way, one full recording per run."""
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -19,8 +18,6 @@ from backend.analysis import comparison
 from backend.analysis import metrics as service_metrics
 from backend.analysis.block_metrics import stored_metrics
 from backend.db import crud
-from backend.db.engine import make_engine
-from backend.db.migrate import upgrade_head
 from backend.db.models import Run
 from backend.runconfig.model import AdmittanceConfig, RunConfig
 from backend.runs.run_end import store_end
@@ -47,13 +44,6 @@ def simulate(admittance: bool, duration_s: float, seed: int) -> np.ndarray:
         rate_hz=RATE_HZ,
         frequency_hz=FREQUENCY_HZ,
     )
-
-
-@pytest.fixture(scope="module")
-def engine(tmp_path_factory: pytest.TempPathFactory) -> Engine:
-    path: Path = tmp_path_factory.mktemp("metrics") / "metrics.db"
-    upgrade_head(f"sqlite:///{path}")
-    return make_engine(f"sqlite:///{path}")
 
 
 def config(admittance: bool) -> dict[str, Any]:

@@ -16,7 +16,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from service_fixtures import free_port
+from harness import free_port
 
 from backend.studies.execute import PointTask, run_points
 

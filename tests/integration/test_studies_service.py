@@ -17,9 +17,7 @@ import pytest
 from backend.storage.layout import PRECISION
 
 if TYPE_CHECKING:
-    from service_fixtures import ServiceFactory
-
-pytest_plugins = ["service_fixtures"]
+    from harness import ServiceFactory
 
 STUDY = {
     "name": "api study",

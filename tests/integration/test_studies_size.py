@@ -23,9 +23,7 @@ from backend.studies.execute import PointOutcome
 from backend.studies.spec import StudySpec
 
 if TYPE_CHECKING:
-    from service_fixtures import Service, ServiceFactory
-
-pytest_plugins = ["service_fixtures"]
+    from harness import Service, ServiceFactory
 
 
 def _grid(stiffness: int, damping: int, duration_s: float, objects: list[str]) -> dict[str, Any]:

@@ -3,15 +3,12 @@ test-output/fault_matrix.md and to pytest's terminal summary."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Any
 
 import pytest
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))  # service_fixtures, shared with the other service tests
-pytest.register_assert_rewrite("service_fixtures")
 OUTPUT = HERE.parents[2] / "test-output" / "fault_matrix.md"
 
 ROWS: list[dict[str, Any]] = []

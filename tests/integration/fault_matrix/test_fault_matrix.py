@@ -28,9 +28,7 @@ from typing import Any
 
 import httpx
 import pytest
-from service_fixtures import Readers, Service, ServiceFactory
-
-pytest_plugins = ["service_fixtures"]
+from harness import Readers, Service, ServiceFactory
 
 RATE_HZ = 50.0
 JSON = {"Content-Type": "application/json"}

@@ -1,44 +1,26 @@
-"""Storage: the packed-batch writer round-trips every value (to its signal's precision), live
-runs become interrupted with their samples sealed, deletion cascades. The block store itself:
-tests/unit/test_sample_store.py."""
+"""Storage: the packed-batch writer round-trips every value (to its signal's precision),
+deletion cascades. The block store itself:
+tests/unit/backend/storage/test_sample_store.py."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from sqlalchemy import Engine
 from sqlmodel import Session
+from stored import new_run
 
 from backend.db import crud
-from backend.db.engine import make_engine
-from backend.db.migrate import upgrade_head
-from backend.db.models import Run
 from backend.runs.run_end import store_end
 from backend.storage import run_samples
 from backend.storage.layout import PRECISION
 from backend.storage.writer import SampleWriter
 from backend.worker.messages import BATCH_COLUMNS, pack_row, unpack_field
 from loop.closed_loop import SAMPLE_FIELDS, Sample
-
-
-@pytest.fixture(scope="module")
-def engine(tmp_path_factory: pytest.TempPathFactory) -> Engine:
-    url = f"sqlite:///{tmp_path_factory.mktemp('db') / 'test.db'}"
-    upgrade_head(url)
-    return make_engine(url)
-
-
-def new_run(engine: Engine, status: str = "completed") -> int:
-    with Session(engine) as session:
-        run = crud.create_run(session, run=Run(object="none", mode="custom", status=status))
-        assert run.id is not None
-        return run.id
-
 
 finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
 
@@ -60,7 +42,7 @@ def assert_stored(got: np.ndarray, sent: np.ndarray, name: str) -> None:
     )
 )
 def test_batches_round_trip_to_their_precision(engine: Engine, batches: list[np.ndarray]) -> None:
-    run_id = new_run(engine)
+    run_id = new_run(engine, "completed")
     start = 0
     with engine.begin() as conn:
         for batch in batches:
@@ -92,7 +74,7 @@ def test_pack_row_places_each_field_of_each_bellow() -> None:
 
 
 def test_writer_orders_calls_after_batches_and_counts_rows(engine: Engine) -> None:
-    run_id = new_run(engine)
+    run_id = new_run(engine, "completed")
     writer = SampleWriter(engine, None, end_run=store_end)
     seen: list[int] = []
     batch = np.ones((10, BATCH_COLUMNS))
@@ -110,7 +92,7 @@ def test_writer_orders_calls_after_batches_and_counts_rows(engine: Engine) -> No
 
 
 def test_time_range(engine: Engine) -> None:
-    run_id = new_run(engine)
+    run_id = new_run(engine, "completed")
     batch = np.zeros((50, BATCH_COLUMNS))
     batch[:, 0] = np.arange(50) * 0.1
     with engine.begin() as conn:
@@ -123,7 +105,7 @@ def test_time_range(engine: Engine) -> None:
 
 
 def test_delete_cascades_to_samples_and_events(engine: Engine) -> None:
-    run_id = new_run(engine)
+    run_id = new_run(engine, "completed")
     with engine.begin() as conn:
         run_samples.insert_samples(
             conn, run_id=run_id, start_step=0, batch=np.zeros((3, BATCH_COLUMNS))

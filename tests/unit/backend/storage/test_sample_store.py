@@ -10,31 +10,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from sqlalchemy import Engine, text
-from sqlmodel import Session
+from stored import new_run
 
-from backend.db import crud
 from backend.db.engine import make_engine
 from backend.db.migrate import upgrade_head
-from backend.db.models import Run
 from backend.storage import envelope, run_samples
 from backend.storage import reads as sample_reads
 from backend.storage.layout import BATCH_COLUMNS, BLOCK_STEPS, PRECISION, SIGNALS
 
 SEALED = "length(summary) > 0"
-
-
-@pytest.fixture(scope="module")
-def engine(tmp_path_factory: pytest.TempPathFactory) -> Engine:
-    url = f"sqlite:///{tmp_path_factory.mktemp('store') / 'store.db'}"
-    upgrade_head(url)
-    return make_engine(url)
-
-
-def new_run(engine: Engine) -> int:
-    with Session(engine) as session:
-        run = crud.create_run(session, run=Run(object="none", mode="custom", status="running"))
-        assert run.id is not None
-        return run.id
 
 
 def rows_of(start: int, n: int, seed: int) -> np.ndarray:

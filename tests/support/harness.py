@@ -1,8 +1,11 @@
-"""Fixtures for the service tests: `antrum serve` in a subprocess on a free port, with its real
-worker, on a temporary SQLite file (migrated by the app's own `alembic upgrade head`)."""
+"""The one server harness of the integration and browser tests: `antrum serve` in a subprocess
+on a free port, with its real worker, on a temporary SQLite file (migrated by the app's own
+`alembic upgrade head`), with or without its 3D view. The fixtures that start it are in
+tests/conftest.py (`service`, `service_factory`) and tests/e2e/conftest.py (`server`)."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import socket
@@ -10,12 +13,13 @@ import sqlite3
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import httpx
-import pytest
+
+from hardware.firmware.host.emulator import EmulatorProcess
 
 REPO = Path(__file__).resolve().parents[2]
 ENDED = ("completed", "stopped", "aborted", "failed", "interrupted")
@@ -28,15 +32,26 @@ def free_port() -> int:
 
 
 class Service:
-    """One server process. `client` talks to it; `db()` opens its database read-only."""
+    """One server process. `client` talks to it; `db()` opens its database read-only.
+
+    Its environment is this process's without any `ANTRUM_*` variable (a developer's settings or
+    .env must not leak in), then the database, the 3D view's port (none unless `viser`) and `env`.
+    It is ready when /api/status says its worker is alive. It runs in a session of its own, so
+    `stop` can end whatever it left behind (a worker of a crashed server)."""
 
     def __init__(
-        self, db_path: Path, env: dict[str, str] | None = None, python: str = sys.executable
+        self,
+        db_path: Path,
+        env: dict[str, str] | None = None,
+        python: str = sys.executable,
+        viser: bool = False,
     ) -> None:
         self.db_path = db_path
         #: The interpreter that runs `antrum serve` (a benchmark's baseline: another checkout's).
         self.python = python
         self.port = free_port()
+        #: The 3D view's port, or None when the server runs without it.
+        self.viser_port = free_port() if viser else None
         self.extra_env = env or {}
         self.proc: subprocess.Popen[bytes] | None = None
         self.log_path = db_path.with_suffix(f".{self.port}.log")
@@ -50,17 +65,23 @@ class Service:
     def url(self) -> str:
         return f"http://{self.host}:{self.port}"
 
-    def start(self) -> Service:
-        env = {
-            **os.environ,
-            "ANTRUM_DATABASE_URL": f"sqlite:///{self.db_path}",
-            "ANTRUM_VISER_PORT": "0",
-            **self.extra_env,
-        }
-        cmd = [self.python, "-m", "backend.cli.main", "serve", "--port", str(self.port)]
-        log = self.log_path.open("ab")
-        self.proc = subprocess.Popen(cmd, cwd=self.db_path.parent, env=env, stdout=log, stderr=log)
-        deadline = time.monotonic() + 30
+    def start(self, timeout_s: float = 60.0) -> Service:
+        env = {k: v for k, v in os.environ.items() if not k.startswith("ANTRUM_")}
+        env["ANTRUM_DATABASE_URL"] = f"sqlite:///{self.db_path}"
+        env["ANTRUM_VISER_PORT"] = str(self.viser_port or 0)
+        env.update(self.extra_env)
+        # `python -m backend.cli`: the same command in a benchmark's baseline checkout
+        cmd = [self.python, "-m", "backend.cli", "serve", "--port", str(self.port)]
+        with self.log_path.open("ab") as log:
+            self.proc = subprocess.Popen(
+                cmd,
+                cwd=self.db_path.parent,
+                env=env,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+            )
+        deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
                 raise RuntimeError(f"server exited: {self.log_path.read_text()[-2000:]}")
@@ -79,6 +100,7 @@ class Service:
         self.proc.wait(10)
 
     def stop(self) -> None:
+        """SIGTERM (uvicorn's graceful shutdown, which stops the worker), then its session."""
         if self.proc is not None and self.proc.poll() is None:
             self.proc.send_signal(signal.SIGTERM)
             try:
@@ -86,6 +108,33 @@ class Service:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait(5)
+        if self.proc is not None:
+            with contextlib.suppress(ProcessLookupError, PermissionError):
+                os.killpg(self.proc.pid, signal.SIGKILL)  # a worker left behind
+
+    def close(self) -> None:
+        self.stop()
+        self.client.close()
+
+    def get(self, path: str, **params: Any) -> Any:
+        """GET path's JSON (raises on an error status)."""
+        response = self.client.get(path, params=params or None, headers=self.auth)
+        response.raise_for_status()
+        return response.json()
+
+    def post(self, path: str, body: dict[str, Any] | None = None) -> httpx.Response:
+        return self.client.post(path, json=body or {})
+
+    def idle(self) -> bool:
+        """No run is live (the server's own slot, from /api/status)."""
+        return self.get("/api/status")["live_run_id"] is None
+
+    def stop_live(self) -> None:
+        """Leave the server idle for the next test (stop whatever is live and wait)."""
+        live = self.get("/api/status")["live_run_id"]
+        if live is not None:
+            self.post(f"/api/runs/{live}/stop")
+            self.wait_run(live)
 
     def db(self) -> sqlite3.Connection:
         return sqlite3.connect(f"file:{self.db_path}?mode=ro", uri=True, timeout=10)
@@ -108,12 +157,14 @@ class Service:
         return dict(response.json())
 
     def wait_run(self, run_id: int, timeout_s: float = 60.0) -> dict[str, Any]:
-        """Poll until the run has ended and its end is stored (the API says how a run ended
-        before the database has taken it, "not stored yet"); returns it."""
+        """Poll until the run has ended, its end is stored (the API says how a run ended
+        before the database has taken it, "not stored yet") and the live slot is free; returns
+        it."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             run = self.client.get(f"/api/runs/{run_id}").json()
-            if run["status"] in ENDED and "not stored yet" not in run["reason"]:
+            stored = run["status"] in ENDED and "not stored yet" not in run["reason"]
+            if stored and self.get("/api/status")["live_run_id"] != run_id:
                 return dict(run)
             time.sleep(0.05)
         raise AssertionError(f"run {run_id} still {run['status']} after {timeout_s} s")
@@ -165,32 +216,8 @@ class Service:
 
 
 ServiceFactory = Callable[..., Service]
-
-
-@pytest.fixture
-def service_factory(tmp_path: Path) -> Iterator[ServiceFactory]:
-    """`service_factory(env=..., db_name=...)` starts a server; all are stopped afterwards."""
-    started: list[Service] = []
-
-    def make(env: dict[str, str] | None = None, db_name: str = "antrum.db") -> Service:
-        service = Service(tmp_path / db_name, env).start()
-        started.append(service)
-        return service
-
-    yield make
-    for service in started:
-        service.stop()
-        service.client.close()
-
-
-@pytest.fixture(scope="module")
-def service(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Service]:
-    """One server shared by a module's tests (each test makes its own runs)."""
-    path = tmp_path_factory.mktemp("service") / "antrum.db"
-    svc = Service(path).start()
-    yield svc
-    svc.stop()
-    svc.client.close()
+#: `start_emulator(*flags)`: an emulator on a pty for this test (stopped afterwards).
+StartEmulator = Callable[..., EmulatorProcess]
 
 
 _READERS = """

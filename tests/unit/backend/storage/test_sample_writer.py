@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from sqlalchemy import Engine
 from sqlmodel import Session
+from stored import new_run
 
 from backend.db import crud
 from backend.db.engine import make_writer_engine
 from backend.db.migrate import upgrade_head
-from backend.db.models import Run
 from backend.runs.run_end import store_end
 from backend.storage.journal import Journal, encode_record
 from backend.storage.write_ops import EndOp, EventOp
@@ -30,13 +30,6 @@ def db(tmp_path: Path) -> tuple[Engine, Path]:
     path = tmp_path / "w.db"
     upgrade_head(f"sqlite:///{path}")
     return make_writer_engine(f"sqlite:///{path}"), path
-
-
-def new_run(engine: Engine) -> int:
-    with Session(engine) as session:
-        run = crud.create_run(session, run=Run(object="none", mode="custom", status="running"))
-    assert run.id is not None
-    return run.id
 
 
 def batch(start: int, k: int = 10) -> np.ndarray:
