@@ -3,7 +3,7 @@
 A study keeps figures, not recordings (2,000 points of 60 s would be about 60 MB of samples that
 nobody looks at). The simulated rig is deterministic (a seed, no wall clock), so the point run
 again alone is the point itself (a batched point equals its single run to 1e-9,
-tests/integration/test_batch_loop.py); storing it once, when someone opens it, costs a second
+tests/unit/loop/test_batch_loop.py); storing it once, when someone opens it, costs a second
 of one core and gives the run page everything: samples, metrics, configuration. The point keeps
 the run's id, so it is simulated only once.
 
