@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 from controller.laws.ftsdre import FiniteHorizonProblem, StableBasis
 from controller.laws.horizon import Horizon
 from controller.laws.observer import ObserverTuning
+from controller.model.discrete_model import plant_arrays
 from controller.model.params import BellowParams, SdreWeights, default_weights
 from controller.model.sdc import C_OUT, input_matrix, state_matrix
 from controller.model.validation import non_negative, positive
@@ -122,7 +123,7 @@ def design_problem(
     S_x = np.zeros((len(models), 3, 3))
     if weights is None:
         plain = FiniteHorizonProblem(B, C_OUT, w.Q, w.R, w.terminal)
-        A = np.stack([state_matrix(m, np.zeros(1))[0] for m in models])
+        A = state_matrix(plant_arrays(models), np.zeros(len(models)))  # A(0) per model
         S_x[:, 2, 2] = StableBasis(A, plain.E, plain.V).P_ss[:, 2, 2]
     else:
         S_x[:, 2, 2] = weights

@@ -19,36 +19,21 @@ on the effective command u_eff = g u + b the regulator aims at; the rig is sent 
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
-from controller.laws.design import (
-    ControllerConfig,
-    FloatArray,
-    Regulators,
-    Solver,
-    check_reading,
-    design_problem,
-    saturate,
-)
+from controller.laws.design import ControllerConfig, FloatArray, Solver, check_reading
 from controller.laws.ftsdre import StableBasis
+from controller.laws.law_base import SdreLaw
 from controller.laws.observer import DelayedObserver
 from controller.laws.reference import Feedforward, ReferencePoint, reference_pressure_pa
 from controller.laws.riccati_table import RiccatiTable
-from controller.model.discrete_model import plant_arrays
 
 
-class OffsetFreeLaw:
+class OffsetFreeLaw(SdreLaw):
     """The law of the module docstring for `config.n_bellows` bellows at once."""
 
     def __init__(self, config: ControllerConfig, *, solver: Solver | None = None) -> None:
-        self.config = config
-        self._models = config.shared_model
-        self._plant = plant_arrays(self._models)
-        self._regulators = Regulators(self._models)
-        self._problem = design_problem(config)
-        self._solver = solver
+        super().__init__(config, solver=solver)
         self._feedforward = Feedforward(self._plant, config.dt_s)
         self.observer = DelayedObserver(
             self._models,
@@ -58,7 +43,6 @@ class OffsetFreeLaw:
             delay_s=config.delay_s,
             tuning=config.observer,
         )
-        self._horizon = config.horizon()
         # A fixed time to go makes P a function of x alone: tabulate it (riccati_table).
         receding = self._horizon.kind == "receding" and solver is None
         self._table = (
@@ -72,14 +56,6 @@ class OffsetFreeLaw:
         """Forget the estimates (start of a run)."""
         n = self.config.n_bellows
         self.observer.reset()
-        plant = self._plant
-        self._A = np.zeros((n, 3, 3))
-        self._A[:, 0, 1] = 1.0
-        self._A[:, 1, 1] = -plant.damping_n_s_per_m / plant.mass_kg
-        self._A[:, 1, 2] = plant.area_m2 / plant.mass_kg
-        self._A[:, 2, 2] = -1.0 / plant.pressure_lag_s
-        self._minus_k0_over_m = -plant.stiffness_n_per_m / plant.mass_kg
-        self._k2_over_m = plant.hardening_n_per_m3 / plant.mass_kg
         self._xi = np.zeros((n, self.observer.n_states))
         self.u_pa = np.zeros(n)
 
@@ -98,19 +74,11 @@ class OffsetFreeLaw:
         """d̂_F: the force the design model misses (N)."""
         return self._xi[:, 3].copy()
 
-    def set_cycle(self, period_s: float, start_s: tuple[float, ...], origin_s: float) -> None:
-        """A new trajectory: the cycle horizon follows its period, lags and origin."""
-        self._horizon = replace(
-            self._horizon, period_s=period_s, start_s=start_s, origin_s=origin_s
-        )
-
     def riccati(self, X: FloatArray, tau_s: FloatArray) -> FloatArray:
         """P(τ) (n, 3, 3) at the frozen A(X) of every bellow."""
         if self._table is not None:
             return self._table.at(X[:, 0])
-        A = self._A
-        x = X[:, 0]
-        A[:, 1, 0] = self._minus_k0_over_m - self._k2_over_m * x * x
+        A = self.state_matrix(X[:, 0])
         if self._solver is not None:
             P, _ = self._solver(A, X[:, :2], np.zeros_like(X), tau_s)
             return P
@@ -141,6 +109,6 @@ class OffsetFreeLaw:
         deviation = X - reference
         P = self.riccati(X, self._horizon.time_to_go(step, X.shape[0]))
         feedback = (self._problem.R_inv_Bt @ (P @ deviation[:, :, None]))[:, 0, 0]
-        self.u_pa = saturate(self._regulators.to_command(u_ff - feedback), self.config.bellow)
+        self.u_pa = self.command(u_ff - feedback)
         observer.sent(self._regulators.to_effective(self.u_pa))
         return self.u_pa

@@ -15,50 +15,27 @@ p_eq = (k(x_r) x_r + F)/A_b), so the command does not collapse to zero as τ →
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 
-from controller.laws.design import (
-    ControllerConfig,
-    FloatArray,
-    Regulators,
-    Solver,
-    check_reading,
-    design_problem,
-    saturate,
-)
+from controller.laws.design import ControllerConfig, FloatArray, Solver, check_reading
+from controller.laws.law_base import SdreLaw
 from controller.laws.reference import ReferencePoint
-from controller.model.discrete_model import plant_arrays
 
 
-class PaperLaw:
+class PaperLaw(SdreLaw):
     """Finite-time SDRE tracking of z = [x_r, ẋ_r] for every bellow, as the paper states it."""
 
     def __init__(self, config: ControllerConfig, *, solver: Solver | None = None) -> None:
-        self.config = config
-        self._models = config.shared_model
-        self._plant = plant_arrays(self._models)
-        self._regulators = Regulators(self._models)
-        self._problem = design_problem(config)
-        self._solver = solver
+        super().__init__(config, solver=solver)
         self._p_decay = np.exp(-config.dt_s / self._plant.pressure_lag_s)
         tau_v = config.velocity_filter_s
         self._v_alpha = math.exp(-config.dt_s / tau_v) if tau_v > 0 else 0.0
-        self._horizon = config.horizon()
         self.reset()
 
     def reset(self) -> None:
         """Forget the estimator state (start of a run)."""
         n = self.config.n_bellows
-        plant = self._plant
-        self._A = np.zeros((n, 3, 3))
-        self._A[:, 0, 1] = 1.0
-        self._A[:, 1, 1] = -plant.damping_n_s_per_m / plant.mass_kg
-        self._A[:, 1, 2] = plant.area_m2 / plant.mass_kg
-        self._A[:, 2, 2] = -1.0 / plant.pressure_lag_s
-        self._minus_k0_over_m = -plant.stiffness_n_per_m / plant.mass_kg
-        self._k2_over_m = plant.hardening_n_per_m3 / plant.mass_kg
         self._X = np.zeros((n, 3, 1))
         self._z = np.zeros((n, 2))
         self._w = np.zeros((n, 3))
@@ -77,11 +54,6 @@ class PaperLaw:
     def p_hat(self) -> FloatArray:
         """Pressure the next step will assume without a sensor (Pa)."""
         return self._p_hat
-
-    def set_cycle(self, period_s: float, start_s: tuple[float, ...], origin_s: float) -> None:
-        self._horizon = replace(
-            self._horizon, period_s=period_s, start_s=start_s, origin_s=origin_s
-        )
 
     def estimate(
         self, disp_m: FloatArray, pressure_pa: FloatArray | None
@@ -107,10 +79,9 @@ class PaperLaw:
         """One control step for every bellow; returns the saturated pressure command u (Pa)."""
         check_reading(disp_m, force_n, pressure_pa)
         v_hat, p_hat = self.estimate(disp_m, pressure_pa)
-        X, A, z, w = self._X, self._A, self._z, self._w
+        X, z, w = self._X, self._z, self._w
         X[:, 0, 0], X[:, 1, 0], X[:, 2, 0] = disp_m, v_hat, p_hat
-        # A(X) differs between bellows only in the spring entry −k(x)/m.
-        A[:, 1, 0] = self._minus_k0_over_m - self._k2_over_m * disp_m * disp_m
+        A = self.state_matrix(disp_m)
         z[:, 0], z[:, 1] = ref_now.disp_m, ref_now.vel_m_s
         plant = self._plant
         w[:, 1] = -force_n / plant.mass_kg  # B_d F
@@ -124,7 +95,7 @@ class PaperLaw:
         else:
             P, g, _ = self._problem.solve(A, z, w, tau, self._x_terminal)
         u_eff = (self._problem.R_inv_Bt @ (g[..., None] - P @ X))[:, 0, 0]
-        self.u_pa = saturate(self._regulators.to_command(u_eff), self.config.bellow)
+        self.u_pa = self.command(u_eff)
         # The model pressure estimate advances with the command now held for one period.
         applied = self._regulators.to_effective(self.u_pa)
         self._p_hat = self._p_decay * p_hat + (1.0 - self._p_decay) * applied

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from controller.laws.ftsdre import FiniteHorizonProblem, StableBasis
 from controller.laws.grid_table import GridTable
-from controller.model.discrete_model import GRID_MARGIN_M, GRID_POINTS
+from controller.model.discrete_model import GRID_MARGIN_M, GRID_POINTS, plant_arrays
 from controller.model.params import BellowParams
 from controller.model.sdc import state_matrix
 
@@ -35,7 +35,7 @@ class RiccatiTable:
         hi = models[0].travel_max_m + GRID_MARGIN_M
         self.grid_m = np.linspace(lo, hi, GRID_POINTS)
         self._lo, self._step = lo, (hi - lo) / (GRID_POINTS - 1)
-        A = np.stack([state_matrix(m, self.grid_m) for m in models], axis=1)  # (points, m, 3, 3)
+        A = state_matrix(plant_arrays(models), self.grid_m[:, None])  # (points, models, 3, 3)
         basis = StableBasis(A, problem.E, problem.V)
         P = problem.riccati(basis, np.full((GRID_POINTS, len(models)), tau_s))
         table = P.reshape(GRID_POINTS, len(models), 9)

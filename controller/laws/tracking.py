@@ -2,7 +2,9 @@
 
 Per control step, for every bellow: estimate the state, freeze the SDC model A(X̂), B, evaluate
 the finite-horizon Riccati solution P(τ) (and g(τ)) in closed form for the horizon's time to go,
-apply the law, saturate, and hold u until the next step. Two laws share that core:
+apply the law, saturate, and hold u until the next step. Two laws share that core
+(`controller.laws.law_base.SdreLaw`: their models, regulators, problem, horizon, A(X̂) through
+`controller.model.sdc` and the saturated command):
 
 - `offset-free` (the default, `controller.laws.law_offset_free`): a Kalman filter with force and
   regulator offsets estimates the state, a model-based predictor rolls it over the rig's known

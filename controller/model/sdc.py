@@ -8,9 +8,14 @@ force (N, ≥ 0, pushes the tip outward):
     B = [0, 0, 1/τ_p]ᵀ,  B_d = [0, −1/m, 0]ᵀ
 
 The factorisation is exact: A(X) X reproduces the nonlinear spring force (k0 + k2 x²) x.
+A(X) depends on the state only through its spring entry −k(x)/m; the two laws keep one A per
+bellow (`FrozenStateMatrix`) and rewrite that entry each control step with the same operations
+`state_matrix` uses, so a law's A and a table's or a check's A are the same floats.
 """
 
 from __future__ import annotations
+
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,20 +24,66 @@ from controller.model.params import BellowParams
 
 FloatArray = NDArray[np.float64]
 
+
+class SdcParams(Protocol):
+    """What A(X) is built from: one bellow's `BellowParams` (floats) or a batch of them
+    (`controller.model.discrete_model.PlantArrays`, arrays of one shape), SI units."""
+
+    @property
+    def mass_kg(self) -> float | FloatArray: ...
+    @property
+    def stiffness_n_per_m(self) -> float | FloatArray: ...
+    @property
+    def hardening_n_per_m3(self) -> float | FloatArray: ...
+    @property
+    def damping_n_s_per_m(self) -> float | FloatArray: ...
+    @property
+    def area_m2(self) -> float | FloatArray: ...
+    @property
+    def pressure_lag_s(self) -> float | FloatArray: ...
+
+
 #: Output map: the tracked quantities z = [x_r, ẋ_r] are position and velocity.
 C_OUT: FloatArray = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 
 
-def state_matrix(params: BellowParams, disp_m: FloatArray) -> FloatArray:
-    """A(X) for every bellow: shape (n, 3, 3) for `disp_m` of shape (n,)."""
+def spring_entry(params: SdcParams, disp_m: FloatArray) -> FloatArray:
+    """A(X)[1, 0] = −k(x)/m = −(k0 + k2 x²)/m (1/s²), the only entry that depends on X."""
+    return np.asarray(
+        -(params.stiffness_n_per_m + params.hardening_n_per_m3 * disp_m**2) / params.mass_kg
+    )
+
+
+def state_matrix(params: SdcParams, disp_m: FloatArray) -> FloatArray:
+    """A(X) for every bellow: shape (..., 3, 3), the batch shape of `disp_m` broadcast against
+    the parameters' ((n,) displacements give (n, 3, 3))."""
     disp_m = np.asarray(disp_m, dtype=float)
-    A = np.zeros((*disp_m.shape, 3, 3))
+    batch = np.broadcast_shapes(disp_m.shape, np.shape(params.mass_kg))
+    A = np.zeros((*batch, 3, 3))
     A[..., 0, 1] = 1.0
-    A[..., 1, 0] = -params.stiffness_at(disp_m) / params.mass_kg
-    A[..., 1, 1] = -params.damping_n_s_per_m / params.mass_kg
-    A[..., 1, 2] = params.area_m2 / params.mass_kg
-    A[..., 2, 2] = -1.0 / params.pressure_lag_s
+    A[..., 1, 0] = spring_entry(params, disp_m)
+    A[..., 1, 1] = -np.asarray(params.damping_n_s_per_m) / params.mass_kg
+    A[..., 1, 2] = np.asarray(params.area_m2) / params.mass_kg
+    A[..., 2, 2] = -1.0 / np.asarray(params.pressure_lag_s)
     return A
+
+
+class FrozenStateMatrix:
+    """A(X̂) of n bellows, frozen at each control step (the SDRE idea), in one array.
+
+    Built once by `state_matrix`; `at(x)` rewrites only the spring entry with `spring_entry`,
+    in place: a control step allocates nothing and computes the floats `state_matrix` would.
+    params: one bellow's or a batch broadcastable to (n,).
+    """
+
+    def __init__(self, params: SdcParams, n_bellows: int) -> None:
+        self._params = params
+        self._A = state_matrix(params, np.zeros(n_bellows))
+
+    def at(self, disp_m: FloatArray) -> FloatArray:
+        """A(X) (n, 3, 3) at displacements disp_m (n,) (m); the array is reused by the next call."""
+        self._A[:, 1, 0] = spring_entry(self._params, disp_m)
+        return self._A
 
 
 def jacobian_matrix(params: BellowParams, disp_m: FloatArray) -> FloatArray:
