@@ -11,12 +11,13 @@ from controller.laws.admittance import AdmittanceGains
 from controller.model.params import BellowParams
 from controller.motion.trajectory import custom, peristaltic_phases, preset
 from hardware.errors import SafetyLimitError
+from hardware.simulated.objects import Balloon, ContactObject
 from hardware.simulated.rig import SimulatedRig, SimulationOptions
 from loop.batch_loop import batch_key, run_batch
 from loop.closed_loop import LoopSettings, run_closed_loop
 
 
-def _points() -> list[tuple[LoopSettings, str, int, dict]]:
+def _points() -> list[tuple[LoopSettings, str | ContactObject, int, dict]]:
     base = LoopSettings(duration_s=25.0)
     profile = tuple(
         replace(base.bellow, stiffness_n_per_m=60.0 * s, pressure_lag_s=0.2 * s)
@@ -44,14 +45,29 @@ def _points() -> list[tuple[LoopSettings, str, int, dict]]:
             {},
         ),
         (replace(base, force_limit_n=0.3), "gelatin-round", 6, {}),  # aborts on the gel
+        # Balloons evaluated together (batch._BalloonGroup), equal ones and ones past the knee
+        # of their membrane mid-run (plain balloons never are), each with its own gains.
+        *(
+            (replace(base, gains=AdmittanceGains(stiffness_n_per_m=k)), obj, seed, {})
+            for k, obj, seed in [
+                (300.0, Balloon(), 7),
+                (1000.0, Balloon(), 8),
+                (3000.0, Balloon(bulge_limit_v0=0.02), 9),
+                (600.0, Balloon(bulge_limit_v0=0.02), 10),
+            ]
+        ),
     ]
 
 
-def _rig(name: str, seed: int, extra: dict) -> SimulatedRig:
-    return SimulatedRig(name, seed=seed, **extra)
+def _rig(obj: str | ContactObject, seed: int, extra: dict) -> SimulatedRig:
+    return SimulatedRig(obj, seed=seed, **extra)
 
 
-def test_a_batched_point_equals_its_single_run() -> None:
+def test_batched_points_equal_their_single_runs_bit_for_bit() -> None:
+    """The one test that holds the batch twins to the single run, point by point and sample by
+    sample: BatchRig to SimulatedRig (plant, objects, noise), AdmittanceBank to
+    AdmittanceFilter (each point's gains, or off) and run_batch to ClosedLoop (references, the
+    law over 5N bellows, the safety abort)."""
     points = _points()
     batch = run_batch([(s, _rig(o, seed, extra)) for s, o, seed, extra in points])
     for (settings, obj, seed, extra), result in zip(points, batch, strict=True):
