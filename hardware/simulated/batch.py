@@ -30,7 +30,13 @@ from hardware.simulated.objects import (
     NoObject,
     ThreePhaseObject,
 )
-from hardware.simulated.rig import SimulatedRig, SimulationOptions, _quantise
+from hardware.simulated.rig import (
+    SimulatedRig,
+    SimulationOptions,
+    _quantise,
+    end_stops,
+    integrate_substeps,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -45,7 +51,15 @@ class BatchReading:
 
 
 class BatchRig:
-    """The plants of N points (5N bellows, point j owning bellows 5j … 5j + 4)."""
+    """The plants of N points (5N bellows, point j owning bellows 5j … 5j + 4).
+
+    The batch twin of `SimulatedRig`: the same plant step (`rig.integrate_substeps`,
+    `rig.end_stops`, each rig's `_zoh`), with what only a study needs on top (per-point vent,
+    objects evaluated by group, each point's generator). Kept beside the single rig rather than
+    serving as it, because the single rig is the `Rig` of a live run and carries the actuator
+    effects a batch refuses (SimulatedRig's docstring). One test holds them equal, bit for bit:
+    tests/integration/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
+    """
 
     def __init__(self, rigs: list[SimulatedRig]) -> None:
         if not rigs:
@@ -105,23 +119,9 @@ class BatchRig:
         """Integrate every plant over dt_s exactly as `SimulatedRig.advance` does."""
         n_sub = max(1, math.ceil(dt_s / self.rigs[0].options.substep_s - 1e-9))
         M, G_u = self._zoh(dt_s / n_sub)
-        Z = self._Z
-        drive = G_u * self._u_pa[:, None]
-        contact = self.force_n
-        touching = bool(self._groups)
-        for _ in range(n_sub):
-            x = Z[:, 0]
-            np.multiply(x, x * x, out=Z[:, 3])
-            if touching:
-                contact = self._contact(x, Z[:, 1])
-                Z[:, 4] = contact
-            Z[:, :3] = (M @ Z[:, :, None])[:, :, 0] + drive
-        lo, hi = self._travel
-        if x.min() < lo or x.max() > hi:
-            stopped = (Z[:, 0] < lo) | (Z[:, 0] > hi)
-            Z[:, 0] = np.clip(Z[:, 0], lo, hi)
-            Z[:, 1] = np.where(stopped, 0.0, Z[:, 1])
-        self.force_n = contact
+        contact = self._contact if self._groups else None
+        self.force_n = integrate_substeps(self._Z, M, G_u * self._u_pa[:, None], n_sub, contact)
+        end_stops(self._Z, *self._travel)
         self.t_s += dt_s
         self._readings.append(self._sense())
 

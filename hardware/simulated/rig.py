@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -140,8 +141,60 @@ def _quantise(x: FloatArray, lsb: float) -> FloatArray:
     return np.round(x / lsb) * lsb if lsb > 0 else x
 
 
+#: The contact force (N) of every bellow at its tip position (m) and velocity (m/s).
+ContactForce = Callable[[FloatArray, FloatArray], FloatArray]
+
+
+def integrate_substeps(
+    Z: FloatArray,
+    M: FloatArray,
+    drive: FloatArray,
+    n_sub: int,
+    contact: ContactForce | None,
+) -> FloatArray:
+    """n_sub substeps of [x, v, p]⁺ = M [x, v, p, x³, F] + drive, in place on Z (n, 5).
+
+    M: (n, 3, 5) and drive (n, 3) = G_u p* of `SimulatedRig._zoh`; contact(x, v): the object's
+    force, refreshed before each substep (None: no object, F stays as it is in Z). Returns the
+    force of the last substep. The one plant step of a rig and of a batch of rigs (batch.py),
+    so both compute the same floats. Views and a buffer are made once: a substep is a dozen
+    operations on a few numbers a bellow, so what each allocates counts (60 000 substeps in a
+    minute of run).
+    """
+    x, v, Z_col, state = Z[:, 0], Z[:, 1], Z[:, :, None], Z[:, :3]
+    advanced = np.empty((Z.shape[0], 3, 1))
+    force = Z[:, 4].copy()
+    for _ in range(n_sub):
+        np.multiply(x, x * x, out=Z[:, 3])
+        if contact is not None:
+            force = contact(x, v)
+            Z[:, 4] = force
+        np.matmul(M, Z_col, out=advanced)
+        np.add(advanced[:, :, 0], drive, out=state)
+    return force
+
+
+def end_stops(Z: FloatArray, lo_m: float, hi_m: float) -> None:
+    """Hard stops of the tip travel [lo_m, hi_m], in place on Z (n, 5): a tip past a stop is put
+    back on it at rest (an inelastic stop; normal runs never reach them)."""
+    x = Z[:, 0]
+    if x.min() < lo_m or x.max() > hi_m:
+        stopped = (x < lo_m) | (x > hi_m)
+        Z[:, 0] = np.clip(x, lo_m, hi_m)
+        Z[:, 1] = np.where(stopped, 0.0, Z[:, 1])
+
+
 class SimulatedRig:
-    """A deterministic physics model of the five-bellow ring, implementing `hardware.rig.Rig`."""
+    """A deterministic physics model of the five-bellow ring, implementing `hardware.rig.Rig`.
+
+    Its twin `hardware.simulated.batch.BatchRig` advances the plants of many of these rigs at
+    once for a study. Both take the plant step from here (`integrate_substeps`, `end_stops`,
+    `_zoh`, `_quantise`); two classes remain because this one is the Rig of a live run (RigInfo,
+    timed Readings, close, the actuator-effects loop of EFFECTS.md, which a batch refuses) and
+    the batch adds what only many points need (per-point vent, objects evaluated by group, each
+    point's own noise generator). One test holds them equal, bit for bit:
+    tests/integration/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
+    """
 
     def __init__(
         self,
@@ -240,23 +293,9 @@ class SimulatedRig:
             self._readings.append(self._sense())
             return
         M, G_u = self._zoh(h)
-        Z = self._Z
-        drive = G_u * self._u_pa[:, None]
-        touching = not isinstance(self.object, NoObject)
-        contact = self.force_n
-        # Views and a buffer made once: a substep is a dozen operations on 25 numbers, so
-        # what each one allocates counts (60 000 substeps in a minute of run).
-        x, v, Z_col, state = Z[:, 0], Z[:, 1], Z[:, :, None], Z[:, :3]
-        advanced = np.empty((N_BELLOWS, 3, 1))
-        for _ in range(n_sub):
-            np.multiply(x, x * x, out=Z[:, 3])
-            if touching:
-                contact = self.object.force(x, v)
-                Z[:, 4] = contact
-            np.matmul(M, Z_col, out=advanced)
-            np.add(advanced[:, :, 0], drive, out=state)
-        self._end_stops(Z)
-        self.force_n = contact
+        contact = None if isinstance(self.object, NoObject) else self.object.force
+        self.force_n = integrate_substeps(self._Z, M, G_u * self._u_pa[:, None], n_sub, contact)
+        self._end_stops(self._Z)
         self.t_s += dt_s
         self._readings.append(self._sense())
 
@@ -314,12 +353,7 @@ class SimulatedRig:
     def _end_stops(self, Z: FloatArray) -> None:
         """Hard stops of the tip travel, checked once per control period: a tip past a stop is
         put back on it at rest (an inelastic stop; normal runs never reach them)."""
-        lo, hi = self.options.travel_min_m, self.options.travel_max_m
-        x = Z[:, 0]
-        if x.min() < lo or x.max() > hi:
-            stopped = (x < lo) | (x > hi)
-            Z[:, 0] = np.clip(x, lo, hi)
-            Z[:, 1] = np.where(stopped, 0.0, Z[:, 1])
+        end_stops(Z, self.options.travel_min_m, self.options.travel_max_m)
 
     def _add_friction(self, Z: FloatArray, friction: Friction) -> NDArray[np.bool_]:
         """Tip friction (friction.py) added to the force column of Z; returns the stuck mask.
