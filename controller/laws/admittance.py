@@ -111,6 +111,22 @@ def zoh_step(state: FloatArray, Phi: FloatArray, Gamma: FloatArray, u: FloatArra
     return np.stack((next0, next1), axis=1)
 
 
+def virtual_acceleration(
+    u_n: FloatArray,
+    state: FloatArray,
+    mass_kg: float | FloatArray,
+    damping_n_s_per_m: float | FloatArray,
+    stiffness_n_per_m: float | FloatArray,
+) -> FloatArray:
+    """ë = (u − D_a ė − K_a e)/M_a (m/s²) for states (n, 2) = [e, ė] and inputs u (N, (n,)).
+
+    Gains are scalars (one law) or one per state (a bank of laws); the same operations either way.
+    """
+    return np.asarray(
+        (u_n - damping_n_s_per_m * state[:, 1] - stiffness_n_per_m * state[:, 0]) / mass_kg
+    )
+
+
 def _interpolate(start: AdmittanceGains, end: AdmittanceGains, alpha: float) -> AdmittanceGains:
     """Gains a fraction alpha ∈ [0, 1] of the way from start to end, linear in each gain.
 
@@ -148,6 +164,15 @@ class AdmittanceFilter:
     during a ramp each step re-discretises (one 3 × 3 expm), afterwards Φ and Γ are cached again.
     Turning the law on or off fades its offset in or out over the same ramp with a smoothstep
     weight β (x_r = x_d + β e): the filter itself keeps running, so switching never steps x_r.
+
+    Its twin `controller.laws.admittance_bank.AdmittanceBank` runs many fixed laws at once (a
+    study's points). Both take their operations from this module (`zoh_matrices`, `zoh_step`,
+    `virtual_acceleration`); two classes remain because what is left in each is what only it
+    has: here the live run's ramps, fades and argument checks, there one set of gains per point
+    and no ramps. A bank of one is not slower (a step 25 µs against this filter's 34 µs), but
+    giving it the ramps and fades would make it this class. One test holds them equal, bit for
+    bit:
+    tests/integration/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
     """
 
     def __init__(
@@ -300,9 +325,9 @@ class AdmittanceFilter:
 
     def _acceleration(self, state: FloatArray) -> FloatArray:
         g = self._effective
-        return (
-            self._input - g.damping_n_s_per_m * state[:, 1] - g.stiffness_n_per_m * state[:, 0]
-        ) / g.mass_kg
+        return virtual_acceleration(
+            self._input, state, g.mass_kg, g.damping_n_s_per_m, g.stiffness_n_per_m
+        )
 
     def _weighted(
         self, state: FloatArray, fade: float

@@ -16,13 +16,25 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.laws.admittance import AdmittanceGains, zoh_matrices, zoh_step
+from controller.laws.admittance import (
+    AdmittanceGains,
+    virtual_acceleration,
+    zoh_matrices,
+    zoh_step,
+)
 
 FloatArray = NDArray[np.float64]
 
 
 class AdmittanceBank:
-    """gains[j], enabled[j]: point j's law; each point owns `per_point` consecutive bellows."""
+    """gains[j], enabled[j]: point j's law; each point owns `per_point` consecutive bellows.
+
+    The batch twin of `controller.laws.admittance.AdmittanceFilter`, on the same operations
+    (`zoh_matrices`, `zoh_step`, `virtual_acceleration`); the filter keeps the live run's gain
+    ramps and on/off fades, which a study's fixed points never need (AdmittanceFilter's
+    docstring). One test holds them equal, bit for bit:
+    tests/integration/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
+    """
 
     def __init__(
         self,
@@ -59,10 +71,9 @@ class AdmittanceBank:
         return zoh_step(state, self._Phi, self._Gamma, self._input)
 
     def _offsets(self, state: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        e, e_dot = state[:, 0], state[:, 1]
-        acc = (self._input - self._damping * e_dot - self._stiffness * e) / self._mass
+        acc = virtual_acceleration(self._input, state, self._mass, self._damping, self._stiffness)
         w = self._weight
-        return w * e, w * e_dot, w * acc
+        return w * state[:, 0], w * state[:, 1], w * acc
 
     def offsets(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         """What each law adds to x_d, ẋ_d, ẍ_d now (m, m/s, m/s²)."""
