@@ -83,7 +83,15 @@ class _Waves:
 
 
 def run_batch(points: list[tuple[LoopSettings, SimulatedRig]]) -> list[BatchResult]:
-    """Run every point to its end; points must share one `batch_key`."""
+    """Run every point to its end; points must share one `batch_key`.
+
+    The batch twin of `loop.closed_loop.ClosedLoop`: one controller over all 5N bellows, an
+    AdmittanceBank and a BatchRig, where the single run has a law per run, an
+    AdmittanceFilter and a SimulatedRig. It does not replace the single run, which is the live
+    loop (any rig, live changes, a sample per step; ClosedLoop's docstring). One test holds
+    them equal, bit for bit:
+    tests/integration/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
+    """
     keys = {batch_key(s, r) for s, r in points}
     if len(keys) != 1:
         raise ValueError("the points of a batch must share their batch_key (see batch_key)")

@@ -150,7 +150,19 @@ class Sample:
 
 
 class ClosedLoop:
-    """The control loop of one run on one rig; `step()` once per control period."""
+    """The control loop of one run on one rig; `step()` once per control period.
+
+    Its twin `loop.batch_loop.run_batch` runs a study's points in one batched loop. Both build
+    their law with `make_controller`, their reference with the admittance module's operations
+    and drive rigs that share one plant step, so a point computes what its run does. Two
+    remain because this one is the live loop: any `Rig` (serial too), a `Sample` per step for
+    the stream, gains, admittance and trajectory changed while it runs (DesiredMotion) and a
+    SafetyLimitError; the batch takes simulated rigs, fixed raised cosines and aborts points
+    one by one. A batch of one took 1.05-1.23x this loop's wall time (60 s at 18 Hz into the
+    round gel, medians of 3, two sessions), so it does not serve as it. One test holds them
+    equal, bit for bit:
+    tests/integration/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
+    """
 
     def __init__(
         self,
