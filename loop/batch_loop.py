@@ -90,7 +90,7 @@ def run_batch(points: list[tuple[LoopSettings, SimulatedRig]]) -> list[BatchResu
     AdmittanceFilter and a SimulatedRig. It does not replace the single run, which is the live
     loop (any rig, live changes, a sample per step; ClosedLoop's docstring). One test holds
     them equal, bit for bit:
-    tests/integration/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
+    tests/unit/loop/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
     """
     keys = {batch_key(s, r) for s, r in points}
     if len(keys) != 1:

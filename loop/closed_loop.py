@@ -161,7 +161,7 @@ class ClosedLoop:
     one by one. A batch of one took 1.05-1.23x this loop's wall time (60 s at 18 Hz into the
     round gel, medians of 3, two sessions), so it does not serve as it. One test holds them
     equal, bit for bit:
-    tests/integration/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
+    tests/unit/loop/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
     """
 
     def __init__(

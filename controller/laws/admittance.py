@@ -172,7 +172,7 @@ class AdmittanceFilter:
     and no ramps. A bank of one is not slower (a step 25 µs against this filter's 34 µs), but
     giving it the ramps and fades would make it this class. One test holds them equal, bit for
     bit:
-    tests/integration/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
+    tests/unit/loop/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
     """
 
     def __init__(

@@ -33,7 +33,7 @@ class AdmittanceBank:
     (`zoh_matrices`, `zoh_step`, `virtual_acceleration`); the filter keeps the live run's gain
     ramps and on/off fades, which a study's fixed points never need (AdmittanceFilter's
     docstring). One test holds them equal, bit for bit:
-    tests/integration/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
+    tests/unit/loop/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
     """
 
     def __init__(

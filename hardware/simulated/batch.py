@@ -58,7 +58,7 @@ class BatchRig:
     objects evaluated by group, each point's generator). Kept beside the single rig rather than
     serving as it, because the single rig is the `Rig` of a live run and carries the actuator
     effects a batch refuses (SimulatedRig's docstring). One test holds them equal, bit for bit:
-    tests/integration/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
+    tests/unit/loop/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
     """
 
     def __init__(self, rigs: list[SimulatedRig]) -> None:

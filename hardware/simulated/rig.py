@@ -193,7 +193,7 @@ class SimulatedRig:
     timed Readings, close, the actuator-effects loop of EFFECTS.md, which a batch refuses) and
     the batch adds what only many points need (per-point vent, objects evaluated by group, each
     point's own noise generator). One test holds them equal, bit for bit:
-    tests/integration/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
+    tests/unit/loop/test_batch_loop.py::test_batched_points_equal_their_single_runs_bit_for_bit.
     """
 
     def __init__(

@@ -1,6 +1,6 @@
 """Points of a study in a batch: unstable points are reported and not run; points with actuator
 effects run alone. (That a batched point equals its single run, balloons included, is
-tests/integration/test_batch_loop.py's test.)"""
+tests/unit/loop/test_batch_loop.py's test.)"""
 
 from __future__ import annotations
 
