@@ -14,7 +14,7 @@ import numpy as np
 
 from hardware.firmware.host.emulator import EmulatorProcess, build_emulator
 from hardware.rig import Reading
-from hardware.serial.calibration import Calibration
+from hardware.serial.calibration import CountsCalibration
 from hardware.serial.codec import (
     FLAG_PRESSURE,
     Command,
@@ -41,7 +41,7 @@ def median_us(fn: Callable[[], object], n: int = 2000, repeats: int = 15) -> flo
 
 
 def host_cost() -> None:
-    cal = Calibration.uniform(5)
+    cal = CountsCalibration.uniform(5)
     p = np.array([12e3, 50e3, -20e3, 0.0, 149e3])
     wire = encode_message(Sensors(123456, FLAG_PRESSURE, (1000,) * 5, (20,) * 5, (5000,) * 5), 9)
     deframer = Deframer()

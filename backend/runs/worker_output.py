@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 from backend.db.models import utc_now
 from backend.runs.live_output import decimate, push_view, samples_message
 from backend.storage.write_ops import EventOp, RunUpdateOp
-from backend.worker.messages import Ended, Event, Message, Samples, Started, Status
+from backend.worker.messages import Ended, Message, Samples, Started, Status, WorkerEvent
 
 if TYPE_CHECKING:
     from backend.runs.manager import RunManager
@@ -25,7 +25,7 @@ class WorkerOutput:
         match message:
             case Samples(run_id=run_id, start_step=start, batch=batch, sent_wall_s=sent):
                 self.on_samples(run_id, start, batch, sent)
-            case Event(run_id=run_id, t_s=t_s, kind=kind, message=text, data=data):
+            case WorkerEvent(run_id=run_id, t_s=t_s, kind=kind, message=text, data=data):
                 self.on_event(run_id, t_s, kind, text, data)
             case Started(run_id=run_id):
                 values = {"status": "running", "started_at": utc_now()}

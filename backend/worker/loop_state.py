@@ -16,9 +16,11 @@ from hardware.rig import Rig, line_service
 from loop.closed_loop import SAMPLE_FIELDS, ClosedLoop
 
 
-class LiveRun:
-    """One live run. A pacer paces it when it is real time, and always on a rig with a line
-    (a serial rig cannot run faster than its line: as-fast-as-possible means at the rate)."""
+class WorkerRun:
+    """The run in progress inside the worker (the server's record of it is
+    backend.runs.manager.LiveRun). A pacer paces it when it is real time, and always on a rig
+    with a line (a serial rig cannot run faster than its line: as-fast-as-possible means at the
+    rate)."""
 
     def __init__(self, spec: RunSpec, rig: Rig) -> None:
         self.spec = spec
@@ -44,7 +46,7 @@ def first_bad_field(row: NDArray[np.float64]) -> str:
     return f"{SAMPLE_FIELDS[field]} (bellow {bellow})"
 
 
-def loop_stats(live: LiveRun) -> dict[str, Any]:
+def loop_stats(live: WorkerRun) -> dict[str, Any]:
     """Steps, achieved rate and (paced) jitter p99, missed deadlines; dropped frames."""
     stats: dict[str, Any] = {"steps": live.loop.steps_done}
     if live.pacer is not None:

@@ -5,9 +5,9 @@ Commands in, on the command pipe: StartRun, StopRun, AbortRun, SetMode, Shutdown
 use the pipe: they go through a one-slot mailbox (GainsMailbox, latest wins), and the emergency
 stop has a channel of its own (EstopChannel); see backend.worker.channels.
 
-Messages out, on the output pipe: Samples, Event, Started, Ended, Status. A Samples batch row
-is t_s, then each SAMPLE_FIELDS name for bellows 0..4 (field-major): one array per batch, so a
-pickle carries k steps instead of k pickles of 35 floats.
+Messages out, on the output pipe: Samples, WorkerEvent, Started, Ended, Status. A Samples batch
+row is t_s, then each SAMPLE_FIELDS name for bellows 0..4 (field-major): one array per batch, so
+a pickle carries k steps instead of k pickles of 35 floats.
 """
 
 from __future__ import annotations
@@ -143,7 +143,7 @@ class Samples:
 
 
 @dataclass(frozen=True)
-class Event:
+class WorkerEvent:
     run_id: int | None
     t_s: float | None
     kind: str
@@ -170,7 +170,7 @@ class Status:
     status: dict[str, Any]
 
 
-Message = Samples | Event | Started | Ended | Status
+Message = Samples | WorkerEvent | Started | Ended | Status
 
 
 def pack_row(out: NDArray[np.float64], sample: Sample) -> None:

@@ -25,12 +25,11 @@ import numpy as np
 from backend.heap import freeze_long_lived
 from backend.runconfig.timeline import TimelineChange, apply_gains, apply_mode
 from backend.worker.channels import GainsMailbox, WorkerEstop
-from backend.worker.loop_state import LiveRun, first_bad_field, loop_stats
+from backend.worker.loop_state import WorkerRun, first_bad_field, loop_stats
 from backend.worker.messages import (
     AbortRun,
     Command,
     Ended,
-    Event,
     Message,
     RunSpec,
     Samples,
@@ -42,6 +41,7 @@ from backend.worker.messages import (
     Status,
     StopRun,
     WorkerConfig,
+    WorkerEvent,
     pack_row,
 )
 from backend.worker.rigs import make_serial_rig, make_sim_rig
@@ -70,7 +70,7 @@ class Worker:
     ) -> None:
         self.commands, self.out, self.config = commands, out, config
         self.estop, self.gains = estop, gains
-        self.live: LiveRun | None = None
+        self.live: WorkerRun | None = None
         self.serial_rig: Rig | None = None
         self.running = True
         self.last_status_s = 0.0
@@ -169,7 +169,7 @@ class Worker:
             return
         try:
             rig = self._rig_for(spec)
-            live = LiveRun(spec, rig)
+            live = WorkerRun(spec, rig)
             self.live = live
         except (RigError, ValueError, OSError, ArithmeticError) as exc:
             self.send(Ended(spec.run_id, "failed", f"could not start the rig: {exc}", 0))
@@ -208,7 +208,7 @@ class Worker:
         if live is not None:
             self.end("aborted", f"emergency stop by the operator: {said}")
 
-    def set_gains(self, live: LiveRun, command: SetGains) -> None:
+    def set_gains(self, live: WorkerRun, command: SetGains) -> None:
         t_s = live.loop.t_s
         gains = command.gains()
         try:
@@ -236,7 +236,7 @@ class Worker:
         }
         self.event(live.spec.run_id, "mode", f"mode changed to {command.mode}", t_s, data)
 
-    def replay_change(self, live: LiveRun, change: TimelineChange) -> None:
+    def replay_change(self, live: WorkerRun, change: TimelineChange) -> None:
         """A replayed live change, through the same calls (and events) as the original. A mode
         goes first: in a live run the pipe (modes) is serviced before the gains mailbox."""
         run_id = live.spec.run_id
@@ -286,7 +286,7 @@ class Worker:
             if stall is not None:
                 self.report_stall(live, stall)
 
-    def report_stall(self, live: LiveRun, stall: Stall) -> None:
+    def report_stall(self, live: WorkerRun, stall: Stall) -> None:
         """The loop stood still (stopped, starved): an event at the step it resumes with, and a
         status at once (the server said `stalled` while none came)."""
         step = live.loop.steps_done
@@ -299,7 +299,7 @@ class Worker:
         self.event(live.spec.run_id, "stall", text, live.loop.t_s, data)
         self.send_status()
 
-    def finish(self, live: LiveRun) -> None:
+    def finish(self, live: WorkerRun) -> None:
         """The last step is done: `completed`, or a replay ends as its source did (its e-stop
         or stop at this step, with that event, the step in its data)."""
         ending = live.spec.ending
@@ -309,7 +309,7 @@ class Worker:
         data = {**ending.event_data, "step": live.loop.steps_done}
         self.end(ending.status, ending.reason, ending.event_kind, event_data=data)
 
-    def loop_error(self, live: LiveRun, exc: Exception) -> None:
+    def loop_error(self, live: WorkerRun, exc: Exception) -> None:
         if isinstance(exc, SafetyLimitError):
             self.end("aborted", str(exc), "safety")
             return
@@ -385,7 +385,7 @@ class Worker:
         t_s: float | None = None,
         data: dict[str, Any] | None = None,
     ) -> None:
-        self.send(Event(run_id, t_s, kind, message, data))
+        self.send(WorkerEvent(run_id, t_s, kind, message, data))
 
     def send_status(self) -> None:
         live = self.live

@@ -29,8 +29,9 @@ _FD_STEP_M = 1e-6
 
 
 @dataclass(frozen=True)
-class Variation:
-    """Factors of the true plant on the design: stiffness (k0, k2), damping, area, lag."""
+class PlantVariation:
+    """Factors of the true plant on the design: stiffness (k0, k2), damping, area, lag. (A
+    study's variations of a run's settings are backend.studies.spec.Variation.)"""
 
     stiffness: float = 1.0
     damping: float = 1.0
@@ -122,7 +123,7 @@ class LinearisedLoop:
         self.gains = (_paper_gains if paper else _design_gains)(config, disp_m, self.taus)
         self.observer = None if paper else _observer(config)
 
-    def maps(self, variations: list[Variation], true_delay_s: float) -> FloatArray:
+    def maps(self, variations: list[PlantVariation], true_delay_s: float) -> FloatArray:
         """The maps (steps, variations · points, N, N) of one horizon period (one if receding)."""
         config, disp_m = self.config, self.disp_m
         dt = config.dt_s

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from controller.evaluation.lifted_loop import LinearisedLoop, Variation
+from controller.evaluation.lifted_loop import LinearisedLoop, PlantVariation
 from controller.laws.design import ControllerConfig, UnstableDesignError
 
 FloatArray = NDArray[np.float64]
@@ -42,10 +42,10 @@ MAX_PARAMETER_FRACTION = 0.5
 PARAMETER_TARGET = 0.3
 
 
-def corners(fraction: float) -> list[Variation]:
+def corners(fraction: float) -> list[PlantVariation]:
     """The 16 corners of ±fraction on the four parameters."""
     levels = (1.0 - fraction, 1.0 + fraction)
-    return [Variation(*c) for c in itertools.product(levels, repeat=4)]
+    return [PlantVariation(*c) for c in itertools.product(levels, repeat=4)]
 
 
 @dataclass(frozen=True)
@@ -95,11 +95,11 @@ class LoopReport:
 def spectral_radii(
     loop: LinearisedLoop,
     *,
-    variations: list[Variation] | None = None,
+    variations: list[PlantVariation] | None = None,
     extra_delay_s: float = 0.0,
 ) -> FloatArray:
     """Per-step spectral radius at each (variation, x₀): shape (variations, points)."""
-    variations = variations or [Variation()]
+    variations = variations or [PlantVariation()]
     maps = loop.maps(variations, loop.config.delay_s + extra_delay_s)
     return _per_step_radius(maps).reshape(len(variations), loop.disp_m.size)
 

@@ -3,7 +3,7 @@
 Readings: `si = (counts - offset) * per_count`, per bellow and per quantity: displacement (m,
 positive inward), force (N), chamber pressure (Pa). Commands: `pressure_pa = counts *
 command_pa_per_count`. The device announces its calibration in HELLO; a lab calibration file
-(`Calibration.from_file`) overrides it.
+(`CountsCalibration.from_file`) overrides it.
 """
 
 from __future__ import annotations
@@ -30,18 +30,21 @@ _OFFSETS = ("disp_offset_counts", "force_offset_counts", "pressure_offset_counts
 def _check_scales(name: str, values: tuple[float, ...]) -> None:
     for i, v in enumerate(values):
         if not math.isfinite(v) or v == 0.0:
-            raise ValueError(f"Calibration.{name}[{i}]: must be finite and nonzero, got {v!r}")
+            raise ValueError(
+                f"CountsCalibration.{name}[{i}]: must be finite and nonzero, got {v!r}"
+            )
 
 
 def _check_offsets(name: str, values: tuple[int, ...]) -> None:
     for i, v in enumerate(values):
         if not INT16_MIN <= v <= INT16_MAX:
-            raise ValueError(f"Calibration.{name}[{i}]: must fit int16, got {v!r}")
+            raise ValueError(f"CountsCalibration.{name}[{i}]: must fit int16, got {v!r}")
 
 
 @dataclass(frozen=True)
-class Calibration:
-    """Linear calibration of every bellow's sensors, and the command scale (see module doc)."""
+class CountsCalibration:
+    """Linear calibration of every bellow's sensors, and the command scale (see module doc):
+    device counts <-> SI. (A stored contact-model fit is backend.db.models.Calibration.)"""
 
     disp_m_per_count: tuple[float, ...]
     disp_offset_counts: tuple[int, ...]
@@ -58,7 +61,7 @@ class Calibration:
             values = getattr(self, name)
             if len(values) != n or n == 0:
                 raise ValueError(
-                    f"Calibration.{name}: expected {n} values (>= 1), found {len(values)}"
+                    f"CountsCalibration.{name}: expected {n} values (>= 1), found {len(values)}"
                 )
         for name in _SCALES:
             _check_scales(name, getattr(self, name))
@@ -66,7 +69,7 @@ class Calibration:
             _check_offsets(name, getattr(self, name))
         if not math.isfinite(self.command_pa_per_count) or self.command_pa_per_count <= 0.0:
             raise ValueError(
-                f"Calibration.command_pa_per_count: must be finite and > 0, "
+                f"CountsCalibration.command_pa_per_count: must be finite and > 0, "
                 f"got {self.command_pa_per_count!r}"
             )
         arrays = {name: np.asarray(getattr(self, name), dtype=np.float64) for name in _SCALES}
@@ -88,7 +91,7 @@ class Calibration:
         force_n_per_count: float = 2e-4,
         pressure_pa_per_count: float = 10.0,
         command_pa_per_count: float = 10.0,
-    ) -> Calibration:
+    ) -> CountsCalibration:
         """The same scales and zero offsets on every bellow."""
         zeros = (0,) * n_bellows
         return cls(
@@ -160,11 +163,11 @@ class Calibration:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Calibration:
+    def from_dict(cls, data: dict[str, Any]) -> CountsCalibration:
         """From a mapping of the field names; a scalar is used for every bellow."""
         missing = [k for k in (*_SCALES, *_OFFSETS, "command_pa_per_count") if k not in data]
         if missing:
-            raise ValueError(f"Calibration: missing fields {missing}")
+            raise ValueError(f"CountsCalibration: missing fields {missing}")
         n = next((len(data[k]) for k in (*_SCALES, *_OFFSETS) if isinstance(data[k], list)), 5)
         n = int(data.get("n_bellows", n))
 
@@ -179,7 +182,7 @@ class Calibration:
         )
 
     @classmethod
-    def from_file(cls, path: str | Path) -> Calibration:
+    def from_file(cls, path: str | Path) -> CountsCalibration:
         """Read a calibration JSON file (the keys of `to_dict`)."""
         try:
             data = json.loads(Path(path).read_text())

@@ -13,7 +13,7 @@ from collections.abc import Callable
 from functools import lru_cache
 
 from hardware.errors import FrameError
-from hardware.serial.calibration import Calibration
+from hardware.serial.calibration import CountsCalibration
 from hardware.serial.cobs import cobs_decode, cobs_encode
 from hardware.serial.crc import crc16_ccitt_false
 from hardware.serial.deframer import Deframer
@@ -44,8 +44,8 @@ __all__ = [
     "MAX_BELLOWS",
     "NO_BELLOW",
     "PROTOCOL_VERSION",
-    "Calibration",
     "Command",
+    "CountsCalibration",
     "Deframer",
     "Fault",
     "FaultCode",
@@ -159,7 +159,7 @@ def decode_hello(payload: bytes) -> Hello:
     ]
     cols = list(zip(*rows, strict=True))
     try:
-        cal = Calibration(
+        cal = CountsCalibration(
             disp_m_per_count=cols[0],
             disp_offset_counts=cols[1],
             force_n_per_count=cols[2],

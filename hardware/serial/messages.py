@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import IntEnum
 
-from hardware.serial.calibration import Calibration
+from hardware.serial.calibration import CountsCalibration
 
 PROTOCOL_VERSION = 1
 MAX_BELLOWS = 8
@@ -57,7 +57,7 @@ class Vent:
 
 @dataclass(frozen=True, slots=True)
 class Command:
-    """Pressure set-point of every bellow, in command counts (int16; see Calibration)."""
+    """Pressure set-point of every bellow, in command counts (int16; see CountsCalibration)."""
 
     pressure_counts: tuple[int, ...]
 
@@ -74,7 +74,7 @@ class Hello:
     watchdog_ms: int
     pressure_min_pa: int
     pressure_max_pa: int
-    calibration: Calibration
+    calibration: CountsCalibration
 
     @property
     def firmware_version_str(self) -> str:

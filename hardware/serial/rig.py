@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 from hardware.errors import FrameError, RigConnectionError, RigError, SafetyLimitError
 from hardware.pacing import DeadlinePacer
 from hardware.rig import Reading, RigInfo
-from hardware.serial.calibration import Calibration
+from hardware.serial.calibration import CountsCalibration
 from hardware.serial.codec import Command, Fault, FaultCode, Hello, Sensors, Vent, encode_message
 from hardware.serial.connection import Connection
 from hardware.serial.link import LinkStats
@@ -62,7 +62,7 @@ class SerialRig:
         force_limit_n: float = 5.0,
         pressure_min_pa: float = -80e3,
         pressure_max_pa: float = 150e3,
-        calibration: Calibration | None = None,
+        calibration: CountsCalibration | None = None,
         max_reconnects: int = 3,
         handshake_timeout_s: float = 3.0,
         heartbeat_period_s: float = 0.05,
@@ -224,7 +224,7 @@ class SerialRig:
         return self._hello
 
     @property
-    def calibration(self) -> Calibration:
+    def calibration(self) -> CountsCalibration:
         return self.hello.calibration if self._cal_override is None else self._cal_override
 
     @property

@@ -11,7 +11,7 @@ import pytest
 
 from hardware.errors import RigConnectionError, SafetyLimitError
 from hardware.firmware.host.emulator import EmulatorProcess
-from hardware.serial.calibration import Calibration
+from hardware.serial.calibration import CountsCalibration
 from hardware.serial.rig import SerialRig
 
 StartEmulator = Callable[..., EmulatorProcess]
@@ -162,12 +162,12 @@ def test_read_next_waits_for_a_newer_reading(emulator: EmulatorProcess) -> None:
 
 
 def test_calibration_override_is_used(emulator: EmulatorProcess) -> None:
-    cal = Calibration.uniform(5, pressure_pa_per_count=20.0)  # twice what the device says
+    cal = CountsCalibration.uniform(5, pressure_pa_per_count=20.0)  # twice what the device says
     with SerialRig(emulator.port, calibration=cal) as rig:
         p = cycles(rig, 60, 0.02, np.full(5, 40e3))
     assert np.allclose(p.max(axis=0), 80e3, rtol=0.02)
     with pytest.raises(ValueError, match="calibration: has 4 bellows"):
-        SerialRig(emulator.port, calibration=Calibration.uniform(4))
+        SerialRig(emulator.port, calibration=CountsCalibration.uniform(4))
 
 
 def test_reconnects_after_a_link_outage(start_emulator: StartEmulator) -> None:

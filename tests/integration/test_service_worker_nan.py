@@ -13,7 +13,7 @@ import pytest
 
 from backend.runconfig.model import RunConfig
 from backend.worker.channels import EstopChannel, GainsMailbox
-from backend.worker.loop_state import LiveRun
+from backend.worker.loop_state import WorkerRun
 from backend.worker.messages import Ended, RunSpec, Samples, WorkerConfig
 from backend.worker.process import Worker
 from hardware.rig import Reading
@@ -59,7 +59,7 @@ def test_a_nan_reading_fails_the_run_and_is_never_sent(sensor: str, said: str) -
     rig = NanAfter(good=40, sensor=sensor)
     config = RunConfig(rate_hz=50.0, duration_s=10.0, realtime=False)
     spec = RunSpec(1, config)
-    worker.live = LiveRun(spec, rig)
+    worker.live = WorkerRun(spec, rig)
     while worker.live is not None:
         worker.step()
     messages = []

@@ -15,8 +15,8 @@ from hardware.serial.codec import (
     FLAG_PRESSURE,
     MAX_BELLOWS,
     PROTOCOL_VERSION,
-    Calibration,
     Command,
+    CountsCalibration,
     Deframer,
     Fault,
     Heartbeat,
@@ -43,11 +43,11 @@ n_bellows = st.integers(1, MAX_BELLOWS)
 
 
 @st.composite
-def calibrations(draw: st.DrawFn, n: int) -> Calibration:
+def calibrations(draw: st.DrawFn, n: int) -> CountsCalibration:
     def vec(elem: st.SearchStrategy[Any]) -> tuple[Any, ...]:
         return tuple(draw(st.lists(elem, min_size=n, max_size=n)))
 
-    return Calibration(
+    return CountsCalibration(
         disp_m_per_count=vec(f32),
         disp_offset_counts=vec(i16),
         force_n_per_count=vec(f32),
@@ -169,7 +169,9 @@ def test_wrong_payload_lengths_are_rejected(msg_type: MsgType, payload: bytes, w
 
 
 def test_hello_with_a_zero_scale_is_a_frame_error() -> None:
-    good = encode_payload(Hello((1, 0, 0), 1, 1, True, 200, 250, -1, 1, Calibration.uniform(1)))
+    good = encode_payload(
+        Hello((1, 0, 0), 1, 1, True, 200, 250, -1, 1, CountsCalibration.uniform(1))
+    )
     bad = good[:22] + struct.pack("<f", 0.0) + good[26:]
     with pytest.raises(FrameError, match="disp_m_per_count"):
         decode_message(_frame_with_payload(MsgType.HELLO, bad))
@@ -197,7 +199,10 @@ WIRE_BYTES: dict[str, tuple[Message, int]] = {
     "COMMAND": (Command((-1,) * 5), 19),
     "HEARTBEAT": (Heartbeat(), 8),
     "FAULT": (Fault(1, 2, 3), 14),
-    "HELLO": (Hello((1, 0, 0), 1, 5, True, 200, 250, -80000, 150000, Calibration.uniform(5)), 120),
+    "HELLO": (
+        Hello((1, 0, 0), 1, 5, True, 200, 250, -80000, 150000, CountsCalibration.uniform(5)),
+        120,
+    ),
 }
 
 

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hardware.serial.calibration import INT16_MAX, INT16_MIN, Calibration
+from hardware.serial.calibration import INT16_MAX, INT16_MIN, CountsCalibration
 from hardware.serial.codec import Hello, decode_message, encode_message
 
 N = 5
@@ -19,17 +19,17 @@ offset = st.integers(-1000, 1000)
 
 
 @st.composite
-def calibrations(draw: st.DrawFn) -> Calibration:
+def calibrations(draw: st.DrawFn) -> CountsCalibration:
     vec = lambda e: tuple(draw(st.lists(e, min_size=N, max_size=N)))  # noqa: E731
-    return Calibration(vec(scale), vec(offset), vec(scale), vec(offset), vec(scale), vec(offset),
-                       draw(st.floats(0.01, 1000)))  # fmt: skip
+    return CountsCalibration(vec(scale), vec(offset), vec(scale), vec(offset), vec(scale),
+                             vec(offset), draw(st.floats(0.01, 1000)))  # fmt: skip
 
 
 counts5 = st.lists(st.integers(INT16_MIN + 1000, INT16_MAX - 1000), min_size=N, max_size=N)
 
 
 @given(calibrations(), counts5)
-def test_counts_to_si_to_counts_is_exact(cal: Calibration, counts: list[int]) -> None:
+def test_counts_to_si_to_counts_is_exact(cal: CountsCalibration, counts: list[int]) -> None:
     c = np.array(counts)
     assert np.array_equal(cal.disp_counts(cal.disp_m(c)), c)
     assert np.array_equal(cal.force_counts(cal.force_n(c)), c)
@@ -37,7 +37,9 @@ def test_counts_to_si_to_counts_is_exact(cal: Calibration, counts: list[int]) ->
 
 
 @given(calibrations(), st.lists(st.floats(-1, 1), min_size=N, max_size=N))
-def test_si_to_counts_to_si_is_within_half_a_count(cal: Calibration, frac: list[float]) -> None:
+def test_si_to_counts_to_si_is_within_half_a_count(
+    cal: CountsCalibration, frac: list[float]
+) -> None:
     # Values spanning +-20000 counts of each bellow's own scale, so none saturates.
     per = np.array(cal.force_n_per_count)
     force = np.array(frac) * 20000 * np.abs(per)
@@ -46,7 +48,7 @@ def test_si_to_counts_to_si_is_within_half_a_count(cal: Calibration, frac: list[
 
 
 def test_conversion_is_per_bellow() -> None:
-    cal = Calibration(
+    cal = CountsCalibration(
         disp_m_per_count=(1e-6, 2e-6, 1e-6, 1e-6, -1e-6),
         disp_offset_counts=(0, 0, 100, 0, 0),
         force_n_per_count=(1e-3,) * 5,
@@ -62,7 +64,7 @@ def test_conversion_is_per_bellow() -> None:
 
 @given(st.lists(st.floats(-1e6, 1e6), min_size=N, max_size=N), st.floats(0.5, 50))
 def test_command_counts_never_cross_the_limits(p: list[float], s: float) -> None:
-    cal = Calibration.uniform(N, command_pa_per_count=s)
+    cal = CountsCalibration.uniform(N, command_pa_per_count=s)
     counts = cal.command_counts(p, -80e3, 150e3)
     pa = cal.command_pa(counts)
     assert np.all(pa >= -80e3) and np.all(pa <= 150e3)
@@ -71,12 +73,12 @@ def test_command_counts_never_cross_the_limits(p: list[float], s: float) -> None
 
 
 def test_command_counts_saturate_at_int16() -> None:
-    cal = Calibration.uniform(2, command_pa_per_count=1.0)
+    cal = CountsCalibration.uniform(2, command_pa_per_count=1.0)
     assert list(cal.command_counts([1e9, -1e9])) == [INT16_MAX, INT16_MIN]
 
 
 def test_file_round_trip(tmp_path: Path) -> None:
-    cal = Calibration(
+    cal = CountsCalibration(
         (1e-6, 1.1e-6),
         (1, 2),
         (2e-4, 3e-4),
@@ -87,7 +89,7 @@ def test_file_round_trip(tmp_path: Path) -> None:
     )
     path = tmp_path / "cal.json"
     cal.to_file(path)
-    assert Calibration.from_file(path) == cal
+    assert CountsCalibration.from_file(path) == cal
 
 
 def test_from_dict_spreads_scalars_over_bellows(tmp_path: Path) -> None:
@@ -98,7 +100,7 @@ def test_from_dict_spreads_scalars_over_bellows(tmp_path: Path) -> None:
     }  # fmt: skip
     path = tmp_path / "cal.json"
     path.write_text(json.dumps(data))
-    cal = Calibration.from_file(path)
+    cal = CountsCalibration.from_file(path)
     assert cal.n_bellows == 5 and cal.force_offset_counts == (1, 2, 3, 4, 5)
     assert cal.disp_m_per_count == (1e-6,) * 5
 
@@ -114,23 +116,23 @@ def test_from_dict_spreads_scalars_over_bellows(tmp_path: Path) -> None:
     ],
 )
 def test_invalid_calibrations_name_the_field(change: dict[str, object], field: str) -> None:
-    good = Calibration.uniform(2).to_dict()
+    good = CountsCalibration.uniform(2).to_dict()
     good.update({k: list(v) if isinstance(v, tuple) else v for k, v in change.items()})
     with pytest.raises(ValueError, match=field):
-        Calibration.from_dict(good)
+        CountsCalibration.from_dict(good)
 
 
 def test_missing_fields_and_bad_files_are_value_errors(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="missing"):
-        Calibration.from_dict({"disp_m_per_count": 1.0})
+        CountsCalibration.from_dict({"disp_m_per_count": 1.0})
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     with pytest.raises(ValueError, match=r"bad\.json"):
-        Calibration.from_file(bad)
+        CountsCalibration.from_file(bad)
 
 
 @given(calibrations())
-def test_hello_carries_the_calibration_to_float32(cal: Calibration) -> None:
+def test_hello_carries_the_calibration_to_float32(cal: CountsCalibration) -> None:
     hello = Hello((1, 2, 3), 1, N, True, 200, 250, -80000, 150000, cal)
     _, back = decode_message(encode_message(hello, 0)[:-1])
     assert isinstance(back, Hello)

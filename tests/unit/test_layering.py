@@ -1,5 +1,5 @@
 """Layers point one way: backend -> loop -> hardware -> controller; controller is numpy, scipy
-and the standard library only."""
+and the standard library only; no two classes share a name."""
 
 from __future__ import annotations
 
@@ -125,3 +125,17 @@ def test_the_twin_process_and_the_worker_import_no_database_and_no_web_framework
             if wrong:
                 bad[f] = sorted(wrong)
     assert not bad, f"must not import a database or web framework: {bad}"
+
+
+def test_no_two_classes_share_a_name():
+    """One name, one concept: a class name (dataclass, pydantic model, table, protocol) is
+    defined once across controller/, hardware/, loop/ and backend/, so an import or a reader
+    can never take one for the other."""
+    where: dict[str, list[str]] = {}
+    for package in ("controller", "hardware", "loop", "backend"):
+        for path in sorted((ROOT / package).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+                if isinstance(node, ast.ClassDef):
+                    where.setdefault(node.name, []).append(str(path.relative_to(ROOT)))
+    shared = {name: files for name, files in where.items() if len(files) > 1}
+    assert not shared, f"classes of one name (rename one to say what it is): {shared}"
