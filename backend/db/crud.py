@@ -93,14 +93,14 @@ def live_run_ids(session: Session) -> list[int]:
 def add_event(
     session: Session,
     *,
-    run_id: int | None,
+    t_s: float | None = None,
     kind: str,
     message: str,
-    t_s: float | None = None,
+    run_id: int | None,
     data: dict[str, Any] | None = None,
     wall_time: datetime | None = None,
 ) -> Event:
-    event = Event(run_id=run_id, kind=kind, message=message, t_s=t_s, data=data)
+    event = Event(t_s=t_s, kind=kind, message=message, run_id=run_id, data=data)
     if wall_time is not None:
         event.wall_time = wall_time
     session.add(event)

@@ -177,7 +177,9 @@ class RunManager:
         if check is not None:
             verdict = "stable" if check.get("stable") else "unstable"
             message = f"pre-run check: the sampled loop is {verdict}"
-            self.writer.put(EventOp(run.id, "check", message, 0.0, check))
+            self.writer.put(
+                EventOp(t_s=0.0, kind="check", message=message, run_id=run.id, data=check)
+            )
         spec = RunSpec(
             run.id, config, batch_steps=self.batch_steps, timeline=timeline, ending=ending
         )
@@ -250,8 +252,11 @@ class RunManager:
         # carry theirs; None only when no run was live
         t_s = None if live is None else live.run_time_s
         text = f"emergency stop: {result.message}"
-        self.writer.put(EventOp(run_id, "estop", text, t_s, result.public()))
-        self.output.publish_event(run_id, "estop", result.message, result.public(), t_s)
+        stored = EventOp(t_s=t_s, kind="estop", message=text, run_id=run_id, data=result.public())
+        self.writer.put(stored)
+        self.output.publish_event(
+            t_s=t_s, kind="estop", message=result.message, run_id=run_id, data=result.public()
+        )
         return result
 
     def _send(self, command: Command) -> None:
@@ -316,7 +321,10 @@ class RunManager:
         log.error(reason)
         live = self.live
         if live is not None and not live.ended:
-            self.output.on_event(live.run_id, None, "fault", reason, {"exitcode": exitcode})
+            data = {"exitcode": exitcode}
+            self.output.on_event(
+                t_s=None, kind="fault", message=reason, run_id=live.run_id, data=data
+            )
             self.end_live(live.run_id, "failed", reason, None, died=True)
         self.restarts += 1
         self._spawn()

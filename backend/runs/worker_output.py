@@ -25,8 +25,8 @@ class WorkerOutput:
         match message:
             case Samples(run_id=run_id, start_step=start, batch=batch, sent_wall_s=sent):
                 self.on_samples(run_id, start, batch, sent)
-            case WorkerEvent(run_id=run_id, t_s=t_s, kind=kind, message=text, data=data):
-                self.on_event(run_id, t_s, kind, text, data)
+            case WorkerEvent(t_s=t_s, kind=kind, message=text, run_id=run_id, data=data):
+                self.on_event(t_s=t_s, kind=kind, message=text, run_id=run_id, data=data)
             case Started(run_id=run_id):
                 values = {"status": "running", "started_at": utc_now()}
                 self.manager.writer.put(RunUpdateOp(run_id, values))
@@ -54,22 +54,26 @@ class WorkerOutput:
 
     def on_event(
         self,
-        run_id: int | None,
+        *,
         t_s: float | None,
         kind: str,
         message: str,
+        run_id: int | None,
         data: dict[str, Any] | None,
     ) -> None:
-        self.manager.writer.put(EventOp(run_id, kind, message, t_s, data))
-        self.publish_event(run_id, kind, message, data, t_s)
+        self.manager.writer.put(
+            EventOp(t_s=t_s, kind=kind, message=message, run_id=run_id, data=data)
+        )
+        self.publish_event(t_s=t_s, kind=kind, message=message, run_id=run_id, data=data)
 
     def publish_event(
         self,
-        run_id: int | None,
+        *,
+        t_s: float | None,
         kind: str,
         message: str,
+        run_id: int | None,
         data: dict[str, Any] | None,
-        t_s: float | None = None,
     ) -> None:
         self.manager.hub.publish(
             {

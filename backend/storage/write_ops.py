@@ -38,12 +38,15 @@ class SamplesOp:
         return int(self.batch.shape[0])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class EventOp:
-    run_id: int | None
+    """An event to store. Fields in the Event table's order, keyword-only so that no call can
+    swap the run time and the run id."""
+
+    t_s: float | None = None
     kind: str
     message: str
-    t_s: float | None = None
+    run_id: int | None
     data: dict[str, Any] | None = None
     wall_time: datetime = field(default_factory=utc_now)
 
@@ -81,10 +84,10 @@ def apply(engine: Engine, op: WriteOp, end_run: EndRun) -> int:
             with Session(engine) as session:
                 crud.add_event(
                     session,
-                    run_id=op.run_id,
+                    t_s=op.t_s,
                     kind=op.kind,
                     message=op.message,
-                    t_s=op.t_s,
+                    run_id=op.run_id,
                     data=op.data,
                     wall_time=op.wall_time,
                 )
@@ -105,10 +108,10 @@ def to_record(op: WriteOp) -> tuple[dict[str, Any], NDArray[np.float64] | None]:
         case EventOp():
             header = {
                 "op": "event",
-                "run_id": op.run_id,
+                "t_s": op.t_s,
                 "kind": op.kind,
                 "message": op.message,
-                "t_s": op.t_s,
+                "run_id": op.run_id,
                 "data": op.data,
                 "wall_time": op.wall_time.isoformat(),
             }
@@ -131,12 +134,12 @@ def from_record(header: dict[str, Any], batch: NDArray[np.float64] | None) -> Wr
         return SamplesOp(int(header["run_id"]), int(header["start_step"]), batch)
     if kind == "event":
         return EventOp(
-            header["run_id"],
-            header["kind"],
-            header["message"],
-            header["t_s"],
-            header["data"],
-            datetime.fromisoformat(header["wall_time"]),
+            t_s=header["t_s"],
+            kind=header["kind"],
+            message=header["message"],
+            run_id=header["run_id"],
+            data=header["data"],
+            wall_time=datetime.fromisoformat(header["wall_time"]),
         )
     if kind == "run":
         values = dict(header["values"])

@@ -56,7 +56,9 @@ class Gap:
         n = self.last - self.first + 1
         message = f"steps {self.first}-{self.last} ({n}) were lost: {self.reason}"
         data = {"first_step": self.first, "last_step": self.last, "steps": n}
-        return EventOp(self.run_id, "gap", message, None, {**data, "reason": self.reason})
+        return EventOp(
+            kind="gap", message=message, run_id=self.run_id, data={**data, "reason": self.reason}
+        )
 
 
 class SampleWriter:

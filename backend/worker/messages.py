@@ -142,12 +142,16 @@ class Samples:
     sent_wall_s: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class WorkerEvent:
-    run_id: int | None
+    """Something that happened in the worker (a run's start, a live change, a stall, a fault),
+    which the server stores as an Event row and streams. Fields in the Event table's order,
+    keyword-only so that no call can swap the run time and the run id."""
+
     t_s: float | None
     kind: str
     message: str
+    run_id: int | None
     data: dict[str, Any] | None = None
 
 

@@ -150,7 +150,8 @@ class Worker:
             case SetMode() if self._is_live(command.run_id):
                 self.set_mode(command)
             case _:
-                self.event(None, "error", f"{type(command).__name__} ignored: its run is not live")
+                text = f"{type(command).__name__} ignored: its run is not live"
+                self.event(kind="error", message=text, run_id=None)
 
     def _is_live(self, run_id: int) -> bool:
         return self.live is not None and self.live.spec.run_id == run_id
@@ -183,7 +184,8 @@ class Worker:
             "pressure_measured": live.loop.pressure_measured,
             "declared_delay_s": live.loop.delay_s,  # what the controller compensates
         }
-        self.event(spec.run_id, "start", f"run started on the {info['kind']} rig", 0.0, facts)
+        text = f"run started on the {info['kind']} rig"
+        self.event(t_s=0.0, kind="start", message=text, run_id=spec.run_id, data=facts)
 
     def emergency_stop(self) -> None:
         """Vent now, whatever the state, acknowledge, then end a live run `aborted`."""
@@ -214,12 +216,14 @@ class Worker:
         try:
             apply_gains(live.loop, gains, command.ramp_s, command.enabled)
         except (ValueError, ArithmeticError) as exc:
-            self.event(live.spec.run_id, "error", f"gains refused: {exc}", t_s)
+            text = f"gains refused: {exc}"
+            self.event(t_s=t_s, kind="error", message=text, run_id=live.spec.run_id)
             return
         data: dict[str, Any] = {**gains, "ramp_s": command.ramp_s}
         data["enabled"] = live.loop.admittance_enabled
         data["step"] = live.loop.steps_done  # the control step it took effect at (a replay's)
-        self.event(live.spec.run_id, "gains", "admittance gains changed (ramped)", t_s, data)
+        text = "admittance gains changed (ramped)"
+        self.event(t_s=t_s, kind="gains", message=text, run_id=live.spec.run_id, data=data)
 
     def set_mode(self, command: SetMode) -> None:
         live = self.live
@@ -234,7 +238,8 @@ class Worker:
             "trajectory_origin_s": live.loop.trajectory_origin_s,
             "step": live.loop.steps_done,  # the control step it took effect at (a replay's)
         }
-        self.event(live.spec.run_id, "mode", f"mode changed to {command.mode}", t_s, data)
+        text = f"mode changed to {command.mode}"
+        self.event(t_s=t_s, kind="mode", message=text, run_id=live.spec.run_id, data=data)
 
     def replay_change(self, live: WorkerRun, change: TimelineChange) -> None:
         """A replayed live change, through the same calls (and events) as the original. A mode
@@ -296,7 +301,9 @@ class Worker:
             "restarted from now; the run's clock counts steps and did not see the stall"
         )
         data = {"step": step, "late_s": stall.late_s, "missed_steps": stall.missed_steps}
-        self.event(live.spec.run_id, "stall", text, live.loop.t_s, data)
+        self.event(
+            t_s=live.loop.t_s, kind="stall", message=text, run_id=live.spec.run_id, data=data
+        )
         self.send_status()
 
     def finish(self, live: WorkerRun) -> None:
@@ -348,7 +355,7 @@ class Worker:
             log.exception("venting at the end of run %s failed", live.spec.run_id)
         run_id, t_s = live.spec.run_id, live.loop.t_s
         if event_kind is not None:
-            self.event(run_id, event_kind, reason, t_s, event_data)
+            self.event(t_s=t_s, kind=event_kind, message=reason, run_id=run_id, data=event_data)
         self.last_run = {"run_id": run_id, "status": status, "scheduler": self.scheduler}
         self.last_run.update(loop_stats(live))
         if stop_requested_s is not None:  # from the request to the vent, one clock for both
@@ -379,13 +386,14 @@ class Worker:
 
     def event(
         self,
-        run_id: int | None,
+        *,
+        t_s: float | None = None,
         kind: str,
         message: str,
-        t_s: float | None = None,
+        run_id: int | None,
         data: dict[str, Any] | None = None,
     ) -> None:
-        self.send(WorkerEvent(run_id, t_s, kind, message, data))
+        self.send(WorkerEvent(t_s=t_s, kind=kind, message=message, run_id=run_id, data=data))
 
     def send_status(self) -> None:
         live = self.live

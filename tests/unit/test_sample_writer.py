@@ -66,7 +66,7 @@ def test_a_locked_database_is_journaled_then_replayed(db: tuple[Engine, Path]) -
     locker.execute("BEGIN IMMEDIATE")  # another process holds the write lock
     for start in (10, 20, 30):
         writer.put_samples(run_id, start, batch(start))
-    writer.put(EventOp(run_id, "note", "written during the lock"))
+    writer.put(EventOp(kind="note", message="written during the lock", run_id=run_id))
     writer.put(EndOp(run_id, "completed", "", steps=40))
     assert writer.flush(timeout_s=10)
     assert writer.stats()["state"] == "journaling" and journal.pending()

@@ -289,7 +289,8 @@ def apply_gains(
     manager.set_gains(SetGains(live.run_id, **gains, ramp_s=body.ramp_s))
     message = f"gains of study {study_id} candidate {candidate} applied"
     data = {"study_id": study_id, "candidate": candidate, **gains}
-    manager.writer.put(EventOp(live.run_id, "study", message, live.run_time_s, data))
+    op = EventOp(t_s=live.run_time_s, kind="study", message=message, run_id=live.run_id, data=data)
+    manager.writer.put(op)
     return {"run_id": live.run_id, "study_id": study_id, "candidate": candidate, "gains": gains}
 
 
