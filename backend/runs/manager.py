@@ -17,7 +17,6 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +30,7 @@ from backend.runconfig.timeline import TimelineChange, TimelineEnd
 from backend.runs import estop as estop_service
 from backend.runs.admission import software_version
 from backend.runs.live_output import View, end_view, reset_view
+from backend.runs.live_run import LiveRun
 from backend.runs.run_end import store_end
 from backend.runs.stream_hub import StreamHub
 from backend.runs.worker_handle import WorkerBusyError, WorkerGoneError, WorkerHandle
@@ -61,27 +61,6 @@ class RunConflictError(RuntimeError):
     """409: a run is live (start), or the run addressed is not the live one (change)."""
 
 
-@dataclass
-class LiveRun:
-    run_id: int
-    rate_hz: float
-    steps_received: int = 0
-    #: the run time (the loop's clock, s) of the last step received, None before the first
-    last_t_s: float | None = None
-    next_stream_t_s: float = 0.0
-    #: (status, reason) the server decided, used if the worker dies before saying (e-stop kill,
-    #: storage abort)
-    override: tuple[str, str] | None = None
-    ended: bool = False
-    done: threading.Event | None = None
-
-    @property
-    def run_time_s(self) -> float:
-        """The run time (s) an event made now carries: that of the last step received, 0 before
-        the first."""
-        return self.last_t_s or 0.0
-
-
 class RunManager:
     def __init__(
         self,
@@ -104,10 +83,13 @@ class RunManager:
         self.writer = SampleWriter(
             writer_engine, journal, end_run=store_end, on_lost=self._storage_lost
         )
-        self.output = WorkerOutput(self, 1.0 / stream_hz)
         self.live: LiveRun | None = None
         self.loop_status: dict[str, Any] = {"state": "starting"}
         self.loop_status_s = time.monotonic()  # when the worker last sent it
+        # the live slot, the loop status and the run's end are this manager's (its LiveSlot)
+        self.output = WorkerOutput(
+            writer=self.writer, hub=hub, view=view, slot=self, stream_dt_s=1.0 / stream_hz
+        )
         self.restarts = 0
         self._lock = threading.Lock()
         self._starting = False
@@ -287,6 +269,11 @@ class RunManager:
             loop["state"] = "stalled"
             loop["stalled_for_s"] = round(quiet_s, 1)
         return loop
+
+    def status_received(self, status: dict[str, Any]) -> None:
+        """The worker's status (in the reader thread): kept with when it came, for loop_now."""
+        self.loop_status = status
+        self.loop_status_s = time.monotonic()
 
     # -- ends -----------------------------------------------------------------------------
 

@@ -18,7 +18,7 @@ from loop.closed_loop import SAMPLE_FIELDS, ClosedLoop
 
 class WorkerRun:
     """The run in progress inside the worker (the server's record of it is
-    backend.runs.manager.LiveRun). A pacer paces it when it is real time, and always on a rig
+    backend.runs.live_run.LiveRun). A pacer paces it when it is real time, and always on a rig
     with a line (a serial rig cannot run faster than its line: as-fast-as-possible means at the
     rate)."""
 
