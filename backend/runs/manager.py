@@ -17,7 +17,6 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +30,7 @@ from backend.runconfig.timeline import TimelineChange, TimelineEnd
 from backend.runs import estop as estop_service
 from backend.runs.admission import software_version
 from backend.runs.live_output import View, end_view, reset_view
+from backend.runs.live_run import LiveRun
 from backend.runs.run_end import store_end
 from backend.runs.stream_hub import StreamHub
 from backend.runs.worker_handle import WorkerBusyError, WorkerGoneError, WorkerHandle
@@ -61,27 +61,6 @@ class RunConflictError(RuntimeError):
     """409: a run is live (start), or the run addressed is not the live one (change)."""
 
 
-@dataclass
-class LiveRun:
-    run_id: int
-    rate_hz: float
-    steps_received: int = 0
-    #: the run time (the loop's clock, s) of the last step received, None before the first
-    last_t_s: float | None = None
-    next_stream_t_s: float = 0.0
-    #: (status, reason) the server decided, used if the worker dies before saying (e-stop kill,
-    #: storage abort)
-    override: tuple[str, str] | None = None
-    ended: bool = False
-    done: threading.Event | None = None
-
-    @property
-    def run_time_s(self) -> float:
-        """The run time (s) an event made now carries: that of the last step received, 0 before
-        the first."""
-        return self.last_t_s or 0.0
-
-
 class RunManager:
     def __init__(
         self,
@@ -104,10 +83,13 @@ class RunManager:
         self.writer = SampleWriter(
             writer_engine, journal, end_run=store_end, on_lost=self._storage_lost
         )
-        self.output = WorkerOutput(self, 1.0 / stream_hz)
         self.live: LiveRun | None = None
         self.loop_status: dict[str, Any] = {"state": "starting"}
         self.loop_status_s = time.monotonic()  # when the worker last sent it
+        # the live slot, the loop status and the run's end are this manager's (its LiveSlot)
+        self.output = WorkerOutput(
+            writer=self.writer, hub=hub, view=view, slot=self, stream_dt_s=1.0 / stream_hz
+        )
         self.restarts = 0
         self._lock = threading.Lock()
         self._starting = False
@@ -177,7 +159,9 @@ class RunManager:
         if check is not None:
             verdict = "stable" if check.get("stable") else "unstable"
             message = f"pre-run check: the sampled loop is {verdict}"
-            self.writer.put(EventOp(run.id, "check", message, 0.0, check))
+            self.writer.put(
+                EventOp(t_s=0.0, kind="check", message=message, run_id=run.id, data=check)
+            )
         spec = RunSpec(
             run.id, config, batch_steps=self.batch_steps, timeline=timeline, ending=ending
         )
@@ -250,8 +234,11 @@ class RunManager:
         # carry theirs; None only when no run was live
         t_s = None if live is None else live.run_time_s
         text = f"emergency stop: {result.message}"
-        self.writer.put(EventOp(run_id, "estop", text, t_s, result.public()))
-        self.output.publish_event(run_id, "estop", result.message, result.public(), t_s)
+        stored = EventOp(t_s=t_s, kind="estop", message=text, run_id=run_id, data=result.public())
+        self.writer.put(stored)
+        self.output.publish_event(
+            t_s=t_s, kind="estop", message=result.message, run_id=run_id, data=result.public()
+        )
         return result
 
     def _send(self, command: Command) -> None:
@@ -282,6 +269,11 @@ class RunManager:
             loop["state"] = "stalled"
             loop["stalled_for_s"] = round(quiet_s, 1)
         return loop
+
+    def status_received(self, status: dict[str, Any]) -> None:
+        """The worker's status (in the reader thread): kept with when it came, for loop_now."""
+        self.loop_status = status
+        self.loop_status_s = time.monotonic()
 
     # -- ends -----------------------------------------------------------------------------
 
@@ -316,7 +308,10 @@ class RunManager:
         log.error(reason)
         live = self.live
         if live is not None and not live.ended:
-            self.output.on_event(live.run_id, None, "fault", reason, {"exitcode": exitcode})
+            data = {"exitcode": exitcode}
+            self.output.on_event(
+                t_s=None, kind="fault", message=reason, run_id=live.run_id, data=data
+            )
             self.end_live(live.run_id, "failed", reason, None, died=True)
         self.restarts += 1
         self._spawn()

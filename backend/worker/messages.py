@@ -5,9 +5,9 @@ Commands in, on the command pipe: StartRun, StopRun, AbortRun, SetMode, Shutdown
 use the pipe: they go through a one-slot mailbox (GainsMailbox, latest wins), and the emergency
 stop has a channel of its own (EstopChannel); see backend.worker.channels.
 
-Messages out, on the output pipe: Samples, Event, Started, Ended, Status. A Samples batch row
-is t_s, then each SAMPLE_FIELDS name for bellows 0..4 (field-major): one array per batch, so a
-pickle carries k steps instead of k pickles of 35 floats.
+Messages out, on the output pipe: Samples, WorkerEvent, Started, Ended, Status. A Samples batch
+row is t_s, then each SAMPLE_FIELDS name for bellows 0..4 (field-major): one array per batch, so
+a pickle carries k steps instead of k pickles of 35 floats.
 """
 
 from __future__ import annotations
@@ -142,12 +142,16 @@ class Samples:
     sent_wall_s: float
 
 
-@dataclass(frozen=True)
-class Event:
-    run_id: int | None
+@dataclass(frozen=True, kw_only=True)
+class WorkerEvent:
+    """Something that happened in the worker (a run's start, a live change, a stall, a fault),
+    which the server stores as an Event row and streams. Fields in the Event table's order,
+    keyword-only so that no call can swap the run time and the run id."""
+
     t_s: float | None
     kind: str
     message: str
+    run_id: int | None
     data: dict[str, Any] | None = None
 
 
@@ -170,7 +174,7 @@ class Status:
     status: dict[str, Any]
 
 
-Message = Samples | Event | Started | Ended | Status
+Message = Samples | WorkerEvent | Started | Ended | Status
 
 
 def pack_row(out: NDArray[np.float64], sample: Sample) -> None:

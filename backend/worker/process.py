@@ -25,12 +25,11 @@ import numpy as np
 from backend.heap import freeze_long_lived
 from backend.runconfig.timeline import TimelineChange, apply_gains, apply_mode
 from backend.worker.channels import GainsMailbox, WorkerEstop
-from backend.worker.loop_state import LiveRun, first_bad_field, loop_stats
+from backend.worker.loop_state import WorkerRun, first_bad_field, loop_stats
 from backend.worker.messages import (
     AbortRun,
     Command,
     Ended,
-    Event,
     Message,
     RunSpec,
     Samples,
@@ -42,6 +41,7 @@ from backend.worker.messages import (
     Status,
     StopRun,
     WorkerConfig,
+    WorkerEvent,
     pack_row,
 )
 from backend.worker.rigs import make_serial_rig, make_sim_rig
@@ -70,7 +70,7 @@ class Worker:
     ) -> None:
         self.commands, self.out, self.config = commands, out, config
         self.estop, self.gains = estop, gains
-        self.live: LiveRun | None = None
+        self.live: WorkerRun | None = None
         self.serial_rig: Rig | None = None
         self.running = True
         self.last_status_s = 0.0
@@ -150,7 +150,8 @@ class Worker:
             case SetMode() if self._is_live(command.run_id):
                 self.set_mode(command)
             case _:
-                self.event(None, "error", f"{type(command).__name__} ignored: its run is not live")
+                text = f"{type(command).__name__} ignored: its run is not live"
+                self.event(kind="error", message=text, run_id=None)
 
     def _is_live(self, run_id: int) -> bool:
         return self.live is not None and self.live.spec.run_id == run_id
@@ -169,7 +170,7 @@ class Worker:
             return
         try:
             rig = self._rig_for(spec)
-            live = LiveRun(spec, rig)
+            live = WorkerRun(spec, rig)
             self.live = live
         except (RigError, ValueError, OSError, ArithmeticError) as exc:
             self.send(Ended(spec.run_id, "failed", f"could not start the rig: {exc}", 0))
@@ -183,7 +184,8 @@ class Worker:
             "pressure_measured": live.loop.pressure_measured,
             "declared_delay_s": live.loop.delay_s,  # what the controller compensates
         }
-        self.event(spec.run_id, "start", f"run started on the {info['kind']} rig", 0.0, facts)
+        text = f"run started on the {info['kind']} rig"
+        self.event(t_s=0.0, kind="start", message=text, run_id=spec.run_id, data=facts)
 
     def emergency_stop(self) -> None:
         """Vent now, whatever the state, acknowledge, then end a live run `aborted`."""
@@ -208,18 +210,20 @@ class Worker:
         if live is not None:
             self.end("aborted", f"emergency stop by the operator: {said}")
 
-    def set_gains(self, live: LiveRun, command: SetGains) -> None:
+    def set_gains(self, live: WorkerRun, command: SetGains) -> None:
         t_s = live.loop.t_s
         gains = command.gains()
         try:
             apply_gains(live.loop, gains, command.ramp_s, command.enabled)
         except (ValueError, ArithmeticError) as exc:
-            self.event(live.spec.run_id, "error", f"gains refused: {exc}", t_s)
+            text = f"gains refused: {exc}"
+            self.event(t_s=t_s, kind="error", message=text, run_id=live.spec.run_id)
             return
         data: dict[str, Any] = {**gains, "ramp_s": command.ramp_s}
         data["enabled"] = live.loop.admittance_enabled
         data["step"] = live.loop.steps_done  # the control step it took effect at (a replay's)
-        self.event(live.spec.run_id, "gains", "admittance gains changed (ramped)", t_s, data)
+        text = "admittance gains changed (ramped)"
+        self.event(t_s=t_s, kind="gains", message=text, run_id=live.spec.run_id, data=data)
 
     def set_mode(self, command: SetMode) -> None:
         live = self.live
@@ -234,9 +238,10 @@ class Worker:
             "trajectory_origin_s": live.loop.trajectory_origin_s,
             "step": live.loop.steps_done,  # the control step it took effect at (a replay's)
         }
-        self.event(live.spec.run_id, "mode", f"mode changed to {command.mode}", t_s, data)
+        text = f"mode changed to {command.mode}"
+        self.event(t_s=t_s, kind="mode", message=text, run_id=live.spec.run_id, data=data)
 
-    def replay_change(self, live: LiveRun, change: TimelineChange) -> None:
+    def replay_change(self, live: WorkerRun, change: TimelineChange) -> None:
         """A replayed live change, through the same calls (and events) as the original. A mode
         goes first: in a live run the pipe (modes) is serviced before the gains mailbox."""
         run_id = live.spec.run_id
@@ -286,7 +291,7 @@ class Worker:
             if stall is not None:
                 self.report_stall(live, stall)
 
-    def report_stall(self, live: LiveRun, stall: Stall) -> None:
+    def report_stall(self, live: WorkerRun, stall: Stall) -> None:
         """The loop stood still (stopped, starved): an event at the step it resumes with, and a
         status at once (the server said `stalled` while none came)."""
         step = live.loop.steps_done
@@ -296,10 +301,12 @@ class Worker:
             "restarted from now; the run's clock counts steps and did not see the stall"
         )
         data = {"step": step, "late_s": stall.late_s, "missed_steps": stall.missed_steps}
-        self.event(live.spec.run_id, "stall", text, live.loop.t_s, data)
+        self.event(
+            t_s=live.loop.t_s, kind="stall", message=text, run_id=live.spec.run_id, data=data
+        )
         self.send_status()
 
-    def finish(self, live: LiveRun) -> None:
+    def finish(self, live: WorkerRun) -> None:
         """The last step is done: `completed`, or a replay ends as its source did (its e-stop
         or stop at this step, with that event, the step in its data)."""
         ending = live.spec.ending
@@ -309,7 +316,7 @@ class Worker:
         data = {**ending.event_data, "step": live.loop.steps_done}
         self.end(ending.status, ending.reason, ending.event_kind, event_data=data)
 
-    def loop_error(self, live: LiveRun, exc: Exception) -> None:
+    def loop_error(self, live: WorkerRun, exc: Exception) -> None:
         if isinstance(exc, SafetyLimitError):
             self.end("aborted", str(exc), "safety")
             return
@@ -348,7 +355,7 @@ class Worker:
             log.exception("venting at the end of run %s failed", live.spec.run_id)
         run_id, t_s = live.spec.run_id, live.loop.t_s
         if event_kind is not None:
-            self.event(run_id, event_kind, reason, t_s, event_data)
+            self.event(t_s=t_s, kind=event_kind, message=reason, run_id=run_id, data=event_data)
         self.last_run = {"run_id": run_id, "status": status, "scheduler": self.scheduler}
         self.last_run.update(loop_stats(live))
         if stop_requested_s is not None:  # from the request to the vent, one clock for both
@@ -379,13 +386,14 @@ class Worker:
 
     def event(
         self,
-        run_id: int | None,
+        *,
+        t_s: float | None = None,
         kind: str,
         message: str,
-        t_s: float | None = None,
+        run_id: int | None,
         data: dict[str, Any] | None = None,
     ) -> None:
-        self.send(Event(run_id, t_s, kind, message, data))
+        self.send(WorkerEvent(t_s=t_s, kind=kind, message=message, run_id=run_id, data=data))
 
     def send_status(self) -> None:
         live = self.live
