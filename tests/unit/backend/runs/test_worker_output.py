@@ -14,7 +14,7 @@ from backend.runs.worker_output import WorkerOutput
 from backend.storage.write_ops import EventOp, RunUpdateOp
 from backend.worker.messages import BATCH_COLUMNS, Ended, Samples, Started, Status, WorkerEvent
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[4]
 
 
 class Writer:
