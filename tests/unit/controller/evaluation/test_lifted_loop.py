@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from controller.evaluation.lifted_loop import LinearisedLoop, Variation, horizon_taus
+from controller.evaluation.lifted_loop import LinearisedLoop, PlantVariation, horizon_taus
 from controller.laws.design import ControllerConfig
 from controller.laws.horizon import Horizon
 from controller.model.discrete_model import PlantArrays
@@ -43,7 +43,7 @@ def test_the_open_paper_loop_is_the_plant_and_the_laws_filters(measured: bool, x
     config = ControllerConfig(bellow=BELLOW, law="paper", use_measured_pressure=measured)
     loop = LinearisedLoop(config, np.array([x0_m]))
     loop.gains = np.zeros_like(loop.gains)
-    maps = loop.maps([Variation()], true_delay_s=0.0)
+    maps = loop.maps([PlantVariation()], true_delay_s=0.0)
     T = config.dt_s
     alpha = math.exp(-T / config.velocity_filter_s)
     a = math.exp(-T / BELLOW.pressure_lag_s)
@@ -69,7 +69,7 @@ def test_a_true_delay_holds_the_readings_in_flight():
     loop = LinearisedLoop(config, np.array([10e-3]))
     loop.gains = np.zeros_like(loop.gains)
     n = 3
-    M = loop.maps([Variation()], true_delay_s=n * config.dt_s)[0, 0]
+    M = loop.maps([PlantVariation()], true_delay_s=n * config.dt_s)[0, 0]
     assert M.shape == (3 + 2 * n + 4, 3 + 2 * n + 4)
     np.testing.assert_array_equal(M[3:5, [0, 2]], np.eye(2))  # the newest pair is read now
     for k in range(1, n):  # each older pair is the one before it
@@ -78,7 +78,7 @@ def test_a_true_delay_holds_the_readings_in_flight():
 
 def test_a_variation_scales_what_it_names():
     design = PlantArrays.of(BELLOW)
-    varied = Variation(stiffness=1.3, damping=0.7, area=1.1, lag=2.0).apply(design)
+    varied = PlantVariation(stiffness=1.3, damping=0.7, area=1.1, lag=2.0).apply(design)
     assert varied.stiffness_n_per_m == pytest.approx(1.3 * BELLOW.stiffness_n_per_m)
     assert varied.hardening_n_per_m3 == pytest.approx(1.3 * BELLOW.hardening_n_per_m3)
     assert varied.damping_n_s_per_m == pytest.approx(0.7 * BELLOW.damping_n_s_per_m)
@@ -96,7 +96,7 @@ def test_a_varied_plant_changes_the_plant_block_only():
         stiffness_n_per_m=1.5 * BELLOW.stiffness_n_per_m,
         hardening_n_per_m3=1.5 * BELLOW.hardening_n_per_m3,
     )
-    M = loop.maps([Variation(), Variation(stiffness=1.5)], true_delay_s=0.0)[0]
+    M = loop.maps([PlantVariation(), PlantVariation(stiffness=1.5)], true_delay_s=0.0)[0]
     np.testing.assert_allclose(M[1, :3, :3], plant_zoh(stiff, 10e-3, config.dt_s), rtol=1e-9)
     np.testing.assert_array_equal(M[0, 3:], M[1, 3:])
 
