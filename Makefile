@@ -80,13 +80,17 @@ clean:
 firmware-avr:
 	bash hardware/firmware/build_avr.sh
 
-# The firmware's portable core built on the host into a pty emulator (no Arduino toolchain).
+# The firmware's portable core built on the host into a pty emulator (no Arduino toolchain), on
+# the host programs' shared main, pty and options (hostrun/, which the HIL harness uses too).
+# hardware/firmware/host/emulator.py builds the same files with the same flags.
 EMULATOR := hardware/firmware/build/antrum-emulator
+EMULATOR_DIRS := core emulator hostrun
 emulator: $(EMULATOR)
-$(EMULATOR): $(wildcard hardware/firmware/core/*.cpp hardware/firmware/core/*.h hardware/firmware/emulator/*.cpp hardware/firmware/emulator/*.h) hardware/firmware/antrum/valve_pins.h
+$(EMULATOR): $(wildcard $(foreach d,$(EMULATOR_DIRS),hardware/firmware/$(d)/*.cpp hardware/firmware/$(d)/*.h)) hardware/firmware/antrum/valve_pins.h
 	mkdir -p $(dir $@)
-	g++ -std=c++17 -O2 -Wall -Wextra -Werror -Ihardware/firmware/core -Ihardware/firmware/antrum \
-		hardware/firmware/core/*.cpp hardware/firmware/emulator/*.cpp -o $@ -lutil -lm
+	g++ -std=c++17 -O2 -Wall -Wextra -Werror -Ihardware/firmware -Ihardware/firmware/core \
+		-Ihardware/firmware/antrum $(foreach d,$(EMULATOR_DIRS),hardware/firmware/$(d)/*.cpp) \
+		-o $@ -lutil -lm
 
 # The Mega 2560 build run on simavr with the board's sensors, valves and the bellow plant (the
 # hardware-in-the-loop harness, hardware/firmware/hil): builds it and the .elf it loads.

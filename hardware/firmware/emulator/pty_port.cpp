@@ -1,9 +1,5 @@
 #include "pty_port.h"
 
-#include <errno.h>
-#include <fcntl.h>
-#include <stdlib.h>
-#include <termios.h>
 #include <unistd.h>
 
 namespace emu {
@@ -21,37 +17,9 @@ constexpr double kBurstBytes = 16.0;   // credit an idle line may save up (a FIF
 PtyPort::PtyPort(const Options& opts)
     : opts_(opts), bytes_per_s_(opts.baud / 10.0), rng_(opts.seed) {}
 
-PtyPort::~PtyPort() {
-  if (slave_ >= 0) close(slave_);
-  if (master_ >= 0) close(master_);
-}
-
 bool PtyPort::open(std::string* slave_path, std::string* err) {
-  master_ = posix_openpt(O_RDWR | O_NOCTTY);
-  if (master_ < 0 || grantpt(master_) != 0 || unlockpt(master_) != 0) {
-    *err = "posix_openpt/grantpt/unlockpt failed";
-    return false;
-  }
-  const char* name = ptsname(master_);
-  if (name == nullptr) {
-    *err = "ptsname failed";
-    return false;
-  }
-  *slave_path = name;
-  slave_ = ::open(name, O_RDWR | O_NOCTTY | O_NONBLOCK);
-  if (slave_ < 0) {
-    *err = "cannot open the pty slave";
-    return false;
-  }
-  // Raw before anything is written: a cooked pty would echo our own frames back to us.
-  termios tio;
-  if (tcgetattr(slave_, &tio) != 0) {
-    *err = "tcgetattr failed";
-    return false;
-  }
-  cfmakeraw(&tio);
-  tcsetattr(slave_, TCSANOW, &tio);
-  fcntl(master_, F_SETFL, fcntl(master_, F_GETFL) | O_NONBLOCK);
+  if (!pty_.open(0, err)) return false;
+  *slave_path = pty_.path();
   return true;
 }
 
@@ -106,14 +74,14 @@ void PtyPort::pump_rx(double now_s, antrum::Device* device) {
   refill(now_s);
   uint8_t buf[256];
   if (outage_) {
-    while (read(master_, buf, sizeof buf) > 0) {
+    while (read(pty_.master_fd(), buf, sizeof buf) > 0) {
     }  // the line is dead: what the host sends is lost
     return;
   }
   while (rx_credit_ >= 1.0) {
     size_t want = static_cast<size_t>(rx_credit_);
     if (want > sizeof buf) want = sizeof buf;
-    const ssize_t got = read(master_, buf, want);
+    const ssize_t got = read(pty_.master_fd(), buf, want);
     if (got > 0) {
       rx_credit_ -= static_cast<double>(got);
       device->on_bytes(buf, static_cast<size_t>(got));
@@ -134,7 +102,7 @@ void PtyPort::pump_tx(double now_s) {
   if (!tx_.empty() && tx_credit_ >= 1.0) {
     size_t n = static_cast<size_t>(tx_credit_);
     if (n > tx_.size()) n = tx_.size();
-    const ssize_t put = ::write(master_, tx_.data(), n);
+    const ssize_t put = ::write(pty_.master_fd(), tx_.data(), n);
     if (put > 0) {  // else the pty is full (host not reading): keep the bytes for later
       tx_credit_ -= static_cast<double>(put);
       tx_.erase(tx_.begin(), tx_.begin() + put);

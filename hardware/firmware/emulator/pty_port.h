@@ -10,6 +10,7 @@
 
 #include "device.h"
 #include "hal.h"
+#include "hostrun/pty.h"
 #include "options.h"
 
 namespace emu {
@@ -17,11 +18,10 @@ namespace emu {
 class PtyPort final : public antrum::SerialPort {
  public:
   explicit PtyPort(const Options& opts);
-  ~PtyPort();
 
-  // Creates the pty (raw mode); returns false with a message in *err.
+  // Creates the pty (hostrun::Pty); returns false with a message in *err.
   bool open(std::string* slave_path, std::string* err);
-  int master_fd() const { return master_; }
+  int master_fd() const { return pty_.master_fd(); }
 
   size_t writable() override;
   void write(const uint8_t* data, size_t len) override;
@@ -38,8 +38,7 @@ class PtyPort final : public antrum::SerialPort {
   void corrupt(std::vector<uint8_t>* frame);
 
   const Options& opts_;
-  int master_ = -1;
-  int slave_ = -1;  // held open so the pty survives the host closing and reopening it
+  hostrun::Pty pty_;
   std::vector<uint8_t> tx_;
   double bytes_per_s_;
   double tx_credit_ = 0.0;

@@ -1,9 +1,6 @@
 #include "uart_bridge.h"
 
-#include <errno.h>
-#include <fcntl.h>
 #include <math.h>
-#include <stdlib.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -94,41 +91,16 @@ UartBridge::UartBridge(avr_t* avr, avr_uart_t* uart0, const Events& events,
   receiver_window(UartFormat{}, 16, &lo, &hi);
 }
 
-UartBridge::~UartBridge() {
-  if (slave_ >= 0) close(slave_);
-  if (master_ >= 0) close(master_);
-}
-
 bool UartBridge::open(std::string* slave_path, std::string* err) {
-  // Not the lowest free pty number but the fourth: Linux hands out the lowest, so a pty another
-  // process has just closed comes back at once, and a host still reconnecting to that path (a
-  // SerialRig whose emulator died) would join this line. Three taken and given back first.
-  int spare[3];
-  for (int& fd : spare) fd = posix_openpt(O_RDWR | O_NOCTTY);
-  master_ = posix_openpt(O_RDWR | O_NOCTTY);
-  for (int fd : spare) {
-    if (fd >= 0) close(fd);
-  }
-  if (master_ < 0 || grantpt(master_) != 0 || unlockpt(master_) != 0) {
-    *err = "posix_openpt/grantpt/unlockpt failed";
-    return false;
-  }
-  const char* name = ptsname(master_);
-  if (name == nullptr) {
-    *err = "ptsname failed";
-    return false;
-  }
-  *slave_path = name;
-  // Held open so the pty survives the host closing it, and to read the host's termios.
-  slave_ = ::open(name, O_RDWR | O_NOCTTY | O_NONBLOCK);
+  // Not the lowest free pty number but the fourth (hostrun::Pty): a pty another process has
+  // just closed would come back at once, with a host perhaps still reconnecting to it.
+  if (!pty_.open(3, err)) return false;
+  *slave_path = pty_.path();
   termios tio;
-  if (slave_ < 0 || tcgetattr(slave_, &tio) != 0) {
-    *err = "cannot open the pty slave";
+  if (tcgetattr(pty_.slave_fd(), &tio) != 0) {
+    *err = "tcgetattr failed";
     return false;
   }
-  cfmakeraw(&tio);  // raw before any byte: a cooked pty would echo frames back
-  tcsetattr(slave_, TCSANOW, &tio);
-  fcntl(master_, F_SETFL, fcntl(master_, F_GETFL) | O_NONBLOCK);
   pty_default_baud_ = termios_baud(cfgetospeed(&tio));
   host_present_ = host_baud_override_ > 0.0;
   read_host_baud();
@@ -182,7 +154,7 @@ void UartBridge::on_enable(avr_t* avr, avr_io_addr_t, uint8_t, void* param) {
 void UartBridge::read_host_baud() {
   double baud = host_baud_override_;
   termios tio;
-  if (baud <= 0.0 && slave_ >= 0 && tcgetattr(slave_, &tio) == 0) {
+  if (baud <= 0.0 && tcgetattr(pty_.slave_fd(), &tio) == 0) {
     baud = termios_baud(cfgetospeed(&tio));
   }
   if (baud <= 0.0 || baud == host_baud_) return;
@@ -247,7 +219,7 @@ void UartBridge::read_host() {
   uint8_t buf[512];
   ssize_t got = 0;
   bool any = false;
-  while ((got = ::read(master_, buf, sizeof buf)) > 0) {
+  while ((got = ::read(pty_.master_fd(), buf, sizeof buf)) > 0) {
     to_avr_queue_.insert(to_avr_queue_.end(), buf, buf + got);
     any = true;
   }
@@ -270,7 +242,7 @@ void UartBridge::write_host() {
     buf[n++] = byte;
   }
   if (n == 0) return;
-  const ssize_t put = ::write(master_, buf, n);
+  const ssize_t put = ::write(pty_.master_fd(), buf, n);
   const size_t done = put > 0 ? static_cast<size_t>(put) : 0;
   to_host_queue_.erase(to_host_queue_.begin(), to_host_queue_.begin() + done);
   while (to_host_queue_.size() > kMaxHostBacklog) {  // the host stopped reading: a UART drops

@@ -20,6 +20,7 @@
 
 #include "events.h"
 #include "frames.h"
+#include "hostrun/pty.h"
 #include "uart_bits.h"
 
 struct avr_uart_t;
@@ -42,7 +43,6 @@ class UartBridge {
  public:
   UartBridge(avr_t* avr, avr_uart_t* uart0, const Events& events, FrameSnooper* from_device,
              FrameSnooper* from_host, double host_baud, uint32_t seed);
-  ~UartBridge();
 
   bool open(std::string* slave_path, std::string* err);
   void service();  // host bytes in, due AVR bytes out; call often (every plant step)
@@ -78,7 +78,7 @@ class UartBridge {
   UartLine line_;
   bool logged_ = false;
   bool xoff_ = false;
-  int master_ = -1, slave_ = -1;
+  hostrun::Pty pty_;
   std::deque<uint8_t> to_avr_queue_;
   std::deque<std::pair<uint64_t, uint8_t>> to_host_queue_;  // (cycle due at the host, byte)
   uint64_t line_free_cycle_ = 0;  // host -> AVR: when the next character may start

@@ -1,8 +1,8 @@
 """Build and run the pty emulator: the firmware core compiled for the host with a bellow plant.
 
-`build_emulator()` compiles hardware/firmware/{core,emulator}/*.cpp with the Makefile's g++ line
-when the binary is missing or older than a source; `EmulatorProcess` runs it and reads the pty
-path from its first stdout line; `emulator_main` is the `antrum emulator` command. The
+`build_emulator()` compiles hardware/firmware/{core,emulator,hostrun}/*.cpp with the Makefile's
+g++ line when the binary is missing or older than a source; `EmulatorProcess` runs it and reads
+the pty path from its first stdout line; `emulator_main` is the `antrum emulator` command. The
 hardware-in-the-loop harness (hardware/firmware/host/hil.py) builds and runs the same way.
 """
 
@@ -33,7 +33,7 @@ class EmulatorError(RuntimeError):
 def _sources() -> list[Path]:
     found = (
         p
-        for sub in ("core", "emulator")
+        for sub in ("core", "emulator", "hostrun")
         for pattern in ("*.cpp", "*.h")
         for p in (FIRMWARE_DIR / sub).glob(pattern)
     )
@@ -92,7 +92,11 @@ def build_native(
 
 def build_emulator(*, force: bool = False) -> Path:
     """Path of an up-to-date emulator binary, compiling it first if needed (~5 s)."""
-    flags = [f"-I{FIRMWARE_DIR / 'core'}", f"-I{FIRMWARE_DIR / 'antrum'}", "-lutil", "-lm"]
+    flags = [
+        *(f"-I{FIRMWARE_DIR / sub}" for sub in ("", "core", "antrum")),
+        "-lutil",
+        "-lm",
+    ]
     return build_native(BINARY_NAME, _sources(), flags, force=force)
 
 

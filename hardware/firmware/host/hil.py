@@ -55,6 +55,8 @@ def _hil_sources() -> list[Path]:
         [
             *(FIRMWARE_DIR / "hil").glob("*.cpp"),
             *(FIRMWARE_DIR / "hil").glob("*.h"),
+            *(FIRMWARE_DIR / "hostrun").glob("*.cpp"),
+            *(FIRMWARE_DIR / "hostrun").glob("*.h"),
             FIRMWARE_DIR / "emulator" / "plant.cpp",
             FIRMWARE_DIR / "emulator" / "plant.h",
             *(core / name for name in ("protocol.cpp", "cobs.cpp", "crc16.cpp")),
@@ -72,7 +74,7 @@ def build_hil(*, force: bool = False) -> Path:
     if missing:
         raise HilError(f"{', '.join(map(str, missing))} missing: {INSTALL}")
     flags = [
-        *(f"-I{FIRMWARE_DIR / sub}" for sub in ("core", "emulator", "antrum")),
+        *(f"-I{FIRMWARE_DIR / sub}" for sub in ("", "core", "emulator", "antrum")),
         # simavr's headers as system headers (their own warnings are not ours); avr-libc's
         # after the host's, so only <avr/iom2560.h> (hil/m2560.h) comes from there.
         "-isystem",
