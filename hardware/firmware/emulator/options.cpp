@@ -1,46 +1,35 @@
 #include "options.h"
 
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
+#include "hostrun/args.h"
 #include "valve_pins.h"
 
 namespace emu {
 
 namespace {
 
-bool parse_double(const char* s, double* out) {
-  char* end = nullptr;
-  *out = strtod(s, &end);
-  return end != s && *end == '\0';
-}
+using hostrun::in_range;
 
-bool parse_list(const char* s, double* out, int max_n, int* n) {
-  *n = 0;
-  const char* p = s;
-  while (*p != '\0') {
-    if (*n >= max_n) return false;
-    char* end = nullptr;
-    out[*n] = strtod(p, &end);
-    if (end == p) return false;
-    ++*n;
-    if (*end == ',') ++end;
-    else if (*end != '\0') return false;
-    p = end;
-  }
-  return *n > 0;
+// Applies one flag without a value; returns false if `name` is not one.
+bool apply_flag(Options* o, const char* name) {
+  if (strcmp(name, "--no-baud-limit") == 0) o->baud_limit = false;
+  else if (strcmp(name, "--no-pressure-sensor") == 0) o->has_pressure = false;
+  else if (strcmp(name, "--board-valves") == 0) o->valve_pwm_steps = board::kValvePwmSteps;
+  else if (strcmp(name, "--log-commands") == 0) o->log_commands = true;
+  else if (strcmp(name, "--self-test") == 0) o->self_test = true;
+  else return false;
+  return true;
 }
-
-bool in_range(double v, double lo, double hi) { return v >= lo && v <= hi; }
 
 // Applies one "--name value" pair; returns false if the value is invalid.
 bool apply(Options* o, const char* name, const char* value) {
   double v = 0.0;
   if (strcmp(name, "--contact-at-mm") == 0) {
-    return parse_list(value, o->contact_at_mm, antrum::kMaxBellows, &o->n_contacts);
+    return hostrun::parse_list(value, o->contact_at_mm, antrum::kMaxBellows, &o->n_contacts);
   }
-  if (!parse_double(value, &v)) return false;
+  if (!hostrun::parse_double(value, &v)) return false;
   if (strcmp(name, "--stream-hz") == 0) o->stream_hz = v;
   else if (strcmp(name, "--baud") == 0) o->baud = v;
   else if (strcmp(name, "--protocol-version") == 0) o->protocol_version = static_cast<int>(v);
@@ -97,30 +86,11 @@ void print_usage() {
 }
 
 bool parse_options(int argc, char** argv, Options* opts) {
-  for (int i = 1; i < argc; ++i) {
-    const char* a = argv[i];
-    if (strcmp(a, "--no-baud-limit") == 0) opts->baud_limit = false;
-    else if (strcmp(a, "--no-pressure-sensor") == 0) opts->has_pressure = false;
-    else if (strcmp(a, "--board-valves") == 0) opts->valve_pwm_steps = board::kValvePwmSteps;
-    else if (strcmp(a, "--log-commands") == 0) opts->log_commands = true;
-    else if (strcmp(a, "--self-test") == 0) opts->self_test = true;
-    else if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
-      print_usage();
-      exit(0);
-    } else if (i + 1 < argc && apply(opts, a, argv[i + 1])) {
-      ++i;
-    } else {
-      fprintf(stderr, "antrum-emulator: bad option or value: %s\n", a);
-      print_usage();
-      return false;
-    }
-  }
-  const char* why = validate(*opts);
-  if (why != nullptr) {
-    fprintf(stderr, "antrum-emulator: %s\n", why);
-    return false;
-  }
-  return true;
+  return hostrun::parse_command_line(
+      argc, argv,
+      {"antrum-emulator", print_usage, [opts](const char* a) { return apply_flag(opts, a); },
+       [opts](const char* name, const char* value) { return apply(opts, name, value); },
+       [opts] { return validate(*opts); }});
 }
 
 }  // namespace emu

@@ -1,30 +1,13 @@
 #include "options.h"
 
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
+
+#include "hostrun/args.h"
 
 namespace hil {
 
 namespace {
-
-bool parse_double(const char* s, double* out) {
-  char* end = nullptr;
-  *out = strtod(s, &end);
-  return end != s && *end == '\0';
-}
-
-bool parse_list(const char* s, double* out, int max_n, int* n) {
-  *n = 0;
-  for (const char* p = s; *p != '\0';) {
-    char* end = nullptr;
-    if (*n >= max_n) return false;
-    out[(*n)++] = strtod(p, &end);
-    if (end == p || (*end != ',' && *end != '\0')) return false;
-    p = *end == ',' ? end + 1 : end;
-  }
-  return *n > 0;
-}
 
 // PART:CHANNEL:KIND[:AFTER_S[:FOR_S]], e.g. force:2:nack:0.5 or prox:3:sda-low:0.5:0.4
 bool parse_fault(const char* spec, SensorFault* f) {
@@ -46,6 +29,12 @@ bool parse_fault(const char* spec, SensorFault* f) {
   return ch >= 0 && ch < kChannels && after >= 0.0;
 }
 
+bool apply_flag(Options* o, const char* name) {
+  if (strcmp(name, "--log-pins") != 0) return false;
+  o->log_pins = true;
+  return true;
+}
+
 bool apply(Options* o, const char* name, const char* value) {
   double v = 0.0;
   if (strcmp(name, "--elf") == 0) {
@@ -53,12 +42,12 @@ bool apply(Options* o, const char* name, const char* value) {
     return true;
   }
   if (strcmp(name, "--contact-at-mm") == 0) {
-    return parse_list(value, o->contact_at_mm, kChannels, &o->n_contacts);
+    return hostrun::parse_list(value, o->contact_at_mm, kChannels, &o->n_contacts);
   }
   if (strcmp(name, "--sensor-fault") == 0) {
     return o->n_faults < I2cBus::kMaxFaults && parse_fault(value, &o->faults[o->n_faults++]);
   }
-  if (!parse_double(value, &v)) return false;
+  if (!hostrun::parse_double(value, &v)) return false;
   if (strcmp(name, "--f-cpu-hz") == 0) o->f_cpu_hz = v;
   else if (strcmp(name, "--plant-rate-hz") == 0) o->plant_rate_hz = v;
   else if (strcmp(name, "--contact-stiffness-n-per-m") == 0) o->contact_stiffness_n_per_m = v;
@@ -99,27 +88,11 @@ void print_usage() {
 }
 
 bool parse_options(int argc, char** argv, Options* opts) {
-  for (int i = 1; i < argc; ++i) {
-    const char* a = argv[i];
-    if (strcmp(a, "--log-pins") == 0) {
-      opts->log_pins = true;
-    } else if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
-      print_usage();
-      exit(0);
-    } else if (i + 1 < argc && apply(opts, a, argv[i + 1])) {
-      ++i;
-    } else {
-      fprintf(stderr, "antrum-hil: bad option or value: %s\n", a);
-      print_usage();
-      return false;
-    }
-  }
-  const char* why = validate(*opts);
-  if (why != nullptr) {
-    fprintf(stderr, "antrum-hil: %s\n", why);
-    return false;
-  }
-  return true;
+  return hostrun::parse_command_line(
+      argc, argv,
+      {"antrum-hil", print_usage, [opts](const char* a) { return apply_flag(opts, a); },
+       [opts](const char* name, const char* value) { return apply(opts, name, value); },
+       [opts] { return validate(*opts); }});
 }
 
 }  // namespace hil
