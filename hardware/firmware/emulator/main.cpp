@@ -1,42 +1,17 @@
 // antrum-emulator: the firmware core on the host, behind a pseudo-terminal, with the bellow plant
 // integrated in real time. First stdout line: the pty slave path. Events go to stderr.
 #include <poll.h>
-#include <signal.h>
-#include <stdio.h>
-#include <string.h>
 #include <unistd.h>
-#ifdef __linux__
-#include <sys/prctl.h>
-#endif
-
-#include <string>
 
 #include "board.h"
 #include "device.h"
+#include "hostrun/program.h"
 #include "options.h"
 #include "plant.h"
 #include "pty_port.h"
 #include "selftest.h"
 
 namespace {
-
-volatile sig_atomic_t g_stop = 0;
-
-void on_signal(int) { g_stop = 1; }
-
-void install_signals() {
-  struct sigaction sa;
-  memset(&sa, 0, sizeof sa);
-  sa.sa_handler = on_signal;
-  sigaction(SIGTERM, &sa, nullptr);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGHUP, &sa, nullptr);
-  signal(SIGPIPE, SIG_IGN);
-#ifdef __linux__
-  // Die with the process that started us (a test runner killed hard leaves no orphan).
-  prctl(PR_SET_PDEATHSIG, SIGTERM);
-#endif
-}
 
 bool in_outage(const emu::Options& o, const emu::StderrEvents& events, double now_s) {
   if (o.outage_after_s < 0.0 || events.first_hello_s() < 0.0) return false;
@@ -54,7 +29,7 @@ void run(const emu::Options& o, emu::PtyPort* port, emu::Plant* plant, emu::Prox
   const double h_s = 1.0 / o.plant_rate_hz;
   double plant_s = clock.seconds();
   bool outage = false;
-  while (!g_stop) {
+  hostrun::run_until_stopped([&] {
     pollfd pfd = {port->master_fd(), static_cast<short>(port->wants_read() ? POLLIN : 0), 0};
     const timespec wait = {0, 500000};  // wake >= 2 kHz: the plant never lags by more than that
     ppoll(&pfd, 1, &wait, nullptr);
@@ -82,7 +57,8 @@ void run(const emu::Options& o, emu::PtyPort* port, emu::Plant* plant, emu::Prox
     port->pump_rx(now_s, device);
     device->tick();
     port->pump_tx(now_s);
-  }
+    return hostrun::kContinue;
+  });
 }
 
 }  // namespace
@@ -91,16 +67,10 @@ int main(int argc, char** argv) {
   emu::Options opts;
   if (!emu::parse_options(argc, argv, &opts)) return 2;
   if (opts.self_test) return emu::run_self_test();
-  install_signals();
+  hostrun::install_signals();
 
   emu::PtyPort port(opts);
-  std::string path, err;
-  if (!port.open(&path, &err)) {
-    fprintf(stderr, "antrum-emulator: %s\n", err.c_str());
-    return 1;
-  }
-  printf("%s\n", path.c_str());
-  fflush(stdout);
+  if (!hostrun::open_and_announce("antrum-emulator", &port)) return 1;
 
   const antrum::DeviceConfig cfg = emu::make_config(opts);
   emu::Plant plant(emu::make_plant_params(opts), cfg.n_bellows);

@@ -2,12 +2,7 @@
 // pseudo-terminal (its path is the first stdout line, as antrum-emulator does), the I2C bus
 // carries the board's mux and sensors, the valve pins drive the emulator's bellow plant, and
 // simulated time is kept in step with wall time. Events go to stderr (events.h).
-#include <signal.h>
 #include <stdio.h>
-#include <string.h>
-#ifdef __linux__
-#include <sys/prctl.h>
-#endif
 
 #include <string>
 
@@ -19,6 +14,7 @@
 #include "calibration_probe.h"
 #include "events.h"
 #include "frames.h"
+#include "hostrun/program.h"
 #include "i2c_bus.h"
 #include "mcu.h"
 #include "options.h"
@@ -29,23 +25,6 @@
 #include "valves.h"
 
 namespace {
-
-volatile sig_atomic_t g_stop = 0;
-
-void on_signal(int) { g_stop = 1; }
-
-void install_signals() {
-  struct sigaction sa;
-  memset(&sa, 0, sizeof sa);
-  sa.sa_handler = on_signal;
-  sigaction(SIGTERM, &sa, nullptr);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGHUP, &sa, nullptr);
-  signal(SIGPIPE, SIG_IGN);
-#ifdef __linux__
-  prctl(PR_SET_PDEATHSIG, SIGTERM);  // die with the test runner that started us
-#endif
-}
 
 struct Board {
   hil::Mcu* mcu;
@@ -63,7 +42,7 @@ int run(const hil::Options& o, const Board& b, const hil::Events& events) {
   const double h_s = 1.0 / o.plant_rate_hz;
   const uint64_t step = clock.cycles(h_s);
   bool hung = false;
-  while (!g_stop) {
+  return hostrun::run_until_stopped([&] {
     if (!b.mcu->run_to(clock.now() + step)) {
       events.emit("avr_stopped", hil::kNoBellow, 0, "why=crashed-or-asleep-with-interrupts-off");
       return 4;
@@ -78,8 +57,8 @@ int run(const hil::Options& o, const Board& b, const hil::Events& events) {
     }
     const double dropped_s = b.pacer->pace(t_s);
     if (dropped_s > 0.0) b.bench->coast(dropped_s, h_s);
-  }
-  return 0;
+    return hostrun::kContinue;
+  });
 }
 
 void report(const hil::Mcu& mcu, const hil::FrameSnooper& up, const hil::FrameSnooper& down,
@@ -120,13 +99,7 @@ int serve(const hil::Options& o, hil::Mcu* mcu, hil::BoardCalibration* cal) {
   hil::ValvePins valves(avr, events, o.log_pins);
   hil::Probes probes(avr, events, &first_hello_s, o.budget_after_s);
   hil::Bench bench(o, *cal, &valves, &bus);
-  std::string path, err;
-  if (!uart.open(&path, &err)) {
-    fprintf(stderr, "antrum-hil: %s\n", err.c_str());
-    return 1;
-  }
-  printf("%s\n", path.c_str());
-  fflush(stdout);
+  if (!hostrun::open_and_announce("antrum-hil", &uart)) return 1;
   events.emitf("boot", hil::kNoBellow, static_cast<long>(avr->frequency), "elf=%s stream_hz=%d",
                o.elf.c_str(), cal->stream_hz);
   hil::Pacer pacer(events);
@@ -141,7 +114,7 @@ int serve(const hil::Options& o, hil::Mcu* mcu, hil::BoardCalibration* cal) {
 int main(int argc, char** argv) {
   hil::Options o;
   if (!hil::parse_options(argc, argv, &o)) return 2;
-  install_signals();
+  hostrun::install_signals();
   const uint32_t f_hz = static_cast<uint32_t>(o.f_cpu_hz);
   std::string err;
   hil::BoardCalibration cal;
