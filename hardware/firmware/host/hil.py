@@ -1,7 +1,8 @@
 """Build and run the hardware-in-the-loop harness: the Mega 2560 firmware on simavr.
 
 `build_hil()` compiles hardware/firmware/hil/ (C++ against Debian's libsimavr, with the
-emulator's bellow plant and the firmware core's frame parser) into build/antrum-hil;
+emulator's bellow plant, the firmware core's frame parser and the main loop, pty and options
+the emulator shares, hostrun/) into build/antrum-hil;
 `firmware_elf()` is the sketch's .elf from hardware/firmware/build_avr.sh (what `make
 firmware-avr` builds), rebuilt when a source is newer, or its debug build with the timing marks
 (`probes=True`, in build/avr-probes); `HilProcess` runs the harness on an .elf like
@@ -18,14 +19,14 @@ import sys
 from pathlib import Path
 from typing import IO
 
-from hardware.firmware.host.emulator import (
+from hardware.firmware.host.launcher import (
     FIRMWARE_DIR,
-    EmulatorError,
-    EmulatorProcess,
+    HostProcess,
+    LaunchError,
     build_dir,
-    build_native,
+    build_host_program,
+    command_main,
     is_fresh,
-    serve_until_interrupted,
 )
 
 BINARY_NAME = "antrum-hil"
@@ -44,7 +45,7 @@ BOARD_EMULATOR_FLAGS = (
 )  # fmt: skip
 
 
-class HilError(EmulatorError):
+class HilError(LaunchError):
     """The harness or the firmware could not be built or started; the message says why and,
     when a package is missing, how to install it."""
 
@@ -55,8 +56,6 @@ def _hil_sources() -> list[Path]:
         [
             *(FIRMWARE_DIR / "hil").glob("*.cpp"),
             *(FIRMWARE_DIR / "hil").glob("*.h"),
-            *(FIRMWARE_DIR / "hostrun").glob("*.cpp"),
-            *(FIRMWARE_DIR / "hostrun").glob("*.h"),
             FIRMWARE_DIR / "emulator" / "plant.cpp",
             FIRMWARE_DIR / "emulator" / "plant.h",
             *(core / name for name in ("protocol.cpp", "cobs.cpp", "crc16.cpp")),
@@ -74,7 +73,7 @@ def build_hil(*, force: bool = False) -> Path:
     if missing:
         raise HilError(f"{', '.join(map(str, missing))} missing: {INSTALL}")
     flags = [
-        *(f"-I{FIRMWARE_DIR / sub}" for sub in ("", "core", "emulator", "antrum")),
+        *(f"-I{FIRMWARE_DIR / sub}" for sub in ("core", "emulator", "antrum")),
         # simavr's headers as system headers (their own warnings are not ours); avr-libc's
         # after the host's, so only <avr/iom2560.h> (hil/m2560.h) comes from there.
         "-isystem",
@@ -83,10 +82,9 @@ def build_hil(*, force: bool = False) -> Path:
         str(AVR_LIBC_INCLUDE),
         "-lsimavr",
     ]
-    try:
-        return build_native(BINARY_NAME, _hil_sources(), flags, force=force, what="HIL harness")
-    except EmulatorError as exc:
-        raise HilError(str(exc)) from exc
+    return build_host_program(
+        BINARY_NAME, _hil_sources(), flags, force=force, what="HIL harness", error=HilError
+    )
 
 
 def _firmware_sources() -> list[Path]:
@@ -123,10 +121,11 @@ def firmware_elf(*, probes: bool = False) -> Path:
     return elf
 
 
-class HilProcess(EmulatorProcess):
+class HilProcess(HostProcess):
     """A running harness with the firmware `elf` (default: the production build)."""
 
     what = "HIL harness"
+    error = HilError
 
     def __init__(
         self,
@@ -138,11 +137,13 @@ class HilProcess(EmulatorProcess):
         super().__init__(binary, echo=echo)
         self._elf = elf
 
+    def _build(self) -> Path:
+        return build_hil()
+
     def _command(self, flags: tuple[str, ...]) -> list[str]:
-        binary = self._binary or build_hil()
         if "--elf" in flags:
-            return [str(binary), *flags]
-        return [str(binary), "--elf", str(self._elf or firmware_elf()), *flags]
+            return super()._command(flags)
+        return super()._command(("--elf", str(self._elf or firmware_elf()), *flags))
 
 
 def hil_main(argv: list[str] | None = None) -> int:
@@ -152,19 +153,16 @@ def hil_main(argv: list[str] | None = None) -> int:
     Flags go to the harness unchanged (`--help` lists them); its events go to stderr.
     """
     args = list(sys.argv[1:] if argv is None else argv)
-    try:
-        binary = build_hil()
-        if "--help" in args or "-h" in args:
-            print("antrum hil [--probes] [flags]: --probes runs the debug build with the timing "
-                  "marks (bench/bench_hil.py); without --elf, the .elf of make firmware-avr",
-                  file=sys.stderr)  # fmt: skip
-            return subprocess.run([str(binary), *args], check=False).returncode
-        elf = None if "--elf" in args else firmware_elf(probes="--probes" in args)
-    except HilError as exc:
-        print(exc, file=sys.stderr)
-        return 1
-    args = [a for a in args if a != "--probes"]
-    return serve_until_interrupted(HilProcess(binary, elf, echo=sys.stderr), args, "hil")
+
+    def launch(binary: Path, flags: list[str]) -> tuple[HostProcess, list[str]]:
+        elf = None if "--elf" in flags else firmware_elf(probes="--probes" in flags)
+        return HilProcess(binary, elf, echo=sys.stderr), [a for a in flags if a != "--probes"]
+
+    note = (
+        "antrum hil [--probes] [flags]: --probes runs the debug build with the timing marks "
+        "(bench/bench_hil.py); without --elf, the .elf of make firmware-avr"
+    )
+    return command_main("hil", args, build_hil, launch, help_note=note)
 
 
 def main() -> int:
