@@ -1,2 +1,2 @@
-"""The Arduino firmware (C++: core/, the sketch antrum/, emulator/, hil/) and, in host/, the Python
-that builds and launches it on this computer."""
+"""The Arduino firmware (C++: core/, the sketch antrum/, emulator/ and hil/ on what both share,
+hostrun/) and, in host/, the Python that builds and launches it on this computer."""
