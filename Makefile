@@ -81,16 +81,11 @@ firmware-avr:
 	bash hardware/firmware/build_avr.sh
 
 # The firmware's portable core built on the host into a pty emulator (no Arduino toolchain), on
-# the host programs' shared main, pty and options (hostrun/, which the HIL harness uses too).
-# hardware/firmware/host/emulator.py builds the same files with the same flags.
-EMULATOR := hardware/firmware/build/antrum-emulator
-EMULATOR_DIRS := core emulator hostrun
-emulator: $(EMULATOR)
-$(EMULATOR): $(wildcard $(foreach d,$(EMULATOR_DIRS),hardware/firmware/$(d)/*.cpp hardware/firmware/$(d)/*.h)) hardware/firmware/antrum/valve_pins.h
-	mkdir -p $(dir $@)
-	g++ -std=c++17 -O2 -Wall -Wextra -Werror -Ihardware/firmware -Ihardware/firmware/core \
-		-Ihardware/firmware/antrum $(foreach d,$(EMULATOR_DIRS),hardware/firmware/$(d)/*.cpp) \
-		-o $@ -lutil -lm
+# the host programs' shared main, pty and options (hostrun/, which the HIL harness uses too):
+# hardware/firmware/host/emulator.py is the one definition of its sources and flags, and builds
+# it only when a source is newer (build/antrum-emulator).
+emulator: $(STAMP)
+	$(BIN)/python -c "from hardware.firmware.host.emulator import build_emulator; print(build_emulator())"
 
 # The Mega 2560 build run on simavr with the board's sensors, valves and the bellow plant (the
 # hardware-in-the-loop harness, hardware/firmware/hil): builds it and the .elf it loads.
