@@ -1,4 +1,6 @@
-"""Shared pytest options: `--rig-port` points hardware tests at a real Arduino."""
+"""Shared pytest options: `--rig-port` points hardware tests at a real Arduino. Tests marked
+`alone` (pyproject's markers) fail at once on an xdist worker instead of running beside others:
+`make test` runs them in a second pytest without -n."""
 
 from __future__ import annotations
 
@@ -28,3 +30,12 @@ def rig_port(request: pytest.FixtureRequest) -> str:
     port = request.config.getoption("--rig-port")
     assert port, "rig tests run only with --rig-port"
     return str(port)
+
+
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    if "alone" in item.keywords and hasattr(item.config, "workerinput"):  # an xdist worker
+        pytest.fail(
+            "marked alone (its bounds are on wall time, or it rebuilds a shared file): run it "
+            "without -n, as `make test` does (pytest -m alone)",
+            pytrace=False,
+        )

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
+import pytest
 from e2e_support import SCREENSHOTS, Server
 from playwright.sync_api import expect
 
@@ -148,6 +149,7 @@ LAG_JS = """(ms) => new Promise((resolve) => {
 })"""
 
 
+@pytest.mark.alone  # the page's lag under 50 ms at p95, the e-stop within 100 ms
 def test_with_the_view_shown_the_page_stays_responsive(page: Any, server: Server) -> None:
     """During a 100 Hz run with the 3D view shown (software rendering): the page's event-loop
     lag stays under 50 ms at p95 and an e-stop click reaches the server within 100 ms."""

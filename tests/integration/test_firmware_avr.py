@@ -83,6 +83,7 @@ def _section_sizes(elf: Path) -> dict[str, int]:
     return sizes
 
 
+@pytest.mark.alone  # rebuilds build/avr, whose .elf the HIL conformance test runs
 def test_sketch_builds_for_the_mega2560_and_fits() -> None:
     result = _build()
     assert result.returncode == 0, result.stdout + result.stderr

@@ -18,6 +18,10 @@ from hil_support import StartHil
 from hardware.errors import RigError
 from hardware.serial.rig import SerialRig
 
+# Alone: simavr runs the .elf in step with wall time (a real-time harness); its
+# pacing and the host's deadlines need the cores to themselves.
+pytestmark = pytest.mark.alone
+
 pytest_plugins = ["hil_fixtures"]
 
 # The bellow model (docs/model.md section 2) at rest under a chamber pressure p: A_b p = k(x) x.

@@ -15,6 +15,10 @@ from hil_support import StartHil
 from hardware.firmware.host.hil import HilProcess, firmware_elf
 from hardware.serial.rig import SerialRig
 
+# Alone: simavr runs the .elf in step with wall time (a real-time harness); its
+# pacing and the host's deadlines need the cores to themselves.
+pytestmark = pytest.mark.alone
+
 pytest_plugins = ["hil_fixtures"]
 
 F_CPU_HZ = 16e6

@@ -26,6 +26,10 @@ import pytest
 from hardware.firmware.host.emulator import EmulatorProcess, build_emulator
 from hardware.firmware.host.hil import BOARD_EMULATOR_FLAGS, HilProcess, build_hil, firmware_elf
 
+# Alone: simavr runs the .elf in step with wall time (a real-time harness), and the loops'
+# rate within 1 % and the tracking comparison need the cores to themselves.
+pytestmark = pytest.mark.alone
+
 DURATION_S = 20.0  # two reference cycles; the metrics discard the first
 
 

@@ -21,6 +21,10 @@ from hardware.serial.codec import (
     Sensors,
 )
 
+# Alone: simavr runs the .elf in step with wall time (a real-time harness); its
+# pacing and the host's deadlines need the cores to themselves.
+pytestmark = pytest.mark.alone
+
 pytest_plugins = ["hil_fixtures"]
 
 FRAME_S = 1 / 100  # the sketch's stream_hz

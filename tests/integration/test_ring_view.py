@@ -70,6 +70,7 @@ def test_serves_the_viser_client_and_a_websocket(view: RingView):
         assert isinstance(first, bytes) and len(first) > 0
 
 
+@pytest.mark.alone  # at least half the render rate over 3 s of wall time
 def test_frames_are_bounded_to_the_render_rate(view: RingView, recording: Recording):
     """Pushed at 100 samples/s, the ring is drawn at most render_hz times a second (what keeps
     a software renderer in the browser from starving its page), and at least at half of it."""

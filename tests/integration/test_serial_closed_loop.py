@@ -15,6 +15,10 @@ from hardware.serial.rig import SerialRig
 from loop.closed_loop import LoopSettings
 from loop.experiment import run_once
 
+# Alone: the achieved loop rate within 15 % through the real-time emulator, and a dead rig
+# reported within 2.5 s, are wall-time bounds.
+pytestmark = pytest.mark.alone
+
 
 @pytest.mark.parametrize("rate_hz", [18.0, 100.0])
 def test_closed_loop_through_the_emulator(emulator, rate_hz):

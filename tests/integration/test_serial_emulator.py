@@ -81,6 +81,7 @@ def _record(
     return readings, host_s
 
 
+@pytest.mark.alone  # the device clock within 2 % of the host's: wall time
 def test_plant_is_the_model_in_real_time(emulator: EmulatorProcess) -> None:
     u = np.array([-50e3, 20e3, 40e3, 60e3, 100e3])
     with SerialRig(emulator.port) as rig:
@@ -129,6 +130,7 @@ def test_contact_spring_gives_force_and_equilibrium(start_emulator: StartEmulato
     assert np.all(last.force_n > 0.5)
 
 
+@pytest.mark.alone  # over twice the line rate unlimited: needs the host's CPU
 def test_line_is_limited_to_115200_baud(start_emulator: StartEmulator) -> None:
     """Asked for 1000 SENSORS/s, a 115200-baud line carries 11520/44 = 261.8 a second."""
     rates = {}
@@ -152,6 +154,7 @@ def test_no_pressure_sensor_means_no_pressure(start_emulator: StartEmulator) -> 
         assert rig.read().pressure_pa is None
 
 
+@pytest.mark.alone  # a reading every 5 ms (+-0.5) at 1000 Hz: the emulator's wall time
 def test_board_valves_and_proximity_sensor_as_the_board(start_emulator: StartEmulator) -> None:
     """--board-valves: the set-point in the board's PWM steps (4000 of 150 kPa: 37.5 Pa), so
     3770 Pa (100.53 steps) becomes 101 steps, 3787.5 Pa; 30 kPa is 800 steps exactly; 10 Pa is

@@ -27,6 +27,11 @@ from hardware.serial.codec import (
 )
 from hardware.serial.rig import SerialRig
 
+# Alone: the watchdog's 250 ms (+20 ms device, +105 ms host), a dead emulator seen within 2 s
+# and the reconnect budget are wall-time bounds.
+pytestmark = pytest.mark.alone
+
+
 StartEmulator = Callable[..., EmulatorProcess]
 
 

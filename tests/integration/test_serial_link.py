@@ -14,6 +14,11 @@ from hardware.firmware.host.emulator import EmulatorProcess
 from hardware.serial.calibration import Calibration
 from hardware.serial.rig import SerialRig
 
+# Alone: the host's deadline pacing (30 x 10 ms in 295-360 ms), a reading's age within a stream
+# period and the device clock within 50 ms of the host's are wall-time bounds.
+pytestmark = pytest.mark.alone
+
+
 StartEmulator = Callable[..., EmulatorProcess]
 
 

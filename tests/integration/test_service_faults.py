@@ -60,6 +60,7 @@ def test_an_estop_after_the_worker_died_says_it_had_died(
     assert service.wait_run(run["id"], timeout_s=10)["status"] in ("failed", "aborted")
 
 
+@pytest.mark.alone  # stall detection: late by the 2.5 s frozen, 0.1 s early at most
 def test_a_frozen_worker_is_shown_stalled_and_its_stall_is_recorded(
     service_factory: ServiceFactory,
 ) -> None:

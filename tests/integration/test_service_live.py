@@ -145,6 +145,7 @@ def test_stop_and_changes_to_a_run_that_is_not_live(service: Service) -> None:
     assert service.client.get(f"/api/runs/{run['id']}/metrics").status_code == 200
 
 
+@pytest.mark.alone  # the vent confirmed within 100 ms: wall time
 def test_emergency_stop_aborts_the_live_run(service: Service) -> None:
     run = service.start_run(**LIVE, duration_s=30.0)
     service.wait_steps(run["id"], 10)

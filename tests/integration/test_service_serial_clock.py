@@ -14,6 +14,10 @@ from typing import TYPE_CHECKING
 
 import pytest
 
+# Alone: the achieved rate within 1 %, missed deadlines under 5 % and a stop within one period
+# are wall-time bounds that other tests on the same cores would break.
+pytestmark = pytest.mark.alone
+
 if TYPE_CHECKING:
     from conftest import StartEmulator
     from service_fixtures import ServiceFactory

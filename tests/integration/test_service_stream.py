@@ -9,6 +9,7 @@ import time
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pytest
 from websockets.sync.client import connect
 
 from backend.services.stream_hub import StreamHub
@@ -32,6 +33,7 @@ def receive_until_run_end(ws: Any, run_id: int, timeout_s: float = 30.0) -> list
     raise AssertionError("no run end on the stream")
 
 
+@pytest.mark.alone  # a 3 s real-time run at 100 Hz within 4.5 s of wall time
 def test_stream_carries_decimated_samples_events_and_the_run_end(service: Service) -> None:
     ws_url = service.url.replace("http", "ws") + "/api/stream"
     # idle_client never reads: its socket backs up (max_queue 16), as a stalled browser tab would.

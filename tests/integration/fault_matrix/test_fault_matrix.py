@@ -30,6 +30,10 @@ import httpx
 import pytest
 from service_fixtures import Readers, Service, ServiceFactory
 
+# Alone (make test runs it after the parallel part): the e-stop bounds are wall time (100 ms
+# with a live worker, 1.1 s with a hung one), and the table is gathered in this process.
+pytestmark = pytest.mark.alone
+
 pytest_plugins = ["service_fixtures"]
 
 RATE_HZ = 50.0
