@@ -12,6 +12,9 @@ from distributed.security import Security
 from backend.studies.cluster import open_cluster
 
 
+# Alone: distributed gives a client's IO loop 10 s to start; beside other tests on 3 xdist
+# workers the third client's did not, twice in two runs (it passes alone in 1.6 s).
+@pytest.mark.alone
 def test_a_client_without_the_studys_credentials_cannot_connect() -> None:
     with open_cluster(None, 1) as (client, info):
         address = client.scheduler.address
