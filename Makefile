@@ -67,8 +67,19 @@ system-tools:
 		fi; \
 	fi
 
-test: $(STAMP) lint system-tools
-	$(BIN)/pytest -q --durations=25
+# The suite in two parts, both with the 25 slowest tests listed. First what may share the
+# cores, on PYTEST_WORKERS xdist workers (most of it waits on servers, browsers and
+# subprocesses), each test file on one worker so a module's server and browser start once; then
+# the tests marked `alone` (bounds on wall time: pacing, e-stop latency, stall detection, the
+# real-time emulator and HIL harness), one at a time with nothing beside them. Both parts run
+# whatever the first one says; the target fails if either did. The emulator and the HIL
+# harness are built before, once, not by several workers at a time.
+PYTEST_WORKERS ?= 3
+test: $(STAMP) lint system-tools emulator hil
+	@status=0; \
+	$(BIN)/pytest -q --durations=25 -n $(PYTEST_WORKERS) --dist loadfile -m "not alone" || status=$$?; \
+	$(BIN)/pytest -q --durations=25 -m alone || status=$$?; \
+	exit $$status
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py
