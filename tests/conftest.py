@@ -6,7 +6,9 @@ path through pyproject's `pythonpath`):
   `harness.Service`: the real `antrum serve` and its worker on a temporary database;
 - `emulator_binary`, `start_emulator`, `emulator`: the host-built firmware on a pty;
 - `hil_binary`, `production_elf`, `start_hil`: the Mega 2560 build on simavr (hardware in the loop);
-- `--rig-port` points the tests marked `rig` at a real Arduino (skipped without it).
+- `--rig-port` points the tests marked `rig` at a real Arduino (skipped without it);
+- a test marked `alone` (pyproject's markers) fails at once on an xdist worker instead of
+  running beside others: `make test` runs them in a second pytest without -n.
 """
 
 from __future__ import annotations
@@ -133,3 +135,12 @@ def start_hil(hil_binary: Path, production_elf: Path) -> Iterator[StartHil]:
     yield start
     for proc in started:
         proc.stop()
+
+
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    if "alone" in item.keywords and hasattr(item.config, "workerinput"):  # an xdist worker
+        pytest.fail(
+            "marked alone (its bounds are on wall time, or it rebuilds a shared file): run it "
+            "without -n, as `make test` does (pytest -m alone)",
+            pytrace=False,
+        )

@@ -15,6 +15,11 @@ from hil_support import StartHil
 from hardware.firmware.host.hil import HilProcess, firmware_elf
 from hardware.serial.rig import SerialRig
 
+# Alone: simavr runs the .elf in step with wall time (a real-time harness); its
+# pacing and the host's deadlines need the cores to themselves.
+pytestmark = pytest.mark.alone
+
+
 F_CPU_HZ = 16e6
 FRAME_CYCLES = F_CPU_HZ / 100  # stream_hz 100
 WATCHDOG_CYCLES = F_CPU_HZ * 0.120  # WDTO_120MS

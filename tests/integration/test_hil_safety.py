@@ -21,6 +21,11 @@ from hardware.serial.codec import (
     Sensors,
 )
 
+# Alone: simavr runs the .elf in step with wall time (a real-time harness); its
+# pacing and the host's deadlines need the cores to themselves.
+pytestmark = pytest.mark.alone
+
+
 FRAME_S = 1 / 100  # the sketch's stream_hz
 SWEEP_S = 0.003  # a sensor sweep takes 2.9 ms (test_hil_budget.py)
 WIRE_TIMEOUT_S = 0.003  # Wire.setWireTimeout(3000) in the sketch

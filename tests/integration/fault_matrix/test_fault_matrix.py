@@ -30,6 +30,11 @@ import httpx
 import pytest
 from harness import Readers, Service, ServiceFactory
 
+# Alone (make test runs it after the parallel part): the e-stop bounds are wall time (100 ms
+# with a live worker, 1.1 s with a hung one), and the table is gathered in this process.
+pytestmark = pytest.mark.alone
+
+
 RATE_HZ = 50.0
 JSON = {"Content-Type": "application/json"}
 REALTIME = dict(object="gelatin-round", mode="custom", rate_hz=RATE_HZ, realtime=True)
