@@ -1,3 +1,3 @@
 """The real rig over a serial line: pure codec (`codec`, `cobs`, `crc`, `calibration`), the
-transport and link layers, `SerialRig` (`rig`), and the host-built firmware emulator
-(`emulator`). The wire protocol is hardware/PROTOCOL.md."""
+transport and link layers and `SerialRig` (`rig`). The wire protocol is hardware/PROTOCOL.md;
+the host-built firmware it talks to in the tests is hardware/firmware/host."""
