@@ -1,8 +1,8 @@
 """Writing a run's samples as blocks: `insert_samples` is what the sample writer calls per batch.
 
 A sealed block row holds BLOCK_STEPS contiguous steps (fewer at the end of a run or before a
-gap), each signal PACKED (`sample_codec`: exact on the sensors' grids, within
-`sample_layout.PRECISION` elsewhere), with its summary (`block_summary`) and with its stored
+gap), each signal PACKED (`codec`: exact on the sensors' grids, within
+`layout.PRECISION` elsewhere), with its summary (`block_summary`) and with its stored
 values merged into the envelope (`envelope`). Batches arrive in step order but not aligned to
 blocks, so what follows the last sealed block is the run's open tail: each batch is inserted as
 a row of its own, PLAIN (every float64 as it came, no summary), in the batch's own transaction.
@@ -14,7 +14,7 @@ BLOCK_STEPS steps one packing. 1024 steps (10 s at 100 Hz) pack to within 2 % of
 blocks (bench/bench_storage.py). The tail that remains when a run ends is sealed then
 (`seal_open_blocks`, called with the run's final metrics and by the start-up that marks a
 killed run interrupted). Readers take open rows from their plain values, passed through what
-sealing will keep (`sample_codec.as_sealed`), so a read during a run gives the values the same
+sealing will keep (`codec.as_sealed`), so a read during a run gives the values the same
 read gives after it; the envelope and the summaries only ever cover sealed blocks, and a sealed
 block never changes.
 

@@ -1,7 +1,7 @@
 """One signal of one block of contiguous steps <-> one compact blob.
 
 A block's signal is an (n, c) float64 array (c = 1 for t_s, 5 for a bellow field) of the steps
-start_step .. start_step + n − 1. Each column is kept as one of (see `sample_layout` for the
+start_step .. start_step + n − 1. Each column is kept as one of (see `layout` for the
 precision this gives):
 
 - TIME_GRID: t = step · dt bit for bit (the loop's clock); only dt is stored;

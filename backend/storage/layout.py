@@ -4,7 +4,7 @@ A packed batch (k, BATCH_COLUMNS) holds t_s, then each SAMPLE_FIELDS name for be
 (field-major), as the worker sends it. The store keeps one signal per blob: `t_s` (k, 1) and each
 field (k, 5).
 
-Precision (what `sample_codec` guarantees per signal). A reading that lies on a decimal grid
+Precision (what `codec` guarantees per signal). A reading that lies on a decimal grid
 q = 10^e that the signal's `exact_exponents` lists (tried coarse to fine; the simulated rig
 quantises displacement to 10 µm, force to 1 mN and pressure to 100 Pa) is stored as that decimal
 number itself, k · 10^e, read back as the float64 nearest to it: within one ulp of the rig's own

@@ -99,7 +99,7 @@ def _as_sealed(
     rows: list[tuple[int, dict[str, bytes]]],
 ) -> Iterator[tuple[int, dict[str, FloatArray]]]:
     """Contiguous open rows, each signal's values as sealing them will keep them
-    (sample_codec.as_sealed, once over the rows together): a read during a run gives the
+    (codec.as_sealed, once over the rows together): a read during a run gives the
     values the same read gives after it, not the floats as they came."""
     if not rows:
         return

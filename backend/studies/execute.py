@@ -1,8 +1,8 @@
 """What a Dask worker runs: a chunk of a study's points, batched, scored, returned as figures.
 
 This module is the whole of a study on the worker side, and it imports only the run
-configuration, the hardware layer and the controller (no database, no web framework), so any
-`dask worker` with Antrum installed can run it. Per chunk:
+configuration, the loop, the hardware layer and the controller (no database, no web framework), so
+any `dask worker` with Antrum installed can run it. Per chunk:
 
 1. each point's RunConfig becomes the loop's settings and its simulated rig (backend.runconfig);
 2. the pre-run check of its sampled loop (controller.evaluation.loop_check, the spectral radius at

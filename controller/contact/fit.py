@@ -16,7 +16,7 @@ On the pooled samples with δ > 0 and F > 0, sorted by δ:
 5. sigmoid widths w1, w2 by a small grid search on the smooth model's SSE, and R² of the smooth
    model beside three baselines on the same samples: linear `aδ + b`, power law `aδ^b` (nonlinear
    least squares in force, started from the log-space OLS, so it is the best power law by R²) and
-   continuous piecewise-linear with its own least-squares breakpoints (contact_baselines).
+   continuous piecewise-linear with its own least-squares breakpoints (contact.baselines).
 
 Known limit: δ1 is weakly identifiable when the Hertz and GW slopes nearly match at δ1, as in both
 presets (Cramér–Rao spread ≈ 10 % and 25 % for 3000 samples at 3 % noise); the force curve is not.

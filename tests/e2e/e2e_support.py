@@ -6,10 +6,10 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
-from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
-SCREENSHOTS = REPO_ROOT / "test-output" / "screenshots"
+from harness import REPO
+
+SCREENSHOTS = REPO / "test-output" / "screenshots"
 
 
 def page_number(value: float, digits: int = 4) -> str:

@@ -10,8 +10,8 @@ import time
 from typing import Any
 from urllib.parse import urlsplit
 
-from e2e_support import REPO_ROOT, SCREENSHOTS, PageErrors
-from harness import Service
+from e2e_support import SCREENSHOTS, PageErrors
+from harness import REPO, Service
 from playwright.sync_api import expect
 
 FORCE_PLOT = "#live-plots figure[data-chart='force_n']"
@@ -60,7 +60,7 @@ def save_docs_screenshot(page: Any) -> None:
     page.set_viewport_size({"width": 1440, "height": 1400})
     page.evaluate("() => window.scrollTo(0, 0)")
     page.wait_for_timeout(8000)
-    page.screenshot(path=str(REPO_ROOT / "docs" / "screenshot-dashboard.png"))
+    page.screenshot(path=str(REPO / "docs" / "screenshot-dashboard.png"))
     page.set_viewport_size({"width": 1440, "height": 900})
 
 

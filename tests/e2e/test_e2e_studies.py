@@ -5,22 +5,11 @@ gains, click one to open its point's run, and Apply its gains to the next run.""
 from __future__ import annotations
 
 import re
-import time
 from typing import Any
 
 from e2e_support import SCREENSHOTS, PageErrors
 from harness import Service
 from playwright.sync_api import expect
-
-
-def wait_study(server: Service, study_id: int, timeout_s: float = 180.0) -> dict[str, Any]:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        study = server.get(f"/api/studies/{study_id}")
-        if study["status"] not in ("pending", "running"):
-            return dict(study)
-        time.sleep(0.3)
-    raise AssertionError(f"study {study_id} still running after {timeout_s} s")
 
 
 def candidate_pixel(page: Any, candidate: int) -> tuple[float, float]:
@@ -92,7 +81,7 @@ def test_a_study_from_the_page_to_a_run_and_applied_gains(
     expect(page.locator("#study-message")).to_contain_text("started: 10 points")
     study_id = int(re.search(r"#(\d+)", page.locator("#study-message").inner_text()).group(1))
     expect(page).to_have_url(re.compile(rf"#/studies/{study_id}$"))
-    study = wait_study(server, study_id)
+    study = server.wait_study(study_id)
     assert study["status"] == "completed", study["reason"]
     assert study["spec"]["base"]["rate_hz"] == 20.0  # the form's rate, every point at it
     expect(page.locator("#study-setup")).to_have_text("Each point: 20 s at 20 Hz, simulated")

@@ -12,11 +12,10 @@ from typing import TYPE_CHECKING
 
 import pytest
 from sqlmodel import Session
+from stored import migrated_engine
 from websockets.sync.client import connect
 
 from backend.db import crud
-from backend.db.engine import make_engine
-from backend.db.migrate import upgrade_head
 from backend.db.models import Run, utc_now
 from backend.runs import alarms
 
@@ -64,9 +63,7 @@ def test_refused_acknowledgements_say_why(service: Service) -> None:
 
 
 def test_abnormal_ends_without_an_alarm_event_are_alarms(tmp_path: Path) -> None:
-    url = f"sqlite:///{tmp_path / 'alarms.db'}"
-    upgrade_head(url)
-    engine = make_engine(url)
+    engine = migrated_engine(tmp_path / "alarms.db")
     now = utc_now()
     with Session(engine) as session:
 

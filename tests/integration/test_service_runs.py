@@ -33,7 +33,7 @@ FREQUENCY_HZ = 0.25
 
 def stored_abs(name: str) -> float:
     """How far a metric of the stored run may sit from the in-process run's: tracking errors
-    carry the references' storage grid (sample_layout.PRECISION), force metrics only rounding."""
+    carry the references' storage grid (layout.PRECISION), force metrics only rounding."""
     return PRECISION["ref_m"].tolerance if name.startswith("tracking") else 1e-12
 
 

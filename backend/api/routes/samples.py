@@ -89,7 +89,7 @@ async def read_samples(
 
 
 def _window_answer(engine: Engine, run_id: int, fields: list[str] | None, **query: Any) -> Response:
-    """The window (sample_window.read_window's `query`) of `fields` (None: all), read and
+    """The window (window.read_window's `query`) of `fields` (None: all), read and
     encoded in one turn: both hold the GIL. 404 for an unknown run before a 422 for its query."""
     with Session(engine) as session:
         _check_run(session, run_id)

@@ -1,2 +1,3 @@
-"""The twin's own process: configuration, re-simulation, overlay scores, the identification and
-calibration jobs, the pool that runs them (no database, no HTTP)."""
+"""The twin's own process: configuration, re-simulation, overlay scores, the identification jobs
+and the pool that runs them and the calibration jobs (backend.twin.calibration_jobs); no database,
+no HTTP."""

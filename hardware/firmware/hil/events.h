@@ -1,7 +1,7 @@
 // Simulated time, and the harness's log: one line per event on stderr, in the emulator's format
 //   event NAME bellow=B value=V t_s=T [key=value ...]
 // t_s is simulated time (the AVR's cycle counter over its clock), which the pacer keeps in step
-// with wall time. hardware/serial/hil.py reads these lines.
+// with wall time. hardware/firmware/host/hil.py reads these lines.
 #pragma once
 #include <stdint.h>
 

@@ -1,9 +1,10 @@
 """Build and run the pty emulator: the firmware core compiled for the host with a bellow plant.
 
-`build_emulator()` compiles hardware/firmware/{core,emulator,hostrun}/*.cpp with the Makefile's
-g++ line when the binary is missing or older than a source; `EmulatorProcess` runs it and reads
-the pty path from its first stdout line; `emulator_main` is the `antrum emulator` command. The
-hardware-in-the-loop harness (hil.py) builds and runs the same way: both on launcher.py.
+`build_emulator()` compiles hardware/firmware/{core,emulator,hostrun}/*.cpp (the one definition
+of its sources and flags: `make emulator` calls it) when the binary is missing or older than a
+source; `EmulatorProcess` runs it and reads the pty path from its first stdout line;
+`emulator_main` is the `antrum emulator` command. The hardware-in-the-loop harness (hil.py) builds
+and runs the same way: both on launcher.py.
 """
 
 from __future__ import annotations
