@@ -9,9 +9,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 from e2e_support import SCREENSHOTS, PageErrors
 from harness import Service
 from playwright.sync_api import expect
+
+# Alone (make test runs it after the parallel part): the browser renders in software and its
+# waits are bounded in wall time (a frame settling, a message within 5 s); beside other
+# workers two of them failed on a fresh clone (-n 3).
+pytestmark = pytest.mark.alone
 
 MODELS = ("three_phase", "piecewise_linear", "power_law", "linear")
 

@@ -10,9 +10,15 @@ import time
 from typing import Any
 from urllib.parse import urlsplit
 
+import pytest
 from e2e_support import SCREENSHOTS, PageErrors
 from harness import REPO, Service
 from playwright.sync_api import expect
+
+# Alone (make test runs it after the parallel part): the browser renders in software and its
+# waits are bounded in wall time (a frame settling, a message within 5 s); beside other
+# workers two of them failed on a fresh clone (-n 3).
+pytestmark = pytest.mark.alone
 
 FORCE_PLOT = "#live-plots figure[data-chart='force_n']"
 LIVE_TIMEOUT_MS = 30_000

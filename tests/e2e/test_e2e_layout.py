@@ -14,6 +14,11 @@ from e2e_support import SCREENSHOTS
 from harness import Service
 from playwright.sync_api import expect
 
+# Alone (make test runs it after the parallel part): the browser renders in software and its
+# waits are bounded in wall time (a frame settling, a message within 5 s); beside other
+# workers two of them failed on a fresh clone (-n 3).
+pytestmark = pytest.mark.alone
+
 VIEWS = ("dashboard", "runs", "compare", "calibration", "profiles", "studies")
 
 # Rectangles of the elements that must not overlap, and what sticks out of its own box.

@@ -11,12 +11,18 @@ from pathlib import Path
 from typing import Any
 
 import pyarrow.parquet as pq
+import pytest
 from e2e_support import SCREENSHOTS, page_number, significant_figures
 from harness import Service
 from playwright.sync_api import expect
 
 from controller.evaluation.metrics import METRIC_NAMES
 from loop.closed_loop import SAMPLE_FIELDS
+
+# Alone (make test runs it after the parallel part): the browser renders in software and its
+# waits are bounded in wall time (a frame settling, a message within 5 s); beside other
+# workers two of them failed on a fresh clone (-n 3).
+pytestmark = pytest.mark.alone
 
 #: What the page shows for a metric: SI value times this (mm for lengths).
 DISPLAY_SCALE = {"tracking_rms_m": 1e3, "tracking_max_m": 1e3}

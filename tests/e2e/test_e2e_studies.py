@@ -7,9 +7,15 @@ from __future__ import annotations
 import re
 from typing import Any
 
+import pytest
 from e2e_support import SCREENSHOTS, PageErrors
 from harness import Service
 from playwright.sync_api import expect
+
+# Alone (make test runs it after the parallel part): the browser renders in software and its
+# waits are bounded in wall time (a frame settling, a message within 5 s); beside other
+# workers two of them failed on a fresh clone (-n 3).
+pytestmark = pytest.mark.alone
 
 
 def candidate_pixel(page: Any, candidate: int) -> tuple[float, float]:

@@ -10,9 +10,15 @@ from typing import Any
 
 import imageio.v3 as iio
 import numpy as np
+import pytest
 from e2e_support import SCREENSHOTS
 from harness import Service
 from playwright.sync_api import expect
+
+# Alone (make test runs it after the parallel part): the browser renders in software and its
+# waits are bounded in wall time (a frame settling, a message within 5 s); beside other
+# workers two of them failed on a fresh clone (-n 3).
+pytestmark = pytest.mark.alone
 
 NOTICE = "Software WebGL rendering detected"
 #: The view draws at most 2 frames a second (backend/view/ring_view.py): wait a few of them.
