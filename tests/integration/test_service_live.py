@@ -128,7 +128,9 @@ def test_stop_and_changes_to_a_run_that_is_not_live(service: Service) -> None:
     # an event like the other operator actions: who, and when (run time and wall time)
     (stop,) = service.events(run["id"], "stop")
     assert stop["message"] == "stopped by Dr Stop" and stop["data"] == {"operator": "Dr Stop"}
-    assert (10 - 1) / RATE_HZ <= stop["t_s"] <= ended["n_samples"] / RATE_HZ
+    # the run's time is step * dt (35 * 0.02 = 0.7000000000000001), the bound n / rate (0.7):
+    # a stop at the step after the last stored one is inside it, to a rounding
+    assert (10 - 1) / RATE_HZ <= stop["t_s"] <= ended["n_samples"] / RATE_HZ * (1 + 1e-12)
     assert stop["wall_time"] is not None
     assert ended["n_samples"] * 5 == service.stored_samples(run["id"])
     gains = {"mass_kg": 10.0, "damping_n_s_per_m": 140.0, "stiffness_n_per_m": 1000.0}
