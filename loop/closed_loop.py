@@ -22,9 +22,11 @@ from controller.laws.design import DEFAULT_RATE_HZ, LAWS, ControllerConfig
 from controller.laws.tracking import make_controller
 from controller.model.params import BellowParams, SdreWeights, default_weights
 from controller.motion.desired import DesiredMotion
+from controller.motion.protocol import ProtocolClock, RunProtocol
 from controller.motion.trajectory import Wave, custom
 from hardware.errors import SafetyLimitError
-from hardware.rig import FloatArray, Rig
+from hardware.rig import FloatArray, Reading, Rig
+from loop.protocol_steps import ProtocolProgress, StepTransition
 
 #: A reading above this (N) vents the rig and aborts the run, unless a run sets its own.
 DEFAULT_FORCE_LIMIT_N = 5.0
@@ -48,7 +50,9 @@ class LoopSettings:
     law: the inner loop's law (`offset-free` or `paper`, controller.laws.tracking); assumed_delay_s:
     the sensing-to-actuation delay the controller compensates (None: what the rig declares);
     model: one BellowParams per bellow (a rig profile) as the controller's model, on `bellow`'s
-    limits and travel (None: `bellow` for every one).
+    limits and travel (None: `bellow` for every one). protocol: the steps the run goes through
+    (loop.protocol_steps), seeded by protocol_seed; duration_s then bounds the run (the
+    protocol's longest), which ends when its last step does.
     """
 
     rate_hz: float = DEFAULT_RATE_HZ
@@ -64,6 +68,8 @@ class LoopSettings:
     law: str = "offset-free"
     assumed_delay_s: float | None = None
     model: tuple[BellowParams, ...] | None = None
+    protocol: RunProtocol | None = None
+    protocol_seed: int = 0
 
     def __post_init__(self) -> None:
         if not self.rate_hz > 0:
@@ -116,6 +122,7 @@ class LoopSettings:
             "law": self.law,
             "assumed_delay_s": self.assumed_delay_s,
             "model": None if self.model is None else [asdict(m) for m in self.model],
+            "protocol": None if self.protocol is None else self.protocol.name,
         }
 
     def controller_config(self, measured_pressure: bool, delay_s: float = 0.0) -> ControllerConfig:
@@ -194,6 +201,10 @@ class ClosedLoop:
         )
         self.desired = DesiredMotion(settings.trajectory)
         self.steps_done = 0
+        self.protocol: ProtocolProgress | None = None
+        if settings.protocol is not None:
+            clock = ProtocolClock(settings.protocol, settings.rate_hz)
+            self.protocol = ProtocolProgress(clock, settings.protocol_seed)
 
     def check(self) -> LoopReport:
         """The full pre-run check of this loop: spectral radius, delay and parameter margins."""
@@ -206,7 +217,13 @@ class ClosedLoop:
 
     @property
     def done(self) -> bool:
-        return self.steps_done >= self.settings.n_steps
+        if self.steps_done >= self.settings.n_steps:
+            return True
+        return self.protocol is not None and self.protocol.clock.over(self.steps_done)
+
+    def take_transitions(self) -> list[StepTransition]:
+        """The protocol steps entered since the last call (none without a protocol)."""
+        return [] if self.protocol is None else self.protocol.take()
 
     @property
     def trajectory(self) -> Wave:
@@ -236,6 +253,14 @@ class ClosedLoop:
         if enabled != self.admittance.enabled:
             self.admittance.set_enabled(enabled)
 
+    def vent(self) -> None:
+        """Vent the rig (a protocol's vented hold; the loop then commands nothing)."""
+        self.rig.vent()
+
+    def reset_estimates(self) -> None:
+        """Forget the inner law's estimates (after a vented hold they followed no command)."""
+        self.controller.reset()
+
     def set_trajectory(self, trajectory: Wave) -> None:
         """Switch the reference live without a jump (controller.motion.desired); the cycle horizon
         follows the new period, lags and origin."""
@@ -247,11 +272,15 @@ class ClosedLoop:
         k = self.steps_done
         dt = self.settings.dt_s
         t = k * dt
+        if self.protocol is not None:
+            self.protocol.before_step(self, k)
         reading = self.rig.read()
         self._check_force(reading.force_n)
         self.admittance.advance(reading.force_n)
         desired = self.desired.at(t)
         ref_now = desired.shifted(self.admittance.offsets())
+        if self.protocol is not None and self.protocol.vented:
+            return self._vented_step(t, desired.disp_m, ref_now.disp_m, reading)
         ref_next = self.desired.at(t + dt).shifted(self.admittance.offsets_next())
         u = self.controller.step(
             k, reading.disp_m, reading.force_n, ref_now, ref_next, reading.pressure_pa
@@ -268,6 +297,31 @@ class ClosedLoop:
             np.array(self.controller.v_hat, dtype=float),
             reading.force_n,
             u.copy(),
+            np.array(pressure, dtype=float),
+        )
+
+    def _vented_step(
+        self, t_s: float, ref_m: FloatArray, admit_ref_m: FloatArray, reading: Reading
+    ) -> Sample:
+        """A step of a vented hold: no command (the rig stays vented), the time passes. The
+        velocity is the displacement's backward difference (the controller's estimator does not
+        run); the command is 0 Pa (vent), the pressure what the rig measures, or 0 Pa gauge
+        (the chamber open to atmosphere) on a rig that measures none."""
+        assert self.protocol is not None
+        dt = self.settings.dt_s
+        velocity = self.protocol.vented_velocity(reading.disp_m, dt)
+        self.rig.advance(dt)
+        self.steps_done += 1
+        zero = np.zeros_like(reading.disp_m)
+        pressure = reading.pressure_pa if reading.pressure_pa is not None else zero
+        return Sample(
+            t_s,
+            ref_m,
+            admit_ref_m,
+            reading.disp_m,
+            velocity,
+            reading.force_n,
+            zero,
             np.array(pressure, dtype=float),
         )
 

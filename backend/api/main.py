@@ -33,6 +33,7 @@ from backend.api.routes import (
     estop,
     events,
     profiles,
+    protocols,
     replay,
     runs,
     samples,
@@ -159,7 +160,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     openapi.install(app)
     api = APIRouter(prefix="/api")
     routers: tuple[ModuleType, ...] = (status, config, runs, replay, samples, events, alarms)
-    routers += (estop, compare, calibrations, profiles, twin, studies, stream)
+    routers += (estop, compare, calibrations, profiles, protocols, twin, studies, stream)
     for module in routers:
         api.include_router(module.router)
     app.include_router(api)

@@ -32,7 +32,8 @@ from hardware.simulated.actuator import VALVE_MODELS
 from hardware.simulated.objects import OBJECT_DESCRIPTIONS, ThreePhaseObject, make_object
 from hardware.simulated.rig import MAX_DELAY_STEPS, OPTION_BOUNDS, SCALE_BOUNDS, SCALE_OPTIONS
 
-MODES: tuple[str, ...] = Mode.__args__
+#: The modes the run form offers (a protocol run is chosen by its protocol, not a mode).
+MODES: tuple[str, ...] = tuple(m for m in Mode.__args__ if m != "protocol")
 
 
 def simulation_bounds() -> dict[str, dict[str, float]]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Any
 
-from sqlalchemy import JSON, Column, ForeignKey, Integer, LargeBinary
+from sqlalchemy import JSON, Column, ForeignKey, Integer, LargeBinary, UniqueConstraint
 from sqlmodel import Field, SQLModel
 
 RUN_STATUSES = ("pending", "running", "completed", "stopped", "aborted", "failed", "interrupted")
@@ -270,3 +270,36 @@ class AlarmAck(SQLModel, table=True):
     )
     operator: str = Field(max_length=200)
     acked_at: datetime = Field(default_factory=utc_now)
+
+
+class ProtocolBase(SQLModel):
+    name: str = Field(max_length=200)
+    notes: str = Field(default="", max_length=10_000)
+
+
+class StoredProtocol(ProtocolBase, table=True):
+    """A saved protocol (backend.runconfig.protocol.ProtocolSteps): one row per version, a
+    save under a name that exists being its next version. A run copies the steps it plays, so
+    a version may be deleted without losing what any run did."""
+
+    __tablename__ = "protocol"
+    __table_args__ = (
+        UniqueConstraint("name", "version", name="uq_protocol_name_version"),
+        NEVER_REUSED,
+    )
+
+    id: int | None = Field(default=None, primary_key=True)
+    created_at: datetime = Field(default_factory=utc_now)
+    version: int = 1
+    compressed: bool = False
+    steps: list[dict[str, Any]] | None = _json()
+
+
+class ProtocolPublic(ProtocolBase):
+    name: str
+    notes: str
+    id: int
+    created_at: datetime
+    version: int
+    compressed: bool
+    steps: list[dict[str, Any]] | None

@@ -49,6 +49,8 @@ def loop_settings(config: RunConfig) -> LoopSettings:
         law=c.law,
         assumed_delay_s=c.assumed_delay_s,
         model=_on_the_loop(c.model, bellow),
+        protocol=None if config.protocol is None else config.protocol.run_protocol(),
+        protocol_seed=config.simulation.seed,
     )
 
 

@@ -17,6 +17,11 @@ every unknown key is refused with its name.
     rig                "sim" or "serial"
     simulation         the simulated rig: seed and every option (noise, delay, valves, …),
                        and the rig profile it plays, if any
+    protocol           mode `protocol`: the steps the run goes through (backend.runconfig
+                       .protocol), seeded by simulation.seed; trajectory is then only the
+                       wave held before step 0 is entered (before the first control step) and
+                       the period of the whole run's metrics, and duration_s the most the
+                       protocol may last (holds until continue at their timeout)
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from typing import Annotated, Any, Final, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, model_validator
 
+from backend.runconfig.protocol import ProtocolConfig
 from controller.contact.model import ThreePhaseParams
 from controller.identification.excitation import Multisine
 from controller.laws.admittance import AdmittanceGains
@@ -61,7 +67,7 @@ LOOP_BELLOW = BellowParams(travel_max_m=31.2e-3)
 
 _STRICT = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 # The names come from their one source (the Literal is built from it, not restated).
-Mode = Literal[(*MODES, "identify")]  # type: ignore[valid-type]
+Mode = Literal[(*MODES, "identify", "protocol")]  # type: ignore[valid-type]
 Wave = Annotated[Trajectory | Multisine, Field(discriminator="kind")]
 _WAVE = TypeAdapter(Wave)
 
@@ -192,6 +198,13 @@ class RunConfig(BaseModel):
     limits: LimitsConfig = Field(default_factory=LimitsConfig)
     rig: Literal["sim", "serial"] = "sim"
     simulation: SimulationConfig = Field(default_factory=SimulationConfig)
+    protocol: ProtocolConfig | None = None
+
+    @model_validator(mode="after")
+    def _protocol_mode(self) -> RunConfig:
+        if (self.mode == "protocol") != (self.protocol is not None):
+            raise ValueError("protocol: a run has a protocol exactly when its mode is 'protocol'")
+        return self
 
     @property
     def object_name(self) -> str:

@@ -25,6 +25,7 @@ from pydantic import (
     ConfigDict,
     Field,
     Strict,
+    ValidationError,
     create_model,
 )
 
@@ -36,6 +37,7 @@ from backend.runconfig.model import (
     Mode,
     WeightsConfig,
 )
+from backend.runconfig.protocol import ProtocolSteps
 from controller.laws.admittance import AdmittanceGains
 from controller.motion.trajectory import MAX_STROKE_M, Trajectory
 from hardware.simulated.actuator import ValveOptions
@@ -185,6 +187,37 @@ class SimulationIn(BaseModel):
     profile_id: RowId | None = None
 
 
+def inline_protocol(value: Any) -> Any:
+    """A request's inline protocol (an object) validated on its own, so a refusal names the
+    step and field ("steps.2.wave: amplitude_m must be ...") rather than every member of the
+    union it failed; an id or a preset's name passes through."""
+    if isinstance(value, bool) or not isinstance(value, int | str | dict | ProtocolSteps):
+        raise ValueError(
+            "expected a stored protocol's id, a preset's name or an object {name, steps, notes}"
+        )
+    if not isinstance(value, dict):
+        return value
+    try:
+        return ProtocolSteps.model_validate(value)
+    except ValidationError as exc:
+        errors = exc.errors(include_url=False)
+        # A failed step also fails the steps' min_length (pydantic counts the valid ones).
+        errors = [e for e in errors if e["type"] != "too_short"] or errors
+        problems = []
+        for err in errors:
+            where = ".".join(str(p) for p in err["loc"])
+            words = str(err["msg"]).removeprefix("Value error, ")
+            problems.append(f"{where}: {words}" if where else words)
+        raise ValueError("; ".join(problems)) from None
+
+
+#: A request's `protocol`: a stored id, a preset's name, or the steps inline.
+ProtocolRef = Annotated[
+    RowId | Annotated[str, Field(min_length=1, max_length=200)] | ProtocolSteps,
+    BeforeValidator(inline_protocol),
+]
+
+
 class RunCreate(BaseModel):
     """POST /api/runs. object: a preset name or "calibration:<id>"; seed: the simulated rig's
     (the same as simulation.seed); every section optional."""
@@ -213,6 +246,12 @@ class RunCreate(BaseModel):
     trajectory: TrajectoryIn | None = None
     controller: ControllerIn | None = None
     simulation: SimulationIn | None = None
+    protocol: ProtocolRef | None = Field(
+        None,
+        description="a protocol to run (mode becomes 'protocol', its steps set the motion "
+        "and the duration): a stored protocol's id, a preset's name (GET /api/protocols), or "
+        "the protocol inline {name, steps, notes}",
+    )
 
 
 def given(model: BaseModel | None) -> dict[str, Any]:

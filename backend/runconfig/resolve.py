@@ -4,7 +4,8 @@ Used by the service (POST /api/runs) and the CLI (`antrum simulate`) alike. Orde
 over the one before: RunConfig's defaults (the loop's own), the service's settings (rig, rate,
 limits, seed, the delay the controller assumes), the mode's preset (its wave, whether admittance
 is on), then the request. Stored calibrations and rig profiles are looked up and *copied in*, so
-the stored RunConfig alone rebuilds the run. Raises ValueError with the field's path.
+the stored RunConfig alone rebuilds the run; so are a protocol's steps (a preset, a stored
+protocol or inline: backend.runconfig.protocol). Raises ValueError with the field's path.
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ from typing import Any, Protocol
 
 from pydantic import ValidationError
 
-from backend.runconfig.model import LOOP_BELLOW, RunConfig
+from backend.runconfig.model import LOOP_BELLOW, MAX_DURATION_S, RunConfig
+from backend.runconfig.protocol import ProtocolConfig, ProtocolSteps
 from backend.runconfig.request import CALIBRATION_PREFIX, RunCreate, given
 from controller.contact.model import ThreePhaseParams
 from controller.identification.common import MIN_IDENTIFY_STEPS
@@ -24,7 +26,14 @@ from controller.identification.excitation import identification_wave
 from controller.laws.admittance import AdmittanceGains
 from controller.laws.design import DEFAULT_RATE_HZ
 from controller.model.params import BellowParams
-from controller.motion.trajectory import MODE_ADMITTANCE_DEFAULT, Wave, preset
+from controller.motion.protocol_presets import PRESET_NAMES, preset_protocol
+from controller.motion.trajectory import (
+    MODE_ADMITTANCE_DEFAULT,
+    MOTILITY_FREQUENCY_HZ,
+    Trajectory,
+    Wave,
+    preset,
+)
 from hardware.simulated.actuator import ValveOptions
 from hardware.simulated.objects import OBJECT_NAMES
 from hardware.simulated.rig import SimulationOptions
@@ -51,6 +60,10 @@ class Lookups(Protocol):
 
     def profile(self, profile_id: int) -> tuple[BellowParams, ...] | None: ...
 
+    def protocol(self, protocol_id: int) -> tuple[ProtocolSteps, int] | None:
+        """A stored protocol's steps and version."""
+        ...
+
 
 class NoLookups:
     """Nothing stored: a calibration or profile id is refused with that reason."""
@@ -59,6 +72,9 @@ class NoLookups:
         return None
 
     def profile(self, profile_id: int) -> tuple[BellowParams, ...] | None:
+        return None
+
+    def protocol(self, protocol_id: int) -> tuple[ProtocolSteps, int] | None:
         return None
 
 
@@ -137,13 +153,72 @@ def _gains(overrides: dict[str, Any]) -> AdmittanceGains:
         raise ValueError(f"admittance: {exc}") from exc
 
 
+def protocol_of(request: RunCreate, lookups: Lookups) -> ProtocolConfig | None:
+    """The protocol a request names (None: it names none), its steps copied in."""
+    ref = request.protocol
+    if ref is None:
+        if request.mode == "protocol":
+            raise ValueError("protocol: mode 'protocol' needs a protocol (a preset, an id, steps)")
+        return None
+    asked = request.model_fields_set
+    if "mode" in asked and request.mode != "protocol":
+        raise ValueError(
+            f"mode: a protocol run's steps set its motion; leave mode out (not {request.mode!r})"
+        )
+    for name in ("duration_s", "trajectory"):
+        if name in asked:
+            raise ValueError(f"{name}: a protocol run's steps set it; leave {name} out")
+    if isinstance(ref, ProtocolSteps):
+        return ProtocolConfig(**ref.model_dump())
+    if isinstance(ref, str):
+        if ref not in PRESET_NAMES:
+            raise ValueError(
+                f"protocol: no preset {ref[:60]!r}; presets: {', '.join(PRESET_NAMES)} "
+                "(or a stored protocol's id, GET /api/protocols)"
+            )
+        steps = ProtocolSteps.of(preset_protocol(ref))
+        return ProtocolConfig(**steps.model_dump(), preset=ref)
+    found = lookups.protocol(ref)
+    if found is None:
+        raise ValueError(f"protocol: no stored protocol with id {ref} (see GET /api/protocols)")
+    stored, version = found
+    return ProtocolConfig(**stored.model_dump(), protocol_id=ref, version=version)
+
+
+def _check_protocol(protocol: ProtocolConfig, rate_hz: float) -> float:
+    """The duration (s) a run of the protocol is bounded by at rate_hz, after the checks the
+    steps' own validation cannot make (the rate's, the longest run)."""
+    run_protocol = protocol.run_protocol()
+    try:
+        run_protocol.check_for_rate(rate_hz)
+    except ValueError as exc:
+        raise ValueError(f"protocol.{exc}") from None
+    duration_s = run_protocol.longest_steps(rate_hz) / rate_hz
+    if duration_s > MAX_DURATION_S:
+        raise ValueError(
+            f"protocol.steps: the protocol may last {duration_s / 3600:.2f} h (holds at their "
+            f"timeout_s), beyond a run's {MAX_DURATION_S / 3600:g} h: shorten it or split it"
+        )
+    return duration_s
+
+
 def resolve(request: RunCreate, defaults: ServiceDefaults, lookups: Lookups) -> RunConfig:
     """The RunConfig of a request (module docstring)."""
     rate = request.rate_hz or defaults.rate_hz
+    protocol = protocol_of(request, lookups)
+    mode = "protocol" if protocol is not None else request.mode
     admittance = given(request.admittance)
     enabled = admittance.pop("enabled", None)
+    if protocol is not None and protocol.steps[0].admittance is not None:
+        enabled = protocol.steps[0].admittance
     if enabled is None:
-        enabled = MODE_ADMITTANCE_DEFAULT.get(request.mode, request.mode == "custom")
+        enabled = MODE_ADMITTANCE_DEFAULT.get(mode, mode in ("custom", "protocol"))
+    duration_s = request.duration_s
+    trajectory = None
+    if protocol is not None:
+        duration_s = _check_protocol(protocol, rate)
+        # Held before step 0 is entered (before the first step); the whole-run metrics' period.
+        trajectory = Trajectory(frequency_hz=MOTILITY_FREQUENCY_HZ, name="protocol")
     controller = given(request.controller)
     simulation = given(request.simulation)
     seed = simulation.get("seed", request.seed if request.seed is not None else defaults.seed)
@@ -151,8 +226,8 @@ def resolve(request: RunCreate, defaults: ServiceDefaults, lookups: Lookups) -> 
     controller_profile = controller.get("profile_id")
     sim_profile = simulation.get("profile_id")
     data = {
-        "mode": request.mode,
-        "trajectory": wave_of(request.mode, given(request.trajectory), rate),
+        "mode": mode,
+        "trajectory": trajectory or wave_of(request.mode, given(request.trajectory), rate),
         "admittance": {"enabled": enabled, "gains": _gains(admittance)},
         "controller": {
             **{k: v for k, v in controller.items() if k != "assumed_delay_s"},
@@ -160,7 +235,7 @@ def resolve(request: RunCreate, defaults: ServiceDefaults, lookups: Lookups) -> 
             "model": _profile(controller_profile, lookups, "controller"),
         },
         "rate_hz": rate,
-        "duration_s": request.duration_s,
+        "duration_s": duration_s,
         "realtime": request.realtime,
         "object": object_of(request.object, lookups),
         "limits": {
@@ -175,6 +250,7 @@ def resolve(request: RunCreate, defaults: ServiceDefaults, lookups: Lookups) -> 
             "profile_id": sim_profile,
             "models": _profile(sim_profile, lookups, "simulation"),
         },
+        "protocol": protocol,
     }
     try:
         config = RunConfig.model_validate(data)

@@ -21,7 +21,8 @@ from loop.closed_loop import ClosedLoop
 @dataclass(frozen=True)
 class TimelineChange:
     """A live change to apply just before control step `step`: gains (with their ramp and
-    on/off), or a mode with its wave and admittance on/off."""
+    on/off), a mode with its wave and admittance on/off, or an operator's continue of a
+    protocol's hold (resume, with who continued it)."""
 
     step: int
     gains: dict[str, float] | None = None
@@ -30,6 +31,8 @@ class TimelineChange:
     mode: str | None = None
     trajectory: dict[str, Any] | None = None
     admittance_enabled: bool | None = None
+    resume: bool = False
+    operator: str = ""
 
 
 @dataclass(frozen=True)
@@ -68,6 +71,8 @@ def apply_change(loop: ClosedLoop, change: TimelineChange) -> None:
         apply_mode(loop, change.trajectory, bool(change.admittance_enabled))
     if change.gains is not None:
         apply_gains(loop, change.gains, change.ramp_s, change.enabled)
+    if change.resume and loop.protocol is not None:
+        loop.protocol.clock.request_continue()
 
 
 def by_step(timeline: Iterable[TimelineChange]) -> dict[int, list[TimelineChange]]:

@@ -18,8 +18,10 @@ import numpy as np
 from sqlmodel import Session
 
 from backend.db import crud
+from backend.db.protocols import get_protocol, protocol_steps
 from backend.runconfig.build import loop_settings, simulated_rig
 from backend.runconfig.model import LOOP_BELLOW, RunConfig
+from backend.runconfig.protocol import ProtocolSteps
 from backend.runconfig.request import RunCreate
 from backend.runconfig.resolve import ServiceDefaults, resolve
 from backend.settings import Settings
@@ -59,7 +61,8 @@ def service_defaults(settings: Settings) -> ServiceDefaults:
 
 
 class DatabaseLookups:
-    """Stored calibrations (and rig profiles) a request may name, read from one session."""
+    """Stored calibrations, rig profiles and protocols a request may name, read from one
+    session."""
 
     def __init__(self, session: Session) -> None:
         self.session = session
@@ -72,6 +75,10 @@ class DatabaseLookups:
 
     def profile(self, profile_id: int) -> tuple[BellowParams, ...] | None:
         return crud.profile_models(self.session, profile_id=profile_id, design=LOOP_BELLOW)
+
+    def protocol(self, protocol_id: int) -> tuple[ProtocolSteps, int] | None:
+        row = get_protocol(self.session, protocol_id=protocol_id)
+        return None if row is None else (protocol_steps(row), row.version)
 
 
 #: ρ(Φ) must be below 1 by at least this: an undamped filter's ρ = 1 rounds to either side.

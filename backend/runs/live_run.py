@@ -11,6 +11,8 @@ from dataclasses import dataclass
 class LiveRun:
     run_id: int
     rate_hz: float
+    #: whether the run plays a protocol (its steps switch the wave: no live mode switch)
+    protocol: bool = False
     steps_received: int = 0
     #: the run time (the loop's clock, s) of the last step received, None before the first
     last_t_s: float | None = None

@@ -41,6 +41,7 @@ from backend.storage.writer import SampleWriter
 from backend.worker.messages import (
     AbortRun,
     Command,
+    ContinueHold,
     RunSpec,
     SetGains,
     SetMode,
@@ -151,7 +152,9 @@ class RunManager:
                 run = crud.create_run(session, run=row)
                 session.expunge(run)
             assert run.id is not None
-            live = LiveRun(run.id, config.rate_hz, done=threading.Event())
+            live = LiveRun(
+                run.id, config.rate_hz, protocol=config.protocol is not None, done=threading.Event()
+            )
             with self._lock:
                 self.live = live
         finally:
@@ -213,8 +216,25 @@ class RunManager:
     def set_mode(
         self, run_id: int, *, mode: str, trajectory: dict[str, Any], admittance_enabled: bool
     ) -> None:
-        self.live_run(run_id)
+        live = self.live_run(run_id)
+        if live.protocol:
+            raise RunConflictError(
+                f"run {run_id} plays a protocol: its steps switch the wave; stop it to run "
+                "another mode"
+            )
         self._send(SetMode(run_id, mode, trajectory, admittance_enabled))
+
+    def continue_hold(self, run_id: int, operator: str = "") -> dict[str, Any]:
+        """Continue the hold the live protocol run waits in, as the worker last said it does
+        (RunConflictError otherwise); the worker enters the next step and stores who."""
+        self.live_run(run_id)
+        step = (
+            self.loop_status.get("protocol") if self.loop_status.get("run_id") == run_id else None
+        )
+        if not step or not step.get("waiting"):
+            raise RunConflictError(f"run {run_id} is not waiting for an operator to continue")
+        self._send(ContinueHold(run_id, operator))
+        return step
 
     async def estop(self) -> estop_service.EstopResult:
         """Vent now (backend.runs.estop). A worker that confirms ends the run `aborted`

@@ -4,9 +4,10 @@ The plan of a replay is read from what the source run stored, nothing else:
 
     config     the source's RunConfig with rig "sim", realtime off, and duration_s the steps the
                source ran (n / rate_hz, so RunConfig.n_steps = round(n / rate · rate) = n)
-    timeline   each `gains` and `mode` event, in the order stored, at the control step it took
-               effect at: its data's `step` (written by the worker), or round(t_s · rate_hz) for
-               events stored before the step was (t_s = step · dt exactly, so the two agree)
+    timeline   each `gains`, `mode` and `continue` event, in the order stored, at the control
+               step it took effect at: its data's `step` (written by the worker), or
+               round(t_s · rate_hz) for events stored before the step was (t_s = step · dt
+               exactly, so the two agree)
     ending     how the source ended, if not `completed`: after its last step the replay ends
                with the source's status and the event that ended it (a `stop`, an `estop`, a
                `safety` trip or a `fault`), its reason saying which run's end it replays
@@ -32,7 +33,7 @@ from backend.storage.reads import extent
 from backend.worker.messages import SET_GAINS_FIELDS
 
 #: The events that changed a live run, in what the worker stores with them.
-TIMELINE_KINDS = ("gains", "mode")
+TIMELINE_KINDS = ("gains", "mode", "continue")
 #: The events that end a run other than by completing it, and what a replay's reason calls each.
 ENDING_KINDS = {
     "stop": "stop",
@@ -77,6 +78,8 @@ def timeline_change(event: Event, rate_hz: float) -> TimelineChange:
     """One stored `gains` or `mode` event as the change the worker applies again."""
     data = event.data or {}
     step = event_step(event, rate_hz)
+    if event.kind == "continue":
+        return TimelineChange(step, resume=True, operator=str(data.get("operator", "")))
     if event.kind == "mode":
         return TimelineChange(
             step,

@@ -19,6 +19,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from backend.runconfig.model import RunConfig
+from backend.runconfig.protocol import ProtocolSteps
 from backend.runconfig.refusal import split_sentence
 from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import Lookups, ServiceDefaults, readable, resolve
@@ -146,6 +147,9 @@ class CachedLookups:
         if profile_id not in self._profiles:
             self._profiles[profile_id] = self.inner.profile(profile_id)
         return self._profiles[profile_id]
+
+    def protocol(self, protocol_id: int) -> tuple[ProtocolSteps, int] | None:
+        return self.inner.protocol(protocol_id)  # a study's points run no protocol
 
 
 def _check_scorable(config: RunConfig) -> None:

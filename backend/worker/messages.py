@@ -1,7 +1,8 @@
 """What crosses the pipes between the server and the worker: frozen dataclasses, both ways,
 dispatched with `match` on each side.
 
-Commands in, on the command pipe: StartRun, StopRun, AbortRun, SetMode, Shutdown. Gains do not
+Commands in, on the command pipe: StartRun, StopRun, AbortRun, SetMode, ContinueHold,
+Shutdown. Gains do not
 use the pipe: they go through a one-slot mailbox (GainsMailbox, latest wins), and the emergency
 stop has a channel of its own (EstopChannel); see backend.worker.channels.
 
@@ -124,11 +125,19 @@ class SetMode:
 
 
 @dataclass(frozen=True)
+class ContinueHold:
+    """An operator continues the hold a protocol run waits in (who: "" when unnamed)."""
+
+    run_id: int
+    operator: str = ""
+
+
+@dataclass(frozen=True)
 class Shutdown:
     """Vent, end a live run `interrupted`, and exit."""
 
 
-Command = StartRun | StopRun | AbortRun | SetMode | Shutdown
+Command = StartRun | StopRun | AbortRun | SetMode | ContinueHold | Shutdown
 
 
 # -- messages (worker -> server) ---------------------------------------------------------------

@@ -29,6 +29,7 @@ from backend.worker.loop_state import WorkerRun, first_bad_field, loop_stats
 from backend.worker.messages import (
     AbortRun,
     Command,
+    ContinueHold,
     Ended,
     Message,
     RunSpec,
@@ -43,6 +44,12 @@ from backend.worker.messages import (
     WorkerConfig,
     WorkerEvent,
     pack_row,
+)
+from backend.worker.protocol_events import (
+    continue_event,
+    protocol_status,
+    step_event,
+    timed_out_reason,
 )
 from backend.worker.rigs import make_serial_rig, make_sim_rig
 from backend.worker.scheduling import raise_priority, set_scheduler
@@ -149,6 +156,9 @@ class Worker:
                 self.end("aborted", reason, kind)
             case SetMode() if self._is_live(command.run_id):
                 self.set_mode(command)
+            case ContinueHold(run_id=run_id, operator=who) if self._is_live(run_id):
+                assert self.live is not None
+                self.continue_hold(self.live, who)
             case _:
                 text = f"{type(command).__name__} ignored: its run is not live"
                 self.event(kind="error", message=text, run_id=None)
@@ -241,10 +251,25 @@ class Worker:
         text = f"mode changed to {command.mode}"
         self.event(t_s=t_s, kind="mode", message=text, run_id=live.spec.run_id, data=data)
 
+    def continue_hold(self, live: WorkerRun, operator: str) -> None:
+        """An operator continues the hold the protocol waits in: the next step is entered
+        before the next control step (an event says who and when, or why nothing happened)."""
+        said = continue_event(live.loop, operator)
+        run_id, t_s = live.spec.run_id, live.loop.t_s
+        if said is None:
+            text = "continue ignored: the run is not waiting in a hold"
+            self.event(t_s=t_s, kind="error", message=text, run_id=run_id)
+            return
+        text, data = said
+        self.event(t_s=t_s, kind="continue", message=text, run_id=run_id, data=data)
+        self.send_status()
+
     def replay_change(self, live: WorkerRun, change: TimelineChange) -> None:
         """A replayed live change, through the same calls (and events) as the original. A mode
         goes first: in a live run the pipe (modes) is serviced before the gains mailbox."""
         run_id = live.spec.run_id
+        if change.resume:
+            self.continue_hold(live, change.operator)
         if change.mode is not None and change.trajectory is not None:
             enabled = bool(change.admittance_enabled)
             self.set_mode(SetMode(run_id, change.mode, change.trajectory, enabled))
@@ -270,6 +295,10 @@ class Worker:
         except (RigError, ValueError, ArithmeticError) as exc:
             self.loop_error(live, exc)
             return
+        for transition in live.loop.take_transitions():
+            text, data = step_event(live.loop, transition)
+            t_s = transition.step * live.loop.settings.dt_s
+            self.event(t_s=t_s, kind="step", message=text, run_id=live.spec.run_id, data=data)
         row = live.batch[live.n_batch]
         pack_row(row, sample)
         if not np.isfinite(row).all():
@@ -310,6 +339,10 @@ class Worker:
         """The last step is done: `completed`, or a replay ends as its source did (its e-stop
         or stop at this step, with that event, the step in its data)."""
         ending = live.spec.ending
+        timed_out = timed_out_reason(live.loop)
+        if ending is None and timed_out is not None:
+            self.end("stopped", timed_out, "stop", event_data={"step": live.loop.steps_done})
+            return
         if ending is None:
             self.end("completed", "")
             return
@@ -404,6 +437,7 @@ class Worker:
             status["t_s"] = live.loop.t_s
             status["realtime"] = live.spec.realtime
             status["rate_hz"] = live.spec.config.rate_hz
+            status["protocol"] = protocol_status(live.loop)
             status.update(loop_stats(live))
         elif self.serial_rig is not None:
             status["rig"] = asdict(self.serial_rig.info)

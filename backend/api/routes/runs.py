@@ -1,4 +1,5 @@
-"""Runs: create and start, list, read, stop, live gains and mode, metrics, events, delete."""
+"""Runs: create and start, list, read, stop, live gains and mode, a protocol's continue,
+metrics (whole or by step), events, delete."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from sqlalchemy import Engine
 from sqlalchemy.exc import IntegrityError
 from sqlmodel import Session
 
+from backend.analysis.step_metrics import metrics_by_step
 from backend.api.deps import EngineDep, LimitsDep, ManagerDep, RunId, SessionDep, TwinDep
 from backend.api.encoded_json import encoded_json
 from backend.api.schemas import AdmittanceUpdate, IsoDatetime, ModeUpdate, StopRequest
@@ -45,7 +47,7 @@ def create_run(body: RunCreate, session: SessionDep, manager: ManagerDep, limits
         "operator": body.operator,
         "notes": body.notes,
         "object": config.object_name,
-        "mode": body.mode,
+        "mode": config.mode,
     }
     return manager.start_run(meta=meta, config=config, check=pre_run_check(config))
 
@@ -177,14 +179,52 @@ def set_mode(
     }
 
 
+@router.post("/{run_id}/continue")
+def continue_run(
+    run_id: RunId, session: SessionDep, manager: ManagerDep, body: StopRequest | None = None
+) -> dict[str, Any]:
+    """Continue the hold a protocol run waits in (409 when it waits in none): the next step
+    starts at the next control step, and a `continue` event records who and when."""
+    _get(session, run_id)
+    step = manager.continue_hold(run_id, (body.operator.strip() if body else ""))
+    return {"run_id": run_id, "continued": step["step_name"], "index": step["index"]}
+
+
 @router.get("/{run_id}/metrics")
-def read_metrics(run_id: RunId, session: SessionDep) -> dict[str, Any]:
-    run = _get(session, run_id)
-    if run.status in LIVE_STATUSES:
-        raise HTTPException(409, detail=f"run {run_id} is {run.status}: metrics come at its end")
-    if run.metrics is None:
-        raise HTTPException(404, detail=f"run {run_id} has no metrics stored")
-    return run.metrics  # {"unavailable": why} when they cannot be computed
+async def read_metrics(
+    run_id: RunId,
+    engine: EngineDep,
+    by: Annotated[
+        str | None, Query(pattern="^step$", description="step: one row per protocol step")
+    ] = None,
+) -> Any:
+    """The run's metrics at its end; by=step: every metric per protocol step (a run without a
+    protocol is one step), at the run's own force threshold."""
+    with Session(engine) as session:
+        run = _get(session, run_id)
+        if run.status in LIVE_STATUSES:
+            raise HTTPException(
+                409, detail=f"run {run_id} is {run.status}: metrics come at its end"
+            )
+        if run.metrics is None:
+            raise HTTPException(404, detail=f"run {run_id} has no metrics stored")
+        if by is None:
+            return run.metrics  # {"unavailable": why} when they cannot be computed
+        if run.config is None:
+            raise HTTPException(409, detail=f"run {run_id} has no stored configuration")
+        events = crud.list_events(session, run_id=run_id)
+        config, threshold = run.config, run.metrics.get("force_threshold_n")
+    return await run_heavy(_by_step, engine, run_id, config, events, threshold)
+
+
+def _by_step(
+    engine: Engine, run_id: int, config: dict[str, Any], events: list[Any], threshold: Any
+) -> dict[str, Any]:
+    with engine.connect() as conn:
+        rows = metrics_by_step(
+            conn, run_id=run_id, config=config, events=events, threshold_n=threshold
+        )
+    return {"run_id": run_id, "force_threshold_n": threshold, "steps": rows}
 
 
 @router.get("/{run_id}/events", response_model=list[EventPublic])

@@ -1,0 +1,64 @@
+"""A run's protocol: the steps it plays, copied in, and where they came from.
+
+A request names a protocol three ways (backend.runconfig.request.RunCreate.protocol): a preset
+(controller.motion.protocol_presets), a stored protocol's id (the `protocol` table, versioned),
+or the steps inline. Whichever it is, the resolver copies the steps into the RunConfig, so the
+stored run alone replays it even after the stored protocol is changed or deleted.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from controller.motion.protocol import HoldStep, IrregularStep, RunProtocol, WaveStep
+
+_STRICT = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+#: The most steps a protocol may have (a day of sampling holds is a few dozen).
+MAX_STEPS = 500
+#: The names and notes a stored protocol and its steps may carry.
+MAX_NAME = 200
+MAX_NOTES = 10_000
+
+StepConfig = Annotated[WaveStep | IrregularStep | HoldStep, Field(discriminator="kind")]
+
+
+class ProtocolSteps(BaseModel):
+    """A protocol as data: a name, its ordered steps (SI), notes, and whether its durations are
+    compressed from the physiology (a demonstration)."""
+
+    model_config = _STRICT
+    name: str = Field(min_length=1, max_length=MAX_NAME)
+    steps: tuple[StepConfig, ...] = Field(min_length=1, max_length=MAX_STEPS)
+    notes: str = Field("", max_length=MAX_NOTES)
+    compressed: bool = False
+
+    def run_protocol(self) -> RunProtocol:
+        return RunProtocol(self.name, self.steps, self.notes, self.compressed)
+
+    @classmethod
+    def of(cls, protocol: RunProtocol) -> ProtocolSteps:
+        return cls(
+            name=protocol.name,
+            steps=protocol.steps,
+            notes=protocol.notes,
+            compressed=protocol.compressed,
+        )
+
+
+class ProtocolConfig(ProtocolSteps):
+    """The protocol of a run: its steps, and the preset or stored protocol (id, version) they
+    were copied from (neither: given inline)."""
+
+    preset: str | None = None
+    protocol_id: int | None = Field(None, ge=1)
+    version: int | None = Field(None, ge=1)
+
+    @property
+    def source(self) -> str:
+        if self.preset is not None:
+            return f"preset {self.preset}"
+        if self.protocol_id is not None:
+            return f"protocol {self.protocol_id} v{self.version}"
+        return "inline"
