@@ -1,4 +1,5 @@
-"""The `antrum` command: simulate, check, replay, identify, twin, study, emulator, hil, serve."""
+"""The `antrum` command: simulate, protocol, check, replay, identify, twin, study, emulator, hil,
+serve."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import sys
 
 from backend.cli import check as check_cli
 from backend.cli import profile as profile_cli
+from backend.cli import protocol as protocol_cli
 from backend.cli import replay as replay_cli
 from backend.cli import serve as serve_cli
 from backend.cli import simulate as simulate_cli
@@ -19,6 +21,8 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("simulate", help="closed-loop run(s) on the simulated or serial rig")
     simulate_cli.add_arguments(sim)
+    protocol = sub.add_parser("protocol", help="digestion protocols: list, show, preview")
+    protocol_cli.add_arguments(protocol)
     check = sub.add_parser(
         "check", help="the pre-run check of the sampled loop (stability, margins)"
     )
@@ -58,6 +62,10 @@ def main(argv: list[str] | None = None) -> int:
             if rest:
                 raise SystemExit(f"antrum simulate: unrecognised arguments: {' '.join(rest)}")
             return simulate_cli.run(args)
+        if args.command == "protocol":
+            if rest:
+                raise SystemExit(f"antrum protocol: unrecognised arguments: {' '.join(rest)}")
+            return protocol_cli.run(args)
         if args.command == "check":
             if rest:
                 raise SystemExit(f"antrum check: unrecognised arguments: {' '.join(rest)}")

@@ -13,6 +13,8 @@ from typing import Any, TextIO
 
 from pydantic import ValidationError
 
+from backend.cli import simulate_protocol as protocol_run
+from backend.cli.protocol import load_protocol
 from backend.runconfig.build import loop_settings, simulated_rig
 from backend.runconfig.model import RunConfig
 from backend.runconfig.request import RunCreate
@@ -43,9 +45,24 @@ DISPLAY = {
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--object", choices=OBJECT_NAMES, default="gelatin-round")
-    p.add_argument("--mode", choices=("fasting", "postprandial", "custom"), default="custom")
-    p.add_argument("--admittance", choices=("on", "off", "compare"), default="compare")
-    p.add_argument("--duration-s", type=float, default=60.0)
+    p.add_argument(
+        "--mode", choices=("fasting", "postprandial", "custom"), default=None, help="default custom"
+    )
+    p.add_argument(
+        "--admittance",
+        choices=("on", "off", "compare"),
+        default=None,
+        help="default compare; a --protocol run takes its steps' (one run)",
+    )
+    p.add_argument(
+        "--protocol",
+        default=None,
+        metavar="NAME|FILE",
+        help="play a protocol (a preset or a JSON file, see `antrum protocol`): its steps set "
+        "the motion, the admittance and the duration; a hold that waits for an operator is "
+        "continued after its expected_s (no one is there)",
+    )
+    p.add_argument("--duration-s", type=float, default=None, help="default 60 s")
     p.add_argument("--rate-hz", type=float, default=18.0)
     p.add_argument(
         "--amplitude-mm", type=float, default=None, help="custom mode stroke (default 20.8 mm)"
@@ -147,19 +164,24 @@ def run_request(args: argparse.Namespace) -> RunCreate:
     if args.assumed_delay_steps is not None:
         controller["assumed_delay_s"] = args.assumed_delay_steps / args.rate_hz
     options = asdict(simulation_options(args))
-    return RunCreate.model_validate(
-        {
-            "object": args.object,
-            "mode": args.mode,
-            "duration_s": args.duration_s,
-            "realtime": False,
-            "rate_hz": args.rate_hz,
-            "trajectory": trajectory or None,
-            "admittance": admittance or None,
-            "controller": controller,
-            "simulation": {"seed": args.seed, "options": options},
-        }
-    )
+    body: dict[str, Any] = {
+        "object": args.object,
+        "realtime": False,
+        "rate_hz": args.rate_hz,
+        "admittance": admittance or None,
+        "controller": controller,
+        "simulation": {"seed": args.seed, "options": options},
+    }
+    if args.protocol is None:
+        body |= {"mode": args.mode or "custom", "duration_s": args.duration_s or 60.0}
+        body["trajectory"] = trajectory or None
+    elif trajectory or args.mode is not None or args.duration_s is not None:
+        raise ValueError(
+            "--mode, --duration-s, --amplitude-mm, --frequency-hz: a protocol's steps set them"
+        )
+    else:
+        body["protocol"] = load_protocol(args.protocol).model_dump(mode="json")
+    return RunCreate.model_validate(body)
 
 
 def resolved(args: argparse.Namespace) -> RunConfig:
@@ -252,12 +274,14 @@ def _fmt(x: float | None, width: int = 10) -> str:
     return f"{'n/a':>{width}}" if x is None else f"{x:>{width}.4g}"
 
 
-def print_table(args: argparse.Namespace, results: dict[str, RunResult], out: TextIO) -> None:
+def print_table(
+    args: argparse.Namespace, config: RunConfig, results: dict[str, RunResult], out: TextIO
+) -> None:
     labels = list(results)
     first = results[labels[0]]
     out.write(
-        f"object {args.object}, mode {args.mode}, {args.rate_hz:g} Hz, "
-        f"{args.duration_s:g} s, threshold {first.metrics.force_threshold_n:.4g} N, "
+        f"object {args.object}, mode {args.mode or 'custom'}, {args.rate_hz:g} Hz, "
+        f"{config.duration_s:g} s, threshold {first.metrics.force_threshold_n:.4g} N, "
         "first cycle discarded\n"
     )
     change = change_pct(results) if len(labels) == 2 else {}
@@ -276,7 +300,7 @@ def print_table(args: argparse.Namespace, results: dict[str, RunResult], out: Te
         loop_s = len(r.recording) / r.achieved_rate_hz
         out.write(
             f"run {lab}: {len(r.recording)} steps in {r.wall_s:.2f} s wall, {loop_s:.2f} s of "
-            f"them stepping ({r.achieved_rate_hz:.0f} Hz, {args.duration_s / loop_s:.0f}x real "
+            f"them stepping ({r.achieved_rate_hz:.0f} Hz, {config.duration_s / loop_s:.0f}x real "
             "time; the rest is the controller's set-up and pre-run check)\n"
         )
     paper = PAPER_RESULTS.get(args.object)
@@ -350,10 +374,14 @@ class TerminalProgress:
 def run(args: argparse.Namespace) -> int:
     config = resolved(args)
     progress = None if args.json else TerminalProgress(sys.stderr)
+    if config.protocol is not None:
+        if args.admittance is not None:
+            raise ValueError("--admittance: a protocol's steps set the admittance")
+        return protocol_run.run(args, config, rig_factory(args, config), progress)
     results = run_experiment(
         rig_factory(args, config),
         loop_settings(config),
-        args.admittance,
+        args.admittance or "compare",
         threshold_n=args.threshold_n,
         progress=progress,
     )
@@ -363,5 +391,5 @@ def run(args: argparse.Namespace) -> int:
         json.dump(to_json(args, config, results), sys.stdout, indent=2, allow_nan=False)
         sys.stdout.write("\n")
     else:
-        print_table(args, results, sys.stdout)
+        print_table(args, config, results, sys.stdout)
     return 0

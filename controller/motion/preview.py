@@ -15,9 +15,9 @@ import numpy as np
 
 from controller.motion.desired import DesiredMotion
 from controller.motion.protocol import (
-    HoldStep,
     ProtocolClock,
     RunProtocol,
+    as_expected,
     longest_s,
     step_seed,
     step_steps,
@@ -58,24 +58,6 @@ class Preview:
     spans: tuple[PreviewSpan, ...]
 
 
-def _expected_clock(protocol: RunProtocol, rate_hz: float) -> ProtocolClock:
-    """A clock whose until-continue holds last their expected_s."""
-    steps = tuple(
-        HoldStep(
-            name=s.name,
-            note=s.note,
-            admittance=s.admittance,
-            gains=s.gains,
-            duration_s=s.expected_s,
-            vent=s.vent,
-        )
-        if isinstance(s, HoldStep) and s.until_continue
-        else s
-        for s in protocol.steps
-    )
-    return ProtocolClock(RunProtocol(protocol.name, steps, protocol.notes), rate_hz)
-
-
 def preview(
     protocol: RunProtocol,
     *,
@@ -84,7 +66,7 @@ def preview(
     admittance_at_start: bool = True,
 ) -> Preview:
     """x_d of every bellow at every control step of `protocol` at rate_hz (module docstring)."""
-    clock = _expected_clock(protocol, rate_hz)
+    clock = ProtocolClock(as_expected(protocol), rate_hz)
     n = sum(step_steps(longest_s(s), rate_hz) for s in clock.protocol.steps)
     dt = 1.0 / rate_hz
     desired = DesiredMotion(Rest())

@@ -276,6 +276,36 @@ class RunProtocol:
         return any(isinstance(s, HoldStep) and s.until_continue for s in self.steps)
 
 
+def as_expected(protocol: RunProtocol) -> RunProtocol:
+    """The protocol with every until-continue hold a timed hold of its expected_s: what a
+    preview shows and a simulation with no operator plays."""
+    steps = tuple(
+        HoldStep(
+            name=s.name,
+            note=s.note,
+            admittance=s.admittance,
+            gains=s.gains,
+            duration_s=s.expected_s,
+            vent=s.vent,
+        )
+        if isinstance(s, HoldStep) and s.until_continue
+        else s
+        for s in protocol.steps
+    )
+    return RunProtocol(protocol.name, steps, protocol.notes, protocol.compressed)
+
+
+def step_starts(protocol: RunProtocol, rate_hz: float) -> list[int]:
+    """The control step each step of a protocol with no until-continue hold starts at, and
+    its end as the last entry (ValueError for one that waits for an operator)."""
+    if protocol.waits_for_operator:
+        raise ValueError("steps: a hold waits for an operator; its steps start when they do")
+    starts = [0]
+    for step in protocol.steps:
+        starts.append(starts[-1] + step_steps(longest_s(step), rate_hz))
+    return starts
+
+
 class ProtocolClock:
     """Which step a run is in, control step by control step.
 
