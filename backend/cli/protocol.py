@@ -12,8 +12,7 @@ from typing import TextIO
 
 from pydantic import ValidationError
 
-from backend.runconfig.protocol import ProtocolSteps
-from backend.runconfig.resolve import readable
+from backend.runconfig.protocol import ProtocolSteps, protocol_refusal
 from controller.motion.preview import PREVIEW_RATE_HZ, preview
 from controller.motion.protocol import RunProtocol
 from controller.motion.protocol_presets import PRESET_NAMES, preset_protocol
@@ -46,7 +45,7 @@ def load_protocol(name: str) -> ProtocolSteps:
     except json.JSONDecodeError as exc:
         raise ValueError(f"protocol: {path} is not JSON: {exc}") from None
     except ValidationError as exc:
-        raise ValueError(f"protocol: {path}: {readable(exc)}") from None
+        raise ValueError(f"protocol: {path}: {protocol_refusal(exc)}") from None
 
 
 def clock(seconds: float) -> str:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from controller.motion.protocol import HoldStep, IrregularStep, RunProtocol, WaveStep
 
@@ -62,3 +62,17 @@ class ProtocolConfig(ProtocolSteps):
         if self.protocol_id is not None:
             return f"protocol {self.protocol_id} v{self.version}"
         return "inline"
+
+
+def protocol_refusal(exc: ValidationError) -> str:
+    """A protocol's validation errors as one sentence per problem, each naming its step and
+    field ("steps.2.wave.amplitude_m: must be ..."), without the union's noise."""
+    errors = exc.errors(include_url=False)
+    # A failed step also fails the steps' min_length (pydantic counts the valid ones).
+    errors = [e for e in errors if e["type"] != "too_short"] or errors
+    problems = []
+    for err in errors:
+        where = ".".join(str(p) for p in err["loc"])
+        words = str(err["msg"]).removeprefix("Value error, ")
+        problems.append(f"{where}: {words}" if where else words)
+    return "; ".join(problems)

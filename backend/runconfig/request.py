@@ -37,7 +37,7 @@ from backend.runconfig.model import (
     Mode,
     WeightsConfig,
 )
-from backend.runconfig.protocol import ProtocolSteps
+from backend.runconfig.protocol import ProtocolSteps, protocol_refusal
 from controller.laws.admittance import AdmittanceGains
 from controller.motion.trajectory import MAX_STROKE_M, Trajectory
 from hardware.simulated.actuator import ValveOptions
@@ -200,15 +200,7 @@ def inline_protocol(value: Any) -> Any:
     try:
         return ProtocolSteps.model_validate(value)
     except ValidationError as exc:
-        errors = exc.errors(include_url=False)
-        # A failed step also fails the steps' min_length (pydantic counts the valid ones).
-        errors = [e for e in errors if e["type"] != "too_short"] or errors
-        problems = []
-        for err in errors:
-            where = ".".join(str(p) for p in err["loc"])
-            words = str(err["msg"]).removeprefix("Value error, ")
-            problems.append(f"{where}: {words}" if where else words)
-        raise ValueError("; ".join(problems)) from None
+        raise ValueError(protocol_refusal(exc)) from None
 
 
 #: A request's `protocol`: a stored id, a preset's name, or the steps inline.
