@@ -18,6 +18,7 @@ from sqlmodel import Session
 
 from backend.analysis.compare_labels import column_labels, paper_figures
 from backend.analysis.metrics import metrics_or_reason, period_of
+from backend.analysis.step_metrics import step_metrics_or_reason
 from backend.db import crud
 from backend.db.models import Run
 from controller.evaluation.metrics import METRIC_NAMES, RunMetrics, percent_change
@@ -136,27 +137,46 @@ def _rows(base: RunMetrics | None, other: RunMetrics | None, base_is_a: bool) ->
     return rows
 
 
-def compare(session: Session, a: Run, b: Run, *, baseline_id: int | None = None) -> dict[str, Any]:
-    """The comparison of ended runs a and b (module docstring); ValueError for a baseline
-    that is neither. A run whose metrics cannot be computed gets None values and a warning."""
-    base_run, other_run = pick_baseline(a, b, baseline_id)
+def _metrics(
+    session: Session, run: Run, step: int | None, threshold_n: float | None
+) -> tuple[RunMetrics | None, str]:
+    """The whole run's metrics, or those of its protocol step `step`."""
     conn = session.connection()
-    base_m, base_why = metrics_or_reason(
-        conn, run_id=int(base_run.id or 0), config=base_run.config, threshold_n=None
+    if step is None:
+        return metrics_or_reason(
+            conn, run_id=int(run.id or 0), config=run.config, threshold_n=threshold_n
+        )
+    events = crud.list_events(session, run_id=int(run.id or 0))
+    return step_metrics_or_reason(
+        conn,
+        run_id=int(run.id or 0),
+        config=run.config,
+        events=events,
+        index=step,
+        threshold_n=threshold_n,
     )
+
+
+def compare(
+    session: Session, a: Run, b: Run, *, baseline_id: int | None = None, step: int | None = None
+) -> dict[str, Any]:
+    """The comparison of ended runs a and b (module docstring), or of protocol step `step` of
+    each (its span, backend.analysis.step_metrics); ValueError for a baseline that is
+    neither. A run whose metrics cannot be computed gets None values and a warning."""
+    base_run, other_run = pick_baseline(a, b, baseline_id)
+    base_m, base_why = _metrics(session, base_run, step, None)
     threshold = None if base_m is None else base_m.force_threshold_n
     if base_m is None:
         other_m, other_why = None, "no shared threshold: the baseline's metrics cannot be computed"
     else:
-        other_m, other_why = metrics_or_reason(
-            conn, run_id=int(other_run.id or 0), config=other_run.config, threshold_n=threshold
-        )
+        other_m, other_why = _metrics(session, other_run, step, threshold)
     base, other = _Side(base_run, base_m, base_why), _Side(other_run, other_m, other_why)
     changes = {int(r.id or 0): _live_changes(session, r) for r in (base_run, other_run)}
     labels = column_labels(base_run.config or {}, other_run.config or {})
     return {
         "a": a.id,
         "b": b.id,
+        "step": step,
         "baseline": base_run.id,
         "other": other_run.id,
         "force_threshold_n": threshold,

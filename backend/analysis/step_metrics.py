@@ -53,6 +53,31 @@ def step_spans(config: RunConfig, events: list[Event], n_steps: int) -> list[Ste
     return spans
 
 
+def step_metrics_or_reason(
+    conn: Connection,
+    *,
+    run_id: int,
+    config: dict[str, Any] | None,
+    events: list[Event],
+    index: int,
+    threshold_n: float | None,
+) -> tuple[RunMetrics | None, str]:
+    """The metrics of protocol step `index` of a run (as metrics_by_step scores it), or
+    (None, why they cannot be computed)."""
+    if not config:
+        return None, "the run has no stored configuration"
+    run_config = RunConfig.from_dict(config)
+    spans = step_spans(run_config, events, count_steps(conn, run_id=run_id))
+    span = next((s for s in spans if s.index == index), None)
+    if span is None:
+        return None, f"step: run {run_id} ran no step {index} ({len(spans)} steps ran)"
+    try:
+        dt = 1.0 / run_config.rate_hz
+        return _score_span(conn, run_id, span, dt, run_config, threshold_n), ""
+    except ValueError as exc:
+        return None, str(exc)
+
+
 def _period_s(config: RunConfig, index: int) -> float:
     if config.protocol is None:
         return config.trajectory.period_s

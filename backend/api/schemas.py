@@ -155,6 +155,7 @@ class ComparePublic(BaseModel):
 
     a: int
     b: int
+    step: int | None = Field(None, description="the protocol step compared (None: whole runs)")
     baseline: int
     other: int
     force_threshold_n: float | None

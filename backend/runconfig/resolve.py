@@ -185,7 +185,7 @@ def protocol_of(request: RunCreate, lookups: Lookups) -> ProtocolConfig | None:
     return ProtocolConfig(**stored.model_dump(), protocol_id=ref, version=version)
 
 
-def _check_protocol(protocol: ProtocolConfig, rate_hz: float) -> float:
+def check_protocol(protocol: ProtocolSteps, rate_hz: float) -> float:
     """The duration (s) a run of the protocol is bounded by at rate_hz, after the checks the
     steps' own validation cannot make (the rate's, the longest run)."""
     run_protocol = protocol.run_protocol()
@@ -216,7 +216,7 @@ def resolve(request: RunCreate, defaults: ServiceDefaults, lookups: Lookups) -> 
     duration_s = request.duration_s
     trajectory = None
     if protocol is not None:
-        duration_s = _check_protocol(protocol, rate)
+        duration_s = check_protocol(protocol, rate)
         # Held before step 0 is entered (before the first step); the whole-run metrics' period.
         trajectory = Trajectory(frequency_hz=MOTILITY_FREQUENCY_HZ, name="protocol")
     controller = given(request.controller)

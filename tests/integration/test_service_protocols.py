@@ -175,3 +175,36 @@ def test_a_protocol_that_cannot_run_is_refused_naming_the_step_and_field(
     assert "no preset" in refusal("mmc-dmeo")
     assert "leave duration_s out" in refusal("mmc-demo", duration_s=10)
     assert "leave mode out" in refusal("mmc-demo", mode="fasting")
+
+
+def test_one_step_of_two_protocol_runs_is_compared(service: Service) -> None:
+    def meal(admittance: bool) -> dict[str, Any]:
+        return {
+            "name": f"meal {admittance}",
+            "steps": [
+                {"kind": "hold", "name": "rest", "duration_s": 2.0},
+                {"kind": "wave", "name": "fed", "duration_s": 30.0, "frequency_hz": 0.2,
+                 "admittance": admittance},
+            ],
+        }  # fmt: skip
+
+    off = service.start_run(protocol=meal(False), rate_hz=RATE_HZ, realtime=False)
+    service.wait_run(off["id"])
+    on = service.start_run(protocol=meal(True), rate_hz=RATE_HZ, realtime=False)
+    service.wait_run(on["id"])
+    table = service.get("/api/compare", a=off["id"], b=on["id"], step=1)
+    assert table["step"] == 1 and table["baseline"] == off["id"]
+    assert table["metrics"]["mean_force_n"]["change_pct"] < -5  # admittance on yields
+    whole = service.get("/api/compare", a=off["id"], b=on["id"])
+    assert whole["step"] is None
+    assert whole["force_threshold_n"] != table["force_threshold_n"]  # other windows
+    missing = service.get("/api/compare", a=off["id"], b=on["id"], step=7)
+    assert any("ran no step 7" in w for w in missing["warnings"])
+
+
+def test_a_preview_of_what_no_run_could_play_is_refused(service: Service) -> None:
+    days = {"name": "days", "steps": [{"kind": "wave", "name": "w", "duration_s": 3e5}]}
+    response = service.post("/api/protocols/preview", days)
+    assert response.status_code == 422, response.text
+    assert "beyond a run's 6 h" in response.text
+    assert service.post("/api/protocols", days).status_code == 422

@@ -1,6 +1,6 @@
-"""GET /api/compare?a=ID&b=ID[&baseline=ID]: the paper's Table 3/4 for two ended runs, every
-metric at the baseline's threshold and the change from the baseline
-(backend.analysis.comparison)."""
+"""GET /api/compare?a=ID&b=ID[&baseline=ID][&step=K]: the paper's Table 3/4 for two ended runs
+(or protocol step K of each), every metric at the baseline's threshold and the change from the
+baseline (backend.analysis.comparison)."""
 
 from __future__ import annotations
 
@@ -27,6 +27,9 @@ def compare_runs(
     baseline: int | None = Query(
         None, ge=1, le=MAX_ID, description="a or b; default: the run with admittance off, else a"
     ),
+    step: int | None = Query(
+        None, ge=0, le=10_000, description="compare this protocol step of each run (its index)"
+    ),
 ) -> dict[str, Any]:
     runs = {}
     for key, run_id in (("a", a), ("b", b)):
@@ -38,6 +41,6 @@ def compare_runs(
         runs[key] = run
     try:
         with heavy_read():  # a pass over each run's stored force (backend.storage.read_slots)
-            return compare(session, runs["a"], runs["b"], baseline_id=baseline)
+            return compare(session, runs["a"], runs["b"], baseline_id=baseline, step=step)
     except ValueError as exc:
         raise HTTPException(422, detail=str(exc)) from exc

@@ -21,6 +21,7 @@ from backend.db.protocols import (
 )
 from backend.runconfig.model import MAX_ID
 from backend.runconfig.protocol import ProtocolSteps
+from backend.runconfig.resolve import check_protocol
 from controller.motion.preview import PREVIEW_RATE_HZ, Preview, preview
 from controller.motion.protocol import RunProtocol
 from controller.motion.protocol_presets import PRESET_NAMES, preset_protocol
@@ -79,10 +80,13 @@ def preview_named(
 @router.post("/preview")
 def preview_inline(
     body: ProtocolSteps,
+    limits: LimitsDep,
     seed: Annotated[int, Query(ge=0, le=2**31 - 1)] = 1,
     points: Annotated[int, Query(ge=10, le=MAX_PREVIEW_POINTS)] = 4000,
 ) -> dict[str, Any]:
-    """The preview of a protocol not saved (the page's editor)."""
+    """The preview of a protocol not saved (the page's editor); 422 for one a run could not
+    play (its preview would be of nothing that can run)."""
+    _check_playable(body, limits.defaults.rate_hz)
     return _preview_answer(body.run_protocol(), seed, points)
 
 
@@ -116,10 +120,12 @@ def _named(session: Session, name: str) -> RunProtocol:
 
 
 def _check_playable(body: ProtocolSteps, rate_hz: float) -> None:
+    """422 for a protocol a run could not play: beyond the rate's limits or a run's length."""
     try:
-        body.run_protocol().check_for_rate(rate_hz)
+        check_protocol(body, rate_hz)
     except ValueError as exc:
-        raise HTTPException(422, detail=str(exc)) from None
+        # the body is the protocol: its fields are named from it ("steps.0.gains: ...")
+        raise HTTPException(422, detail=str(exc).removeprefix("protocol.")) from None
 
 
 def _preview_answer(protocol: RunProtocol, seed: int, points: int) -> dict[str, Any]:
