@@ -20,6 +20,7 @@ SCRIPTS = [
     "bench_storage.py",
     "bench_estop_reads.py",
     "bench_studies.py",
+    "bench_protocols.py",
 ]
 
 
