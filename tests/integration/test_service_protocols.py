@@ -9,6 +9,7 @@ import time
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pytest
 from sqlalchemy import create_engine
 
 from backend.storage import run_samples
@@ -208,3 +209,29 @@ def test_a_preview_of_what_no_run_could_play_is_refused(service: Service) -> Non
     assert response.status_code == 422, response.text
     assert "beyond a run's 6 h" in response.text
     assert service.post("/api/protocols", days).status_code == 422
+
+
+def test_the_fasting_to_fed_preset_waits_for_the_meal_and_then_feeds(service: Service) -> None:
+    """The preset itself, not in real time: phase III (10 min), the vented hold to load the
+    meal continued through the API as soon as it waits, then the fed waves; stopped once they
+    have run a few periods (the meal's 2 h are not needed to see them)."""
+    run = service.start_run(protocol="fasting-to-fed", rate_hz=10.0, realtime=False)
+    run_id = run["id"]
+    assert run["config"]["protocol"]["preset"] == "fasting-to-fed"
+    step = wait_waiting(service, run_id, timeout_s=120)
+    assert step["step_name"] == "load the meal" and step["vented"]
+    response = service.client.post(f"/api/runs/{run_id}/continue", json={"operator": "bo"})
+    assert response.status_code == 200, response.text
+    fed = service.events(run_id, "step", at_least=3)[2]
+    assert fed["data"]["name"] == "fed 1"
+    service.wait_steps(run_id, fed["data"]["step"] + 1200, timeout_s=120)  # 2 min of meal
+    service.stop_live()
+    service.wait_run(run_id)
+    _, t, fields = stored(service, run_id)
+    after = fields["ref_m"][fed["data"]["step"] : fed["data"]["step"] + 1200]
+    # the fed waves: 20 s period, the stroke starting at 68 % occlusion (17.7 mm)
+    assert after.max() == pytest.approx(0.68 * 26e-3, rel=0.01)
+    held = fields["pressure_cmd_pa"][
+        service.events(run_id, "step")[1]["data"]["step"] : fed["data"]["step"]
+    ]
+    assert np.all(held == 0.0)
