@@ -12,6 +12,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from controller.evaluation.metrics import (
+    METRIC_NAMES,
+    MetricsWindowError,
     RunMetrics,
     compute_metrics,
     default_force_threshold,
@@ -27,15 +29,17 @@ Progress = Callable[[str, int, int], None]
 
 @dataclass
 class RunResult:
-    """A finished run: its samples, metrics, and how fast the loop really ran."""
+    """A finished run: its samples, metrics (None, with why, when the run is too short to be
+    scored: less than one full cycle after the discarded first), how fast the loop ran."""
 
     label: str
     settings: LoopSettings
     recording: Recording
-    metrics: RunMetrics
+    metrics: RunMetrics | None
     wall_s: float
     achieved_rate_hz: float
     dropped_frames: int
+    why: str = ""
 
 
 def score(recording: Recording, period_s: float, threshold_n: float | None) -> RunMetrics:
@@ -98,15 +102,23 @@ def run_experiment(
         finally:
             rig.close()
     period = settings.trajectory.period_s
-    if threshold_n is None:
-        threshold_n = score(raw[labels[0]][1], period, None).force_threshold_n
+    why = ""
+    try:
+        if threshold_n is None:
+            threshold_n = score(raw[labels[0]][1], period, None).force_threshold_n
+    except MetricsWindowError as exc:  # the runs happened: say what they ran, not a metric
+        why = str(exc)
     results = {}
     for label, (run_settings, rec, wall, rate, dropped) in raw.items():
-        metrics = score(rec, period, threshold_n)
-        results[label] = RunResult(label, run_settings, rec, metrics, wall, rate, dropped)
+        metrics = None if why else score(rec, period, threshold_n)
+        results[label] = RunResult(label, run_settings, rec, metrics, wall, rate, dropped, why)
     return results
 
 
 def change_pct(results: dict[str, RunResult]) -> dict[str, float | None]:
-    """Percentage change of each bellow-averaged metric from off to on."""
-    return percent_change(results["off"].metrics.mean, results["on"].metrics.mean)
+    """Percentage change of each bellow-averaged metric from off to on (None where a run has
+    no metrics)."""
+    off, on = results["off"].metrics, results["on"].metrics
+    if off is None or on is None:
+        return dict.fromkeys(off.mean if off is not None else METRIC_NAMES)
+    return percent_change(off.mean, on.mean)

@@ -241,7 +241,7 @@ def _config(args: argparse.Namespace, config: RunConfig, result: RunResult) -> d
         }
     ).to_dict()
     out["port"] = args.port
-    out["force_threshold_n"] = result.metrics.force_threshold_n
+    out["force_threshold_n"] = None if result.metrics is None else result.metrics.force_threshold_n
     return out
 
 
@@ -254,9 +254,13 @@ def to_json(
 ) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for label, r in results.items():
-        entry: dict[str, Any] = {k: _clean(v) for k, v in r.metrics.mean.items()}
-        entry["per_bellow"] = {k: v.tolist() for k, v in r.metrics.per_bellow.items()}
-        entry["force_threshold_n"] = r.metrics.force_threshold_n
+        if r.metrics is None:  # too short to score: every metric null, and why
+            entry: dict[str, Any] = dict.fromkeys(METRIC_NAMES)
+            entry |= {"per_bellow": None, "force_threshold_n": None, "metrics_unavailable": r.why}
+        else:
+            entry = {k: _clean(v) for k, v in r.metrics.mean.items()}
+            entry["per_bellow"] = {k: v.tolist() for k, v in r.metrics.per_bellow.items()}
+            entry["force_threshold_n"] = r.metrics.force_threshold_n
         entry["samples"] = len(r.recording)
         entry["wall_s"] = r.wall_s
         entry["achieved_rate_hz"] = r.achieved_rate_hz
@@ -270,6 +274,10 @@ def to_json(
     return out
 
 
+def _mean(result: RunResult, name: str, factor: float) -> float | None:
+    return None if result.metrics is None else result.metrics.mean[name] * factor
+
+
 def _fmt(x: float | None, width: int = 10) -> str:
     return f"{'n/a':>{width}}" if x is None else f"{x:>{width}.4g}"
 
@@ -279,18 +287,20 @@ def print_table(
 ) -> None:
     labels = list(results)
     first = results[labels[0]]
+    threshold = "n/a" if first.metrics is None else f"{first.metrics.force_threshold_n:.4g} N"
     out.write(
         f"object {args.object}, mode {args.mode or 'custom'}, {args.rate_hz:g} Hz, "
-        f"{config.duration_s:g} s, threshold {first.metrics.force_threshold_n:.4g} N, "
-        "first cycle discarded\n"
+        f"{config.duration_s:g} s, threshold {threshold}, first cycle discarded\n"
     )
+    if first.metrics is None:
+        out.write(f"no metrics: {first.why}\n")
     change = change_pct(results) if len(labels) == 2 else {}
     head = f"{'metric':<26}" + "".join(f"{lab:>10}" for lab in labels)
     out.write(head + (f"{'change %':>10}" if change else "") + "\n")
     for name in METRIC_NAMES:
         label, factor, unit = DISPLAY[name]
         row = f"{label + ' (' + unit + ')':<26}"
-        row += "".join(_fmt(results[lab].metrics.mean[name] * factor) for lab in labels)
+        row += "".join(_fmt(_mean(results[lab], name, factor)) for lab in labels)
         if change:
             row += _fmt(change[name])
         out.write(row + "\n")
@@ -304,25 +314,27 @@ def print_table(
             "time; the rest is the controller's set-up and pre-run check)\n"
         )
     paper = PAPER_RESULTS.get(args.object)
-    if paper is not None and change:
+    if paper is not None and change and first.metrics is not None:
         _print_paper(paper, results, change, out)
 
 
 def _print_paper(
     paper: Any, results: dict[str, RunResult], change: dict[str, float | None], out: TextIO
 ) -> None:
+    off, on = results["off"].metrics, results["on"].metrics
+    assert off is not None and on is not None  # print_table shows the paper for scored runs
     out.write("\npaper (Tables 3 and 4) beside this run\n")
     out.write(f"{'':<26}{'paper':>12}{'here':>12}\n")
     rows = [
         (
             "mean force off (N)",
             f"{paper.mean_force_off_n:.4f}",
-            f"{results['off'].metrics.mean['mean_force_n']:.4f}",
+            f"{off.mean['mean_force_n']:.4f}",
         ),
         (
             "mean force on (N)",
             f"{paper.mean_force_on_n:.4f}",
-            f"{results['on'].metrics.mean['mean_force_n']:.4f}",
+            f"{on.mean['mean_force_n']:.4f}",
         ),
         ("mean force change %", f"{paper.mean_force_change_pct:.1f}", _pct(change["mean_force_n"])),
         ("RMS force change %", f"{paper.rms_force_change_pct:.1f}", _pct(change["rms_force_n"])),

@@ -144,6 +144,21 @@ def test_cli_refuses_bad_values_with_a_message():
     assert "duration_s" in out.stderr and "Traceback" not in out.stderr
 
 
+def test_a_run_too_short_for_metrics_still_reports_what_it_ran():
+    """10 s of a 0.1 Hz wave keeps no full cycle after the first: the metrics are null with
+    the reason, and what is known (samples, rate, frames) is printed; exit status 0."""
+    out = run_cli("--duration-s", "10", "--rate-hz", "18", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    for label in ("off", "on"):
+        assert data[label]["mean_force_n"] is None and data[label]["tracking_rms_m"] is None
+        assert "less than one full cycle" in data[label]["metrics_unavailable"]
+        assert data[label]["samples"] == 180 and data[label]["achieved_rate_hz"] > 0
+    assert data["change_pct"]["mean_force_n"] is None
+    table = run_cli("--duration-s", "10", "--rate-hz", "18")
+    assert table.returncode == 0 and "no metrics: metrics cannot be computed" in table.stdout
+
+
 @pytest.mark.parametrize("at_s", [3.0, 7.0, 14.0])
 def test_live_trajectory_switch_continues_without_a_jump(at_s):
     """Rising (3 s), falling (7 s) and above the new stroke (14 s: 18.8 mm > 16 mm, rising):
