@@ -70,6 +70,11 @@ class Settings(BaseSettings):
     #: gives its estimate. 15 min: on 2 workers at 18 Hz, 10,000 points of 280 s (50 M
     #: point-steps) are expected in 11 min, 99,001 of them (499 M) in 1.8 h.
     study_max_s: float = Field(default=900.0, ge=10, le=7 * 86_400)
+    #: After a restart, a queue that was running starts again on its own (off: it waits for
+    #: POST /api/queue/start, so a restart never starts the rig unless the lab opted in).
+    queue_resume: bool = False
+    #: Ended queue items kept (the oldest are trimmed beyond it).
+    queue_history_max: int = Field(default=1000, ge=1, le=1_000_000)
 
     @model_validator(mode="after")
     def _check(self) -> Settings:

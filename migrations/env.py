@@ -13,7 +13,7 @@ from alembic import context
 from sqlmodel import SQLModel
 
 import backend.db.models  # noqa: F401  (registers the tables on SQLModel.metadata)
-from backend.db import study_models  # noqa: F401  (the studies tables too)
+from backend.db import queue_models, study_models  # noqa: F401  (the studies and queue tables)
 from backend.db.engine import make_engine
 from backend.settings import Settings
 

@@ -16,6 +16,7 @@ from fastapi import Depends, Path, Request
 from sqlalchemy import Engine
 from sqlmodel import Session
 
+from backend.queue.runner import QueueRunner
 from backend.runconfig.model import MAX_ID
 from backend.runs.admission import Limits
 from backend.runs.manager import RunManager
@@ -53,12 +54,17 @@ async def get_limits(request: Request) -> Limits:
     return limits
 
 
+async def get_queue(request: Request) -> QueueRunner:
+    return request.app.state.queue
+
+
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 EngineDep = Annotated[Engine, Depends(get_engine)]
 SessionDep = Annotated[Session, Depends(get_session)]
 ManagerDep = Annotated[RunManager, Depends(get_manager)]
 LimitsDep = Annotated[Limits, Depends(get_limits)]
 TwinDep = Annotated[TwinService, Depends(get_twin)]
+QueueDep = Annotated[QueueRunner, Depends(get_queue)]
 
 #: Row ids: positive and within SQLite's INTEGER (a bigger one is a 422, not an OverflowError).
 RunId = Annotated[int, Path(ge=1, le=MAX_ID, description="a run's id")]

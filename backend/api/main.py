@@ -42,9 +42,11 @@ from backend.api.routes import (
     studies,
     twin,
 )
+from backend.api.routes import queue as queue_routes
 from backend.db.engine import check_writable, dispose_safely, make_engine, make_writer_engine
 from backend.db.migrate import REPO_ROOT, upgrade_head
 from backend.heap import freeze_long_lived
+from backend.queue.runner import QueueRunner
 from backend.runs.admission import Limits, service_defaults
 from backend.runs.manager import RunManager
 from backend.runs.stream_hub import StreamHub
@@ -136,10 +138,17 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     resumed = app.state.studies.resume()
     if resumed:
         log.warning("studies left running by a previous server resumed: %s", resumed)
+    queue = QueueRunner(engine, manager, app.state.limits, history_max=settings.queue_history_max)
+    manager.estop_listeners.append(lambda: queue.halt("stopped: an emergency stop"))
+    left = queue.start(resume=settings.queue_resume)
+    if left:
+        log.warning("queue items left running by a previous server marked interrupted: %s", left)
+    app.state.queue = queue
     freeze_long_lived(collect_first=True)
     try:
         yield
     finally:
+        await asyncio.to_thread(queue.close)
         await asyncio.to_thread(app.state.studies.close)
         point_run.shutdown()
         await asyncio.to_thread(manager.close)
@@ -160,7 +169,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     openapi.install(app)
     api = APIRouter(prefix="/api")
     routers: tuple[ModuleType, ...] = (status, config, runs, replay, samples, events, alarms)
-    routers += (estop, compare, calibrations, profiles, protocols, twin, studies, stream)
+    routers += (estop, compare, calibrations, profiles, protocols, queue_routes, twin, studies)
+    routers += (stream,)
     for module in routers:
         api.include_router(module.router)
     app.include_router(api)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -92,6 +93,9 @@ class RunManager:
             writer=self.writer, hub=hub, view=view, slot=self, stream_dt_s=1.0 / stream_hz
         )
         self.restarts = 0
+        #: Called at the start of every e-stop, before the vent is signalled: each must only set
+        #: a flag (the queue's halt), never wait.
+        self.estop_listeners: list[Callable[[], None]] = []
         self._lock = threading.Lock()
         self._starting = False
         self._closing = False
@@ -242,6 +246,8 @@ class RunManager:
         did. The `estop` event is stored by the writer once the database takes it."""
         live = self.live
         run_id = None if live is None else live.run_id
+        for listener in self.estop_listeners:
+            listener()
 
         def before_kill(message: str) -> None:
             if live is not None:

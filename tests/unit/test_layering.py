@@ -74,7 +74,7 @@ BACKEND_TIERS = [
     ["storage"],
     ["analysis"],
     ["runs"],
-    ["twin", "studies"],
+    ["twin", "studies", "queue"],
     ["api"],
     ["cli"],
 ]

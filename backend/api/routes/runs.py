@@ -19,7 +19,8 @@ from backend.db import crud
 from backend.db.models import LIVE_STATUSES, RUN_STATUSES, EventPublic, Run, RunPublic, RunsPublic
 from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import wave_of
-from backend.runs.admission import check_gains, pre_run_check, resolve_run
+from backend.runs.admission import check_gains
+from backend.runs.start import start_request
 from backend.storage.read_slots import run_heavy
 from backend.storage.writer import SampleWriter
 from backend.worker.messages import SET_GAINS_FIELDS, SetGains
@@ -39,17 +40,9 @@ def _get(session: Session, run_id: int) -> Run:
 @router.post("", status_code=201, response_model=RunPublic)
 def create_run(body: RunCreate, session: SessionDep, manager: ManagerDep, limits: LimitsDep) -> Run:
     try:
-        config = resolve_run(session, body, limits)
+        return start_request(session, body, limits, manager)
     except ValueError as exc:
         raise HTTPException(422, detail=str(exc)) from exc
-    meta = {
-        "name": body.name,
-        "operator": body.operator,
-        "notes": body.notes,
-        "object": config.object_name,
-        "mode": config.mode,
-    }
-    return manager.start_run(meta=meta, config=config, check=pre_run_check(config))
 
 
 @router.get("", response_model=RunsPublic)
