@@ -75,6 +75,9 @@ class Settings(BaseSettings):
     queue_resume: bool = False
     #: Ended queue items kept (the oldest are trimmed beyond it).
     queue_history_max: int = Field(default=1000, ge=1, le=1_000_000)
+    #: Apprise URLs the lab is notified at (e-stops, aborted runs, holds waiting for the
+    #: operator, the queue's end): ANTRUM_NOTIFY_URLS='["ntfy://lab-antrum", "mailto://..."]'.
+    notify_urls: list[str] = Field(default_factory=list, max_length=50)
 
     @model_validator(mode="after")
     def _check(self) -> Settings:

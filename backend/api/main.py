@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 from pathlib import Path
 from types import ModuleType
@@ -46,6 +46,8 @@ from backend.api.routes import queue as queue_routes
 from backend.db.engine import check_writable, dispose_safely, make_engine, make_writer_engine
 from backend.db.migrate import REPO_ROOT, upgrade_head
 from backend.heap import freeze_long_lived
+from backend.notify.events import notice_for_queue
+from backend.notify.notifier import KIND, Notifier
 from backend.queue.runner import QueueRunner
 from backend.runs.admission import Limits, service_defaults
 from backend.runs.manager import RunManager
@@ -107,6 +109,15 @@ def _manager(settings: Settings, engine: Any, hub: StreamHub, view: Any) -> RunM
     )
 
 
+def _recorder(manager: RunManager) -> Callable[[str, int | None, dict[str, Any]], None]:
+    """A notification's outcome as an event of the run it is about (stored and streamed)."""
+
+    def record(message: str, run_id: int | None, data: dict[str, Any]) -> None:
+        manager.output.on_event(t_s=None, kind=KIND, message=message, run_id=run_id, data=data)
+
+    return record
+
+
 @asynccontextmanager
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: Settings = app.state.settings
@@ -138,7 +149,15 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     resumed = app.state.studies.resume()
     if resumed:
         log.warning("studies left running by a previous server resumed: %s", resumed)
-    queue = QueueRunner(engine, manager, app.state.limits, history_max=settings.queue_history_max)
+    notifier = Notifier(settings.notify_urls, record=_recorder(manager))
+    manager.output.notify = notifier.offer
+    queue = QueueRunner(
+        engine,
+        manager,
+        app.state.limits,
+        history_max=settings.queue_history_max,
+        notify=lambda about, text: notifier.offer(notice_for_queue(about, text)),
+    )
     manager.estop_listeners.append(lambda: queue.halt("stopped: an emergency stop"))
     left = queue.start(resume=settings.queue_resume)
     if left:
@@ -149,6 +168,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         yield
     finally:
         await asyncio.to_thread(queue.close)
+        await asyncio.to_thread(notifier.close)
         await asyncio.to_thread(app.state.studies.close)
         point_run.shutdown()
         await asyncio.to_thread(manager.close)

@@ -7,9 +7,12 @@ the manager beyond that slot's three members (LiveSlot), so the two modules impo
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, Protocol
 
 from backend.db.models import utc_now
+from backend.notify.events import notice_for_end, notice_for_event
+from backend.notify.notifier import Notice
 from backend.runs.live_output import View, decimate, push_view, samples_message
 from backend.runs.live_run import LiveRun
 from backend.runs.stream_hub import StreamHub
@@ -46,6 +49,8 @@ class WorkerOutput:
         self.view = view
         self.slot = slot
         self.stream_dt_s = stream_dt_s
+        #: Where notices go (backend.notify.notifier.Notifier.offer: never blocks).
+        self.notify: Callable[[Notice], None] | None = None
 
     def on_message(self, message: Message) -> None:
         match message:
@@ -107,6 +112,8 @@ class WorkerOutput:
                 "data": data,
             }
         )
+        if self.notify is not None and (notice := notice_for_event(kind, message, run_id, data)):
+            self.notify(notice)
 
     def publish_run(self, run_id: int, status: str, reason: str, steps: int | None) -> None:
         self.hub.publish(
@@ -118,3 +125,5 @@ class WorkerOutput:
                 "n_samples": steps,
             }
         )
+        if self.notify is not None and (notice := notice_for_end(run_id, status, reason)):
+            self.notify(notice)

@@ -69,7 +69,7 @@ def imported_modules(package: str) -> dict[str, set[str]]:
 #: and the twin's process run in processes of their own and sit below the database.
 BACKEND_TIERS = [
     ["runconfig"],
-    ["settings", "heap", "process_pool"],
+    ["settings", "heap", "process_pool", "notify"],
     ["db", "worker", "view", "twin.process"],
     ["storage"],
     ["analysis"],

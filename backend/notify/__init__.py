@@ -1,0 +1,1 @@
+"""Notifications to the lab (Apprise), sent off the rig path."""
