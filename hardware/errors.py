@@ -13,6 +13,11 @@ class FrameError(RigError, ValueError):
     """A frame could not be decoded (bad CRC, bad COBS, wrong length, wrong protocol version)."""
 
 
+class SensorFaultError(RigError, ValueError):
+    """A reading was not a number (NaN or infinite): a sensor or its line failed. The loop
+    vented the rig before raising it; nothing computed from the reading was commanded."""
+
+
 class SafetyLimitError(RigError):
     """A reading or command crossed a configured safety limit; the rig has been vented."""
 

@@ -24,9 +24,10 @@ from controller.model.params import BellowParams, SdreWeights, default_weights
 from controller.motion.desired import DesiredMotion
 from controller.motion.protocol import ProtocolClock, RunProtocol
 from controller.motion.trajectory import Wave, custom
-from hardware.errors import SafetyLimitError
+from hardware.errors import SafetyLimitError, SensorFaultError
 from hardware.rig import FloatArray, Reading, Rig
 from loop.protocol_steps import ProtocolProgress, StepTransition
+from loop.suspension import Held, resume_loop, suspend_loop
 
 #: A reading above this (N) vents the rig and aborts the run, unless a run sets its own.
 DEFAULT_FORCE_LIMIT_N = 5.0
@@ -201,6 +202,11 @@ class ClosedLoop:
         )
         self.desired = DesiredMotion(settings.trajectory)
         self.steps_done = 0
+        #: Control steps the run is extended by: the spans it was suspended (loop.suspension).
+        self.extra_steps = 0
+        self.vented = False
+        self.held: Held | None = None
+        self._last_disp_m: FloatArray | None = None
         self.protocol: ProtocolProgress | None = None
         if settings.protocol is not None:
             clock = ProtocolClock(settings.protocol, settings.rate_hz)
@@ -217,7 +223,9 @@ class ClosedLoop:
 
     @property
     def done(self) -> bool:
-        if self.steps_done >= self.settings.n_steps:
+        if self.held is not None:
+            return False  # a suspended run holds until it resumes or is aborted
+        if self.steps_done >= self.settings.n_steps + self.extra_steps:
             return True
         return self.protocol is not None and self.protocol.clock.over(self.steps_done)
 
@@ -254,12 +262,32 @@ class ClosedLoop:
             self.admittance.set_enabled(enabled)
 
     def vent(self) -> None:
-        """Vent the rig (a protocol's vented hold; the loop then commands nothing)."""
+        """Vent the rig and command nothing until `unvent` (a vented hold or suspension)."""
         self.rig.vent()
+        self.vented = True
+        self._last_disp_m = None
 
-    def reset_estimates(self) -> None:
-        """Forget the inner law's estimates (after a vented hold they followed no command)."""
+    def unvent(self) -> None:
+        """Control again after a vented span: the inner law's estimates followed no command
+        meanwhile, so they are forgotten."""
         self.controller.reset()
+        self.vented = False
+
+    def suspend(self, *, vent: bool, condition: str = "") -> Held:
+        """Hold the ring at rest, vented or relaxed under control (loop.suspension)."""
+        self.held = suspend_loop(self, vent=vent, condition=condition)
+        return self.held
+
+    def resume(self) -> int:
+        """Resume the held wave at the start of its cycle, faded in from where the rig is;
+        returns the steps the run (and its protocol step) is extended by (loop.suspension)."""
+        assert self.held is not None
+        extended = resume_loop(self, self.held, self.rig.read().disp_m)
+        self.held = None
+        self.extra_steps += extended
+        if self.protocol is not None:
+            self.protocol.clock.extend(extended)
+        return extended
 
     def set_trajectory(self, trajectory: Wave) -> None:
         """Switch the reference live without a jump (controller.motion.desired); the cycle horizon
@@ -272,14 +300,15 @@ class ClosedLoop:
         k = self.steps_done
         dt = self.settings.dt_s
         t = k * dt
-        if self.protocol is not None:
+        if self.protocol is not None and self.held is None:  # a suspension stops its clock
             self.protocol.before_step(self, k)
         reading = self.rig.read()
+        self._check_finite(reading)
         self._check_force(reading.force_n)
         self.admittance.advance(reading.force_n)
         desired = self.desired.at(t)
         ref_now = desired.shifted(self.admittance.offsets())
-        if self.protocol is not None and self.protocol.vented:
+        if self.vented:
             return self._vented_step(t, desired.disp_m, ref_now.disp_m, reading)
         ref_next = self.desired.at(t + dt).shifted(self.admittance.offsets_next())
         u = self.controller.step(
@@ -307,9 +336,9 @@ class ClosedLoop:
         velocity is the displacement's backward difference (the controller's estimator does not
         run); the command is 0 Pa (vent), the pressure what the rig measures, or 0 Pa gauge
         (the chamber open to atmosphere) on a rig that measures none."""
-        assert self.protocol is not None
         dt = self.settings.dt_s
-        velocity = self.protocol.vented_velocity(reading.disp_m, dt)
+        last, self._last_disp_m = self._last_disp_m, reading.disp_m.copy()
+        velocity = np.zeros_like(reading.disp_m) if last is None else (reading.disp_m - last) / dt
         self.rig.advance(dt)
         self.steps_done += 1
         zero = np.zeros_like(reading.disp_m)
@@ -324,6 +353,18 @@ class ClosedLoop:
             zero,
             np.array(pressure, dtype=float),
         )
+
+    def _check_finite(self, reading: Reading) -> None:
+        """SensorFaultError (the rig vented) for a reading that is not a number."""
+        pressure = reading.pressure_pa
+        for name, values in (("disp_m", reading.disp_m), ("force_n", reading.force_n),
+                             ("pressure_pa", pressure)):  # fmt: skip
+            if values is not None and not np.isfinite(values).all():
+                self.rig.vent()
+                bellow = int(np.flatnonzero(~np.isfinite(values))[0])
+                raise SensorFaultError(
+                    f"{name} must be finite, got {values} (bellow {bellow}); the rig was vented"
+                )
 
     def _check_force(self, force_n: FloatArray) -> None:
         limit = self.settings.force_limit_n

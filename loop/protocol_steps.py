@@ -17,12 +17,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
-import numpy as np
-
 from controller.laws.admittance import AdmittanceGains
 from controller.motion.protocol import ProtocolClock, step_seed, vents, waits
 from controller.motion.trajectory import Wave
-from hardware.rig import FloatArray
 
 
 class SteppedLoop(Protocol):
@@ -34,9 +31,12 @@ class SteppedLoop(Protocol):
 
     def set_admittance_enabled(self, enabled: bool) -> None: ...
 
+    @property
+    def vented(self) -> bool: ...
+
     def vent(self) -> None: ...
 
-    def reset_estimates(self) -> None: ...
+    def unvent(self) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -53,15 +53,13 @@ class StepTransition:
 
 
 class ProtocolProgress:
-    """The protocol state of one loop: its clock, whether the rig is vented by a hold, and
-    the transitions not yet taken by the worker."""
+    """The protocol state of one loop: its clock, its seed, and the transitions not yet taken
+    by the worker."""
 
     def __init__(self, clock: ProtocolClock, seed: int) -> None:
         self.clock = clock
         self.seed = seed
-        self.vented = False
         self._pending: list[StepTransition] = []
-        self._last_disp_m: FloatArray | None = None
 
     def before_step(self, loop: SteppedLoop, k: int) -> None:
         """Enter the step due at control step k, if one is."""
@@ -70,9 +68,8 @@ class ProtocolProgress:
             return
         step = self.clock.protocol.steps[index]
         self.clock.enter(index, k)
-        if self.vented:  # leaving a vented hold: the law's estimates followed no command
-            loop.reset_estimates()
-            self.vented = False
+        if loop.vented:  # leaving a vented hold: the law's estimates followed no command
+            loop.unvent()
         loop.set_trajectory(step.wave(step_seed(self.seed, index)))
         if step.gains is not None:
             loop.set_gains(step.gains)
@@ -80,8 +77,6 @@ class ProtocolProgress:
             loop.set_admittance_enabled(step.admittance)
         if vents(step):
             loop.vent()
-            self.vented = True
-            self._last_disp_m = None
         self._pending.append(
             StepTransition(
                 index=index,
@@ -93,14 +88,6 @@ class ProtocolProgress:
                 note=step.note,
             )
         )
-
-    def vented_velocity(self, disp_m: FloatArray, dt_s: float) -> FloatArray:
-        """The backward difference of the displacement (m/s), 0 at a vented hold's first step."""
-        last = self._last_disp_m
-        self._last_disp_m = disp_m.copy()
-        if last is None:
-            return np.zeros_like(disp_m)
-        return np.asarray((disp_m - last) / dt_s, dtype=float)
 
     def take(self) -> list[StepTransition]:
         pending, self._pending = self._pending, []

@@ -8,6 +8,7 @@ import numpy as np
 
 from backend.runconfig.model import LOOP_BELLOW, CalibrationObject, RunConfig
 from controller.model.params import BellowParams
+from hardware.simulated.faults import FaultyRig
 from hardware.simulated.objects import ContactObject, ThreePhaseObject, make_object
 from hardware.simulated.rig import SimulatedRig
 from loop.closed_loop import LoopSettings
@@ -73,3 +74,11 @@ def simulated_rig(config: RunConfig) -> SimulatedRig:
         options=sim.options,
         models=_on_the_loop(sim.models, bellow),
     )
+
+
+def run_rig(config: RunConfig) -> SimulatedRig | FaultyRig:
+    """The simulated rig a run plays on: with its scheduled faults, if it has any (a run
+    without them gets the plain rig, exactly as before)."""
+    rig = simulated_rig(config)
+    faults = config.simulation.faults
+    return FaultyRig(rig, faults) if faults else rig

@@ -16,7 +16,8 @@ every unknown key is refused with its name.
     limits             force limit and pressure limits
     rig                "sim" or "serial"
     simulation         the simulated rig: seed and every option (noise, delay, valves, …),
-                       and the rig profile it plays, if any
+                       the rig profile it plays, if any, and faults scheduled on its clock
+    suspension         when a transient holds the rig safe and the run resumes (or aborts)
     protocol           mode `protocol`: the steps the run goes through (backend.runconfig
                        .protocol), seeded by simulation.seed; trajectory is then only the
                        wave held before step 0 is entered (before the first control step) and
@@ -47,6 +48,7 @@ from controller.model.params import (
 )
 from controller.motion.trajectory import MAX_FREQUENCY_HZ, MODES, Trajectory
 from hardware.rig import N_BELLOWS
+from hardware.simulated.faults import ScheduledFault
 from hardware.simulated.objects import OBJECT_NAMES
 from hardware.simulated.rig import SimulationOptions
 from loop.closed_loop import DEFAULT_FORCE_LIMIT_N
@@ -172,14 +174,34 @@ class LimitsConfig(BaseModel):
 
 
 class SimulationConfig(BaseModel):
-    """The simulated rig: its seed, every option, and the profile it plays (per-bellow models,
-    None: the design perturbed by the seed)."""
+    """The simulated rig: its seed, every option, the profile it plays (per-bellow models,
+    None: the design perturbed by the seed), and faults scheduled on its clock
+    (hardware.simulated.faults)."""
 
     model_config = _STRICT
     seed: int = Field(1, ge=0, le=2**31 - 1)
     options: SimulationOptions = Field(default_factory=SimulationOptions)
     profile_id: int | None = Field(None, ge=1, le=MAX_ID)
     models: tuple[BellowParams, ...] | None = None
+    faults: tuple[ScheduledFault, ...] = Field((), max_length=100)
+
+
+class SuspensionConfig(BaseModel):
+    """When a run holds the rig safe instead of ending, and how it resumes
+    (backend.worker.suspension): a lost link, a sensor fault and a pressure that does not
+    follow its command for pressure_error_s (s) vent the rig; a force above soft_force_fraction
+    of the hard limit for soft_force_s (s) relaxes it under control; the condition clear for
+    resume_after_s (s) resumes the run at the start of its cycle; held past max_hold_s (s), it
+    is aborted. enabled false: any of these ends the run as before (failed or aborted)."""
+
+    model_config = _STRICT
+    enabled: bool = True
+    resume_after_s: float = Field(2.0, ge=0, le=3600)
+    max_hold_s: float = Field(300.0, gt=0, le=86_400)
+    soft_force_fraction: float = Field(0.8, ge=0, lt=1, description="0: no soft limit")
+    soft_force_s: float = Field(2.0, ge=0, le=3600)
+    pressure_error_pa: float | None = Field(40e3, gt=0, le=1e6, description="None: not watched")
+    pressure_error_s: float = Field(3.0, ge=0, le=3600)
 
 
 class RunConfig(BaseModel):
@@ -199,6 +221,7 @@ class RunConfig(BaseModel):
     rig: Literal["sim", "serial"] = "sim"
     simulation: SimulationConfig = Field(default_factory=SimulationConfig)
     protocol: ProtocolConfig | None = None
+    suspension: SuspensionConfig = Field(default_factory=SuspensionConfig)
 
     @model_validator(mode="after")
     def _protocol_mode(self) -> RunConfig:

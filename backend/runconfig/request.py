@@ -35,12 +35,14 @@ from backend.runconfig.model import (
     MAX_RATE_HZ,
     MIN_RATE_HZ,
     Mode,
+    SuspensionConfig,
     WeightsConfig,
 )
 from backend.runconfig.protocol import ProtocolSteps, protocol_refusal
 from controller.laws.admittance import AdmittanceGains
 from controller.motion.trajectory import MAX_STROKE_M, Trajectory
 from hardware.simulated.actuator import ValveOptions
+from hardware.simulated.faults import FAULT_KINDS, MAX_FAULT_S
 from hardware.simulated.objects import OBJECT_NAMES
 from hardware.simulated.rig import SimulationOptions
 
@@ -127,6 +129,7 @@ def _from_json(kind: Any) -> Any:
 
 
 GainsIn = partial(AdmittanceGains, "GainsIn")
+SuspensionIn = partial(SuspensionConfig, "SuspensionIn")
 ValveIn = partial(ValveOptions, "ValveIn")
 OptionsIn = partial(SimulationOptions, "SimulationOptionsIn", nested={"valve": ValveIn})
 WeightsIn = partial(WeightsConfig, "WeightsIn")
@@ -178,13 +181,26 @@ class ControllerIn(BaseModel):
     profile_id: RowId | None = None
 
 
+class FaultIn(BaseModel):
+    """A fault of the simulated rig on its clock (s): the link lost, a bellow's force sensor
+    reading NaN, or the supply line lost (hardware.simulated.faults)."""
+
+    model_config = REQUEST
+    kind: Literal[FAULT_KINDS]  # type: ignore[valid-type]
+    at_s: float = Field(ge=0, le=MAX_FAULT_S)
+    duration_s: float = Field(ge=0, le=MAX_FAULT_S)
+    bellow: Annotated[int, Field(ge=0, le=4), WHOLE] = 0
+
+
 class SimulationIn(BaseModel):
-    """The simulated rig: seed, option overrides, and a rig profile for it to play."""
+    """The simulated rig: seed, option overrides, a rig profile for it to play, and faults
+    scheduled on its clock (to test suspensions without hardware)."""
 
     model_config = REQUEST
     seed: Seed | None = None
     options: OptionsIn | None = None  # type: ignore[valid-type]
     profile_id: RowId | None = None
+    faults: list[FaultIn] | None = Field(None, max_length=100)
 
 
 def inline_protocol(value: Any) -> Any:
@@ -238,6 +254,9 @@ class RunCreate(BaseModel):
     trajectory: TrajectoryIn | None = None
     controller: ControllerIn | None = None
     simulation: SimulationIn | None = None
+    suspension: SuspensionIn | None = Field(  # type: ignore[valid-type]
+        None, description="when a transient holds the rig safe and how the run resumes"
+    )
     protocol: ProtocolRef | None = Field(
         None,
         description="a protocol to run (mode becomes 'protocol', its steps set the motion "

@@ -249,8 +249,10 @@ def resolve(request: RunCreate, defaults: ServiceDefaults, lookups: Lookups) -> 
             "options": _options(simulation.get("options", {})),
             "profile_id": sim_profile,
             "models": _profile(sim_profile, lookups, "simulation"),
+            "faults": simulation.get("faults", ()),
         },
         "protocol": protocol,
+        "suspension": given(request.suspension),
     }
     try:
         config = RunConfig.model_validate(data)

@@ -16,6 +16,7 @@ from typing import Any
 from backend.runconfig.model import parse_wave
 from controller.laws.admittance import AdmittanceGains
 from loop.closed_loop import ClosedLoop
+from loop.suspension import NO_STEPS, VENTING
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,10 @@ class TimelineChange:
     admittance_enabled: bool | None = None
     resume: bool = False
     operator: str = ""
+    #: A suspension to apply ({condition, why}), and one to end ({periods}: how long a
+    #: replayed link loss holds, in control periods, before it resumes).
+    suspend: dict[str, Any] | None = None
+    unsuspend: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -73,6 +78,21 @@ def apply_change(loop: ClosedLoop, change: TimelineChange) -> None:
         apply_gains(loop, change.gains, change.ramp_s, change.enabled)
     if change.resume and loop.protocol is not None:
         loop.protocol.clock.request_continue()
+    apply_suspension(loop, change)
+
+
+def apply_suspension(loop: ClosedLoop, change: TimelineChange) -> None:
+    """A stored suspension or resume, for a twin (which has no worker to hold for it): a lost
+    link's periods pass on the rig's clock with no step, then it resumes; a hold of steps
+    resumes at its stored step (its held steps are the loop's own, at rest)."""
+    if change.suspend is not None and loop.held is None:
+        condition = str(change.suspend["condition"])
+        loop.suspend(vent=condition in VENTING, condition=condition)
+    if change.unsuspend is not None and loop.held is not None:
+        if loop.held.condition in NO_STEPS:
+            for _ in range(int(change.unsuspend["periods"])):
+                loop.rig.advance(loop.settings.dt_s)
+        loop.resume()
 
 
 def by_step(timeline: Iterable[TimelineChange]) -> dict[int, list[TimelineChange]]:

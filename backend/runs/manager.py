@@ -43,6 +43,7 @@ from backend.worker.messages import (
     AbortRun,
     Command,
     ContinueHold,
+    PauseRun,
     RunSpec,
     SetGains,
     SetMode,
@@ -170,7 +171,12 @@ class RunManager:
                 EventOp(t_s=0.0, kind="check", message=message, run_id=run.id, data=check)
             )
         spec = RunSpec(
-            run.id, config, batch_steps=self.batch_steps, timeline=timeline, ending=ending
+            run.id,
+            config,
+            batch_steps=self.batch_steps,
+            timeline=timeline,
+            ending=ending,
+            supervised=source_run_id is None,  # a replay applies its source's suspensions
         )
         if self.view is not None:
             reset_view(self.view, meta["object"], config)
@@ -227,6 +233,12 @@ class RunManager:
                 "another mode"
             )
         self._send(SetMode(run_id, mode, trajectory, admittance_enabled))
+
+    def pause_run(self, run_id: int, operator: str = "", *, resume: bool = False) -> None:
+        """Pause the live run (a suspension relaxed under control) or resume a paused one;
+        the worker says what it did in an event (an error event when there was nothing to)."""
+        self.live_run(run_id)
+        self._send(PauseRun(run_id, operator, resume))
 
     def continue_hold(self, run_id: int, operator: str = "") -> dict[str, Any]:
         """Continue the hold the live protocol run waits in, as the worker last said it does

@@ -3,11 +3,12 @@
 The plan of a replay is read from what the source run stored, nothing else:
 
     config     the source's RunConfig with rig "sim", realtime off, and duration_s the steps the
-               source ran (n / rate_hz, so RunConfig.n_steps = round(n / rate · rate) = n)
-    timeline   each `gains`, `mode` and `continue` event, in the order stored, at the control
-               step it took effect at: its data's `step` (written by the worker), or
-               round(t_s · rate_hz) for events stored before the step was (t_s = step · dt
-               exactly, so the two agree)
+               source ran (n / rate_hz, so RunConfig.n_steps = round(n / rate · rate) = n),
+               less those its resumes lengthened it by (the replay's resumes add them again)
+    timeline   each `gains`, `mode`, `continue`, `suspend` and `resume` event, in the order
+               stored, at the control step it took effect at: its data's `step` (written by
+               the worker), or round(t_s · rate_hz) for events stored before the step was
+               (t_s = step · dt exactly, so the two agree)
     ending     how the source ended, if not `completed`: after its last step the replay ends
                with the source's status and the event that ended it (a `stop`, an `estop`, a
                `safety` trip or a `fault`), its reason saying which run's end it replays
@@ -33,7 +34,7 @@ from backend.storage.reads import extent
 from backend.worker.messages import SET_GAINS_FIELDS
 
 #: The events that changed a live run, in what the worker stores with them.
-TIMELINE_KINDS = ("gains", "mode", "continue")
+TIMELINE_KINDS = ("gains", "mode", "continue", "suspend", "resume")
 #: The events that end a run other than by completing it, and what a replay's reason calls each.
 ENDING_KINDS = {
     "stop": "stop",
@@ -80,6 +81,12 @@ def timeline_change(event: Event, rate_hz: float) -> TimelineChange:
     step = event_step(event, rate_hz)
     if event.kind == "continue":
         return TimelineChange(step, resume=True, operator=str(data.get("operator", "")))
+    if event.kind == "suspend":
+        why = {"condition": str(data["condition"]), "why": str(data["why"])}
+        return TimelineChange(step, suspend=why)
+    if event.kind == "resume":
+        held = {"periods": int(data["periods"]), "extended_steps": int(data["extended_steps"])}
+        return TimelineChange(step, unsuspend=held)
     if event.kind == "mode":
         return TimelineChange(
             step,
@@ -159,7 +166,10 @@ def plan_replay(session: Session, run_id: int) -> ReplayPlan:
     events = list(crud.list_events(session, run_id=run_id))
     timeline = timeline_of(events, source.rate_hz, steps)
     ending = replay_ending(run, events, steps)
-    return ReplayPlan(run_id, source, replay_config(source, steps), timeline, steps, ending)
+    # a resume lengthens the run again in the replay: its duration is the steps without them
+    lengthened = sum(int(c.unsuspend.get("extended_steps", 0)) for c in timeline if c.unsuspend)
+    config = replay_config(source, steps - lengthened)
+    return ReplayPlan(run_id, source, config, timeline, steps, ending)
 
 
 def replay_meta(run: Run, body: dict[str, Any]) -> dict[str, Any]:

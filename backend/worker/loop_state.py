@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from backend.runconfig.build import loop_settings
 from backend.runconfig.timeline import by_step
 from backend.worker.messages import BATCH_COLUMNS, N_BELLOWS, RunSpec
+from backend.worker.suspension import Suspension, Watch
 from hardware.pacing import DeadlinePacer
 from hardware.rig import Rig, line_service
 from loop.closed_loop import SAMPLE_FIELDS, ClosedLoop
@@ -30,6 +31,16 @@ class WorkerRun:
         paced = spec.realtime or self.line is not None
         self.pacer = DeadlinePacer(self.loop.settings.dt_s) if paced else None
         self.timeline = by_step(spec.timeline)
+        policy = spec.config.suspension
+        self.watch: Watch | None = None
+        if spec.supervised and policy.enabled:
+            self.watch = Watch(
+                policy,
+                self.loop.settings.dt_s,
+                self.loop.settings.force_limit_n,
+                self.loop.pressure_measured,
+            )
+        self.suspension: Suspension | None = None
         self.batch = np.empty((spec.batch_steps, BATCH_COLUMNS))
         self.n_batch = 0
         self.batch_start = 0

@@ -2,7 +2,7 @@
 dispatched with `match` on each side.
 
 Commands in, on the command pipe: StartRun, StopRun, AbortRun, SetMode, ContinueHold,
-Shutdown. Gains do not
+PauseRun, Shutdown. Gains do not
 use the pipe: they go through a one-slot mailbox (GainsMailbox, latest wins), and the emergency
 stop has a channel of its own (EstopChannel); see backend.worker.channels.
 
@@ -40,6 +40,8 @@ class RunSpec:
     flush_s: float = 0.05
     timeline: tuple[TimelineChange, ...] = ()
     ending: TimelineEnd | None = None
+    #: Watch for suspensions (backend.worker.suspension); a replay applies its source's instead.
+    supervised: bool = True
 
     @property
     def realtime(self) -> bool:
@@ -133,11 +135,21 @@ class ContinueHold:
 
 
 @dataclass(frozen=True)
+class PauseRun:
+    """An operator pauses the live run (a suspension, relaxed under control) or, with
+    resume, lets a paused one go on."""
+
+    run_id: int
+    operator: str = ""
+    resume: bool = False
+
+
+@dataclass(frozen=True)
 class Shutdown:
     """Vent, end a live run `interrupted`, and exit."""
 
 
-Command = StartRun | StopRun | AbortRun | SetMode | ContinueHold | Shutdown
+Command = StartRun | StopRun | AbortRun | SetMode | ContinueHold | PauseRun | Shutdown
 
 
 # -- messages (worker -> server) ---------------------------------------------------------------

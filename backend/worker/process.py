@@ -32,6 +32,7 @@ from backend.worker.messages import (
     ContinueHold,
     Ended,
     Message,
+    PauseRun,
     RunSpec,
     Samples,
     SetGains,
@@ -53,9 +54,12 @@ from backend.worker.protocol_events import (
 )
 from backend.worker.rigs import make_serial_rig, make_sim_rig
 from backend.worker.scheduling import raise_priority, set_scheduler
-from hardware.errors import RigError, SafetyLimitError
+from backend.worker.suspension import Suspension
+from hardware.errors import RigConnectionError, RigError, SafetyLimitError, SensorFaultError
 from hardware.pacing import Stall
 from hardware.rig import Rig
+from loop.closed_loop import Sample
+from loop.suspension import NO_STEPS
 
 log = logging.getLogger(__name__)
 
@@ -159,6 +163,9 @@ class Worker:
             case ContinueHold(run_id=run_id, operator=who) if self._is_live(run_id):
                 assert self.live is not None
                 self.continue_hold(self.live, who)
+            case PauseRun(run_id=run_id, operator=who, resume=go_on) if self._is_live(run_id):
+                assert self.live is not None
+                self.pause(self.live, who, go_on)
             case _:
                 text = f"{type(command).__name__} ignored: its run is not live"
                 self.event(kind="error", message=text, run_id=None)
@@ -268,6 +275,16 @@ class Worker:
         """A replayed live change, through the same calls (and events) as the original. A mode
         goes first: in a live run the pipe (modes) is serviced before the gains mailbox."""
         run_id = live.spec.run_id
+        if change.suspend is not None:
+            self.suspend(live, str(change.suspend["condition"]), str(change.suspend["why"]))
+        held = live.suspension
+        if change.unsuspend is not None and held is not None:
+            periods = int(change.unsuspend["periods"])
+            if held.condition in NO_STEPS:
+                held.replay_periods = periods  # held_step holds them, probing, then resumes
+            else:  # its steps were held: it resumes before this one, as its source did
+                held.periods = periods
+                self.resume(live, held)
         if change.resume:
             self.continue_hold(live, change.operator)
         if change.mode is not None and change.trajectory is not None:
@@ -288,10 +305,40 @@ class Worker:
         gains = self.gains.take()
         if gains is not None and gains.run_id == live.spec.run_id:
             self.set_gains(live, gains)
-        for change in live.timeline.get(live.loop.steps_done, ()):
+        # popped: a link lost holds at one step for many periods, and applies its changes once
+        for change in live.timeline.pop(live.loop.steps_done, ()):
             self.replay_change(live, change)
+        if live.suspension is not None:
+            self.held_step(live, live.suspension)
+        else:
+            self.control_step(live)
+        if self.live is not live:
+            return
+        if live.loop.done:
+            self.finish(live)
+            return
+        now = time.perf_counter()
+        if live.n_batch == live.batch.shape[0] or (
+            live.pacer is not None and now - live.last_flush_s > live.spec.flush_s
+        ):
+            self.flush()
+        if live.pacer is not None and live.pacer.wait(self.pacer_poll):
+            stall = live.pacer.take_stall()
+            if stall is not None:
+                self.report_stall(live, stall)
+
+    def control_step(self, live: WorkerRun) -> None:
+        """One control step; a transient a watched run can hold through suspends it."""
         try:
             sample = live.loop.step()
+        except (RigConnectionError, SensorFaultError) as exc:
+            if live.watch is None:
+                self.loop_error(live, exc)
+            elif isinstance(exc, SensorFaultError):
+                self.suspend(live, "sensor_fault", f"a sensor failed: {exc}")
+            else:
+                self.suspend(live, "link_lost", f"the link was lost ({exc})")
+            return
         except (RigError, ValueError, ArithmeticError) as exc:
             self.loop_error(live, exc)
             return
@@ -307,18 +354,122 @@ class Worker:
             self.end("failed", f"{why}: the rig was vented; the step was not stored", "fault")
             return
         live.n_batch += 1
-        if live.loop.done:
-            self.finish(live)
+        tripped = None if live.watch is None else live.watch.trip(sample)
+        if tripped is not None:
+            self.suspend(live, *tripped)
+
+    def suspend(self, live: WorkerRun, condition: str, why: str) -> None:
+        """Hold the rig safe (backend.worker.suspension): the run stays live, `suspended`."""
+        step = live.loop.steps_done
+        held = Suspension(condition, why, since_step=step)
+        try:
+            live.loop.suspend(vent=held.vent, condition=condition)
+        except RigError:
+            log.exception("venting for a suspension failed")  # a serial watchdog vents anyway
+        live.suspension = held
+        data = {"step": step, "condition": condition, "vent": held.vent, "why": why}
+        self.event(
+            t_s=live.loop.t_s, kind="suspend", message=f"suspended: {why}",
+            run_id=live.spec.run_id, data=data,
+        )  # fmt: skip
+        self.send_status()
+
+    def held_step(self, live: WorkerRun, held: Suspension) -> None:
+        """One period of a suspension: the rig held (a read probed, or a step at rest), the
+        condition looked at, and the run resumed or aborted when it is time."""
+        dt = live.loop.settings.dt_s
+        held.periods += 1
+        policy = live.spec.config.suspension
+        if live.watch is not None and held.periods * dt > policy.max_hold_s:
+            why = (
+                f"suspended ({held.why}) for longer than max_hold_s = {policy.max_hold_s:g} s: "
+                "aborted; the rig was vented"
+            )
+            self.end("aborted", why, "suspend_timeout", event_data={"step": live.loop.steps_done})
             return
-        now = time.perf_counter()
-        if live.n_batch == live.batch.shape[0] or (
-            live.pacer is not None and now - live.last_flush_s > live.spec.flush_s
-        ):
-            self.flush()
-        if live.pacer is not None and live.pacer.wait(self.pacer_poll):
-            stall = live.pacer.take_stall()
-            if stall is not None:
-                self.report_stall(live, stall)
+        sample, finite = None, False
+        if held.condition in NO_STEPS:
+            finite = self._probe(live)
+            live.rig.advance(dt)  # rig time passes (a serial rig's clock is the pacer's)
+        else:
+            sample, finite = self._held_sample(live, held)
+        if self.live is not live:
+            return
+        if held.replay_periods is not None:  # a replay: its source's hold, period for period
+            if held.periods >= held.replay_periods:
+                self.resume(live, held)
+            return
+        if live.watch is None:
+            return  # a replay's hold of steps ends at its stored resume
+        held.clear_periods = held.clear_periods + 1 if held.clear(sample, finite, live.watch) else 0
+        ready = held.operator_resumed or held.clear_periods * dt >= policy.resume_after_s
+        if ready and (held.condition != "paused" or held.operator_resumed):
+            self.resume(live, held)
+
+    def _probe(self, live: WorkerRun) -> bool:
+        """Whether the rig answers with a reading that is all numbers."""
+        try:
+            reading = live.rig.read()
+        except RigError:
+            return False
+        values = [reading.disp_m, reading.force_n, reading.pressure_pa]
+        return all(v is None or np.isfinite(v).all() for v in values)
+
+    def _held_sample(self, live: WorkerRun, held: Suspension) -> tuple[Sample | None, bool]:
+        """A step at rest during a hold; its sample stored when it is finite."""
+        try:
+            sample = live.loop.step()
+        except (RigConnectionError, SensorFaultError) as exc:  # probe it from now on
+            held.condition = "sensor_fault" if isinstance(exc, SensorFaultError) else "link_lost"
+            live.rig.advance(live.loop.settings.dt_s)
+            return None, False
+        except (RigError, ValueError, ArithmeticError) as exc:
+            self.loop_error(live, exc)
+            return None, False
+        row = live.batch[live.n_batch]
+        pack_row(row, sample)
+        if not np.isfinite(row).all():
+            held.dropped += 1
+            return sample, False
+        live.n_batch += 1
+        return sample, True
+
+    def resume(self, live: WorkerRun, held: Suspension) -> None:
+        dt = live.loop.settings.dt_s
+        extended = live.loop.resume()
+        live.suspension = None
+        data = {
+            "step": live.loop.steps_done,
+            "condition": held.condition,
+            "periods": held.periods,
+            "held_s": held.periods * dt,
+            "held_steps": live.loop.steps_done - held.since_step,
+            "extended_steps": extended,
+            "not_stored": held.dropped,
+        }
+        text = (
+            f"resumed after {held.periods * dt:.2f} s held ({held.condition}), at the start of "
+            "the cycle it was in"
+        )
+        self.event(t_s=live.loop.t_s, kind="resume", message=text, run_id=live.spec.run_id,
+                   data=data)  # fmt: skip
+        self.send_status()
+
+    def pause(self, live: WorkerRun, operator: str, resume: bool) -> None:
+        held = live.suspension
+        who = operator or "the operator"
+        if resume:
+            if held is None or held.condition != "paused":
+                text = "resume ignored: the run is not paused"
+                self.event(t_s=live.loop.t_s, kind="error", message=text, run_id=live.spec.run_id)
+                return
+            held.operator_resumed = True
+            return
+        if held is not None:
+            text = f"pause ignored: the run is already suspended ({held.condition})"
+            self.event(t_s=live.loop.t_s, kind="error", message=text, run_id=live.spec.run_id)
+            return
+        self.suspend(live, "paused", f"paused by {who}")
 
     def report_stall(self, live: WorkerRun, stall: Stall) -> None:
         """The loop stood still (stopped, starved): an event at the step it resumes with, and a
@@ -438,6 +589,13 @@ class Worker:
             status["realtime"] = live.spec.realtime
             status["rate_hz"] = live.spec.config.rate_hz
             status["protocol"] = protocol_status(live.loop)
+            held = live.suspension
+            status["suspension"] = None if held is None else {
+                "condition": held.condition,
+                "why": held.why,
+                "vent": held.vent,
+                "held_s": held.periods * live.loop.settings.dt_s,
+            }  # fmt: skip
             status.update(loop_stats(live))
         elif self.serial_rig is not None:
             status["rig"] = asdict(self.serial_rig.info)

@@ -69,7 +69,7 @@ def protocol_status(loop: ClosedLoop) -> dict[str, Any] | None:
         "note": step.note,
         "left_s": clock.left_s(loop.steps_done),
         "waiting": clock.waiting,
-        "vented": loop.protocol.vented,
+        "vented": loop.vented,
     }
 
 

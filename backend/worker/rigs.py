@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-from backend.runconfig.build import simulated_rig
+from backend.runconfig.build import run_rig
 from backend.runconfig.model import RunConfig
 from hardware.rig import Rig
 
 
 def make_sim_rig(config: RunConfig) -> Rig:
-    """The run's simulated rig: its seed, options, object, limits and profile (RunConfig)."""
-    return simulated_rig(config)
+    """The run's simulated rig: its seed, options, object, limits, profile and scheduled
+    faults (RunConfig)."""
+    return run_rig(config)
 
 
 def make_serial_rig(

@@ -74,11 +74,23 @@ class DesiredMotion:
     def switch(self, trajectory: Wave, t_s: float) -> None:
         """Continue with `trajectory` from run time t_s without a jump (module docstring)."""
         now = self.at(t_s)
+        clock_s = trajectory.clock_at(float(now.disp_m[0]), rising=float(now.vel_m_s[0]) >= 0.0)
+        self._continue(trajectory, clock_s, t_s, now)
+
+    def resume(
+        self, trajectory: Wave, clock_s: float, t_s: float, from_disp_m: FloatArray | None = None
+    ) -> None:
+        """Continue with `trajectory` at its clock time clock_s from run time t_s (a resumed
+        suspension: the start of the cycle it was in), the jump blended out as a switch's is:
+        from where the rig is (from_disp_m, at rest: a vented rig relaxed wherever it went),
+        or from where x_d is."""
+        now = self.at(t_s) if from_disp_m is None else ReferencePoint.at_rest(from_disp_m)
+        self._continue(trajectory, clock_s, t_s, now)
+
+    def _continue(self, trajectory: Wave, clock_s: float, t_s: float, now: ReferencePoint) -> None:
         self._last = None
         self.trajectory = trajectory
-        self.origin_s = t_s - trajectory.clock_at(
-            float(now.disp_m[0]), rising=float(now.vel_m_s[0]) >= 0.0
-        )
+        self.origin_s = t_s - clock_s
         x_new, _, _ = trajectory.motion(t_s - self.origin_s)
         jump = now.disp_m - x_new
         largest = float(np.abs(jump).max())

@@ -356,6 +356,10 @@ class ProtocolClock:
             return self.index + 1
         return None
 
+    def extend(self, steps: int) -> None:
+        """Lengthen the current step by `steps` control steps (a suspension's)."""
+        self.began_at += steps
+
     def enter(self, index: int, k: int) -> None:
         self.index, self.began_at, self._continued = index, k, False
 

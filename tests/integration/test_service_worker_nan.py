@@ -57,7 +57,9 @@ def test_a_nan_reading_fails_the_run_and_is_never_sent(sensor: str, said: str) -
     worker = Worker(cmd_recv, out_send, WorkerConfig(), estop.worker_end, GainsMailbox(ctx))
     worker.estop.setup()
     rig = NanAfter(good=40, sensor=sensor)
-    config = RunConfig(rate_hz=50.0, duration_s=10.0, realtime=False)
+    # without suspensions a faulty sensor fails the run (with them it holds it safe: see
+    # test_service_suspensions.py)
+    config = RunConfig(rate_hz=50.0, duration_s=10.0, realtime=False, suspension={"enabled": False})
     spec = RunSpec(1, config)
     worker.live = WorkerRun(spec, rig)
     while worker.live is not None:

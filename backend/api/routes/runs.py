@@ -183,6 +183,27 @@ def continue_run(
     return {"run_id": run_id, "continued": step["step_name"], "index": step["index"]}
 
 
+@router.post("/{run_id}/pause")
+def pause_run(
+    run_id: RunId, session: SessionDep, manager: ManagerDep, body: StopRequest | None = None
+) -> dict[str, Any]:
+    """Suspend the live run: the ring relaxes to rest under control and the run holds,
+    `suspended: paused by …`, until POST /api/runs/{id}/resume (or max_hold_s aborts it)."""
+    _get(session, run_id)
+    manager.pause_run(run_id, (body.operator.strip() if body else ""))
+    return {"run_id": run_id, "asked": "pause"}
+
+
+@router.post("/{run_id}/resume")
+def resume_run(
+    run_id: RunId, session: SessionDep, manager: ManagerDep, body: StopRequest | None = None
+) -> dict[str, Any]:
+    """Resume a paused run at the start of the cycle it was in (the reference fades in)."""
+    _get(session, run_id)
+    manager.pause_run(run_id, (body.operator.strip() if body else ""), resume=True)
+    return {"run_id": run_id, "asked": "resume"}
+
+
 @router.get("/{run_id}/metrics")
 async def read_metrics(
     run_id: RunId,

@@ -1,0 +1,143 @@
+"""Suspensions through the real server and worker on the simulated rig's scheduled faults: a
+2 s link loss that suspends (vented), resumes at the start of the cycle and completes with the
+held span in its events; a fault that outlasts max_hold_s aborts with the reason; a faulty
+sensor and a lost supply held safe and resumed; an operator's pause; and a replay of a
+suspended run equal to it bit for bit."""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from sqlalchemy import create_engine
+
+from backend.storage import run_samples
+from backend.storage.layout import SAMPLE_FIELDS
+
+if TYPE_CHECKING:
+    from harness import Service
+
+RATE_HZ = 25.0
+WAVE = {"mode": "custom", "rate_hz": RATE_HZ, "trajectory": {"frequency_hz": 0.2}}
+
+
+def stored(service: Service, run_id: int) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    engine = create_engine(f"sqlite:///file:{service.db_path}?mode=ro&uri=true")
+    try:
+        with engine.connect() as conn:
+            return run_samples.read_samples(conn, run_id=run_id)
+    finally:
+        engine.dispose()
+
+
+def faulty(kind: str, at_s: float, duration_s: float, **more: Any) -> dict[str, Any]:
+    return {"faults": [{"kind": kind, "at_s": at_s, "duration_s": duration_s, **more}]}
+
+
+def test_a_link_loss_suspends_resumes_at_the_cycle_and_completes(service: Service) -> None:
+    run = service.start_run(
+        **WAVE, duration_s=12.0, realtime=False, simulation=faulty("link_lost", 6.5, 2.0)
+    )
+    ended = service.wait_run(run["id"])
+    assert ended["status"] == "completed", ended["reason"]
+    (suspend,) = service.events(run["id"], "suspend", at_least=1)
+    (resume,) = service.events(run["id"], "resume", at_least=1)
+    assert suspend["data"]["condition"] == "link_lost" and suspend["data"]["vent"]
+    at = suspend["data"]["step"]
+    assert at == math.ceil(6.5 * RATE_HZ)  # the first read on the rig's clock past 6.5 s
+    # held 2 s of link loss, then resume_after_s = 2 s of a link that answers
+    assert abs(resume["data"]["held_s"] - 4.0) <= 2 / RATE_HZ
+    steps, t, fields = stored(service, run["id"])
+    # the run still ran its 12 s of wave: lengthened by the part of the cycle played again
+    # (the suspension came 1.52 s into the cycle that began at 5 s)
+    assert resume["data"]["extended_steps"] == round((at / RATE_HZ - 5.0) * RATE_HZ)
+    assert steps.size == round(12.0 * RATE_HZ) + resume["data"]["extended_steps"]
+    ref, disp = fields["ref_m"], fields["disp_m"]
+    own = np.pi * 0.2 * 20.8e-3 / RATE_HZ
+    # under control the reference never steps: before the loss, and after the resume, which
+    # fades it in from where the vented rig relaxed to (its first step is at most one of the
+    # wave's own away from the rig) at the start of the cycle
+    before, after = steps < at, steps >= resume["data"]["step"]
+    assert np.abs(np.diff(ref[before], axis=0)).max() <= 1.5 * own
+    assert np.abs(np.diff(ref[after], axis=0)).max() <= 1.5 * own
+    assert np.abs(ref[after][0] - disp[after][0]).max() <= 1.5 * own
+    assert disp[after][0].max() < 1e-3  # the vented ring had relaxed
+
+    again = service.client.post(f"/api/runs/{run['id']}/replay", json={})
+    assert again.status_code == 201, again.text
+    replayed = service.wait_run(again.json()["id"])
+    assert replayed["status"] == "completed", replayed["reason"]
+    steps_b, t_b, fields_b = stored(service, replayed["id"])
+    np.testing.assert_array_equal(steps, steps_b)
+    for name in SAMPLE_FIELDS:
+        assert np.array_equal(fields[name], fields_b[name]), f"{name} differs"
+
+
+def test_a_fault_past_max_hold_s_aborts_the_run_with_the_reason(service: Service) -> None:
+    run = service.start_run(
+        **WAVE, duration_s=20.0, realtime=False,
+        simulation=faulty("link_lost", 3.0, 60.0), suspension={"max_hold_s": 4.0},
+    )  # fmt: skip
+    ended = service.wait_run(run["id"])
+    assert ended["status"] == "aborted"
+    assert "longer than max_hold_s = 4 s" in ended["reason"] and "link was lost" in ended["reason"]
+
+
+def test_a_faulty_sensor_and_a_lost_supply_are_held_safe_and_resumed(service: Service) -> None:
+    run = service.start_run(
+        **WAVE,
+        duration_s=10.0,
+        realtime=False,
+        simulation=faulty("sensor_fault", 4.0, 1.0, bellow=2),
+    )
+    ended = service.wait_run(run["id"])
+    assert ended["status"] == "completed", ended["reason"]
+    (suspend,) = service.events(run["id"], "suspend", at_least=1)
+    (resume,) = service.events(run["id"], "resume", at_least=1)
+    assert suspend["data"]["condition"] == "sensor_fault"
+    assert "force_n must be finite" in suspend["message"] and "(bellow 2)" in suspend["message"]
+    # no step while the sensor reads NaN (1 s), then resume_after_s (2 s) of good readings
+    assert resume["data"]["held_steps"] == 0 and abs(resume["data"]["held_s"] - 3.0) <= 0.1
+    _, _, fields = stored(service, run["id"])
+    assert np.isfinite(fields["force_n"]).all()
+
+    supply = service.start_run(
+        **WAVE, duration_s=12.0, realtime=False, object="none",
+        simulation=faulty("supply_lost", 3.0, 4.0), suspension={"pressure_error_s": 1.0},
+    )  # fmt: skip
+    ended = service.wait_run(supply["id"])
+    assert ended["status"] == "completed", ended["reason"]
+    conditions = [e["data"]["condition"] for e in service.events(supply["id"], "suspend", 1)]
+    assert conditions and set(conditions) == {"pressure_following"}
+    held = service.events(supply["id"], "resume", 1)
+    assert len(held) == len(conditions)  # every hold resumed
+
+
+def test_an_operator_pauses_and_resumes_a_run(service: Service) -> None:
+    run = service.start_run(**WAVE, duration_s=8.0, realtime=True)
+    service.wait_steps(run["id"], 2 * round(RATE_HZ))
+    paused = service.client.post(f"/api/runs/{run['id']}/pause", json={"operator": "ana"})
+    assert paused.status_code == 200, paused.text
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline:
+        held = service.get("/api/status")["loop"].get("suspension")
+        if held:
+            break
+        time.sleep(0.05)
+    assert held["condition"] == "paused" and held["why"] == "paused by ana"
+    time.sleep(1.0)
+    assert service.client.post(f"/api/runs/{run['id']}/resume", json={}).status_code == 200
+    ended = service.wait_run(run["id"], timeout_s=30)
+    assert ended["status"] == "completed"
+    (resume,) = service.events(run["id"], "resume", at_least=1)
+    assert resume["data"]["condition"] == "paused" and resume["data"]["held_s"] >= 1.0
+    steps, _, fields = stored(service, run["id"])
+    during = (steps >= service.events(run["id"], "suspend")[0]["data"]["step"]) & (
+        steps < resume["data"]["step"]
+    )
+    assert during.sum() >= RATE_HZ  # held samples stored
+    # relaxing towards rest while paused (at RELAX_SPEED_M_S: 20 mm take some 20 s), never up
+    held_ref = fields["ref_m"][during][:, 0]
+    assert np.all(np.diff(held_ref) <= 1e-12) and held_ref[-1] < held_ref[0]
