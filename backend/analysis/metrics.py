@@ -9,6 +9,7 @@ from typing import Any
 from sqlalchemy import Connection
 
 from backend.analysis.block_metrics import NotSummarisableError, stored_metrics
+from backend.analysis.held import HeldSpan, held_spans, without_held
 from backend.runconfig.model import RunConfig
 from backend.storage import run_samples
 from controller.evaluation.metrics import METRIC_NAMES, RunMetrics
@@ -96,11 +97,34 @@ def final_metrics(
         run_samples.seal_samples(conn, run_id=run_id)
     except (ValueError, ArithmeticError, MemoryError):
         log.exception("run %s: its samples stay unpacked", run_id)
+    spans = held_spans(conn, run_id=run_id)
+    if spans:
+        return held_run_metrics(conn, run_id=run_id, config=config, spans=spans)
     result, why = metrics_or_reason(conn, run_id=run_id, config=config, threshold_n=None)
     if result is None:
         log.info("metrics of run %s: %s", run_id, why)
         return {UNAVAILABLE: why}
     return metrics_json(result)
+
+
+def held_run_metrics(
+    conn: Connection, *, run_id: int, config: dict[str, Any] | None, spans: list[HeldSpan]
+) -> dict[str, Any]:
+    """The metrics of a run that was suspended: over its samples without the held spans
+    (backend.analysis.held), with how long it was held and the spans taken out."""
+    held = {
+        "held_s": sum(s.held_s for s in spans),
+        "held_spans_steps": [[s.first, s.end] for s in spans],
+    }
+    steps, t_s, fields = run_samples.read_samples(conn, run_id=run_id)
+    if t_s.size < 2:
+        return {UNAVAILABLE: "the run stored fewer than two samples", **held}
+    run_config = RunConfig.from_dict(config or {})
+    recording = without_held(Recording(t_s, fields), steps, spans, 1.0 / run_config.rate_hz)
+    try:
+        return {**metrics_json(score(recording, run_config.trajectory.period_s, None)), **held}
+    except ValueError as exc:
+        return {UNAVAILABLE: str(exc), **held}
 
 
 def metrics_or_reason(

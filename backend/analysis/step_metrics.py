@@ -14,6 +14,7 @@ from typing import Any
 
 from sqlalchemy import Connection
 
+from backend.analysis.held import held_spans, without_held
 from backend.analysis.metrics import metrics_json
 from backend.db.models import Event
 from backend.runconfig.model import RunConfig
@@ -126,7 +127,8 @@ def _score_span(
     if span.end - span.first < 2:
         raise ValueError(f"the step ran {span.end - span.first} control steps: too few to score")
     # t = step · dt exactly as the worker stored it, so the window holds exactly the span.
-    _steps, t_s, fields = run_samples.read_samples(
+    steps, t_s, fields = run_samples.read_samples(
         conn, run_id=run_id, t0=span.first * dt, t1=(span.end - 1) * dt
     )
-    return score(Recording(t_s, fields), _period_s(config, span.index), threshold_n)
+    recording = without_held(Recording(t_s, fields), steps, held_spans(conn, run_id=run_id), dt)
+    return score(recording, _period_s(config, span.index), threshold_n)

@@ -25,7 +25,8 @@ def notice_for_event(
         body = f"{message}. {data.get('note') or ''}".strip()
         return Notice("hold", title, body, run_id)
     if kind in ("suspend", "resume"):
-        return Notice(kind, f"Antrum: {where}{kind}d", message, run_id)
+        done = {"suspend": "suspended", "resume": "resumed"}[kind]
+        return Notice(kind, f"Antrum: {where}{done}", message, run_id)
     return None
 
 

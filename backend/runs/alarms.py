@@ -21,7 +21,7 @@ from sqlmodel import Session, col
 
 from backend.db.models import AlarmAck, Event, Run, utc_now
 
-ALARM_KINDS = ("safety", "fault", "estop", "error")
+ALARM_KINDS = ("safety", "fault", "estop", "error", "suspend", "suspend_timeout")
 ABNORMAL_ENDS = ("aborted", "failed", "interrupted")
 #: An alarm's message is shown in one line under the status bar: longer reasons are cut.
 MESSAGE_CHARS = 400

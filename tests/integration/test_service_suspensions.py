@@ -141,3 +141,10 @@ def test_an_operator_pauses_and_resumes_a_run(service: Service) -> None:
     # relaxing towards rest while paused (at RELAX_SPEED_M_S: 20 mm take some 20 s), never up
     held_ref = fields["ref_m"][during][:, 0]
     assert np.all(np.diff(held_ref) <= 1e-12) and held_ref[-1] < held_ref[0]
+    # the run's metrics leave the held span out and say how long it was
+    metrics = service.get(f"/api/runs/{run['id']}/metrics")
+    assert metrics["held_s"] == resume["data"]["held_s"]
+    assert metrics["held_spans_steps"] == [[int(steps[during][0]), resume["data"]["step"]]]
+    assert metrics["mean_force_n"] is not None
+    alarms = service.get("/api/alarms")
+    assert any(a["kind"] == "suspend" and a["run_id"] == run["id"] for a in alarms["data"])
