@@ -61,7 +61,8 @@ DESCRIPTIONS = {
     "404": "not found",
     "405": "method not allowed",
     "409": "the current state refuses it: the live run, a running study, a run still live, a "
-    "study without the candidate or recommendation asked for",
+    "study without the candidate or recommendation asked for, a run not waiting in a hold, a "
+    "queue changed since its token was read, a queue item no longer queued",
     "413": "request body above ANTRUM_JSON_BODY_MAX_BYTES (the calibration upload: "
     "ANTRUM_UPLOAD_MAX_BYTES), refused before it is read",
     "415": "content type not accepted",
@@ -91,6 +92,15 @@ EXTRA = {
     ("delete", "/api/studies/{study_id}"): ("409",),
     ("post", "/api/studies/{study_id}/points/{point_index}/run"): ("409",),
     ("post", "/api/studies/{study_id}/apply"): ("409",),
+    ("post", "/api/runs/{run_id}/continue"): ("409",),
+    ("post", "/api/runs/{run_id}/pause"): ("409",),
+    ("post", "/api/runs/{run_id}/resume"): ("409",),
+    ("get", "/api/protocols/preview"): ("404",),
+    ("post", "/api/queue/items"): ("404", "409"),
+    ("patch", "/api/queue/items/{uid}"): ("409",),
+    ("post", "/api/queue/items/{uid}/move"): ("409",),
+    ("delete", "/api/queue/items/{uid}"): ("409",),
+    ("post", "/api/queue/history/{uid}/requeue"): ("409",),
 }
 BEARER = {"type": "http", "scheme": "bearer", "description": "the ANTRUM_API_TOKEN"}
 _BOUNDS = ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum")

@@ -32,6 +32,12 @@ ACCEPTS_422 = {
     "POST /api/profiles": "a run with enough stored steps to identify",
     "POST /api/studies": "low <= high, the study's size, candidates that can run, labels once",
     "POST /api/studies/{study_id}/apply": "the candidate's gains below the live run's Nyquist",
+    "POST /api/protocols": "the steps' own checks (strokes within the travel, gains > 0, a "
+    "hold with a way out, an irregular rate its contractions can keep) and a run's length",
+    "POST /api/protocols/preview": "as POST /api/protocols",
+    "POST /api/queue/items": "each request's checks, as POST /api/runs",
+    "PATCH /api/queue/items/{uid}": "the request's checks, as POST /api/runs",
+    "POST /api/queue/history/{uid}/requeue": "the request's checks again, as POST /api/runs",
 }
 #: Examples per operation and phase: the run without a token is the thorough one; with a
 #: token the checks are about the token, which every operation's first few examples meet.

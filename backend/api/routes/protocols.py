@@ -28,6 +28,7 @@ from controller.motion.protocol_presets import PRESET_NAMES, preset_protocol
 
 router = APIRouter(prefix="/protocols", tags=["protocols"])
 ProtocolId = Annotated[int, Path(ge=1, le=MAX_ID, description="a saved protocol's id")]
+NAMED_PATTERN = f"^({'|'.join(PRESET_NAMES)}|[0-9]{{1,15}})$"
 #: The most points a preview answers (min and max per bin beyond it).
 MAX_PREVIEW_POINTS = 20_000
 
@@ -69,7 +70,9 @@ def save(body: ProtocolSteps, session: SessionDep, limits: LimitsDep) -> StoredP
 @router.get("/preview")
 def preview_named(
     session: SessionDep,
-    protocol: Annotated[str, Query(min_length=1, max_length=200, description="a preset or id")],
+    protocol: Annotated[
+        str, Query(pattern=NAMED_PATTERN, description="a preset's name or a saved protocol's id")
+    ],
     seed: Annotated[int, Query(ge=0, le=2**31 - 1)] = 1,
     points: Annotated[int, Query(ge=10, le=MAX_PREVIEW_POINTS)] = 4000,
 ) -> dict[str, Any]:

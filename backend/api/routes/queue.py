@@ -14,7 +14,7 @@ from backend.api.deps import LimitsDep, QueueDep, SessionDep
 from backend.db.queue_models import ON_FAILURE, QueueItem
 from backend.queue import store
 from backend.queue.store import Placement, QueueError
-from backend.runconfig.request import REQUEST, RunCreate, Text
+from backend.runconfig.request import REQUEST, WHOLE, RunCreate, Text
 from backend.runconfig.resolve import readable
 from backend.runs.admission import Limits, resolve_run
 
@@ -23,6 +23,10 @@ Uid = Annotated[str, Path(pattern="^[0-9a-f]{32}$", description="a queue item's 
 #: The most items one request may add, and the longest history a read returns.
 MAX_BATCH = 200
 MAX_PAGE = 1000
+
+
+Position = Annotated[int, Field(ge=0, le=1_000_000), WHOLE]
+Token = Annotated[int, Field(ge=0), WHOLE]
 
 
 class QueueEntry(BaseModel):
@@ -42,25 +46,25 @@ class QueueAdd(BaseModel):
 
     model_config = REQUEST
     items: list[QueueEntry] = Field(min_length=1, max_length=MAX_BATCH)
-    position: int | None = Field(None, ge=0, le=1_000_000)
+    position: Position | None = None
     before: str | None = Field(None, pattern="^[0-9a-f]{32}$")
     after: str | None = Field(None, pattern="^[0-9a-f]{32}$")
-    token: int | None = Field(None, ge=0)
+    token: Token | None = None
 
 
 class QueueMove(BaseModel):
     model_config = REQUEST
-    position: int | None = Field(None, ge=0, le=1_000_000)
+    position: Position | None = None
     before: str | None = Field(None, pattern="^[0-9a-f]{32}$")
     after: str | None = Field(None, pattern="^[0-9a-f]{32}$")
-    token: int | None = Field(None, ge=0)
+    token: Token | None = None
 
 
 class QueueEdit(BaseModel):
     model_config = REQUEST
     request: RunCreate | None = None
     name: Text | None = Field(None, max_length=200)
-    token: int | None = Field(None, ge=0)
+    token: Token | None = None
 
 
 class QueueStart(BaseModel):
