@@ -107,6 +107,10 @@ class CalibrationFromRun(BaseModel):
 
 
 class StatusPublic(BaseModel):
+    """GET /api/status: the loop's state, the worker, the live run, the rig, the settings
+    (without secrets), and the API's version (backend.api.public.API_VERSION)."""
+
+    api_version: str = Field(description="major.minor: a client of another major may misread")
     state: str
     worker_alive: bool
     worker_pid: int | None

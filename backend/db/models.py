@@ -1,4 +1,5 @@
-"""Tables and their public shapes, in the Base / table / Public family of the FastAPI template.
+"""Tables, in the Base / table family of the FastAPI template (their Public shapes, which the
+API answers and antrum.client returns, are plain pydantic models in backend.api.public).
 
 `run` holds one experiment, its RunConfig (and whether its data are complete, and the run it
 replays); `sample_block` its samples, a block of control steps a row with one packed array per
@@ -15,8 +16,10 @@ from typing import Any
 from sqlalchemy import JSON, Column, ForeignKey, Integer, LargeBinary, UniqueConstraint
 from sqlmodel import Field, SQLModel
 
-RUN_STATUSES = ("pending", "running", "completed", "stopped", "aborted", "failed", "interrupted")
-LIVE_STATUSES = ("pending", "running")
+# A run's statuses are defined with the configuration (a client reads them without SQLModel);
+# the tables' users import them from here too.
+from backend.runconfig.model import LIVE_STATUSES as LIVE_STATUSES
+from backend.runconfig.model import RUN_STATUSES as RUN_STATUSES
 
 
 def utc_now() -> datetime:
@@ -59,35 +62,6 @@ class Run(RunBase, table=True):
     #: The run this one replays (None for a run of its own); it may outlive that run (no foreign
     #: key: see migration 0003_run_config).
     source_run_id: int | None = None
-
-
-class RunPublic(RunBase):
-    # Responses restate the text columns without input limits: a stored value never breaks them.
-    name: str
-    operator: str
-    notes: str
-    object: str
-    mode: str
-    id: int
-    status: str
-    reason: str
-    config: dict[str, Any] | None
-    metrics: dict[str, Any] | None
-    created_at: datetime
-    started_at: datetime | None
-    ended_at: datetime | None
-    n_samples: int
-    software_version: str
-    data_incomplete: bool
-    source_run_id: int | None = None
-    #: Admittance on (true) or off after each live change of mode or gains made while the run
-    #: ran, in order (`config` holds how it started); empty when none was made.
-    admittance_changes: list[bool] = Field(default_factory=list)
-
-
-class RunsPublic(SQLModel):
-    data: list[RunPublic]
-    count: int
 
 
 def _blob() -> Any:
@@ -162,15 +136,6 @@ class Event(EventBase, table=True):
     data: dict[str, Any] | None = _json()
 
 
-class EventPublic(EventBase):
-    kind: str
-    message: str
-    id: int
-    run_id: int | None
-    wall_time: datetime
-    data: dict[str, Any] | None
-
-
 class CalibrationBase(SQLModel):
     name: str = Field(max_length=200)
     source: str = Field(max_length=200)
@@ -187,19 +152,6 @@ class Calibration(CalibrationBase, table=True):
     n_points: int = 0
     fit: dict[str, Any] | None = _json()
     curve: dict[str, Any] | None = _json()
-
-
-class CalibrationPublic(CalibrationBase):
-    name: str
-    source: str
-    id: int
-    created_at: datetime
-    params: dict[str, Any] | None
-    contact_m: list[float] | None
-    r2: dict[str, Any] | None
-    n_points: int
-    fit: dict[str, Any] | None
-    curve: dict[str, Any] | None
 
 
 class RigProfileBase(SQLModel):
@@ -228,17 +180,6 @@ class RigProfile(RigProfileBase, table=True):
     rate_hz: float = 0.0
     delay_s: float = 0.0
     identification: dict[str, Any] | None = _json()
-
-
-class RigProfilePublic(RigProfileBase):
-    name: str
-    notes: str
-    id: int
-    created_at: datetime
-    source_run_id: int | None
-    rate_hz: float
-    delay_s: float
-    identification: dict[str, Any] | None
 
 
 class AlarmAck(SQLModel, table=True):
@@ -293,13 +234,3 @@ class StoredProtocol(ProtocolBase, table=True):
     version: int = 1
     compressed: bool = False
     steps: list[dict[str, Any]] | None = _json()
-
-
-class ProtocolPublic(ProtocolBase):
-    name: str
-    notes: str
-    id: int
-    created_at: datetime
-    version: int
-    compressed: bool
-    steps: list[dict[str, Any]] | None

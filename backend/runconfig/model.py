@@ -62,6 +62,10 @@ MAX_RATE_HZ = 1000.0
 MIN_RATE_HZ = 2 * MAX_FREQUENCY_HZ
 #: Row ids: positive and within SQLite's INTEGER (a bigger one is a 422, not an OverflowError).
 MAX_ID = 2**63 - 1
+#: A run's statuses (the `run` table's `status`), and those of a run not ended yet; here, the
+#: lowest tier, so that a client reads them without the database's modules.
+RUN_STATUSES = ("pending", "running", "completed", "stopped", "aborted", "failed", "interrupted")
+LIVE_STATUSES = ("pending", "running")
 #: The travel every loop runs with: one bellow may close the lumen (31.2 mm).
 LOOP_BELLOW = BellowParams(travel_max_m=31.2e-3)
 

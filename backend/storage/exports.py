@@ -50,8 +50,11 @@ _WRITE = pa_csv.WriteOptions(include_header=False, batch_size=1 << 16)
 Block = tuple[int, int, dict[str, bytes]]  # start step, steps, {signal: blob}
 
 
-def _blocks(engine: Engine, run_id: int) -> Iterator[Block]:
-    """Every block of the run in step order, read a few blocks per transaction."""
+def _blocks(
+    engine: Engine, run_id: int, t0_s: float | None = None, t1_s: float | None = None
+) -> Iterator[Block]:
+    """Every block of the run in step order (only those with a sample in [t0_s, t1_s] when
+    given), read a few blocks per transaction."""
     after = -1
     while True:
         query = (
@@ -60,6 +63,10 @@ def _blocks(engine: Engine, run_id: int) -> Iterator[Block]:
             .order_by(TABLE.c.start_step)
             .limit(_BLOCKS_PER_READ)
         )
+        if t0_s is not None:
+            query = query.where(TABLE.c.t_last_s >= t0_s)
+        if t1_s is not None:
+            query = query.where(TABLE.c.t_first_s <= t1_s)
         with engine.connect() as conn:
             rows = conn.execute(query).all()
         for row in rows:
@@ -99,9 +106,15 @@ def _format(blocks: list[Block]) -> bytes:
     return b"".join(text)
 
 
-def _groups(engine: Engine, run_id: int, size: int) -> Iterator[list[Block]]:
+def _groups(
+    engine: Engine,
+    run_id: int,
+    size: int,
+    t0_s: float | None = None,
+    t1_s: float | None = None,
+) -> Iterator[list[Block]]:
     group: list[Block] = []
-    for block in _blocks(engine, run_id):
+    for block in _blocks(engine, run_id, t0_s, t1_s):
         group.append(block)
         if len(group) == size:
             yield group
@@ -174,15 +187,36 @@ def _float_table(blocks: list[Block], schema: pa.Schema) -> pa.Table:
     return pa.Table.from_arrays(arrays, schema=schema)
 
 
-def parquet_chunks(engine: Engine, run_id: int, blocks_per_group: int = 64) -> Iterator[bytes]:
-    """The Parquet file of a run, a row group (blocks_per_group blocks) at a time."""
+def parquet_chunks(
+    engine: Engine,
+    run_id: int,
+    blocks_per_group: int = 64,
+    t0_s: float | None = None,
+    t1_s: float | None = None,
+) -> Iterator[bytes]:
+    """The Parquet file of a run, a row group (blocks_per_group blocks) at a time; with t0_s
+    or t1_s only the steps with t0_s <= t_s <= t1_s (the same rule as a window's)."""
     schema = parquet_schema()
     spool = _Spool()
     with pq.ParquetWriter(spool, schema, compression="zstd") as writer:
-        for group in _groups(engine, run_id, blocks_per_group):
-            writer.write_table(_float_table(group, schema))
+        for group in _groups(engine, run_id, blocks_per_group, t0_s, t1_s):
+            table = _float_table(group, schema)
+            if t0_s is not None or t1_s is not None:
+                table = _within(table, t0_s, t1_s)
+            writer.write_table(table)
             yield spool.take()
     yield spool.take()
+
+
+def _within(table: pa.Table, t0_s: float | None, t1_s: float | None) -> pa.Table:
+    """The rows of `table` with t0_s <= t_s <= t1_s (a bound None: open)."""
+    t_s = table.column("t_s").to_numpy()
+    keep = np.ones(t_s.shape, dtype=bool)
+    if t0_s is not None:
+        keep &= t_s >= t0_s
+    if t1_s is not None:
+        keep &= t_s <= t1_s
+    return table if bool(keep.all()) else table.filter(pa.array(keep))
 
 
 def recording_table(label: str, t_s: FloatArray, fields: dict[str, FloatArray]) -> pa.Table:

@@ -15,9 +15,10 @@ from backend.api import uploads
 from backend.api.deps import CalibrationId, EngineDep, SessionDep, TwinDep
 from backend.api.encoded_json import encoded_json
 from backend.api.pool_jobs import run_job
+from backend.api.public import CalibrationPublic
 from backend.api.schemas import CalibrationFromRun
 from backend.db import crud
-from backend.db.models import LIVE_STATUSES, Calibration, CalibrationPublic
+from backend.db.models import LIVE_STATUSES, Calibration
 from backend.storage import run_samples
 from backend.storage.read_slots import run_heavy
 from backend.twin import calibration as cal

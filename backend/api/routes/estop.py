@@ -16,11 +16,12 @@ from typing import Any
 from fastapi import APIRouter
 
 from backend.api.deps import ManagerDep
+from backend.api.public import EstopPublic
 
 router = APIRouter(tags=["estop"])
 
 
-@router.post("/estop")
+@router.post("/estop", response_model=EstopPublic)
 async def estop(manager: ManagerDep) -> dict[str, Any]:
     received_unix_s = time.time()
     result = await manager.estop()

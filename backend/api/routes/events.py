@@ -12,9 +12,9 @@ from sqlmodel import Session
 
 from backend.api.deps import EngineDep
 from backend.api.encoded_json import encoded_json
+from backend.api.public import EventPublic
 from backend.api.schemas import IsoDatetime
 from backend.db import crud
-from backend.db.models import EventPublic
 from backend.storage.read_slots import run_heavy
 
 router = APIRouter(tags=["events"])

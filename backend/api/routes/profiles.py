@@ -9,9 +9,10 @@ from fastapi import APIRouter, HTTPException, Path, Query, Response
 from pydantic import Field
 
 from backend.api.deps import EngineDep, ProfileId, SessionDep, TwinDep
+from backend.api.public import JobPublic, RigProfilePublic
 from backend.api.schemas import ProfileCreate
 from backend.db import crud
-from backend.db.models import RigProfile, RigProfilePublic
+from backend.db.models import RigProfile
 from backend.runconfig.model import MAX_ID
 from backend.twin.profiles import ProfileError, compare_profiles, start_identification
 
@@ -19,7 +20,7 @@ router = APIRouter(tags=["profiles"])
 MAX_COMPARED = 12
 
 
-@router.post("/profiles", status_code=202)
+@router.post("/profiles", status_code=202, response_model=JobPublic)
 def create_profile(body: ProfileCreate, engine: EngineDep, twin: TwinDep) -> dict[str, Any]:
     """Identify run `run_id` as a rig profile. Answers at once with the job; follow it at
     GET /api/jobs/{id} (progress per bellow); its result names the new profile."""
@@ -79,7 +80,7 @@ def delete_profile(profile_id: ProfileId, session: SessionDep, twin: TwinDep) ->
 JobId = Annotated[str, Path(pattern="^[0-9a-f]{12}$", description="a job's id")]
 
 
-@router.get("/jobs/{job_id}")
+@router.get("/jobs/{job_id}", response_model=JobPublic)
 def read_job(job_id: JobId, twin: TwinDep) -> dict[str, Any]:
     """A twin-process job: state (queued, running, done, failed), progress 0..1, its message,
     its error, and its result once done."""

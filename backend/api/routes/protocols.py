@@ -11,7 +11,8 @@ from fastapi import APIRouter, HTTPException, Path, Query, Response
 from sqlmodel import Session
 
 from backend.api.deps import LimitsDep, SessionDep
-from backend.db.models import ProtocolPublic, StoredProtocol
+from backend.api.public import ProtocolPublic
+from backend.db.models import StoredProtocol
 from backend.db.protocols import (
     delete_protocol,
     get_protocol,

@@ -9,9 +9,10 @@ from sqlmodel import Session
 
 from backend.analysis.sample_difference import sample_difference
 from backend.api.deps import EngineDep, LimitsDep, ManagerDep, RunId, SessionDep
+from backend.api.public import RunPublic
 from backend.api.schemas import ReplayCreate
 from backend.db import crud
-from backend.db.models import Run, RunPublic
+from backend.db.models import Run
 from backend.runconfig.model import MAX_ID
 from backend.runs.admission import check_config, pre_run_check
 from backend.runs.replay import ReplayRefusedError, plan_replay, replay_meta

@@ -14,9 +14,17 @@ from sqlmodel import Session
 from backend.analysis.step_metrics import metrics_by_step
 from backend.api.deps import EngineDep, LimitsDep, ManagerDep, RunId, SessionDep, TwinDep
 from backend.api.encoded_json import encoded_json
+from backend.api.public import (
+    EventPublic,
+    GainsApplied,
+    HoldContinued,
+    ModeApplied,
+    RunPublic,
+    RunsPublic,
+)
 from backend.api.schemas import AdmittanceUpdate, IsoDatetime, ModeUpdate, StopRequest
 from backend.db import crud
-from backend.db.models import LIVE_STATUSES, RUN_STATUSES, EventPublic, Run, RunPublic, RunsPublic
+from backend.db.models import LIVE_STATUSES, RUN_STATUSES, Run
 from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import wave_of
 from backend.runs.admission import check_gains, pre_run_check, resolve_run
@@ -137,10 +145,10 @@ def stop_run(
         time.sleep(0.02)
 
 
-@router.put("/{run_id}/admittance")
+@router.put("/{run_id}/admittance", response_model=GainsApplied)
 def set_admittance(
     run_id: RunId, body: AdmittanceUpdate, session: SessionDep, manager: ManagerDep
-) -> dict[str, Any]:
+) -> GainsApplied:
     _get(session, run_id)
     live = manager.live_run(run_id)
     overrides = body.model_dump(exclude={"enabled", "ramp_s"}, exclude_none=True)
@@ -151,13 +159,13 @@ def set_admittance(
         raise HTTPException(422, detail=f"admittance: {exc}") from exc
     gains = {k: getattr(new, k) for k in SET_GAINS_FIELDS}
     manager.set_gains(SetGains(run_id, **gains, ramp_s=body.ramp_s, enabled=body.enabled))
-    return {"run_id": run_id, "gains": gains, "ramp_s": body.ramp_s, "enabled": body.enabled}
+    return GainsApplied(run_id=run_id, gains=gains, ramp_s=body.ramp_s, enabled=body.enabled)
 
 
-@router.put("/{run_id}/mode")
+@router.put("/{run_id}/mode", response_model=ModeApplied)
 def set_mode(
     run_id: RunId, body: ModeUpdate, session: SessionDep, manager: ManagerDep
-) -> dict[str, Any]:
+) -> ModeApplied:
     _get(session, run_id)
     manager.live_run(run_id)
     live = manager.live_run(run_id)
@@ -171,23 +179,20 @@ def set_mode(
     manager.set_mode(
         run_id, mode=body.mode, trajectory=trajectory.to_dict(), admittance_enabled=enabled
     )
-    return {
-        "run_id": run_id,
-        "mode": body.mode,
-        "trajectory": trajectory.to_dict(),
-        "admittance_enabled": enabled,
-    }
+    return ModeApplied(
+        run_id=run_id, mode=body.mode, trajectory=trajectory.to_dict(), admittance_enabled=enabled
+    )
 
 
-@router.post("/{run_id}/continue")
+@router.post("/{run_id}/continue", response_model=HoldContinued)
 def continue_run(
     run_id: RunId, session: SessionDep, manager: ManagerDep, body: StopRequest | None = None
-) -> dict[str, Any]:
+) -> HoldContinued:
     """Continue the hold a protocol run waits in (409 when it waits in none): the next step
     starts at the next control step, and a `continue` event records who and when."""
     _get(session, run_id)
     step = manager.continue_hold(run_id, (body.operator.strip() if body else ""))
-    return {"run_id": run_id, "continued": step["step_name"], "index": step["index"]}
+    return HoldContinued(run_id=run_id, continued=step["step_name"], index=step["index"])
 
 
 @router.get("/{run_id}/metrics")

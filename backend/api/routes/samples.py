@@ -171,9 +171,17 @@ async def read_samples_csv(run_id: RunId, engine: EngineDep) -> StreamingRespons
 
 
 @router.get("/{run_id}/samples.parquet", response_class=ParquetResponse, responses=_EXPORT_HEADERS)
-async def read_samples_parquet(run_id: RunId, engine: EngineDep) -> StreamingResponse:
+async def read_samples_parquet(
+    run_id: RunId,
+    engine: EngineDep,
+    t0: Annotated[float | None, Query(ge=0, le=MAX_TIME_S, description="first time (s)")] = None,
+    t1: Annotated[float | None, Query(ge=0, le=MAX_TIME_S, description="last time (s)")] = None,
+) -> StreamingResponse:
     """Every stored sample as a Parquet file (step int64, the rest float64 with their units,
-    zstd), streamed a row group at a time; the same values as the CSV."""
+    zstd), streamed a row group at a time; the same values as the CSV. With t0 and/or t1, only
+    the steps with t0 <= t_s <= t1 (none when t1 < t0): a window at full resolution, as
+    antrum.client's `run.samples(t0=, t1=)` reads it."""
     status = await run_heavy(_export_status, engine, run_id)
-    chunks = _one_at_a_time(exports.parquet_chunks(engine, run_id))
+    window = {"t0_s": t0, "t1_s": t1}
+    chunks = _one_at_a_time(exports.parquet_chunks(engine, run_id, **window))
     return _download(run_id, status, chunks, ParquetResponse.media_type, "parquet")

@@ -7,6 +7,7 @@ from typing import Any
 from fastapi import APIRouter, Request
 
 from backend.api.deps import ManagerDep, SettingsDep
+from backend.api.public import API_VERSION
 from backend.api.schemas import StatusPublic
 from backend.settings import Settings
 
@@ -33,6 +34,7 @@ def status(request: Request, manager: ManagerDep, settings: SettingsDep) -> Stat
     info = manager.status()
     loop = info["loop"]
     return StatusPublic(
+        api_version=API_VERSION,
         state=loop.get("state", "unknown") if info["worker_alive"] else "worker-down",
         rig=loop.get("rig"),
         viser_url=request.app.state.viser_url,

@@ -14,12 +14,13 @@ from typing import Annotated, Any
 from fastapi import APIRouter, HTTPException, Path, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 from sqlalchemy import Engine
 from sqlmodel import Session
 
 from backend.api.deps import EngineDep, LimitsDep, ManagerDep, SessionDep, SettingsDep
 from backend.api.encoded_json import encoded_json
+from backend.api.public import GainsSentPublic, PointRunPublic, StudiesPublic, StudyPublic
 from backend.db.study_models import LIVE_STUDY_STATUSES, Study
 from backend.runconfig.model import MAX_ID
 from backend.runconfig.request import REQUEST, WHOLE
@@ -38,34 +39,6 @@ from controller.laws.admittance import AdmittanceGains
 router = APIRouter(prefix="/studies", tags=["studies"])
 StudyId = Annotated[int, Path(ge=1, le=MAX_ID, description="a study's id")]
 PointIndex = Annotated[int, Path(ge=0, le=MAX_ID, description="a point's index in its study")]
-
-
-class StudyPublic(BaseModel):
-    """A study: its spec and state; `estimate` (its size and expected run time on this
-    service's cluster) on GET /api/studies/{id} and POST; `summary` (progress, scenarios,
-    fronts, recommendation) on GET /api/studies/{id}."""
-
-    model_config = ConfigDict(from_attributes=True)
-    id: int
-    name: str
-    status: str
-    reason: str
-    owner: str
-    cluster: str
-    n_points: int
-    n_done: int
-    created_at: Any
-    started_at: Any | None
-    ended_at: Any | None
-    software_version: str
-    spec: dict[str, Any] | None
-    estimate: StudyEstimate | None = None
-    summary: dict[str, Any] | None = None
-
-
-class StudiesPublic(BaseModel):
-    data: list[StudyPublic]
-    count: int
 
 
 class ApplyGains(BaseModel):
@@ -246,10 +219,10 @@ def delete_study(study_id: StudyId, request: Request, session: SessionDep) -> Re
     return Response(status_code=204)
 
 
-@router.post("/{study_id}/points/{point_index}/run")
+@router.post("/{study_id}/points/{point_index}/run", response_model=PointRunPublic)
 async def point_as_run(
     study_id: StudyId, point_index: PointIndex, request: Request
-) -> dict[str, Any]:
+) -> PointRunPublic:
     """The point as a full run (simulated again and stored the first time): {"run_id"}."""
     engine = request.app.state.engine
     try:
@@ -258,13 +231,13 @@ async def point_as_run(
         raise HTTPException(404, detail=str(exc)) from exc
     except ValueError as exc:
         raise HTTPException(409, detail=str(exc)) from exc
-    return {"study_id": study_id, "point_index": point_index, "run_id": run_id}
+    return PointRunPublic(study_id=study_id, point_index=point_index, run_id=run_id)
 
 
-@router.post("/{study_id}/apply")
+@router.post("/{study_id}/apply", response_model=GainsSentPublic)
 def apply_gains(
     study_id: StudyId, body: ApplyGains, session: SessionDep, manager: ManagerDep
-) -> dict[str, Any]:
+) -> GainsSentPublic:
     """A candidate's gains (default: the recommended one) to the live run, ramped in and
     recorded as events; 409 when no run is live (the page then keeps them for the next run)."""
     study = _get(session, study_id)
@@ -291,7 +264,7 @@ def apply_gains(
     data = {"study_id": study_id, "candidate": candidate, **gains}
     op = EventOp(t_s=live.run_time_s, kind="study", message=message, run_id=live.run_id, data=data)
     manager.writer.put(op)
-    return {"run_id": live.run_id, "study_id": study_id, "candidate": candidate, "gains": gains}
+    return GainsSentPublic(run_id=live.run_id, study_id=study_id, candidate=candidate, gains=gains)
 
 
 def _params_of(session: Session, study_id: int, candidate: int) -> dict[str, Any]:

@@ -17,7 +17,7 @@ from pydantic import TypeAdapter
 
 import backend.api.encoded_json as encoded_json_module
 from backend.api.encoded_json import encode, encoded_json
-from backend.db.models import RunPublic, RunsPublic
+from backend.api.public import RunPublic, RunsPublic
 
 floats = hnp.arrays(np.float64, hnp.array_shapes(min_dims=1, max_dims=2, max_side=6))
 ints = hnp.arrays(np.int64, st.integers(0, 8))

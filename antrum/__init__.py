@@ -1,0 +1,1 @@
+"""Antrum for scripts: `antrum.client`, the Python client of the lab service (backend/)."""
