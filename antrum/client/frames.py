@@ -132,17 +132,19 @@ def front_frame(summary: dict[str, Any], group: str) -> pd.DataFrame:
 def overlay_frame(twin: dict[str, Any]) -> pd.DataFrame:
     """A twin overlay: a row per plotted step (`t_s`), measured and simulated columns per
     signal and bellow (`<signal>_measured_<i>`, `<signal>_simulated_<i>`, SI); attrs hold the
-    NRMSE per signal and bellow and what the twin plays."""
+    NRMSE per signal and bellow, a note per signal (why it has none), what the twin plays."""
     pd = pandas()
     columns: dict[str, Any] = {"t_s": twin["t_s"]}
-    nrmse = {}
+    nrmse, notes = {}, {}
     for name, signal in twin["signals"].items():
         for side in ("measured", "simulated"):
             for i, series in enumerate(zip(*signal[side], strict=True)):
                 columns[f"{name}_{side}_{i}"] = series
-        nrmse[name] = signal["nrmse"]
+        nrmse[name], notes[name] = signal["nrmse"], signal.get("note")
     frame = pd.DataFrame(columns)
-    frame.attrs.update(nrmse=nrmse, plays=twin.get("plays"), n_steps=twin.get("n_steps"))
+    frame.attrs.update(
+        nrmse=nrmse, notes=notes, plays=twin.get("plays"), n_steps=twin.get("n_steps")
+    )
     return frame
 
 

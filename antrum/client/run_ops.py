@@ -50,7 +50,7 @@ def ended(run: RunPublic) -> bool:
 
 def total_steps(run: RunPublic) -> int:
     config = run.config or {}
-    return int(round(config.get("duration_s", 0) * config.get("rate_hz", 0)))
+    return round(float(config.get("duration_s", 0)) * float(config.get("rate_hz", 0)))
 
 
 def wait(run_id: int, timeout_s: float | None, progress: ProgressArg) -> Op[RunPublic]:

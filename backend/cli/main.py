@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from antrum.client import AntrumError
 from backend.cli import check as check_cli
 from backend.cli import profile as profile_cli
 from backend.cli import protocol as protocol_cli
@@ -98,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     except RigError as exc:
         print(f"antrum: rig error: {exc}", file=sys.stderr)
         return 3
-    except ValueError as exc:
+    except (AntrumError, ValueError) as exc:  # a refusal of the service, or no service
         print(f"antrum: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

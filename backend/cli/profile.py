@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
-from typing import Any, TextIO
+from typing import TextIO
 
-from backend.cli.service_client import ServiceClient, add_service_arguments, client_from
+from antrum.client import JobFailed
+from backend.api.public import RigProfilePublic
+from backend.cli.service_args import add_service_arguments, client_from
 
-POLL_S = 0.1
 #: How each parameter is printed: unit, factor from SI.
 UNITS = {
     "mass_kg": ("g", 1e3),
@@ -43,24 +43,10 @@ def add_twin_arguments(p: argparse.ArgumentParser) -> None:
     add_service_arguments(p)
 
 
-def follow(client: ServiceClient, job: dict[str, Any], out: TextIO) -> dict[str, Any]:
-    while job["state"] not in ("done", "failed"):
-        if out.isatty():
-            out.write(f"\r  {100 * job['progress']:5.1f} %  {job['message']:<40}")
-            out.flush()
-        time.sleep(POLL_S)
-        job = client.call("GET", f"/api/jobs/{job['id']}")
-    if out.isatty():
-        out.write("\n")
-    return job
-
-
-def print_profile(profile: dict[str, Any], out: TextIO) -> None:
-    ident = profile["identification"]
-    out.write(
-        f"rig profile {profile['id']} ({profile['name']}) from run {profile['source_run_id']}"
-    )
-    out.write(f" at {ident['rate_hz']:g} Hz, declared delay {1e3 * profile['delay_s']:.1f} ms\n")
+def print_profile(profile: RigProfilePublic, out: TextIO) -> None:
+    ident = profile.identification or {}
+    out.write(f"rig profile {profile.id} ({profile.name}) from run {profile.source_run_id}")
+    out.write(f" at {ident['rate_hz']:g} Hz, declared delay {1e3 * profile.delay_s:.1f} ms\n")
     for i, bellow in enumerate(ident["bellows"]):
         out.write(f"  bellow {i + 1}\n")
         for name, source in bellow["sources"].items():
@@ -75,26 +61,31 @@ def print_profile(profile: dict[str, Any], out: TextIO) -> None:
 
 
 def run_identify(args: argparse.Namespace, out: TextIO = sys.stdout) -> int:
-    client = client_from(args)
-    body = {"run_id": args.run_id, "name": args.name, "notes": args.notes}
-    job = follow(client, client.call("POST", "/api/profiles", body), out)
-    if job["state"] != "done":
-        out.write(f"identification failed: {job['error']}\n")
-        return 1
-    print_profile(client.call("GET", f"/api/profiles/{job['result']['profile_id']}"), out)
+    with client_from(args) as lab:
+        try:
+            profile = lab.profiles.identify(
+                args.run_id, args.name, args.notes, progress=sys.stderr.isatty()
+            )
+        except JobFailed as exc:
+            out.write(f"identification failed: {exc}\n")
+            return 1
+    print_profile(profile, out)
     return 0
 
 
 def run_twin(args: argparse.Namespace, out: TextIO = sys.stdout) -> int:
-    client = client_from(args)
-    query = "" if args.profile is None else f"?profile={args.profile}"
-    twin = client.call("GET", f"/api/runs/{args.run_id}/twin{query}", timeout_s=600)
-    out.write(f"run {args.run_id} against its twin on {twin['plays']} ({twin['n_steps']} steps)\n")
+    with client_from(args) as lab:
+        twin = lab.run(args.run_id).twin(args.profile)
+    out.write(
+        f"run {args.run_id} against its twin on {twin.attrs['plays']} "
+        f"({twin.attrs['n_steps']} steps)\n"
+    )
     out.write(f"  {'NRMSE %':16s}" + "".join(f"{'bellow ' + str(i + 1):>10}" for i in range(5)))
     out.write("\n")
-    for name, signal in twin["signals"].items():
-        cells = "".join("         –" if v is None else f"{100 * v:10.2f}" for v in signal["nrmse"])
+    for name, nrmse in twin.attrs["nrmse"].items():
+        cells = "".join("         –" if v is None else f"{100 * v:10.2f}" for v in nrmse)
         out.write(f"  {name:16s}{cells}\n")
-        if signal["note"]:
-            out.write(f"    ({signal['note']})\n")
+        note = twin.attrs["notes"].get(name)
+        if note:
+            out.write(f"    ({note})\n")
     return 0

@@ -17,13 +17,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from typing import Any, TextIO
 
-from backend.cli.service_client import ServiceClient, add_service_arguments, client_from
-from backend.db.models import LIVE_STATUSES
-
-POLL_S = 0.2
+from backend.api.public import RunPublic
+from backend.cli.service_args import add_service_arguments, client_from
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -36,30 +33,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the difference as JSON")
 
 
-def wait_for_end(client: ServiceClient, run_id: int, out: TextIO) -> dict[str, Any]:
-    """Poll the run until it has ended, with a progress line on a terminal."""
-    while True:
-        run = client.call("GET", f"/api/runs/{run_id}")
-        if run["status"] not in LIVE_STATUSES:
-            if out.isatty():
-                out.write("\n")
-            return dict(run)
-        if out.isatty():
-            total = round(run["config"]["duration_s"] * run["config"]["rate_hz"])
-            done = run["n_samples"] // 5
-            out.write(f"\r  {done}/{total} steps stored")
-            out.flush()
-        time.sleep(POLL_S)
-
-
-def ending_line(ended: dict[str, Any], source: dict[str, Any]) -> str:
+def ending_line(ended: RunPublic, source: RunPublic) -> str:
     """How the replay ended, and whether that is how its source ended."""
-    said = f"{ended['status']} after {ended['n_samples']} steps"
-    if ended["status"] == source["status"]:
-        said += f", as run {source['id']} did"
+    said = f"{ended.status} after {ended.n_samples} steps"
+    if ended.status == source.status:
+        said += f", as run {source.id} did"
     else:
-        said += f", but run {source['id']} ended {source['status']}"
-    return f"  {said}" + (f": {ended['reason']}" if ended["reason"] else "") + "\n"
+        said += f", but run {source.id} ended {source.status}"
+    return f"  {said}" + (f": {ended.reason}" if ended.reason else "") + "\n"
 
 
 def report(diff: dict[str, Any], out: TextIO) -> None:
@@ -81,18 +62,17 @@ def report(diff: dict[str, Any], out: TextIO) -> None:
 
 
 def run(args: argparse.Namespace, out: TextIO = sys.stdout) -> int:
-    client = client_from(args)
-    body = {"name": args.name, "operator": args.operator, "realtime": args.realtime}
-    started = client.call("POST", f"/api/runs/{args.run_id}/replay", body)
-    out.write(f"run {started['id']} replays run {args.run_id} on the simulated rig\n")
-    ended = wait_for_end(client, started["id"], out)
-    source = client.call("GET", f"/api/runs/{args.run_id}")
-    out.write(ending_line(ended, source))
-    diff = client.call("GET", f"/api/runs/{started['id']}/difference")
+    with client_from(args) as lab:
+        source = lab.run(args.run_id)
+        replay = source.replay(name=args.name, operator=args.operator, realtime=args.realtime)
+        out.write(f"run {replay.id} replays run {args.run_id} on the simulated rig\n")
+        ended = replay.wait(progress=sys.stderr.isatty())
+        out.write(ending_line(ended, source.refresh()))
+        diff = replay.difference()
     if args.json:
         out.write(json.dumps(diff, indent=2) + "\n")
     else:
         report(diff, out)
-    if ended["status"] != source["status"]:
+    if ended.status != source.info.status:
         return 1
     return 1 if args.check and not diff["identical"] else 0

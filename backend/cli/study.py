@@ -5,9 +5,14 @@
                  --vary damping_n_s_per_m=80,140,250 --duration-s 60
     antrum study --search optuna --candidates 200 --vary stiffness_n_per_m=100:5000:log ...
     antrum study --resume 3
+    antrum study spec.json --service [--url URL]
 
-Flags given with a spec file override its fields. The study is stored in the service's database
-(ANTRUM_DATABASE_URL or --database-url; migrated first), so the page shows it too; points are
+Flags given with a spec file override its fields. With --service (or --url) the study goes to
+the running service instead (POST /api/studies through antrum.client), which runs it in its own
+runner; the command follows its progress and prints the same summary.
+
+Without --service the study is stored in the service's database (ANTRUM_DATABASE_URL or
+--database-url; migrated first), so the page shows it too; points are
 stored as they finish, and Ctrl-C leaves it resumable (--resume ID). It runs on a LocalCluster
 of --workers processes, or on a lab's scheduler (--scheduler, ANTRUM_DASK_SCHEDULER). Progress
 (points finished/total and the ETA) goes to stderr from the start: one line redrawn on a
@@ -31,6 +36,8 @@ from typing import Any, TextIO
 from pydantic import ValidationError
 from sqlmodel import Session
 
+from antrum.client import StudyHandle
+from backend.cli.service_args import add_service_arguments, client_from
 from backend.db.engine import make_engine
 from backend.db.migrate import upgrade_head
 from backend.db.study_models import Study
@@ -75,6 +82,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the whole summary as JSON")
     p.add_argument("--csv", type=Path, default=None, help="write every point to this CSV")
     p.add_argument("--parquet", type=Path, default=None, help="... and/or this Parquet file")
+    p.add_argument(
+        "--service", action="store_true", help="run it on the running service (see --url)"
+    )
+    add_service_arguments(p)
 
 
 def parse_vary(text: str) -> tuple[str, dict[str, Any]]:
@@ -234,6 +245,8 @@ def print_summary(summary: dict[str, Any], out: TextIO) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.service or args.url:
+        return run_on_service(args)
     settings = Settings()
     url = args.database_url or settings.database_url
     upgrade_head(url)
@@ -286,3 +299,36 @@ def _finite(value: Any) -> Any:
     if isinstance(value, list):
         return [_finite(v) for v in value]
     return value
+
+
+def run_on_service(args: argparse.Namespace) -> int:
+    """The study on the running service: started, followed, summarised (module docstring)."""
+    if args.resume is not None:
+        raise ValueError("--resume runs a study of the local database: drop --service/--url")
+    if args.scheduler or args.workers or args.database_url:
+        raise ValueError("--scheduler, --workers and --database-url are the service's own")
+    spec = spec_of(args)
+    with client_from(args) as lab:
+        study = lab.studies.start(spec.to_dict())
+        print(f"study {study.id} on {lab.url}", file=sys.stderr)
+        progress = None if args.json else StudyProgress(sys.stderr)
+        study.wait(progress=False if progress is None else (lambda d, t: progress(int(d), int(t))))
+        return _service_report(study, args)
+
+
+def _service_report(study: StudyHandle, args: argparse.Namespace) -> int:
+    info = study.refresh()
+    if args.csv is not None or args.parquet is not None:
+        points = study.points()
+        if args.csv is not None:
+            points.to_csv(args.csv, index=False)
+        if args.parquet is not None:
+            points.to_parquet(args.parquet, index=False)
+    summary = info.summary or {}
+    if args.json:
+        payload = {"id": info.id, "status": info.status, "reason": info.reason, **summary}
+        json.dump(_finite(payload), sys.stdout, indent=2, allow_nan=False, default=str)
+        sys.stdout.write("\n")
+    else:
+        print_summary(summary, sys.stdout)
+    return 0 if info.status == "completed" else 1
