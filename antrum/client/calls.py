@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Generator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, TypeVar
+from typing import Any, Literal, Protocol, TypeVar
 
 T = TypeVar("T")
 
@@ -62,3 +62,15 @@ def send(method: str, route: str, /, body: Any = None, **path_params: Any) -> Ca
 def one(call: Call) -> Op[Any]:
     """The operation of a single call: its answer."""
     return (yield call)
+
+
+class Driver(Protocol):
+    """What drives an operation with blocking calls (Client): the handles hold one."""
+
+    def _run(self, op: Op[Any]) -> Any: ...
+
+
+class AsyncDriver(Protocol):
+    """... with awaited calls (AsyncClient)."""
+
+    async def _run(self, op: Op[Any]) -> Any: ...

@@ -5,15 +5,12 @@ from __future__ import annotations
 
 import builtins
 import time
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from antrum.client.calls import Op, Sleep, get, one, send
+from antrum.client.calls import AsyncDriver, Driver, Op, Sleep, get, one, send
 from antrum.client.errors import JobFailed
 from antrum.client.progress import Progress, ProgressArg
 from backend.api.public import JobPublic, RigProfilePublic
-
-if TYPE_CHECKING:
-    from antrum.client.client import AsyncClient, Client
 
 POLL_S = 0.1
 
@@ -53,7 +50,7 @@ def _body(run: Any, name: str, notes: str) -> dict[str, Any]:
 
 
 class Profiles:
-    def __init__(self, client: Client) -> None:
+    def __init__(self, client: Driver) -> None:
         self.client = client
 
     def identify(
@@ -84,7 +81,7 @@ class Profiles:
 
 
 class AsyncProfiles:
-    def __init__(self, client: AsyncClient) -> None:
+    def __init__(self, client: AsyncDriver) -> None:
         self.client = client
 
     async def identify(

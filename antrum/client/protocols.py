@@ -8,14 +8,13 @@ from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 from antrum.client import frames
-from antrum.client.calls import Call, get, one, send
+from antrum.client.calls import AsyncDriver, Call, Driver, get, one, send
 from backend.api.public import ProtocolPublic
 from backend.runconfig.protocol import ProtocolSteps
 
 if TYPE_CHECKING:
     import pandas as pd
 
-    from antrum.client.client import AsyncClient, Client
 
 Steps = ProtocolSteps | dict[str, Any]
 
@@ -52,7 +51,7 @@ def list_frame(answer: dict[str, Any]) -> pd.DataFrame:
 
 
 class Protocols:
-    def __init__(self, client: Client) -> None:
+    def __init__(self, client: Driver) -> None:
         self.client = client
 
     def list(self) -> pd.DataFrame:
@@ -78,7 +77,7 @@ class Protocols:
 
 
 class AsyncProtocols:
-    def __init__(self, client: AsyncClient) -> None:
+    def __init__(self, client: AsyncDriver) -> None:
         self.client = client
 
     async def list(self) -> pd.DataFrame:

@@ -1,5 +1,5 @@
 """A run as a handle (`client.start(...)`, `client.run(id)`) and the runs of a service
-(`client.runs`), for the blocking Client and, with the same methods awaited, AsyncClient."""
+(`client.runs`), for the blocking Driver and, with the same methods awaited, AsyncDriver."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any, Literal, overload
 import pyarrow as pa
 
 from antrum.client import frames, run_ops
-from antrum.client.calls import one
+from antrum.client.calls import AsyncDriver, Driver, one
 from antrum.client.progress import ProgressArg
 from antrum.client.run_ops import ExportedFile
 from backend.api.public import EventPublic, GainsApplied, HoldContinued, ModeApplied, RunPublic
@@ -18,7 +18,6 @@ from backend.api.public import EventPublic, GainsApplied, HoldContinued, ModeApp
 if TYPE_CHECKING:
     import pandas as pd
 
-    from antrum.client.client import AsyncClient, Client
 
 Wire = Literal["parquet", "json"]
 
@@ -37,7 +36,7 @@ def _mode_body(
 class RunHandle:
     """One run of the service: `info` is the run as last read (RunPublic)."""
 
-    def __init__(self, client: Client, info: RunPublic) -> None:
+    def __init__(self, client: Driver, info: RunPublic) -> None:
         self.client = client
         self.info = info
 
@@ -126,9 +125,9 @@ class RunHandle:
 
 
 class AsyncRunHandle:
-    """RunHandle's methods, awaited (AsyncClient)."""
+    """RunHandle's methods, awaited (AsyncDriver)."""
 
-    def __init__(self, client: AsyncClient, info: RunPublic) -> None:
+    def __init__(self, client: AsyncDriver, info: RunPublic) -> None:
         self.client = client
         self.info = info
 
@@ -212,7 +211,7 @@ class AsyncRunHandle:
 class Runs:
     """client.runs: the service's runs."""
 
-    def __init__(self, client: Client) -> None:
+    def __init__(self, client: Driver) -> None:
         self.client = client
 
     def get(self, run_id: int) -> RunHandle:
@@ -230,7 +229,7 @@ class Runs:
 
 
 class AsyncRuns:
-    def __init__(self, client: AsyncClient) -> None:
+    def __init__(self, client: AsyncDriver) -> None:
         self.client = client
 
     async def get(self, run_id: int) -> AsyncRunHandle:

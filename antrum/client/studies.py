@@ -5,9 +5,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from antrum.client import frames, study_ops
-from antrum.client.calls import one
+from antrum.client import frames, run_ops, study_ops
+from antrum.client.calls import AsyncDriver, Driver, one
 from antrum.client.progress import ProgressArg
+from antrum.client.runs import AsyncRunHandle, RunHandle
 from backend.api.public import GainsSentPublic, StudyPublic
 from backend.studies.estimate import StudyEstimate
 from backend.studies.pareto import ALL_OBJECTS
@@ -15,9 +16,6 @@ from backend.studies.spec import StudySpec
 
 if TYPE_CHECKING:
     import pandas as pd
-
-    from antrum.client.client import AsyncClient, Client
-    from antrum.client.runs import AsyncRunHandle, RunHandle
 
 
 def _front(study: StudyPublic, group: str) -> pd.DataFrame:
@@ -29,7 +27,7 @@ def _front(study: StudyPublic, group: str) -> pd.DataFrame:
 class StudyHandle:
     """One study: `info` is the study as last read (StudyPublic, with its summary)."""
 
-    def __init__(self, client: Client, info: StudyPublic) -> None:
+    def __init__(self, client: Driver, info: StudyPublic) -> None:
         self.client = client
         self.info = info
 
@@ -66,14 +64,14 @@ class StudyHandle:
     def run_of_point(self, point_index: int) -> RunHandle:
         """The point as a full stored run (simulated again the first time)."""
         made = self.client._run(one(study_ops.point_run(self.id, point_index)))
-        return self.client.runs.get(made.run_id)
+        return RunHandle(self.client, self.client._run(one(run_ops.get_run(made.run_id))))
 
     def delete(self) -> None:
         self.client._run(one(study_ops.delete(self.id)))
 
 
 class AsyncStudyHandle:
-    def __init__(self, client: AsyncClient, info: StudyPublic) -> None:
+    def __init__(self, client: AsyncDriver, info: StudyPublic) -> None:
         self.client = client
         self.info = info
 
@@ -107,7 +105,8 @@ class AsyncStudyHandle:
 
     async def run_of_point(self, point_index: int) -> AsyncRunHandle:
         made = await self.client._run(one(study_ops.point_run(self.id, point_index)))
-        return await self.client.runs.get(made.run_id)
+        info = await self.client._run(one(run_ops.get_run(made.run_id)))
+        return AsyncRunHandle(self.client, info)
 
     async def delete(self) -> None:
         await self.client._run(one(study_ops.delete(self.id)))
@@ -117,7 +116,7 @@ class Studies:
     """client.studies: start a study (a StudySpec, a dict like POST /api/studies' body, or its
     fields as keywords), estimate one, read them."""
 
-    def __init__(self, client: Client) -> None:
+    def __init__(self, client: Driver) -> None:
         self.client = client
 
     def start(self, spec: StudySpec | dict[str, Any] | None = None, **fields: Any) -> StudyHandle:
@@ -141,7 +140,7 @@ class Studies:
 
 
 class AsyncStudies:
-    def __init__(self, client: AsyncClient) -> None:
+    def __init__(self, client: AsyncDriver) -> None:
         self.client = client
 
     async def start(

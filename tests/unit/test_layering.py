@@ -1,9 +1,12 @@
 """Layers point one way: backend -> loop -> hardware -> controller; controller is numpy, scipy
-and the standard library only; no two classes share a name."""
+and the standard library only; antrum.client (a client of the service) imports only pydantic,
+httpx, the stdlib, optional pandas/pyarrow/websockets/tqdm and the server's pure model modules,
+and only the command line imports it; no two classes share a name."""
 
 from __future__ import annotations
 
 import ast
+import subprocess
 import sys
 from pathlib import Path
 
@@ -132,7 +135,7 @@ def test_no_two_classes_share_a_name():
     defined once across controller/, hardware/, loop/ and backend/, so an import or a reader
     can never take one for the other."""
     where: dict[str, list[str]] = {}
-    for package in ("controller", "hardware", "loop", "backend"):
+    for package in ("controller", "hardware", "loop", "backend", "antrum"):
         for path in sorted((ROOT / package).rglob("*.py")):
             for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
                 if isinstance(node, ast.ClassDef):
@@ -145,7 +148,7 @@ def module_graph() -> dict[str, set[str]]:
     """Each of our modules and the modules of ours it imports, at any level (a function's
     import and one under TYPE_CHECKING count: both are a dependency a reader must follow)."""
     modules: dict[str, Path] = {}
-    for package in ("controller", "hardware", "loop", "backend"):
+    for package in ("controller", "hardware", "loop", "backend", "antrum"):
         for path in (ROOT / package).rglob("*.py"):
             name = ".".join(path.relative_to(ROOT).with_suffix("").parts)
             modules[name.removesuffix(".__init__")] = path
@@ -219,3 +222,63 @@ def test_no_import_cycles():
     graph = module_graph()
     assert len(graph) > 150, "the modules were not found: the test would pass on anything"
     assert not cycles(graph), f"modules that import each other: {cycles(graph)}"
+
+
+#: What antrum.client must never import, even indirectly: the server's frameworks.
+SERVER_ONLY = ["fastapi", "starlette", "uvicorn", "sqlmodel", "sqlalchemy", "viser", "dask",
+               "distributed", "alembic", "optuna", "numba"]  # fmt: skip
+_IMPORT_BLOCKED = """
+import sys
+for name in {blocked!r}:
+    sys.modules[name] = None  # an import of it raises ImportError
+import antrum.client
+from antrum.client import Client, AsyncClient
+Client("http://127.0.0.1:9", check_version=False).close()
+print("ok")
+"""
+
+
+def test_the_client_imports_without_the_servers_frameworks():
+    """antrum.client in a process where every server framework is blocked: it imports and
+    makes a client (the server's *pure* model modules come along, nothing else)."""
+    code = _IMPORT_BLOCKED.format(blocked=SERVER_ONLY)
+    done = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-3000:]
+
+
+#: The only module of antrum.client that reaches for the app's toolkit, and only inside the
+#: functions that take an app (Client.from_app): starlette's TestClient.
+IN_PROCESS = "antrum/client/in_process.py"
+
+
+#: The server's modules the client may import: models and constants, nothing that serves.
+PURE = ("backend.api.public", "backend.api.schemas", "backend.runconfig", "backend.studies.spec",
+        "backend.studies.estimate", "backend.studies.pareto")  # fmt: skip
+
+
+def test_the_client_imports_only_its_allowed_packages():
+    allowed = {"antrum", "backend", "controller", "hardware", "loop"} | set(sys.stdlib_module_names)
+    allowed |= {"httpx", "pydantic", "numpy", "pyarrow", "pandas", "websockets", "tqdm"}
+    bad = {}
+    for f, names in imported_top_levels("antrum").items():
+        extra = names - allowed - ({"starlette"} if f == IN_PROCESS else set())
+        if extra:
+            bad[f] = sorted(extra)
+    assert not bad, f"antrum/ imports beyond what a client may: {bad}"
+    # of our packages, only pure modules: the models, never the service's own machinery
+    for f, names in imported_modules("antrum").items():
+        service = sorted(n for n in names if n.startswith("backend.") and not n.startswith(PURE))
+        assert not service, f"{f} imports the service's modules {service}"
+
+
+def test_nothing_but_the_command_line_imports_the_client():
+    """controller, hardware, loop and backend never import antrum, except backend/cli: the
+    `antrum` command is a client of the service (replay, identify, twin, study --service)."""
+    bad = {}
+    for package in ("controller", "hardware", "loop", "backend"):
+        for f, names in imported_top_levels(package).items():
+            if "antrum" in names and not f.startswith("backend/cli/"):
+                bad[f] = "antrum"
+    assert not bad, f"only backend/cli may import antrum: {bad}"
