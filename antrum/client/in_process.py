@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import warnings
 from collections.abc import AsyncIterator, Iterator
 from typing import Any
 
@@ -23,7 +24,10 @@ def sync_http(app: Any, headers: dict[str, str]) -> Iterator[httpx.Client]:
     """Starlette's TestClient (an httpx.Client) with the app's lifespan running."""
     from starlette.testclient import TestClient
 
-    with TestClient(app, base_url=BASE_URL, headers=headers) as http:
+    with warnings.catch_warnings():  # starlette would rather have httpx2; httpx is ours
+        warnings.filterwarnings("ignore", "Using `httpx` with `starlette.testclient`")
+        client = TestClient(app, base_url=BASE_URL, headers=headers)
+    with client as http:
         yield http
 
 
@@ -32,7 +36,7 @@ class AppSocket:
     come at least with every status, several a second)."""
 
     def __init__(self, http: Any, headers: dict[str, str]) -> None:
-        self.context = http.websocket_connect("/api/stream", headers=headers)
+        self.context = http.websocket_connect("ws://127.0.0.1/api/stream", headers=headers)
         self.session = self.context.__enter__()
 
     def recv(self, timeout_s: float) -> str:
