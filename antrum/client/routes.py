@@ -44,6 +44,8 @@ RESPONSES: dict[tuple[str, str, int], Any] = {
     ("PUT", "/api/runs/{run_id}/admittance", 200): GainsApplied,
     ("PUT", "/api/runs/{run_id}/mode", 200): ModeApplied,
     ("POST", "/api/runs/{run_id}/continue", 200): HoldContinued,
+    ("POST", "/api/runs/{run_id}/pause", 200): Json,
+    ("POST", "/api/runs/{run_id}/resume", 200): Json,
     ("GET", "/api/runs/{run_id}/metrics", 200): Any,
     ("GET", "/api/runs/{run_id}/events", 200): list[EventPublic],
     ("POST", "/api/runs/{run_id}/replay", 201): RunPublic,
@@ -76,6 +78,18 @@ RESPONSES: dict[tuple[str, str, int], Any] = {
     ("POST", "/api/studies/{study_id}/stop", 200): StudyPublic,
     ("POST", "/api/studies/{study_id}/points/{point_index}/run", 200): PointRunPublic,
     ("POST", "/api/studies/{study_id}/apply", 200): GainsSentPublic,
+    # the run queue answers untyped objects so far (backend/api/routes/queue.py)
+    ("GET", "/api/queue", 200): Json,
+    ("POST", "/api/queue/items", 201): Json,
+    ("DELETE", "/api/queue/items", 200): Json,
+    ("PATCH", "/api/queue/items/{uid}", 200): Json,
+    ("POST", "/api/queue/items/{uid}/move", 200): Json,
+    ("POST", "/api/queue/start", 200): Json,
+    ("POST", "/api/queue/stop", 200): Json,
+    ("DELETE", "/api/queue/stop", 200): Json,
+    ("GET", "/api/queue/history", 200): Json,
+    ("DELETE", "/api/queue/history", 200): Json,
+    ("POST", "/api/queue/history/{uid}/requeue", 201): Json,
 }
 
 #: Operations whose answer is a file, streamed or read as bytes.
@@ -93,4 +107,5 @@ EMPTY = {
     ("DELETE", "/api/profiles/{profile_id}"),
     ("DELETE", "/api/protocols/{protocol_id}"),
     ("DELETE", "/api/studies/{study_id}"),
+    ("DELETE", "/api/queue/items/{uid}"),
 }

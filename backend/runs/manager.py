@@ -17,6 +17,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +43,7 @@ from backend.worker.messages import (
     AbortRun,
     Command,
     ContinueHold,
+    PauseRun,
     RunSpec,
     SetGains,
     SetMode,
@@ -92,6 +94,9 @@ class RunManager:
             writer=self.writer, hub=hub, view=view, slot=self, stream_dt_s=1.0 / stream_hz
         )
         self.restarts = 0
+        #: Called at the start of every e-stop, before the vent is signalled: each must only set
+        #: a flag (the queue's halt), never wait.
+        self.estop_listeners: list[Callable[[], None]] = []
         self._lock = threading.Lock()
         self._starting = False
         self._closing = False
@@ -166,7 +171,12 @@ class RunManager:
                 EventOp(t_s=0.0, kind="check", message=message, run_id=run.id, data=check)
             )
         spec = RunSpec(
-            run.id, config, batch_steps=self.batch_steps, timeline=timeline, ending=ending
+            run.id,
+            config,
+            batch_steps=self.batch_steps,
+            timeline=timeline,
+            ending=ending,
+            supervised=source_run_id is None,  # a replay applies its source's suspensions
         )
         if self.view is not None:
             reset_view(self.view, meta["object"], config)
@@ -224,6 +234,12 @@ class RunManager:
             )
         self._send(SetMode(run_id, mode, trajectory, admittance_enabled))
 
+    def pause_run(self, run_id: int, operator: str = "", *, resume: bool = False) -> None:
+        """Pause the live run (a suspension relaxed under control) or resume a paused one;
+        the worker says what it did in an event (an error event when there was nothing to)."""
+        self.live_run(run_id)
+        self._send(PauseRun(run_id, operator, resume))
+
     def continue_hold(self, run_id: int, operator: str = "") -> dict[str, Any]:
         """Continue the hold the live protocol run waits in, as the worker last said it does
         (RunConflictError otherwise); the worker enters the next step and stores who."""
@@ -242,6 +258,8 @@ class RunManager:
         did. The `estop` event is stored by the writer once the database takes it."""
         live = self.live
         run_id = None if live is None else live.run_id
+        for listener in self.estop_listeners:
+            listener()
 
         def before_kill(message: str) -> None:
             if live is not None:

@@ -27,7 +27,8 @@ from backend.db import crud
 from backend.db.models import LIVE_STATUSES, RUN_STATUSES, Run
 from backend.runconfig.request import RunCreate, given
 from backend.runconfig.resolve import wave_of
-from backend.runs.admission import check_gains, pre_run_check, resolve_run
+from backend.runs.admission import check_gains
+from backend.runs.start import start_request
 from backend.storage.read_slots import run_heavy
 from backend.storage.writer import SampleWriter
 from backend.worker.messages import SET_GAINS_FIELDS, SetGains
@@ -47,17 +48,9 @@ def _get(session: Session, run_id: int) -> Run:
 @router.post("", status_code=201, response_model=RunPublic)
 def create_run(body: RunCreate, session: SessionDep, manager: ManagerDep, limits: LimitsDep) -> Run:
     try:
-        config = resolve_run(session, body, limits)
+        return start_request(session, body, limits, manager)
     except ValueError as exc:
         raise HTTPException(422, detail=str(exc)) from exc
-    meta = {
-        "name": body.name,
-        "operator": body.operator,
-        "notes": body.notes,
-        "object": config.object_name,
-        "mode": config.mode,
-    }
-    return manager.start_run(meta=meta, config=config, check=pre_run_check(config))
 
 
 @router.get("", response_model=RunsPublic)
@@ -193,6 +186,27 @@ def continue_run(
     _get(session, run_id)
     step = manager.continue_hold(run_id, (body.operator.strip() if body else ""))
     return HoldContinued(run_id=run_id, continued=step["step_name"], index=step["index"])
+
+
+@router.post("/{run_id}/pause")
+def pause_run(
+    run_id: RunId, session: SessionDep, manager: ManagerDep, body: StopRequest | None = None
+) -> dict[str, Any]:
+    """Suspend the live run: the ring relaxes to rest under control and the run holds,
+    `suspended: paused by …`, until POST /api/runs/{id}/resume (or max_hold_s aborts it)."""
+    _get(session, run_id)
+    manager.pause_run(run_id, (body.operator.strip() if body else ""))
+    return {"run_id": run_id, "asked": "pause"}
+
+
+@router.post("/{run_id}/resume")
+def resume_run(
+    run_id: RunId, session: SessionDep, manager: ManagerDep, body: StopRequest | None = None
+) -> dict[str, Any]:
+    """Resume a paused run at the start of the cycle it was in (the reference fades in)."""
+    _get(session, run_id)
+    manager.pause_run(run_id, (body.operator.strip() if body else ""), resume=True)
+    return {"run_id": run_id, "asked": "resume"}
 
 
 @router.get("/{run_id}/metrics")
