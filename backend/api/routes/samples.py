@@ -182,6 +182,5 @@ async def read_samples_parquet(
     the steps with t0 <= t_s <= t1 (none when t1 < t0): a window at full resolution, as
     antrum.client's `run.samples(t0=, t1=)` reads it."""
     status = await run_heavy(_export_status, engine, run_id)
-    window = {"t0_s": t0, "t1_s": t1}
-    chunks = _one_at_a_time(exports.parquet_chunks(engine, run_id, **window))
+    chunks = _one_at_a_time(exports.parquet_chunks(engine, run_id, t0_s=t0, t1_s=t1))
     return _download(run_id, status, chunks, ParquetResponse.media_type, "parquet")
