@@ -43,7 +43,7 @@ compare: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/mypy controller hardware loop backend
+	$(BIN)/mypy controller hardware loop backend antrum
 
 # The browser tests need Debian's Chromium, the deployment test docker-compose (no engine), the
 # firmware test the AVR toolchain and Arduino core, the hardware-in-the-loop tests simavr (its

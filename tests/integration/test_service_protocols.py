@@ -227,7 +227,7 @@ def test_the_fasting_to_fed_preset_waits_for_the_meal_and_then_feeds(service: Se
     service.wait_steps(run_id, fed["data"]["step"] + 1200, timeout_s=120)  # 2 min of meal
     service.stop_live()
     service.wait_run(run_id)
-    _, t, fields = stored(service, run_id)
+    _, _t, fields = stored(service, run_id)
     after = fields["ref_m"][fed["data"]["step"] : fed["data"]["step"] + 1200]
     # the fed waves: 20 s period, the stroke starting at 68 % occlusion (17.7 mm)
     assert after.max() == pytest.approx(0.68 * 26e-3, rel=0.01)

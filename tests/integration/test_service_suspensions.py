@@ -49,7 +49,7 @@ def test_a_link_loss_suspends_resumes_at_the_cycle_and_completes(service: Servic
     assert at == math.ceil(6.5 * RATE_HZ)  # the first read on the rig's clock past 6.5 s
     # held 2 s of link loss, then resume_after_s = 2 s of a link that answers
     assert abs(resume["data"]["held_s"] - 4.0) <= 2 / RATE_HZ
-    steps, t, fields = stored(service, run["id"])
+    steps, _t, fields = stored(service, run["id"])
     # the run still ran its 12 s of wave: lengthened by the part of the cycle played again
     # (the suspension came 1.52 s into the cycle that began at 5 s)
     assert resume["data"]["extended_steps"] == round((at / RATE_HZ - 5.0) * RATE_HZ)
@@ -69,7 +69,7 @@ def test_a_link_loss_suspends_resumes_at_the_cycle_and_completes(service: Servic
     assert again.status_code == 201, again.text
     replayed = service.wait_run(again.json()["id"])
     assert replayed["status"] == "completed", replayed["reason"]
-    steps_b, t_b, fields_b = stored(service, replayed["id"])
+    steps_b, _t_b, fields_b = stored(service, replayed["id"])
     np.testing.assert_array_equal(steps, steps_b)
     for name in SAMPLE_FIELDS:
         assert np.array_equal(fields[name], fields_b[name]), f"{name} differs"

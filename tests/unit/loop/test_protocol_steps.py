@@ -80,9 +80,9 @@ def test_a_continue_ends_the_hold_at_the_next_control_step() -> None:
             WaveStep(name="fed", duration_s=5.0, frequency_hz=0.2),
         ),
     )
-    loop, (samples, transitions) = run(protocol, continue_at=250)
+    loop, (_, transitions) = run(protocol, continue_at=250)
     assert [t.step for t in transitions] == [0, 100, 250]
     assert loop.steps_done == 350 and not loop.protocol.clock.timed_out  # type: ignore[union-attr]
-    left, (samples, transitions) = run(protocol)  # nobody continues
+    left, (_samples, transitions) = run(protocol)  # nobody continues
     assert left.protocol is not None and left.protocol.clock.timed_out
     assert left.steps_done == 100 + 60 * 20

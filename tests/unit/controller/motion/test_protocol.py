@@ -3,6 +3,8 @@ figures, and the preview against a run of the loop (the same reference, bit for 
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -128,7 +130,7 @@ def test_the_fed_presets_decay_over_the_meal_and_hold_for_samples() -> None:
     waves = [s for s in transition.steps if isinstance(s, WaveStep)][1:]
     assert sum(w.duration_s for w in waves) == pytest.approx(120 * 60)
     # one decay across the meal: each segment starts where the one before ended
-    for before, after in zip(waves, waves[1:], strict=False):
+    for before, after in itertools.pairwise(waves):
         assert after.amplitude_m == pytest.approx(before.end_amplitude_m)
     assert all(isinstance(preset_protocol(name), RunProtocol) for name in PRESET_NAMES)
 

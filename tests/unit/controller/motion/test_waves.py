@@ -96,7 +96,7 @@ def test_irregular_contractions_never_overlap_and_come_at_their_mean_rate() -> N
 def test_irregular_derivatives_are_those_of_its_positions() -> None:
     wave = IrregularWave(2.0, 6e-3, 14e-3, span_s=600.0, seed=3, phase_rad=(0, 1, 2, 3, 4))
     t = np.linspace(0.0, 600.0, 60_001)
-    x, v, a = wave.motion(t)
+    x, v, _a = wave.motion(t)
     v_fd, _ = central_differences(wave, t)
     # at a contraction's start and end ẍ steps by ±½aω² ≈ 3.5e-4 m/s², so a difference
     # straddling one errs by up to ½·ẍ·h ≈ 2e-9 m/s; elsewhere by ~1e-12
