@@ -12,9 +12,12 @@ export const NICE_STEPS = Array.from({ length: 31 }, (_, i) => i - 15).flatMap((
   [1, 2, 5].map((m) => Number(`${m}e${e}`)),
 );
 
-/** The decimals a tick step needs: 0.002 → 3, 0.5 → 1, 20 → 0. */
+/** The decimals a tick step needs: 0.002 → 3, 0.5 → 1, 0.25 → 2, 20 → 0. */
 export function stepDecimals(step) {
-  return Math.max(0, -Math.floor(Math.log10(step) + 1e-9));
+  let decimals = Math.max(0, -Math.floor(Math.log10(step) + 1e-9));
+  const off = (d) => Math.abs(step * 10 ** d - Math.round(step * 10 ** d));
+  while (decimals < 12 && off(decimals) > 1e-6) decimals += 1;
+  return decimals;
 }
 
 /** uPlot `values`: every tick with the decimals of its step (0.000, 0.002, 0.004). */
@@ -56,4 +59,12 @@ export function emptyPlugin(state) {
     ctx.restore();
   };
   return { hooks: { draw: [draw] } };
+}
+
+/** Tick steps a reader counts in for a time axis in `unit` (units.js timeUnit): 15 and 30 min,
+ * 3, 6 and 12 h, not 2.5 or 25. */
+export function timeSteps(unit) {
+  if (unit === "min") return [0.1, 0.2, 0.5, 1, 2, 5, 10, 15, 20, 30, 60, 120];
+  if (unit === "h") return [0.05, 0.1, 0.25, 0.5, 1, 2, 3, 6, 12, 24, 48, 96, 168];
+  return NICE_STEPS;
 }

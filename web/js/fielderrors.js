@@ -9,14 +9,23 @@ import { fmt } from "./units.js";
 const NUMBER = String.raw`[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?`;
 const WHERE = new Set(["body", "query", "path"]);
 
-/** {path: ["trajectory", "amplitude_m"], text} for every refusal in a 422 body's detail. */
+/**
+ * {path: ["trajectory", "amplitude_m"], text, raw} for every refusal in a 422 body's detail. A
+ * detail that is one sentence (a refusal raised as text, e.g. "steps.0.duration_s: 0.001 s is
+ * shorter than ...") is one refusal, its leading dotted path (if any) taken as the field's.
+ * `raw` is what to say when no field of the form is named.
+ */
 export function refusals(body) {
   const detail = body && typeof body === "object" ? body.detail : null;
+  if (typeof detail === "string" && detail) {
+    const named = /^([a-z_][a-z0-9_]*(?:\.[a-z0-9_]+)*): (.+)$/s.exec(detail);
+    return [{ path: named ? named[1].split(".") : [], text: named ? named[2] : detail, raw: detail }];
+  }
   if (!Array.isArray(detail)) return [];
-  return detail.map((item) => ({
-    path: (Array.isArray(item.loc) ? item.loc : []).filter((p) => !WHERE.has(p)).map(String),
-    text: String(item.msg ?? ""),
-  }));
+  return detail.map((item) => {
+    const text = String(item.msg ?? "");
+    return { path: (Array.isArray(item.loc) ? item.loc : []).filter((p) => !WHERE.has(p)).map(String), text, raw: text };
+  });
 }
 
 /** A number of the server's (SI) in the field's unit: "0.0312" in mm is "31.2 mm". */
@@ -64,26 +73,36 @@ export function plainWords(text, unit) {
  * table, the note then goes after it); returns the plain sentences
  * ("Amplitude (mm): must be ...") for the form's message line. A refusal of no known field is
  * returned as it is.
+ *
+ * `fields` may instead be a function (path, text) -> {id, unit?, label?, text?} | null, for a
+ * form whose fields are rows of a table (the list index then names the row): `text`, if it
+ * returns one, replaces the server's words (without the field name they began with).
  */
 export function showRefusals(form, err, fields) {
   clearRefusals(form);
   const sentences = [];
   for (const refusal of refusals(err.body)) {
-    // list indices ("seeds.0", "scale[2]") name the list's field
-    const key = refusal.path.filter((p) => !/^\d+$/.test(p)).join(".").replace(/\[\d+\]/g, "");
-    const match = Object.keys(fields)
-      .filter((k) => key === k || key.endsWith(`.${k}`) || k.endsWith(`.${key}`))
-      .sort((p, q) => q.length - p.length)[0];
-    const field = match ? fields[match] : mentioned(refusal.text, fields);
+    const field = typeof fields === "function" ? fields(refusal.path, refusal.text) : fieldOf(refusal, fields);
     if (!field) {
-      sentences.push(refusal.text);
+      sentences.push(refusal.raw);
       continue;
     }
-    const words = withLabels(plainWords(refusal.text, field.unit), fields);
+    const plain = plainWords(field.text ?? refusal.text, field.unit);
+    const words = typeof fields === "function" ? plain : withLabels(plain, fields);
     mark(form, field.id, words);
     sentences.push(`${field.label ?? labelOf(field.id)}: ${words}`);
   }
   return sentences;
+}
+
+/** The field of a map ({path: field}) a refusal names, by its path or in its words. */
+function fieldOf(refusal, fields) {
+  // list indices ("seeds.0", "scale[2]") name the list's field
+  const key = refusal.path.filter((p) => !/^\d+$/.test(p)).join(".").replace(/\[\d+\]/g, "");
+  const match = Object.keys(fields)
+    .filter((k) => key === k || key.endsWith(`.${k}`) || k.endsWith(`.${key}`))
+    .sort((p, q) => q.length - p.length)[0];
+  return match ? fields[match] : mentioned(refusal.text, fields);
 }
 
 /** The server's names of the form's fields in a sentence, as the form labels them

@@ -4,7 +4,7 @@
 
 import { apiToken, get, query } from "./api.js";
 import { byId } from "./dom.js";
-import { eventMarks } from "./plots.js";
+import { eventMarks, MARKED_EVENTS } from "./plots.js";
 import { SampleRing } from "./ring.js";
 import { publish, state, subscribe } from "./state.js";
 import { buildSignalCharts, chartData, spreadNote } from "./signals.js";
@@ -22,7 +22,7 @@ let seededRunId = null; // the run whose stored tail the ring was given
 let charts = [];
 let dirty = false;
 let retryMs = 500;
-/** Gain and mode changes of the live run, marked on its plots: {runId, events}. */
+/** Gain and mode changes and protocol steps of the live run, marked on its plots: {runId, events}. */
 let changes = { runId: null, events: [] };
 
 function buildCharts() {
@@ -115,7 +115,7 @@ async function onLiveRun(run) {
 }
 
 function onEvent(event) {
-  if (event.kind !== "gains" && event.kind !== "mode") return;
+  if (!MARKED_EVENTS.has(event.kind)) return;
   if (changes.runId === null || Number(event.run_id) !== changes.runId) return;
   changes.events.push(event);
   drawMarks();

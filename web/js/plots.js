@@ -20,7 +20,7 @@ export const BELLOW_WIDTHS = [3.8, 3, 2.3, 1.7, 1.1];
  */
 export function lineChart(parent, options) {
   const { title, xLabel, yLabel, series, height = 190, scatter = false, bands = null } = options;
-  const { emptyText = "", emptyX = [0, 1], emptyY = [0, 1] } = options;
+  const { emptyText = "", emptyX = [0, 1], emptyY = [0, 1], xIncrs = NICE_STEPS, plugins = [] } = options;
   const root = document.createElement("figure");
   root.className = "plot";
   root.style.margin = "0";
@@ -40,12 +40,12 @@ export function lineChart(parent, options) {
   const opts = {
     width: Math.max(200, parent.clientWidth || 600),
     height,
-    plugins: [marksPlugin(marks), emptyPlugin(blank)],
+    plugins: [...plugins, marksPlugin(marks), emptyPlugin(blank)],
     scales: { x: { time: false, range: xRange(emptyX) }, y: { range: yRange(emptyY) } },
     cursor: { drag: { x: true, y: false } },
     legend: { live: false },
     axes: [
-      { ...axis, label: xLabel, size: 38 },
+      { ...axis, incrs: xIncrs, label: xLabel, size: 38 },
       { ...axis, label: yLabel, size: 60 },
     ],
     series: [
@@ -84,7 +84,8 @@ export function lineChart(parent, options) {
       root.dataset.empty = text;
       if (root.dataset.points === "0") chart.redraw(false, true);
     },
-    /** Vertical marks at run times: [{t_s, label}] (gain and mode changes); redrawn at once. */
+    /** Vertical marks at x values (run times): [{t_s, label, kind?}] (gain and mode changes
+     * dashed, a protocol's steps solid); redrawn at once. */
     setMarks(list) {
       marks.list = list;
       root.dataset.marks = String(list.length);
@@ -181,36 +182,44 @@ export function onSelectX(chart, handler) {
 }
 
 /**
- * A uPlot plugin that draws each mark {t_s, label} as a dashed vertical line across the plot
- * with its label at the top, for the marks inside the x range shown.
+ * A uPlot plugin that draws each mark {t_s, label, kind} as a vertical line across the plot
+ * (dashed; a protocol's step solid) with its label at the top, for the marks inside the x range
+ * shown. A label goes on the first of two rows where it overlaps none; one that fits on neither
+ * is left out (the table beside the plot names them all).
  */
 function marksPlugin(marks) {
   const draw = (u) => {
     const { ctx } = u;
     const [lo, hi] = [u.scales.x.min, u.scales.x.max];
     const { left, top, width, height } = u.bbox;
+    const px = devicePixelRatio;
     ctx.save();
-    ctx.font = `${Math.round(11 * devicePixelRatio)}px system-ui, sans-serif`;
+    ctx.font = `${Math.round(11 * px)}px system-ui, sans-serif`;
     ctx.textBaseline = "top";
     ctx.textAlign = "left"; // uPlot leaves the context as its last axis drew (right-aligned)
-    let lastEnd = -Infinity;
+    const rowEnds = [-Infinity, -Infinity];
     for (const mark of marks.list) {
       if (!(mark.t_s >= lo && mark.t_s <= hi)) continue;
       const x = Math.round(u.valToPos(mark.t_s, "x", true)) + 0.5;
-      ctx.strokeStyle = "rgba(60, 60, 60, 0.75)";
-      ctx.lineWidth = devicePixelRatio;
-      ctx.setLineDash([4 * devicePixelRatio, 3 * devicePixelRatio]);
+      const step = mark.kind === "step";
+      ctx.strokeStyle = step ? "rgba(18, 50, 74, 0.85)" : "rgba(60, 60, 60, 0.75)";
+      ctx.lineWidth = (step ? 1.5 : 1) * px;
+      ctx.setLineDash(step ? [] : [4 * px, 3 * px]);
       ctx.beginPath();
       ctx.moveTo(x, top);
       ctx.lineTo(x, top + height);
       ctx.stroke();
       const text = mark.label ?? "";
       const w = ctx.measureText(text).width;
-      const tx = Math.min(x + 3 * devicePixelRatio, left + width - w);
-      if (tx > lastEnd) { // labels that would overlap the previous one are left out
-        ctx.fillStyle = "rgba(40, 40, 40, 0.9)";
-        ctx.fillText(text, tx, top + 2 * devicePixelRatio);
-        lastEnd = tx + w + 6 * devicePixelRatio;
+      const tx = Math.min(x + 3 * px, left + width - w);
+      const row = rowEnds.findIndex((end) => tx > end);
+      if (row >= 0) {
+        const ty = top + (2 + 14 * row) * px;
+        ctx.fillStyle = "rgba(255, 255, 255, 0.8)"; // readable over a trace
+        ctx.fillRect(tx - px, ty, w + 2 * px, 13 * px);
+        ctx.fillStyle = "rgba(40, 40, 40, 0.95)";
+        ctx.fillText(text, tx, ty);
+        rowEnds[row] = tx + w + 6 * px;
       }
     }
     ctx.restore();
@@ -218,15 +227,20 @@ function marksPlugin(marks) {
   return { hooks: { draw: [draw] } };
 }
 
-/** The marks of a run's events: its gain and mode changes, with short labels. */
+/** The kinds of event a run's plots mark. */
+export const MARKED_EVENTS = new Set(["gains", "mode", "step"]);
+
+/** The marks of a run's events: its gain and mode changes and its protocol's steps, with
+ * short labels. */
 export function eventMarks(events) {
   return events
-    .filter((e) => (e.kind === "gains" || e.kind === "mode") && typeof e.t_s === "number")
+    .filter((e) => MARKED_EVENTS.has(e.kind) && typeof e.t_s === "number")
     .map((e) => ({ t_s: e.t_s, kind: e.kind, label: markLabel(e) }));
 }
 
 function markLabel(event) {
   const data = event.data ?? {};
+  if (event.kind === "step") return `${(data.index ?? 0) + 1}. ${data.name ?? "step"}`;
   if (event.kind === "mode") return `${data.mode ?? "mode"}${data.admittance_enabled === false ? " (adm. off)" : ""}`;
   const k = typeof data.stiffness_n_per_m === "number" ? ` K ${fmt(data.stiffness_n_per_m)}` : "";
   return `gains${k}${data.enabled === false ? " (adm. off)" : ""}`;

@@ -94,3 +94,27 @@ export function metricDisplay(name) {
 }
 
 export const METRIC_ORDER = Object.keys(METRIC_LABELS);
+
+/** The unit a time of `totalS` seconds reads in: s up to 2 min, min up to 2 h, then h, with
+ * its factor from seconds. */
+export function timeUnit(totalS) {
+  if (totalS <= 120) return { unit: "s", perS: 1 };
+  if (totalS <= 2 * 3600) return { unit: "min", perS: 1 / 60 };
+  return { unit: "h", perS: 1 / 3600 };
+}
+
+/** A length in seconds as a person reads it: "45 s", "20 min", "2.35 h". */
+export function durationText(seconds) {
+  if (seconds === null || seconds === undefined || !Number.isFinite(Number(seconds))) return "–";
+  const { unit, perS } = timeUnit(Number(seconds));
+  return `${fmt(Number(seconds) * perS, 3)} ${unit}`;
+}
+
+/** Seconds as a clock: "4:12", "1:04:12" (whole seconds, rounded up: never "0:00 left" early). */
+export function clockText(seconds) {
+  const total = Math.max(0, Math.ceil(seconds));
+  const h = Math.floor(total / 3600);
+  const m = Math.floor((total % 3600) / 60);
+  const s = String(total % 60).padStart(2, "0");
+  return h ? `${h}:${String(m).padStart(2, "0")}:${s}` : `${m}:${s}`;
+}
