@@ -2,11 +2,12 @@
 // The run message follows the run to its end: started, running, then how it ended and why.
 
 import { ApiError, get, post } from "./api.js";
-import { byId, say, withPending } from "./dom.js";
+import { byId, el, say, withPending } from "./dom.js";
 import { clearRefusals, showRefusals } from "./fielderrors.js";
 import { controllerBody, initSimulation, loadObjects, SIMULATION_REFUSALS, simulationBody } from "./simulation.js";
 import { liveRunId, subscribe } from "./state.js";
-import { toM } from "./units.js";
+import { durationText, toM } from "./units.js";
+import { protocolKey, protocolLabel } from "./protocols.js";
 import { applyStatus } from "./status.js";
 import { clearNextRunGains, nextRunGains } from "./studies.js";
 
@@ -19,6 +20,7 @@ const RUN_FIELDS = {
   notes: { id: "run-notes" },
   object: { id: "run-object" },
   mode: { id: "run-mode" },
+  protocol: { id: "run-protocol" },
   duration_s: { id: "run-duration", unit: { name: "s", scale: 1 } },
   rate_hz: { id: "run-rate", unit: { name: "Hz", scale: 1 } },
   admittance: { id: "run-admittance" },
@@ -33,6 +35,8 @@ const RUN_FIELDS = {
 };
 /** The run this page reports on: the one it started, or the live one it found. */
 let followed = null;
+/** The protocols the run form offers (GET /api/protocols, from protocols.js). */
+let protocols = { presets: [], saved: [] };
 const ENDED_OK = new Set(["completed", "stopped"]);
 
 /** A list of five numbers from "1, 1, 0.5, 1, 1" (undefined when blank). */
@@ -48,15 +52,21 @@ function fiveNumbers(text, name) {
 /** The POST /api/runs body from the form, in SI units (mm converted to m here, at the edge). */
 export function runBody(form) {
   const data = new FormData(form);
+  const protocol = chosenProtocol();
   const body = {
     name: String(data.get("name") ?? "").trim(),
     operator: String(data.get("operator") ?? "").trim(),
     notes: String(data.get("notes") ?? ""),
     object: String(data.get("object")),
-    mode: String(data.get("mode")),
-    duration_s: Number(data.get("duration_s")),
     realtime: byId("run-realtime").checked,
   };
+  if (protocol) {
+    // its steps set the motion and the duration: a preset by name, a saved one by its id
+    body.protocol = protocol.id === undefined ? protocol.name : protocol.id;
+  } else {
+    body.mode = String(data.get("mode"));
+    body.duration_s = Number(data.get("duration_s"));
+  }
   if (byId("run-rate").validity.badInput) throw new Error("Control rate (Hz): expected a number");
   const rate = String(data.get("rate_hz") ?? "").trim();
   if (rate) body.rate_hz = Number(rate); // blank: the service's rate
@@ -64,6 +74,7 @@ export function runBody(form) {
   if (admittance !== "default") body.admittance = { enabled: admittance === "on" };
   const studyGains = nextRunGains(); // a study's gains applied while no run was live
   if (studyGains) body.admittance = { ...(body.admittance ?? {}), ...studyGains };
+  if (protocol) return withSections(body); // a protocol's steps are its waves
   const trajectory = {};
   const amplitude = String(data.get("amplitude_mm") ?? "").trim();
   if (amplitude) trajectory.amplitude_m = toM(Number(amplitude));
@@ -76,11 +87,55 @@ export function runBody(form) {
   const asym = String(data.get("asymmetric_bellow") ?? "");
   if (asym !== "") trajectory.asymmetric_bellow = Number(asym);
   if (Object.keys(trajectory).length) body.trajectory = trajectory;
+  return withSections(body);
+}
+
+/** The request's simulation and controller sections, where the form sets them. */
+function withSections(body) {
   const simulation = simulationBody();
   if (simulation) body.simulation = simulation;
   const controller = controllerBody();
   if (controller) body.controller = controller;
   return body;
+}
+
+/** The protocol chosen in the run form (an entry of GET /api/protocols), or null: a mode. */
+function chosenProtocol() {
+  const value = byId("run-protocol").value;
+  if (!value) return null;
+  return [...protocols.presets, ...protocols.saved].find((p) => protocolKey(p) === value) ?? null;
+}
+
+/** The run form's protocol list: none (a mode), the presets, the saved versions. */
+function fillProtocols(listing) {
+  protocols = listing;
+  const select = byId("run-protocol");
+  const keep = select.value;
+  const option = (p) => el("option", { value: protocolKey(p), title: p.notes || null }, protocolLabel(p));
+  select.replaceChildren(
+    el("option", { value: "" }, "none: the mode below"),
+    el("optgroup", { label: "Presets" }, ...listing.presets.map(option)),
+    listing.saved.length ? el("optgroup", { label: "Saved" }, ...listing.saved.map(option)) : null,
+  );
+  select.value = [...select.options].some((o) => o.value === keep) ? keep : "";
+  reflectProtocol();
+}
+
+/** With a protocol chosen, the fields its steps set (mode, duration, the wave) are off. */
+function reflectProtocol() {
+  const protocol = chosenProtocol();
+  const chosen = protocol !== null;
+  byId("run-mode").disabled = chosen;
+  byId("run-duration").disabled = chosen;
+  byId("traj-panel").hidden = chosen;
+  const note = byId("run-protocol-note");
+  note.hidden = !chosen;
+  byId("run-form").dataset.protocol = chosen ? protocolKey(protocol) : "";
+  if (!chosen) return;
+  const steps = `${protocol.n_steps} step${protocol.n_steps === 1 ? "" : "s"}`;
+  const waits = protocol.waits_for_operator ? ", holds that wait for the operator to continue (at most " + durationText(protocol.longest_s) + " in all)" : "";
+  note.textContent = `${protocol.name}: ${steps}, ${durationText(protocol.expected_s)}${protocol.compressed ? " (compressed)" : ""}${waits}. `
+    + "Its steps set the motion, the duration and each step's admittance.";
 }
 
 async function start(event) {
@@ -181,6 +236,11 @@ function onRunMessage(message) {
 export function initControl() {
   byId("run-form").addEventListener("submit", start);
   byId("run-mode").addEventListener("change", identifyInFreeSpace);
+  byId("run-protocol").addEventListener("change", () => {
+    clearRefusals(byId("run-form"));
+    reflectProtocol();
+  });
+  subscribe("protocols", fillProtocols);
   byId("btn-stop").addEventListener("click", stop);
   byId("run-operator").value = window.localStorage.getItem(OPERATOR_KEY) ?? "";
   subscribe("status", reflectLive);

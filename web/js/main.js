@@ -14,6 +14,8 @@ import { applyStatus, initStatus } from "./status.js";
 import { initTuning } from "./tuning.js";
 import { initView3d } from "./view3d.js";
 import { initProfiles, showProfiles } from "./profiles.js";
+import { initProtocols, loadProtocols, showProtocols } from "./protocols.js";
+import { initProtocolBar } from "./protocolbar.js";
 import { initTwin, showTwin } from "./twin.js";
 import { get } from "./api.js";
 import { eventDetail } from "./events.js";
@@ -21,14 +23,14 @@ import { fmt } from "./units.js";
 
 const MAX_LIVE_EVENTS = 200;
 
-/** #/, #/runs, #/runs/12, #/compare?a=1&b=2, #/calibration -> [view, argument, params]. */
+/** #/, #/runs, #/runs/12, #/compare?a=1&b=2, #/calibration, #/protocols -> [view, argument, params]. */
 export function parseRoute(hash) {
   const [path, search = ""] = hash.replace(/^#/, "").split("?");
   const parts = path.split("/").filter(Boolean);
   const params = new URLSearchParams(search);
   if (parts[0] === "runs" && /^\d+$/.test(parts[1] ?? "")) return ["run", Number(parts[1]), params];
   if (parts[0] === "studies") return ["studies", /^\d+$/.test(parts[1] ?? "") ? Number(parts[1]) : null, params];
-  if (["runs", "compare", "calibration", "profiles"].includes(parts[0])) return [parts[0], null, params];
+  if (["runs", "compare", "calibration", "profiles", "protocols"].includes(parts[0])) return [parts[0], null, params];
   return ["dashboard", null, params];
 }
 
@@ -51,6 +53,8 @@ function route() {
   else if (view === "compare") showCompare(params);
   else if (view === "calibration") showCalibration();
   else if (view === "studies") showStudies(argument);
+  else if (view === "protocols") showProtocols();
+  else if (view === "dashboard") loadProtocols().catch(() => {}); // the run form's list, anew
 }
 
 /** The newest event on top, each with its run and run time (no numbering: it is a log). */
@@ -84,9 +88,11 @@ async function onRunMessage() {
 
 function init() {
   initStatus();
+  initProtocolBar();
   initAlarms();
   initEstop();
-  const formLoaded = initControl(); // the run form's objects and defaults come from the service
+  // the run form's objects, defaults and protocols come from the service
+  const formLoaded = Promise.all([initControl(), initProtocols()]);
   initTuning();
   initLive();
   initView3d();

@@ -6,7 +6,7 @@ import { eventDetail } from "./events.js";
 import { eventMarks, fillOf, lineChart, onSelectX, windowView } from "./plots.js";
 import { buildSignalCharts, chartData, chartSpecs, spreadNote } from "./signals.js";
 import { subscribe } from "./state.js";
-import { fmt, METRIC_ORDER, metricDisplay, metricLabel } from "./units.js";
+import { fmt, METRIC_ORDER, metricDisplay, metricLabel, timeUnit } from "./units.js";
 
 const PAGE = 25;
 // Entries asked of the samples API per plot: about one min/max bucket per pixel column.
@@ -68,7 +68,7 @@ function runRow(run) {
     el("td", {}, el("a", { href: `#/runs/${run.id}` }, run.name || "(unnamed)")),
     statusCell(run.status),
     el("td", {}, run.object),
-    el("td", {}, run.mode),
+    el("td", {}, modeText(run)),
     admittanceCell(run),
     el("td", {}, run.operator),
     el("td", {}, formatTime(run.created_at)),
@@ -76,6 +76,81 @@ function runRow(run) {
     meanForceCell(run.metrics),
     el("td", {}, box),
   );
+}
+
+/** A run's mode, and for a protocol run the protocol it played: "protocol mmc-demo". */
+function modeText(run) {
+  const protocol = run.config?.protocol;
+  return protocol ? `protocol ${protocol.name}` : run.mode;
+}
+
+/** Where a run's protocol came from: "preset mmc-demo", "saved #3 v2", "given inline". */
+function protocolSource(protocol) {
+  if (protocol.preset) return `preset ${protocol.preset}`;
+  if (protocol.protocol_id) return `saved #${protocol.protocol_id} v${protocol.version}`;
+  return "given inline";
+}
+
+/** The metrics a step's row shows (the run's own table has them all). */
+const STEP_METRICS = ["mean_force_n", "rms_force_n", "peak_force_n", "time_above_s", "cycle_freq_hz", "tracking_rms_m"];
+const LIVE_STATUSES = new Set(["pending", "running"]);
+
+/**
+ * A protocol run's metrics step by step (GET /api/runs/{id}/metrics?by=step), each at the run's
+ * own threshold: a row per step, with the reason where a step has none (too short, a hold).
+ */
+async function stepMetrics(run) {
+  const card = byId("run-steps-card");
+  const protocol = run.config?.protocol;
+  card.hidden = !protocol;
+  if (!protocol) return;
+  byId("run-steps-protocol").textContent = `Protocol ${protocol.name} (${protocolSource(protocol)}${protocol.compressed ? ", compressed" : ""}), ${protocol.steps.length} steps.`;
+  const head = byId("run-step-metrics").querySelector("thead");
+  const body = byId("run-step-metrics").querySelector("tbody");
+  const note = byId("run-steps-note");
+  note.textContent = "";
+  head.replaceChildren(el("tr", {},
+    el("th", { scope: "col", class: "num" }, "#"), el("th", { scope: "col" }, "Step"), el("th", { scope: "col" }, "Kind"),
+    el("th", { scope: "col", class: "num", id: "run-steps-span" }, "From–to"),
+    ...STEP_METRICS.map((name) => el("th", { scope: "col", class: "num" }, metricLabel(name)))));
+  const only = (text) => body.replaceChildren(el("tr", { "data-step": "none" }, el("td", { colspan: 4 + STEP_METRICS.length }, text)));
+  if (LIVE_STATUSES.has(run.status)) {
+    only("The metrics of each step come at the run's end.");
+    return;
+  }
+  let answer;
+  try {
+    answer = await get(`/api/runs/${run.id}/metrics?by=step`);
+  } catch (err) {
+    only(`No metrics per step: ${err.message}`);
+    return;
+  }
+  const { unit, perS } = timeUnit(answer.steps.at(-1)?.end_s ?? 0);
+  byId("run-steps-span").textContent = `From–to (${unit})`;
+  const rows = answer.steps.map((step) => {
+    const cells = [
+      el("td", { class: "num" }, String(step.index + 1)),
+      el("th", { scope: "row" }, step.name),
+      el("td", {}, step.kind),
+      el("td", { class: "num" }, `${fmt(step.start_s * perS, 3)}–${fmt(step.end_s * perS, 3)}`),
+    ];
+    const why = step.metrics?.unavailable;
+    if (why) {
+      cells.push(el("td", { class: "unavailable", colspan: STEP_METRICS.length, "data-unavailable": "true" }, why));
+    } else {
+      for (const name of STEP_METRICS) {
+        const { scale } = metricDisplay(name);
+        const value = step.metrics?.[name];
+        cells.push(el("td", { class: "num", "data-metric": name }, value === null || value === undefined ? "–" : fmt(value * scale)));
+      }
+    }
+    return el("tr", { "data-step": step.index }, ...cells);
+  });
+  body.replaceChildren(...rows);
+  const threshold = answer.force_threshold_n;
+  note.textContent = threshold === null || threshold === undefined
+    ? "Bellow averages over each step's own span, the first cycle of each discarded."
+    : `Bellow averages over each step's own span, the first cycle of each discarded; time above and cycles at the run's own threshold, ${fmt(threshold)} N.`;
 }
 
 /** The list's mean force, or a dash that says why there is none. */
@@ -240,7 +315,7 @@ export async function showRun(id) {
     byId("run-summary").replaceChildren(
       el("span", { class: `status-${run.status}`, id: "run-status" }, run.status),
       run.reason ? ` (${run.reason})` : "",
-      ` · ${run.object} · ${run.mode} · operator ${run.operator || "–"} · ${run.n_samples} steps · created ${formatTime(run.created_at)}`,
+      ` · ${run.object} · ${modeText(run)} · operator ${run.operator || "–"} · ${run.n_samples} steps · created ${formatTime(run.created_at)}`,
       run.notes ? el("span", { class: "muted" }, ` · ${run.notes}`) : "",
     );
     // the server names the files (Content-Disposition: run-<id>.csv, run-<id>.parquet)
@@ -250,7 +325,7 @@ export async function showRun(id) {
     byId("run-delete").dataset.run = String(run.id);
     metricsTable(run.metrics);
     runMarks = [];
-    const [events] = await Promise.all([get(`/api/runs/${id}/events`), loadRunWindow(run.id, null, null)]);
+    const [events] = await Promise.all([get(`/api/runs/${id}/events`), loadRunWindow(run.id, null, null), stepMetrics(run)]);
     const list = Array.isArray(events) ? events : events.data ?? [];
     eventsTable(list);
     runMarks = eventMarks(list);

@@ -76,7 +76,10 @@ function renderRun() {
     progress.hidden = true;
     return;
   }
-  const duration = Number(run?.config?.duration_s);
+  // a protocol whose holds wait for the operator has no length known ahead (its duration_s is
+  // the most it may take): the clock only, the step beside it (protocolbar.js)
+  const waits = run?.config?.protocol?.steps?.some((s) => s.kind === "hold" && s.until_continue);
+  const duration = waits ? Number.NaN : Number(run?.config?.duration_s);
   const tS = state.streamT ?? state.status?.loop?.t_s;
   const wallS = run?.started_at ? (Date.now() - epochMs(run.started_at)) / 1e3 : Number.NaN;
   const elapsed = Number.isFinite(tS) ? tS : wallS;

@@ -100,13 +100,21 @@ function showLive() {
   if (!live) {
     text.textContent = "No run is live.";
     form.dataset.live = "";
-    for (const button of document.querySelectorAll(".mode-switch button")) button.setAttribute("aria-pressed", "false");
+    for (const button of document.querySelectorAll(".mode-switch button")) {
+      button.setAttribute("aria-pressed", "false");
+      button.disabled = false;
+      button.title = "";
+    }
     return;
   }
   showGains(live.gains);
   byId("tune-enabled").checked = live.enabled;
+  // a protocol run's steps switch the wave (the server refuses a mode switch with 409)
+  const protocol = live.mode === "protocol";
   for (const button of document.querySelectorAll(".mode-switch button")) {
     button.setAttribute("aria-pressed", String(button.dataset.mode === live.mode));
+    button.disabled = protocol;
+    button.title = protocol ? "this run plays a protocol: its steps switch the wave" : "";
   }
   const g = live.gains;
   text.textContent = `Run #${live.runId} now: admittance ${live.enabled ? "on" : "off"} · ${live.mode} mode · `
