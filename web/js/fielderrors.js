@@ -47,6 +47,7 @@ const PYDANTIC = [
   [/^Input should be a finite number/, () => "must be a finite number"],
   [/^Extra inputs are not permitted/, () => "is not a setting the server knows"],
   [/^Value error, (.*)$/s, (m) => m[1]],
+  [new RegExp(String.raw`^must be a number of seconds > 0, got (${NUMBER})$`), (m, u) => `must be more than 0${u?.name ? ` ${u.name}` : " s"} (you gave ${inUnit(m[1], u)})`],
 ];
 
 /** The server's words about one field, made plain and put in the field's unit. */

@@ -21,6 +21,7 @@ const MM = { name: "mm", scale: 1e3 };
 const PER_MIN_OF_HZ = { name: "/min", scale: 60 };
 const PER_MIN = { name: "/min", scale: 1 };
 const SECONDS = { name: "s", scale: 1 };
+const NUMBER = String.raw`[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?`;
 
 /** The table's columns that edit a number, per kind: column -> the step's field (SI). */
 const NUMBER_FIELDS = {
@@ -378,6 +379,8 @@ function locate(path, text) {
     const at = (f) => text.search(new RegExp(`\\b${f}\\b`));
     field = SNAKE_FIELDS.filter((f) => at(f) >= 0).sort((a, b) => at(a) - at(b))[0];
   }
+  const strokes = strokeRange(words);
+  if (strokes) ({ field, words } = strokes);
   const column = COLUMN_OF[field] ?? "name";
   const shown = document.getElementById(inputId(i, column)) && !document.getElementById(inputId(i, column)).disabled;
   const at = shown ? column : "name";
@@ -385,6 +388,20 @@ function locate(path, text) {
     words = words.replace(new RegExp(`\\b${name}\\b`, "g"), COLUMN_LABELS[COLUMN_OF[name]]); // the page's words
   }
   return { id: inputId(i, at), unit: UNITS[field], label: `Step ${i + 1} ${COLUMN_LABELS[column]}`, text: words };
+}
+
+/** An irregular step's strokes refused together ("need 0 < amplitude_min_m <= amplitude_max_m
+ * <= 0.0312 m, got 0.00624, 0.04"): in mm, on the stroke that breaks the rule. */
+function strokeRange(text) {
+  const m = new RegExp(String.raw`^need 0 < amplitude_min_m <= amplitude_max_m <= (${NUMBER}) m, got (${NUMBER}), (${NUMBER})$`).exec(text);
+  if (!m) return null;
+  const [most, low, high] = m.slice(1).map(Number);
+  const field = low <= 0 || (low > high && high <= most) ? "amplitude_min_m" : "amplitude_max_m";
+  const mm = (v) => fmt(v * MM.scale, 4);
+  return {
+    field,
+    words: `the smallest stroke must be above 0 mm and at most the largest, the largest at most ${mm(most)} mm (you gave ${mm(low)} and ${mm(high)} mm)`,
+  };
 }
 
 /** A failed step also fails the steps' length (pydantic counts the valid ones): that one says
@@ -407,17 +424,23 @@ function refused(err, what) {
 
 // ---- the preview ----------------------------------------------------------------------------
 
-/** Shade the spans where the admittance is on, behind the traces. */
-function admittancePlugin(spans) {
+/** Shading behind the traces: the admittance on (green), a hold that waits for the operator
+ * (amber, over the green). */
+const ADMITTANCE_FILL = "rgba(44, 160, 44, 0.13)";
+const WAITS_FILL = "rgba(217, 154, 0, 0.28)";
+
+function shadingPlugin(shading) {
   const draw = (u) => {
     const { ctx } = u;
     const { top, height } = u.bbox;
     ctx.save();
-    ctx.fillStyle = "rgba(44, 160, 44, 0.13)";
-    for (const [x0, x1] of spans.list) {
-      const a = u.valToPos(x0, "x", true);
-      const b = u.valToPos(x1, "x", true);
-      if (b > a) ctx.fillRect(a, top, b - a, height);
+    for (const [fill, spans] of [[ADMITTANCE_FILL, shading.admittance], [WAITS_FILL, shading.waits]]) {
+      ctx.fillStyle = fill;
+      for (const [x0, x1] of spans) {
+        const a = u.valToPos(x0, "x", true);
+        const b = u.valToPos(x1, "x", true);
+        if (b > a) ctx.fillRect(a, top, b - a, height);
+      }
     }
     ctx.restore();
   };
@@ -444,13 +467,18 @@ function drawPreview(answer) {
   const { unit, perS } = timeUnit(total);
   const x = answer.t_s.map((t) => t * perS);
   const end = total * perS;
-  const spans = { list: onSpans(x, answer.admittance, end) };
+  const shading = {
+    admittance: onSpans(x, answer.admittance, end),
+    waits: answer.steps.filter((s) => s.waits).map((s) => [s.start_s * perS, s.end_s * perS]),
+  };
   if (chart) chart.destroy();
+  // thin lines for each bin's max and min, the band between filled: a long protocol's waves
+  // read as their envelope; bellow 1 widest, so five on one reference all show
   const series = BELLOW_COLORS.flatMap((color, b) => [
-    { label: `bellow ${b + 1}`, color, width: BELLOW_WIDTHS[b] / 2 + 0.5 },
-    { label: `bellow ${b + 1} min`, color, width: BELLOW_WIDTHS[b] / 2 + 0.5 },
+    { label: `bellow ${b + 1}`, color, width: 0.6 + BELLOW_WIDTHS[b] / 4 },
+    { label: `bellow ${b + 1} min`, color, width: 0.6 + BELLOW_WIDTHS[b] / 4 },
   ]);
-  const bands = BELLOW_COLORS.map((color, b) => ({ series: [1 + 2 * b, 2 + 2 * b], fill: fillOf(color, 0.12) }));
+  const bands = BELLOW_COLORS.map((color, b) => ({ series: [1 + 2 * b, 2 + 2 * b], fill: fillOf(color, 0.18) }));
   chart = lineChart(byId("protocol-plot"), {
     title: "Reference of every bellow, min–max",
     xLabel: `t (${unit})`,
@@ -459,12 +487,13 @@ function drawPreview(answer) {
     series,
     bands,
     xIncrs: timeSteps(unit),
-    plugins: [admittancePlugin(spans)],
+    plugins: [shadingPlugin(shading)],
     emptyX: [0, end || 1],
   });
   chart.root.dataset.chart = "protocol-preview";
   chart.root.dataset.unit = unit;
-  chart.setNote("green: admittance on");
+  const waits = shading.waits.length > 0;
+  chart.setNote(`green: admittance on${waits ? " · amber: waits for the operator" : ""}`);
   const columns = [x];
   for (let b = 0; b < 5; b += 1) {
     columns.push(answer.ref_max_mm.map((row) => row[b]), answer.ref_min_mm.map((row) => row[b]));
@@ -476,11 +505,10 @@ function drawPreview(answer) {
   chart.setMarks(answer.steps.map((s) => ({
     t_s: s.start_s * perS,
     kind: "step",
-    label: `${s.index + 1}. ${s.name}${s.waits ? " (operator)" : ""}`,
+    label: `${s.index + 1}. ${s.name}`,
   })));
-  chart.root.dataset.admittanceSpans = String(spans.list.length);
+  chart.root.dataset.admittanceSpans = String(shading.admittance.length);
   renderSpans(answer, unit, perS);
-  const waits = answer.steps.some((s) => s.waits);
   const said = [
     answer.compressed ? "Compressed: the durations are shortened from the physiology (a demonstration)." : "",
     waits ? "A hold that waits for the operator is drawn at its expected length; a run waits for the Continue." : "",
@@ -496,9 +524,15 @@ function drawPreview(answer) {
 /** The steps of the preview with their times, under the plot (the plot's labels may not all
  * fit). */
 function renderSpans(answer, unit, perS) {
-  const at = (s) => fmt(s * perS, 3);
+  // hours as a clock (1:21, not 1.35 h), minutes and seconds as numbers
+  const hMin = (s) => {
+    const minutes = Math.round(s / 60);
+    return `${Math.floor(minutes / 60)}:${String(minutes % 60).padStart(2, "0")}`;
+  };
+  const at = unit === "h" ? hMin : (s) => fmt(s * perS, 3);
+  const shown = unit === "h" ? "h:min" : unit;
   byId("protocol-spans").replaceChildren(...answer.steps.map((s) => el("li", { "data-step": s.index, title: s.note || null },
-    el("strong", {}, s.name), ` ${s.kind} · ${at(s.start_s)}–${at(s.end_s)} ${unit}`,
+    el("strong", {}, s.name), ` ${s.kind} · ${at(s.start_s)}–${at(s.end_s)} ${shown}`,
     s.admittance ? " · admittance on" : "",
     s.waits ? " · waits for the operator" : "",
     s.vent ? " · vented" : "")));
