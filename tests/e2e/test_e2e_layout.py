@@ -19,7 +19,7 @@ from playwright.sync_api import expect
 # workers two of them failed on a fresh clone (-n 3).
 pytestmark = pytest.mark.alone
 
-VIEWS = ("dashboard", "runs", "compare", "calibration", "profiles", "studies")
+VIEWS = ("dashboard", "runs", "compare", "protocols", "calibration", "profiles", "studies")
 
 # Rectangles of the elements that must not overlap, and what sticks out of its own box.
 LAYOUT_JS = """() => {

@@ -78,7 +78,7 @@ async function continueHold() {
     continued = `${runId}:${answer.index}`;
     button.hidden = true;
     const who = operator ? ` as ${operator}` : "";
-    tell(`Continued ${answer.continued} (step ${answer.index + 1}) of run #${answer.run_id}${who}: the next step starts.`, "ok");
+    tell(`Continued “${answer.continued}” (step ${answer.index + 1}) of run #${answer.run_id}${who}: the next step starts.`, "ok");
   } catch (err) {
     tell(`Not continued: ${err.message}`, "error"); // a 409: the run waits in no hold (any more)
   } finally {

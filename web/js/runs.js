@@ -180,13 +180,14 @@ export async function loadRuns() {
 }
 
 /** The run's own metrics as stored at its end (its own threshold), or why there are none. */
-function metricsTable(metrics) {
+function metricsTable(metrics, protocol) {
   const body = byId("run-metrics").querySelector("tbody");
   const note = byId("run-metrics-note");
+  const perStep = protocol ? "A protocol run: its metrics step by step are under Metrics per protocol step." : "";
   if (!metrics || metrics.unavailable) {
     const why = metrics?.unavailable ?? "No metrics yet: they are computed when the run ends.";
     body.replaceChildren(el("tr", { "data-metric": "unavailable" }, el("td", {}, why)));
-    note.textContent = "";
+    note.textContent = perStep;
     return;
   }
   const which = `this run's own threshold, ${fmt(metrics.force_threshold_n)} N`;
@@ -200,8 +201,8 @@ function metricsTable(metrics) {
   }
   body.replaceChildren(...rows);
   const [t0, t1] = metrics.window_s ?? [];
-  note.textContent = t0 === undefined ? "" : `Bellow averages over ${fmt(t0, { decimals: 1 })}–${fmt(t1, { decimals: 1 })} s (the first cycle discarded); `
-    + "the threshold is half the peak of the bellow-averaged force in that window. A comparison uses one shared threshold instead.";
+  note.textContent = t0 === undefined ? perStep : `Bellow averages over ${fmt(t0, { decimals: 1 })}–${fmt(t1, { decimals: 1 })} s (the first cycle discarded); `
+    + `the threshold is half the peak of the bellow-averaged force in that window. A comparison uses one shared threshold instead. ${perStep}`.trim();
 }
 
 function eventsTable(events) {
@@ -323,7 +324,7 @@ export async function showRun(id) {
     byId("run-parquet").href = `/api/runs/${run.id}/samples.parquet`;
     byId("run-config").textContent = JSON.stringify(run.config, null, 2);
     byId("run-delete").dataset.run = String(run.id);
-    metricsTable(run.metrics);
+    metricsTable(run.metrics, run.config?.protocol);
     runMarks = [];
     const [events] = await Promise.all([get(`/api/runs/${id}/events`), loadRunWindow(run.id, null, null), stepMetrics(run)]);
     const list = Array.isArray(events) ? events : events.data ?? [];
