@@ -245,19 +245,22 @@ function rampNote(step, field, unit) {
   return end === null || end === undefined ? null : el("small", { class: "muted", title: "ramped linearly across the step to this" }, ` → ${fmt(end * unit.scale, 3)}`);
 }
 
+/** A number the step may leave out: blank, the server's default is taken (shown once saved). */
+const BLANK = { placeholder: "default", title: "blank: the server's default" };
+
 function strokeCell(step, i) {
-  if (step.kind === "wave") return el("td", {}, numberInput(step, i, "stroke", "amplitude_m"), rampNote(step, "end_amplitude_m", MM));
+  if (step.kind === "wave") return el("td", {}, numberInput(step, i, "stroke", "amplitude_m", BLANK), rampNote(step, "end_amplitude_m", MM));
   if (step.kind === "irregular") {
     return el("td", { class: "pair" },
-      numberInput(step, i, "stroke-min", "amplitude_min_m", { placeholder: "min" }), "–",
-      numberInput(step, i, "stroke-max", "amplitude_max_m", { placeholder: "max" }));
+      numberInput(step, i, "stroke-min", "amplitude_min_m", { ...BLANK, placeholder: "min" }), "–",
+      numberInput(step, i, "stroke-max", "amplitude_max_m", { ...BLANK, placeholder: "max" }));
   }
   return el("td", { class: "muted" }, step.vent ? "vented" : "at rest");
 }
 
 function frequencyCell(step, i) {
-  if (step.kind === "wave") return el("td", {}, numberInput(step, i, "frequency", "frequency_hz"), rampNote(step, "end_frequency_hz", PER_MIN_OF_HZ));
-  if (step.kind === "irregular") return el("td", {}, numberInput(step, i, "frequency", "rate_per_min", { title: "contractions a minute on average" }));
+  if (step.kind === "wave") return el("td", {}, numberInput(step, i, "frequency", "frequency_hz", BLANK), rampNote(step, "end_frequency_hz", PER_MIN_OF_HZ));
+  if (step.kind === "irregular") return el("td", {}, numberInput(step, i, "frequency", "rate_per_min", { ...BLANK, title: "contractions a minute on average (blank: the server's default)" }));
   return el("td", { class: "muted" }, "–");
 }
 
