@@ -113,7 +113,7 @@ function fillProtocols(listing) {
   const keep = select.value;
   const option = (p) => el("option", { value: protocolKey(p), title: p.notes || null }, protocolLabel(p));
   select.replaceChildren(
-    el("option", { value: "" }, "none: the mode below"),
+    el("option", { value: "" }, "none: a mode"),
     el("optgroup", { label: "Presets" }, ...listing.presets.map(option)),
     listing.saved.length ? el("optgroup", { label: "Saved" }, ...listing.saved.map(option)) : null,
   );
