@@ -291,3 +291,48 @@ def test_a_protocol_run_waits_for_continue_and_its_page_marks_the_steps(
     page.wait_for_timeout(300)
     shoot(page, "run_page", 1440)
     shoot(page, "run_page", 1024)
+
+
+def test_compare_chooses_a_protocol_step_of_two_protocol_runs(page: Any, server: Service) -> None:
+    waves = [MEAL_STEPS[0], MEAL_STEPS[2]]  # the meal protocol without its hold
+    body = {"object": "gelatin-round", "rate_hz": 25, "realtime": False}
+    ids = []
+    for stroke in (0.016, 0.0208):  # the second presses into the gel, the first barely
+        steps = [{**waves[0], "amplitude_m": stroke}, waves[1]]
+        run = server.start_run(protocol={"name": "e2e two waves", "steps": steps}, **body)
+        ids.append(server.wait_run(run["id"])["id"])
+    a, b = ids
+    page.evaluate("(hash) => { window.location.hash = hash; }", f"#/compare?a={a}&b={b}")
+    expect(page.locator("#compare-message")).to_contain_text(f"run #{a}")
+    label = page.locator("#compare-step-label")
+    expect(label).to_be_visible()  # both runs played a protocol
+    expect(page.locator("#compare-step option")).to_have_text(
+        ["whole runs", "1. warm-up", "2. after meal"]
+    )
+    page.select_option("#compare-step", "0")
+    page.click("#btn-compare")
+    expect(page).to_have_url(re.compile(rf"#/compare\?a={a}&b={b}&step=0$"))
+    table = page.locator("#compare-table")
+    expect(table).to_have_attribute("data-step", "0")
+    expect(page.locator("#compare-table-title")).to_have_text(
+        "Metrics of protocol step 1. warm-up (bellow average), change from the baseline"
+    )
+    expected = server.get("/api/compare", a=a, b=b, step=0)
+    assert expected["step"] == 0
+    change = expected["metrics"]["peak_force_n"]["change_pct"]
+    assert change is not None and change > 10.0, expected  # the deeper stroke presses harder
+    cell = table.locator("tr[data-metric='peak_force_n'] td[data-change]")
+    assert float(cell.get_attribute("data-change") or "nan") == pytest.approx(change)
+    # the traces over the step, each run from its start: 7 s of warm-up
+    figure = page.locator("#compare-plot figure")
+    expect(figure).to_contain_text("over the step")
+    last_t = page.evaluate(
+        "() => document.querySelector('#compare-plot figure').plotData[0].at(-1)"
+    )
+    assert 6.5 <= last_t <= 7.05, last_t
+    shoot(page, "compare_step", 1440)
+    # back to the whole runs
+    page.select_option("#compare-step", "")
+    page.click("#btn-compare")
+    expect(page).to_have_url(re.compile(rf"#/compare\?a={a}&b={b}$"))
+    expect(table).to_have_attribute("data-step", "")
