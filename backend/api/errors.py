@@ -86,6 +86,15 @@ def _is_nan(value: Any) -> bool:
         return False
 
 
+def _counted_again(item: dict[str, Any], detail: list[dict[str, Any]]) -> bool:
+    """A list's "too short" that only counts its own refused items (pydantic counts the valid
+    ones: a list of one bad step is also "needs at least 1 item(s), got 0")."""
+    if item.get("type") != "too_short":
+        return False
+    loc = list(item.get("loc", []))
+    return any(list(o.get("loc", []))[: len(loc)] == loc and o is not item for o in detail)
+
+
 def refusal_items(detail: Any, method: str) -> list[dict[str, Any]]:
     """A 422's detail in the one shape (module docstring); a sentence is about the body of a
     request that has one, else about its query."""
@@ -94,6 +103,7 @@ def refusal_items(detail: Any, method: str) -> list[dict[str, Any]]:
             field_error(list(item.get("loc", [])), plain_words(item),
                         str(item.get("type", "value_error")))
             for item in detail
+            if not _counted_again(item, detail)
         ]  # fmt: skip
     where = "body" if method in ("POST", "PUT", "PATCH") else "query"
     return [field_error([where], str(detail), "value_error")]

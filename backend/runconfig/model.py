@@ -21,7 +21,8 @@ every unknown key is refused with its name.
     protocol           mode `protocol`: the steps the run goes through (backend.runconfig
                        .protocol), seeded by simulation.seed; trajectory is then only the
                        wave held before step 0 is entered (before the first control step) and
-                       the period of the whole run's metrics, and duration_s the most the
+                       the period of the whole run's metrics (the first wave step's), and
+                       duration_s the most the
                        protocol may last (holds until continue at their timeout)
 """
 

@@ -21,8 +21,12 @@ def split_sentence(sentence: str) -> tuple[list[str | int], str]:
     """(path, words) of a refusal: "admittance: mass_kg must be > 0" -> (["admittance",
     "mass_kg"], "must be > 0"); a sentence that names no field -> ([], sentence)."""
     match = _PATH.match(sentence)
-    if match is None:
-        return [], sentence
+    if match is None:  # no path: the field it starts with ("amplitude_m must be ...")
+        named = _NAMED.match(sentence)
+        if named is None:
+            return [], sentence
+        field = [named[1]] if named[2] is None else [named[1], int(named[2])]
+        return field, named[3]
     # a list index is a number, as in pydantic's loc ("phase_rad.2" from a joined loc)
     path: list[str | int] = [int(p) if p.isdigit() else p for p in match[1].split(".")]
     words = match[2]

@@ -18,7 +18,7 @@ from typing import Any, Protocol
 from pydantic import ValidationError
 
 from backend.runconfig.model import LOOP_BELLOW, MAX_DURATION_S, RunConfig
-from backend.runconfig.protocol import ProtocolConfig, ProtocolSteps
+from backend.runconfig.protocol import ProtocolConfig, ProtocolSteps, WaveStep
 from backend.runconfig.request import CALIBRATION_PREFIX, RunCreate, given
 from controller.contact.model import ThreePhaseParams
 from controller.identification.common import MIN_IDENTIFY_STEPS
@@ -217,8 +217,11 @@ def resolve(request: RunCreate, defaults: ServiceDefaults, lookups: Lookups) -> 
     trajectory = None
     if protocol is not None:
         duration_s = check_protocol(protocol, rate)
-        # Held before step 0 is entered (before the first step); the whole-run metrics' period.
-        trajectory = Trajectory(frequency_hz=MOTILITY_FREQUENCY_HZ, name="protocol")
+        # Held before step 0 is entered (before the first step); its period is the whole-run
+        # metrics' cycle: the first wave's, else a motility period.
+        first = next((s for s in protocol.steps if isinstance(s, WaveStep)), None)
+        frequency_hz = MOTILITY_FREQUENCY_HZ if first is None else first.frequency_hz
+        trajectory = Trajectory(frequency_hz=frequency_hz, name="protocol")
     controller = given(request.controller)
     simulation = given(request.simulation)
     seed = simulation.get("seed", request.seed if request.seed is not None else defaults.seed)
