@@ -22,6 +22,7 @@ COPY controller ./controller
 COPY hardware ./hardware
 COPY loop ./loop
 COPY backend ./backend
+COPY antrum ./antrum
 COPY migrations ./migrations
 COPY web ./web
 RUN pip install --no-deps -e .
