@@ -27,6 +27,7 @@ from antrum.client.in_process import AppSocket, AsyncAppSocket, async_http, sync
 from antrum.client.live import LiveSample, RunFollower, stream_url
 from antrum.client.profiles import AsyncProfiles, Profiles
 from antrum.client.protocols import AsyncProtocols, Protocols
+from antrum.client.queue import AsyncQueue, Queue
 from antrum.client.runs import AsyncRunHandle, AsyncRuns, RunHandle, Runs
 from antrum.client.sockets import AsyncNetSocket, AsyncSocket, NetSocket, SyncSocket
 from antrum.client.studies import AsyncStudies, Studies
@@ -122,6 +123,7 @@ class Client:
         self.studies = Studies(self)
         self.profiles = Profiles(self)
         self.protocols = Protocols(self)
+        self.queue = Queue(self)
 
     @classmethod
     def from_app(cls, app: Any, token: str | None = None) -> Client:
@@ -246,6 +248,7 @@ class AsyncClient:
         self.studies = AsyncStudies(self)
         self.profiles = AsyncProfiles(self)
         self.protocols = AsyncProtocols(self)
+        self.queue = AsyncQueue(self)
 
     @classmethod
     async def from_app(cls, app: Any, token: str | None = None) -> AsyncClient:

@@ -109,6 +109,12 @@ def continue_hold(run_id: int, operator: str) -> Call:
     return send("POST", "/api/runs/{run_id}/continue", {"operator": operator}, run_id=run_id)
 
 
+def pause(run_id: int, operator: str, resume: bool) -> Call:
+    """Pause the live run (a suspension, relaxed under control), or resume a paused one."""
+    route = "/api/runs/{run_id}/resume" if resume else "/api/runs/{run_id}/pause"
+    return send("POST", route, {"operator": operator}, run_id=run_id)
+
+
 def parquet(run_id: int, t0: float | None, t1: float | None) -> Op[pa.Table]:
     """Every stored sample with t0 <= t_s <= t1 (None: open), from the Parquet export."""
     window = {"t0": t0, "t1": t1}

@@ -13,7 +13,14 @@ from antrum.client import frames, run_ops
 from antrum.client.calls import AsyncDriver, Driver, one
 from antrum.client.progress import ProgressArg
 from antrum.client.run_ops import ExportedFile
-from backend.api.public import EventPublic, GainsApplied, HoldContinued, ModeApplied, RunPublic
+from backend.api.public import (
+    EventPublic,
+    GainsApplied,
+    HoldContinued,
+    ModeApplied,
+    PauseAsked,
+    RunPublic,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -78,6 +85,14 @@ class RunHandle:
     def continue_hold(self, operator: str) -> HoldContinued:
         """Continue the hold the run's protocol waits in (Conflict when it waits in none)."""
         return self.client._run(one(run_ops.continue_hold(self.id, operator)))
+
+    def pause(self, operator: str = "") -> PauseAsked:
+        """Suspend the live run: the ring relaxes to rest and holds until `resume`."""
+        return self.client._run(one(run_ops.pause(self.id, operator, resume=False)))
+
+    def resume(self, operator: str = "") -> PauseAsked:
+        """Resume a paused run at the start of the cycle it was in."""
+        return self.client._run(one(run_ops.pause(self.id, operator, resume=True)))
 
     def arrow(
         self, t0: float | None = None, t1: float | None = None, wire: Wire = "parquet"
@@ -164,6 +179,12 @@ class AsyncRunHandle:
 
     async def continue_hold(self, operator: str) -> HoldContinued:
         return await self.client._run(one(run_ops.continue_hold(self.id, operator)))
+
+    async def pause(self, operator: str = "") -> PauseAsked:
+        return await self.client._run(one(run_ops.pause(self.id, operator, resume=False)))
+
+    async def resume(self, operator: str = "") -> PauseAsked:
+        return await self.client._run(one(run_ops.pause(self.id, operator, resume=True)))
 
     async def arrow(
         self, t0: float | None = None, t1: float | None = None, wire: Wire = "parquet"

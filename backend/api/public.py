@@ -221,3 +221,69 @@ class PointRunPublic(BaseModel):
     study_id: int
     point_index: int
     run_id: int
+
+
+class PauseAsked(BaseModel):
+    """POST /api/runs/{id}/pause and /resume: what was asked of the live run (the worker's
+    `suspend` or `resume` event, or an `error` event, says what it did)."""
+
+    run_id: int
+    asked: str
+
+
+class QueueItemPublic(BaseModel):
+    """One queue item: its uid, name, key, status (queued, running, or how it ended), reason,
+    the run it made, the request, and when it was added, started and ended."""
+
+    uid: str
+    name: str
+    key: str | None
+    status: str
+    reason: str
+    run_id: int | None
+    request: dict[str, Any] | None
+    created_at: datetime
+    started_at: datetime | None
+    ended_at: datetime | None
+
+
+class QueuePublic(BaseModel):
+    """GET /api/queue: the state (idle or running), a pending stop, the failure mode, why it
+    last stopped, the change token, the running item, the queued ones in order, and how many
+    ended ones the history keeps."""
+
+    state: str
+    stop_pending: bool
+    on_failure: str
+    reason: str
+    token: int
+    current: QueueItemPublic | None
+    items: list[QueueItemPublic]
+    history_count: int
+
+
+class QueueAdded(QueuePublic):
+    """POST /api/queue/items: the items of the request (an existing one for a key seen
+    before), then the queue."""
+
+    added: list[QueueItemPublic]
+
+
+class QueueCleared(QueuePublic):
+    """DELETE /api/queue/items: how many queued items went, then the queue."""
+
+    removed: int
+
+
+class QueueHistory(BaseModel):
+    """GET /api/queue/history: the ended items, the last first, and how many there are."""
+
+    count: int
+    items: list[QueueItemPublic]
+
+
+class HistoryTrimmed(BaseModel):
+    """DELETE /api/queue/history: how many ended items went, and how many are left."""
+
+    removed: int
+    count: int

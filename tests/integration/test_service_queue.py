@@ -42,14 +42,14 @@ def wait_queue(service: Service, done: int, timeout_s: float = 60.0) -> dict[str
 
 def test_items_run_in_order_into_the_history(service: Service) -> None:
     first = add(service, entry("a"), entry("b"))
-    assert [i["name"] for i in first["items"]] == ["a", "b"]
+    assert [i["name"] for i in first["added"]] == ["a", "b"]
     add(service, entry("first"), position=0)
-    add(service, entry("after a"), after=first["items"][0]["uid"])
+    add(service, entry("after a"), after=first["added"][0]["uid"])
     names = [i["name"] for i in service.get("/api/queue")["items"]]
     assert names == ["first", "a", "after a", "b"]
     again = add(service, entry("keyed", key="k-1"))
     twice = add(service, entry("keyed again", key="k-1"))
-    assert twice["items"][0]["uid"] == again["items"][0]["uid"]  # added once
+    assert twice["added"][0]["uid"] == again["added"][0]["uid"]  # added once
     assert len(service.get("/api/queue")["items"]) == 5
     token = service.get("/api/queue")["token"]
     stale = service.post("/api/queue/items", {"items": [entry("late")], "token": token - 1})

@@ -11,6 +11,14 @@ from pydantic import BaseModel, Field, ValidationError
 from sqlmodel import Session
 
 from backend.api.deps import LimitsDep, QueueDep, SessionDep
+from backend.api.public import (
+    HistoryTrimmed,
+    QueueAdded,
+    QueueCleared,
+    QueueHistory,
+    QueueItemPublic,
+    QueuePublic,
+)
 from backend.db.queue_models import ON_FAILURE, QueueItem
 from backend.queue import store
 from backend.queue.store import Placement, QueueError
@@ -123,14 +131,14 @@ def _answer(session: Session, change: Any) -> Any:
         raise HTTPException(exc.status_code, detail=str(exc)) from None
 
 
-@router.get("")
+@router.get("", response_model=QueuePublic)
 def read_queue(session: SessionDep) -> dict[str, Any]:
     """The queue: its state (running or idle, a pending stop, the failure mode, why it last
     stopped), the change token, the running item and the queued ones in order."""
     return queue_public(session)
 
 
-@router.post("/items", status_code=201)
+@router.post("/items", status_code=201, response_model=QueueAdded)
 def add_items(
     body: QueueAdd, session: SessionDep, limits: LimitsDep, queue: QueueDep
 ) -> dict[str, Any]:
@@ -147,10 +155,10 @@ def add_items(
 
     items = _answer(session, change)
     queue.wake()
-    return {"items": [item_public(i) for i in items], **queue_public(session)}
+    return {"added": [item_public(i) for i in items], **queue_public(session)}
 
 
-@router.patch("/items/{uid}")
+@router.patch("/items/{uid}", response_model=QueueItemPublic)
 def edit_item(uid: Uid, body: QueueEdit, session: SessionDep, limits: LimitsDep) -> dict[str, Any]:
     request = None if body.request is None else _checked(session, body.request, limits, "request")
 
@@ -161,7 +169,7 @@ def edit_item(uid: Uid, body: QueueEdit, session: SessionDep, limits: LimitsDep)
     return item_public(_answer(session, change))
 
 
-@router.post("/items/{uid}/move")
+@router.post("/items/{uid}/move", response_model=QueuePublic)
 def move_item(uid: Uid, body: QueueMove, session: SessionDep) -> dict[str, Any]:
     def change() -> QueueItem:
         store.check_token(session, body.token)
@@ -177,14 +185,14 @@ def remove_item(uid: Uid, session: SessionDep) -> Response:
     return Response(status_code=204)
 
 
-@router.delete("/items")
+@router.delete("/items", response_model=QueueCleared)
 def clear_items(session: SessionDep) -> dict[str, Any]:
     """Remove every queued item (the running one and the history stay)."""
     removed = _answer(session, lambda: store.clear(session))
     return {"removed": removed, **queue_public(session)}
 
 
-@router.post("/start")
+@router.post("/start", response_model=QueuePublic)
 def start_queue(
     session: SessionDep, queue: QueueDep, body: QueueStart | None = None
 ) -> dict[str, Any]:
@@ -197,7 +205,7 @@ def start_queue(
     return queue_public(session)
 
 
-@router.post("/stop")
+@router.post("/stop", response_model=QueuePublic)
 def stop_queue(session: SessionDep, queue: QueueDep) -> dict[str, Any]:
     """Stop after the current item (pending until it ends; DELETE /api/queue/stop cancels);
     with none running, at once. The current run goes on: stop it at /api/runs/{id}/stop."""
@@ -210,14 +218,14 @@ def stop_queue(session: SessionDep, queue: QueueDep) -> dict[str, Any]:
     return queue_public(session)
 
 
-@router.delete("/stop")
+@router.delete("/stop", response_model=QueuePublic)
 def cancel_stop(session: SessionDep) -> dict[str, Any]:
     """Cancel a pending stop: the queue goes on after the current item."""
     _answer(session, lambda: store.bump(session, stop_pending=False))
     return queue_public(session)
 
 
-@router.get("/history")
+@router.get("/history", response_model=QueueHistory)
 def read_history(
     session: SessionDep,
     limit: Annotated[int, Query(ge=1, le=MAX_PAGE)] = 100,
@@ -228,7 +236,7 @@ def read_history(
     return {"count": store.count_history(session), "items": [item_public(i) for i in items]}
 
 
-@router.post("/history/{uid}/requeue", status_code=201)
+@router.post("/history/{uid}/requeue", status_code=201, response_model=QueueItemPublic)
 def requeue(uid: Uid, session: SessionDep, limits: LimitsDep, queue: QueueDep) -> dict[str, Any]:
     """Queue an ended item's request again, at the end (checked again by the resolver)."""
     item = _answer(session, lambda: store.get(session, uid))
@@ -249,7 +257,7 @@ def requeue(uid: Uid, session: SessionDep, limits: LimitsDep, queue: QueueDep) -
     return item_public(added)
 
 
-@router.delete("/history")
+@router.delete("/history", response_model=HistoryTrimmed)
 def trim(
     session: SessionDep, keep: Annotated[int, Query(ge=0, le=1_000_000)] = 0
 ) -> dict[str, Any]:

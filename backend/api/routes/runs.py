@@ -19,6 +19,7 @@ from backend.api.public import (
     GainsApplied,
     HoldContinued,
     ModeApplied,
+    PauseAsked,
     RunPublic,
     RunsPublic,
 )
@@ -188,7 +189,7 @@ def continue_run(
     return HoldContinued(run_id=run_id, continued=step["step_name"], index=step["index"])
 
 
-@router.post("/{run_id}/pause")
+@router.post("/{run_id}/pause", response_model=PauseAsked)
 def pause_run(
     run_id: RunId, session: SessionDep, manager: ManagerDep, body: StopRequest | None = None
 ) -> dict[str, Any]:
@@ -199,7 +200,7 @@ def pause_run(
     return {"run_id": run_id, "asked": "pause"}
 
 
-@router.post("/{run_id}/resume")
+@router.post("/{run_id}/resume", response_model=PauseAsked)
 def resume_run(
     run_id: RunId, session: SessionDep, manager: ManagerDep, body: StopRequest | None = None
 ) -> dict[str, Any]:
