@@ -12,9 +12,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from sqlalchemy import create_engine
+from sqlmodel import Session
 
+from backend.runs.replay import plan_replay
 from backend.storage import run_samples
-from backend.storage.layout import SAMPLE_FIELDS
+from backend.storage.layout import PRECISION, SAMPLE_FIELDS
+from backend.twin.process.simulate import simulate_run
 
 if TYPE_CHECKING:
     from harness import Service
@@ -148,3 +151,46 @@ def test_an_operator_pauses_and_resumes_a_run(service: Service) -> None:
     assert metrics["mean_force_n"] is not None
     alarms = service.get("/api/alarms")
     assert any(a["kind"] == "suspend" and a["run_id"] == run["id"] for a in alarms["data"])
+
+
+def test_the_twin_plays_a_protocol_run_with_its_continue_and_its_suspensions(
+    service: Service,
+) -> None:
+    """simulate_run (the twin's loop) on a stored protocol run's replay plan gives its stored
+    samples back (to the storage grid): the continue, a link loss and a pause at their steps."""
+    protocol = {"name": "twin", "steps": [
+        {"kind": "wave", "name": "a", "duration_s": 3.0, "frequency_hz": 0.5},
+        {"kind": "hold", "name": "load", "until_continue": True, "timeout_s": 30.0,
+         "expected_s": 1.0},
+        {"kind": "wave", "name": "b", "duration_s": 6.0, "frequency_hz": 0.5},
+    ]}  # fmt: skip
+    run = service.start_run(
+        protocol=protocol, rate_hz=RATE_HZ, realtime=True,
+        simulation=faulty("link_lost", 1.0, 0.5), suspension={"resume_after_s": 0.2},
+    )  # fmt: skip
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline:
+        step = service.get("/api/status")["loop"].get("protocol") or {}
+        if step.get("waiting"):
+            break
+        time.sleep(0.05)
+    assert service.client.post(f"/api/runs/{run['id']}/continue", json={}).status_code == 200
+    time.sleep(1.0)
+    assert service.client.post(f"/api/runs/{run['id']}/pause", json={}).status_code == 200
+    time.sleep(0.6)
+    assert service.client.post(f"/api/runs/{run['id']}/resume", json={}).status_code == 200
+    ended = service.wait_run(run["id"], timeout_s=40)
+    assert ended["status"] == "completed", ended["reason"]
+    engine = create_engine(f"sqlite:///file:{service.db_path}?mode=ro&uri=true")
+    with Session(engine) as session:
+        plan = plan_replay(session, run["id"])
+        _, _, samples = run_samples.read_samples(session.connection(), run_id=run["id"])
+    engine.dispose()
+    kinds = sorted(
+        {(c.suspend is not None, c.unsuspend is not None, c.resume) for c in plan.timeline}
+    )
+    assert len(plan.timeline) == 5 and len(kinds) == 3  # 2 suspends, 2 resumes, a continue
+    again = simulate_run(plan.config, plan.timeline)
+    for name in ("disp_m", "force_n", "ref_m", "pressure_cmd_pa"):
+        tolerance = PRECISION[name].tolerance * 1.001
+        np.testing.assert_allclose(again[name], samples[name], rtol=0, atol=tolerance)
