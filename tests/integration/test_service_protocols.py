@@ -198,7 +198,7 @@ def test_one_step_of_two_protocol_runs_is_compared(service: Service) -> None:
     assert table["metrics"]["mean_force_n"]["change_pct"] < -5  # admittance on yields
     whole = service.get("/api/compare", a=off["id"], b=on["id"])
     assert whole["step"] is None
-    assert whole["force_threshold_n"] != table["force_threshold_n"]  # other windows
+    assert whole["threshold_window_s"] != table["threshold_window_s"]  # the step's own span
     missing = service.get("/api/compare", a=off["id"], b=on["id"], step=7)
     assert any("ran no step 7" in w for w in missing["warnings"])
 

@@ -44,8 +44,11 @@ ACCEPTS_422 = {
 MAX_EXAMPLES = {"open": 30, "token": 5}
 SEED = 1
 TOKEN = "schemathesis-token"
-#: The studies schemathesis starts are expected to end within a minute (its seeded one: 5 s).
-SMALL_STUDIES = {"ANTRUM_STUDY_MAX_S": "60"}
+#: The studies schemathesis starts are expected to end within a minute (its seeded one: 5 s),
+#: and no run it starts (by POST /api/runs or through the queue, which runs one after another)
+#: is longer than 20 000 steps: a twin or a difference of a run re-simulates it whole, and one of
+#: hours at 1 kHz took longer than the 60 s a request may (a larger one is the budget's 422).
+SMALL_RUNS = {"ANTRUM_STUDY_MAX_S": "60", "ANTRUM_SAMPLE_BUDGET_STEPS": "20000"}
 
 
 def config(parameters: dict[str, int], deletes: dict[str, int]) -> str:
@@ -109,10 +112,10 @@ def test_schemathesis_finds_no_failure_without_a_token_or_with_one(
 ) -> None:
     REPORTS.mkdir(exist_ok=True)
     (REPORTS / "schemathesis.md").write_text("# schemathesis --checks all on antrum serve\n\n")
-    unguarded = service_factory(env=SMALL_STUDIES, db_name="open.db")
+    unguarded = service_factory(env=SMALL_RUNS, db_name="open.db")
     parameters, deletes = seed_data(unguarded)
     run_schemathesis(unguarded, "open", config(parameters, deletes), [], tmp_path)
     unguarded.stop()
-    guarded = service_factory(env={"ANTRUM_API_TOKEN": TOKEN}, db_name="token.db")
+    guarded = service_factory(env={**SMALL_RUNS, "ANTRUM_API_TOKEN": TOKEN}, db_name="token.db")
     bearer = ["-H", f"Authorization: Bearer {TOKEN}"]
     run_schemathesis(guarded, "token", config({}, {}), bearer, tmp_path)
