@@ -204,6 +204,9 @@ class ClosedLoop:
         self.steps_done = 0
         #: Control steps the run is extended by: the spans it was suspended (loop.suspension).
         self.extra_steps = 0
+        #: A replay's or a twin's end: its source's last step, whatever it held (a source that
+        #: was aborted during a suspension has no resume to end the hold with).
+        self.stop_at_step: int | None = None
         self.vented = False
         self.held: Held | None = None
         self._last_disp_m: FloatArray | None = None
@@ -223,6 +226,8 @@ class ClosedLoop:
 
     @property
     def done(self) -> bool:
+        if self.stop_at_step is not None:
+            return self.steps_done >= self.stop_at_step
         if self.held is not None:
             return False  # a suspended run holds until it resumes or is aborted
         if self.steps_done >= self.settings.n_steps + self.extra_steps:

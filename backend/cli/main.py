@@ -4,6 +4,8 @@ serve."""
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 
 from antrum.client import AntrumError
@@ -104,6 +106,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # `antrum protocol show ... | head`: the reader has what it wanted
+        with contextlib.suppress(OSError):
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (no flush into the closed pipe)
+        return 0
     return 1
 
 

@@ -137,6 +137,7 @@ class RunManager:
         source_run_id: int | None = None,
         timeline: tuple[TimelineChange, ...] = (),
         ending: TimelineEnd | None = None,
+        stop_at_step: int | None = None,
     ) -> Run:
         """Create the run row (its RunConfig stored as JSON, a replay linked to its source) and
         start it in the worker; RunConflictError if one is live. check: the pre-run check's
@@ -177,6 +178,7 @@ class RunManager:
             timeline=timeline,
             ending=ending,
             supervised=source_run_id is None,  # a replay applies its source's suspensions
+            stop_at_step=stop_at_step,
         )
         if self.view is not None:
             reset_view(self.view, meta["object"], config)

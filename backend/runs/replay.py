@@ -41,6 +41,7 @@ ENDING_KINDS = {
     "estop": "emergency stop",
     "safety": "safety trip",
     "fault": "fault",
+    "suspend_timeout": "suspension held past max_hold_s",
 }
 
 

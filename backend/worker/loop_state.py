@@ -28,6 +28,7 @@ class WorkerRun:
         self.rig = rig
         self.line = line_service(rig)
         self.loop = ClosedLoop(rig, loop_settings(spec.config))
+        self.loop.stop_at_step = spec.stop_at_step
         paced = spec.realtime or self.line is not None
         self.pacer = DeadlinePacer(self.loop.settings.dt_s) if paced else None
         self.timeline = by_step(spec.timeline)

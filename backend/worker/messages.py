@@ -42,6 +42,8 @@ class RunSpec:
     ending: TimelineEnd | None = None
     #: Watch for suspensions (backend.worker.suspension); a replay applies its source's instead.
     supervised: bool = True
+    #: A replay ends at its source's last step, whatever it holds (ClosedLoop.stop_at_step).
+    stop_at_step: int | None = None
 
     @property
     def realtime(self) -> bool:

@@ -155,7 +155,8 @@ class IrregularStep(StepCommon):
 class HoldStep(StepCommon):
     """The ring at rest, under control (vent False) or vented, for duration_s, or until an
     operator continues (until_continue; then for at most timeout_s, after which the run ends).
-    expected_s: how long the operator is expected to take (the preview's assumption)."""
+    expected_s: how long the operator is expected to take (the preview's assumption; by
+    default 300 s, or timeout_s when that is shorter)."""
 
     duration_s: float | None = None
     until_continue: bool = False
@@ -178,6 +179,8 @@ class HoldStep(StepCommon):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be > 0, got {value!r}")
+        if self.expected_s == DEFAULT_EXPECTED_S and self.timeout_s < DEFAULT_EXPECTED_S:
+            object.__setattr__(self, "expected_s", self.timeout_s)  # the default, not asked for
         if self.expected_s > self.timeout_s:
             raise ValueError(
                 f"expected_s ({self.expected_s:g} s) must not exceed timeout_s "

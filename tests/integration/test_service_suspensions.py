@@ -86,6 +86,15 @@ def test_a_fault_past_max_hold_s_aborts_the_run_with_the_reason(service: Service
     ended = service.wait_run(run["id"])
     assert ended["status"] == "aborted"
     assert "longer than max_hold_s = 4 s" in ended["reason"] and "link was lost" in ended["reason"]
+    # its replay and its twin end where it did, though no resume ends their hold
+    again = service.client.post(f"/api/runs/{run['id']}/replay", json={})
+    assert again.status_code == 201, again.text
+    replayed = service.wait_run(again.json()["id"])
+    assert replayed["status"] == "aborted" and "held past max_hold_s" in replayed["reason"]
+    assert service.stored_samples(replayed["id"]) == service.stored_samples(run["id"])
+    twin = service.client.get(f"/api/runs/{run['id']}/twin", timeout=60)
+    assert twin.status_code == 200, twin.text
+    assert twin.json()["n_steps"] == service.stored_samples(run["id"]) // 5
 
 
 def test_a_faulty_sensor_and_a_lost_supply_are_held_safe_and_resumed(service: Service) -> None:

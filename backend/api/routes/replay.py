@@ -56,6 +56,7 @@ def replay_run(
         source_run_id=run_id,
         timeline=plan.timeline,
         ending=plan.ending,
+        stop_at_step=plan.steps,
     )
 
 

@@ -17,12 +17,14 @@ def simulate_run(
     config: RunConfig,
     timeline: tuple[TimelineChange, ...] = (),
     progress: Progress | None = None,
+    stop_at_step: int | None = None,
 ) -> Recording:
     """Every step of `config` on its simulated rig, each live change applied just before its
     step (backend.runconfig.timeline, as the worker applies them). progress(fraction, text)
     about every 5 % of the run."""
     rig = simulated_rig(config)
     loop = ClosedLoop(rig, loop_settings(config))
+    loop.stop_at_step = stop_at_step  # the source's last step (a replay plan's `steps`)
     changes = by_step(timeline)
     n = loop.settings.n_steps
     every = max(1, n // 20)

@@ -61,7 +61,7 @@ def twin_task(
     (backend.twin.process.overlay)."""
     source = RunConfig.from_dict(config)
     twin = twin_config(source, steps, profile_id, models)
-    recording = simulate_run(twin, timeline, progress)
+    recording = simulate_run(twin, timeline, progress, stop_at_step=steps)
     result = overlay(stored_steps, t_s, measured, recording, pressure_measured=pressure_measured)
     result["plays"] = plays(source, profile_id)
     result["profile_id"] = profile_id
