@@ -10,10 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pytest
-from sqlalchemy import create_engine
-
-from backend.storage import run_samples
-from backend.storage.layout import SAMPLE_FIELDS
+from stored import assert_same_samples, read_samples
 
 if TYPE_CHECKING:
     from harness import Service
@@ -32,15 +29,6 @@ MEAL = {
         {"kind": "hold", "name": "rest", "duration_s": 1.0},
     ],
 }  # fmt: skip
-
-
-def stored(service: Service, run_id: int) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-    engine = create_engine(f"sqlite:///file:{service.db_path}?mode=ro&uri=true")
-    try:
-        with engine.connect() as conn:
-            return run_samples.read_samples(conn, run_id=run_id)
-    finally:
-        engine.dispose()
 
 
 def wait_waiting(service: Service, run_id: int, timeout_s: float = 30.0) -> dict[str, Any]:
@@ -80,7 +68,7 @@ def test_a_hold_waits_for_the_operators_continue_and_the_fed_waves_follow(
     assert cont["data"]["waited_s"] >= 0.5
     assert at[3] - at[2] == round(4.0 * RATE_HZ)
 
-    index, t, fields = stored(service, run_id)
+    index, _, fields = read_samples(service.db_path, run_id)
     assert index.size == at[3] + round(1.0 * RATE_HZ)  # the run ended with its last step
     held = slice(at[1], at[2])
     # vented: no command at all while the meal is loaded, and the reference blends to rest
@@ -95,17 +83,15 @@ def test_a_hold_waits_for_the_operators_continue_and_the_fed_waves_follow(
     table = service.client.get(f"/api/runs/{run_id}/metrics", params={"by": "step"}).json()
     assert [row["name"] for row in table["steps"]] == ["phase III", "load the meal", "fed", "rest"]
     assert "mean_force_n" in table["steps"][0]["metrics"]
-    assert table["steps"][0]["start_s"] == 0.0 and table["steps"][2]["start_s"] == at[2] / RATE_HZ
+    assert table["steps"][0]["start_s"] == 0.0 and table["steps"][2]["start_s"] == at[2] * (
+        1 / RATE_HZ
+    )
 
     again = service.client.post(f"/api/runs/{run_id}/replay", json={})
     assert again.status_code == 201, again.text
     replayed = service.wait_run(again.json()["id"])
     assert replayed["status"] == "completed", replayed["reason"]
-    index_b, t_b, fields_b = stored(service, replayed["id"])
-    np.testing.assert_array_equal(index, index_b)
-    np.testing.assert_array_equal(t, t_b)
-    for name in SAMPLE_FIELDS:
-        assert np.array_equal(fields[name], fields_b[name]), f"{name} differs"
+    assert_same_samples(service.db_path, run_id, replayed["id"])
     replay_steps = service.events(replayed["id"], "step", at_least=4)
     assert [e["data"]["step"] for e in replay_steps] == at
 
@@ -227,7 +213,7 @@ def test_the_fasting_to_fed_preset_waits_for_the_meal_and_then_feeds(service: Se
     service.wait_steps(run_id, fed["data"]["step"] + 1200, timeout_s=120)  # 2 min of meal
     service.stop_live()
     service.wait_run(run_id)
-    _, _t, fields = stored(service, run_id)
+    _, _t, fields = read_samples(service.db_path, run_id)
     after = fields["ref_m"][fed["data"]["step"] : fed["data"]["step"] + 1200]
     # the fed waves: 20 s period, the stroke starting at 68 % occlusion (17.7 mm)
     assert after.max() == pytest.approx(0.68 * 26e-3, rel=0.01)

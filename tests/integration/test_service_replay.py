@@ -8,12 +8,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import pytest
-from sqlalchemy import create_engine
-
-from backend.storage import run_samples
-from backend.storage.layout import SAMPLE_FIELDS
+from stored import assert_same_samples
 
 if TYPE_CHECKING:
     from harness import Service
@@ -32,16 +28,6 @@ GAINS_A = {"mass_kg": 10.0, "damping_n_s_per_m": 300.0, "stiffness_n_per_m": 500
 GAINS_B = {"mass_kg": 8.0, "damping_n_s_per_m": 200.0, "stiffness_n_per_m": 2000.0}
 
 
-def stored(service: Service, run_id: int) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-    """(steps, t_s, fields) straight from the database file."""
-    engine = create_engine(f"sqlite:///file:{service.db_path}?mode=ro&uri=true")
-    try:
-        with engine.connect() as conn:
-            return run_samples.read_samples(conn, run_id=run_id)
-    finally:
-        engine.dispose()
-
-
 def changes(service: Service, run_id: int) -> list[tuple[str, Any]]:
     found = service.client.get(f"/api/runs/{run_id}/events").json()
     keep = ("gains", "mode")
@@ -56,16 +42,6 @@ def replay(service: Service, run_id: int, **body: Any) -> dict[str, Any]:
     response = service.client.post(f"/api/runs/{run_id}/replay", json=body)
     assert response.status_code == 201, response.text
     return service.wait_run(response.json()["id"])
-
-
-def assert_same_samples(service: Service, source_id: int, replay_id: int) -> None:
-    steps_a, t_a, a = stored(service, source_id)
-    steps_b, t_b, b = stored(service, replay_id)
-    assert steps_a.size > 0
-    np.testing.assert_array_equal(steps_a, steps_b)
-    np.testing.assert_array_equal(t_a, t_b)
-    for name in SAMPLE_FIELDS:
-        assert np.array_equal(a[name], b[name]), f"{name} differs"
 
 
 def test_a_realtime_run_with_live_changes_replays_bit_for_bit(service: Service) -> None:
@@ -94,7 +70,7 @@ def test_a_realtime_run_with_live_changes_replays_bit_for_bit(service: Service) 
     # The same changes at the same control steps, with the same resulting state ...
     assert changes(service, again["id"]) == timeline
     # ... and the same samples, every step and signal, bit for bit.
-    assert_same_samples(service, run_id, again["id"])
+    assert_same_samples(service.db_path, run_id, again["id"])
     diff = service.client.get(f"/api/runs/{again['id']}/difference").json()
     assert diff["identical"] is True and diff["steps_compared"] == 6 * int(RATE_HZ)
     assert set(diff["max_abs_difference"].values()) == {0.0}
@@ -113,7 +89,7 @@ def test_a_run_stopped_early_replays_its_steps_and_its_stop(service: Service) ->
     assert again["config"]["realtime"] is True
     (stop,) = service.events(again["id"], "stop", 1)
     assert stop["data"]["step"] == source["n_samples"]
-    assert_same_samples(service, run["id"], again["id"])
+    assert_same_samples(service.db_path, run["id"], again["id"])
 
 
 def test_an_estopped_run_replays_to_its_estop_at_the_same_step(service: Service) -> None:
@@ -138,7 +114,7 @@ def test_an_estopped_run_replays_to_its_estop_at_the_same_step(service: Service)
         "step": steps,
     }
     assert estop["t_s"] == pytest.approx(steps / RATE_HZ) and estop["message"] == again["reason"]
-    assert_same_samples(service, run["id"], again["id"])
+    assert_same_samples(service.db_path, run["id"], again["id"])
     # The simulated rig has no port: its rig info said the object's name in that field.
     (start,) = service.events(again["id"], "start", 1)
     assert start["data"]["rig"]["kind"] == "simulated" and start["data"]["rig"]["port"] is None

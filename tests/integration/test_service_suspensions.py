@@ -13,10 +13,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from sqlalchemy import create_engine
 from sqlmodel import Session
+from stored import assert_same_samples, read_samples
 
 from backend.runs.replay import plan_replay
 from backend.storage import run_samples
-from backend.storage.layout import PRECISION, SAMPLE_FIELDS
+from backend.storage.layout import PRECISION
 from backend.twin.process.simulate import simulate_run
 
 if TYPE_CHECKING:
@@ -24,15 +25,6 @@ if TYPE_CHECKING:
 
 RATE_HZ = 25.0
 WAVE = {"mode": "custom", "rate_hz": RATE_HZ, "trajectory": {"frequency_hz": 0.2}}
-
-
-def stored(service: Service, run_id: int) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-    engine = create_engine(f"sqlite:///file:{service.db_path}?mode=ro&uri=true")
-    try:
-        with engine.connect() as conn:
-            return run_samples.read_samples(conn, run_id=run_id)
-    finally:
-        engine.dispose()
 
 
 def faulty(kind: str, at_s: float, duration_s: float, **more: Any) -> dict[str, Any]:
@@ -52,7 +44,7 @@ def test_a_link_loss_suspends_resumes_at_the_cycle_and_completes(service: Servic
     assert at == math.ceil(6.5 * RATE_HZ)  # the first read on the rig's clock past 6.5 s
     # held 2 s of link loss, then resume_after_s = 2 s of a link that answers
     assert abs(resume["data"]["held_s"] - 4.0) <= 2 / RATE_HZ
-    steps, _t, fields = stored(service, run["id"])
+    steps, _t, fields = read_samples(service.db_path, run["id"])
     # the run still ran its 12 s of wave: lengthened by the part of the cycle played again
     # (the suspension came 1.52 s into the cycle that began at 5 s)
     assert resume["data"]["extended_steps"] == round((at / RATE_HZ - 5.0) * RATE_HZ)
@@ -72,10 +64,7 @@ def test_a_link_loss_suspends_resumes_at_the_cycle_and_completes(service: Servic
     assert again.status_code == 201, again.text
     replayed = service.wait_run(again.json()["id"])
     assert replayed["status"] == "completed", replayed["reason"]
-    steps_b, _t_b, fields_b = stored(service, replayed["id"])
-    np.testing.assert_array_equal(steps, steps_b)
-    for name in SAMPLE_FIELDS:
-        assert np.array_equal(fields[name], fields_b[name]), f"{name} differs"
+    assert_same_samples(service.db_path, run["id"], replayed["id"])
 
 
 def test_a_fault_past_max_hold_s_aborts_the_run_with_the_reason(service: Service) -> None:
@@ -112,7 +101,7 @@ def test_a_faulty_sensor_and_a_lost_supply_are_held_safe_and_resumed(service: Se
     assert "force_n must be finite" in suspend["message"] and "(bellow 2)" in suspend["message"]
     # no step while the sensor reads NaN (1 s), then resume_after_s (2 s) of good readings
     assert resume["data"]["held_steps"] == 0 and abs(resume["data"]["held_s"] - 3.0) <= 0.1
-    _, _, fields = stored(service, run["id"])
+    _, _, fields = read_samples(service.db_path, run["id"])
     assert np.isfinite(fields["force_n"]).all()
 
     supply = service.start_run(
@@ -145,7 +134,7 @@ def test_an_operator_pauses_and_resumes_a_run(service: Service) -> None:
     assert ended["status"] == "completed"
     (resume,) = service.events(run["id"], "resume", at_least=1)
     assert resume["data"]["condition"] == "paused" and resume["data"]["held_s"] >= 1.0
-    steps, _, fields = stored(service, run["id"])
+    steps, _, fields = read_samples(service.db_path, run["id"])
     during = (steps >= service.events(run["id"], "suspend")[0]["data"]["step"]) & (
         steps < resume["data"]["step"]
     )
