@@ -2,6 +2,8 @@
 PY ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
+# bash: `make test` reads each pytest's exit status through its tee (PIPESTATUS)
+SHELL := /bin/bash
 STAMP := $(VENV)/.installed
 
 .PHONY: run compare test bench lint install lock emulator firmware-avr hil clean system-tools
@@ -76,9 +78,13 @@ system-tools:
 # harness are built before, once, not by several workers at a time.
 PYTEST_WORKERS ?= 3
 test: $(STAMP) lint system-tools emulator hil
-	@status=0; \
-	$(BIN)/pytest -q --durations=25 -n $(PYTEST_WORKERS) --dist loadfile -m "not alone" || status=$$?; \
-	$(BIN)/pytest -q --durations=25 -m alone || status=$$?; \
+	@mkdir -p test-output; status=0; \
+	$(BIN)/pytest -q -rfE --durations=25 -n $(PYTEST_WORKERS) --dist loadfile -m "not alone" \
+		2>&1 | tee test-output/parallel.log; test $${PIPESTATUS[0]} = 0 || status=1; \
+	$(BIN)/pytest -q -rfE --durations=25 -m alone 2>&1 | tee test-output/alone.log; \
+	test $${PIPESTATUS[0]} = 0 || status=1; \
+	echo "== what failed, both parts (test-output/parallel.log, alone.log) =="; \
+	grep -hE '^(FAILED|ERROR) |^[0-9]+ (passed|failed)' test-output/parallel.log test-output/alone.log; \
 	exit $$status
 
 bench: $(STAMP)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-pytest.register_assert_rewrite("harness", "stored", "hil_support")
+pytest.register_assert_rewrite("harness", "stored", "hil_support", "schemathesis_run")
 
 from harness import Service, ServiceFactory, StartEmulator  # noqa: E402
 from hil_support import StartHil  # noqa: E402

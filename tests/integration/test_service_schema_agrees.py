@@ -1,7 +1,7 @@
 """The OpenAPI document says what the server accepts: each value schemathesis found where the
 schema said yes and the server no (or the other way round) now gets the same answer from both,
-and every refusal is a 422 whose loc names the field. (test_service_schemathesis.py runs the
-whole document; these are its findings, one by one.)"""
+and every refusal is a 422 whose loc names the field. (test_service_schemathesis_open.py and
+_token.py run the whole document; these are its findings, one by one.)"""
 
 from __future__ import annotations
 

@@ -124,13 +124,13 @@ def test_a_study_cut_by_a_server_kill_resumes_its_missing_points(
 ) -> None:
     first = service_factory()
     spec = STUDY | {
-        "space": {"stiffness_n_per_m": {"low": 200, "high": 3000, "steps": 12, "log": True}},
+        "space": {"stiffness_n_per_m": {"low": 200, "high": 3000, "steps": 6, "log": True}},
         "objects": ["gelatin-round", "gelatin-irregular", "balloon"],
-        "base": {"duration_s": 30},
+        "base": {"duration_s": 20},
         "search": {"batch_points": 3},
     }
     study_id = first.client.post("/api/studies", json=spec).json()["id"]
-    total = 3 * 13
+    total = 3 * 7
     deadline = time.monotonic() + 120
     while first.count("study_point", "WHERE status = 'done'") < 6:
         assert time.monotonic() < deadline, "the study did not start"

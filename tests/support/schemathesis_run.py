@@ -1,9 +1,11 @@
 """Schemathesis against the live service's own OpenAPI document with every check (no 5xx,
 responses that match their schema, the documented status codes, content types and headers,
 405s with a true Allow header, schema-valid input accepted and schema-violating input refused,
-the token enforced where the document says so, stateful sequences), without a token and with
-one, a bounded number of examples and a fixed seed so the run is reproducible (2-3 min in all).
-Each run's report goes to test-output/: schemathesis.md (what it printed) and a JUnit file.
+the token enforced where the document says so, stateful sequences), a bounded number of
+examples and a fixed seed so the run is reproducible. Two tests use it, each on a server of its
+own so they may run side by side: without a token (test_service_schemathesis_open.py, every
+phase) and with one (test_service_schemathesis_token.py). Each run's report goes to
+test-output/: schemathesis-LABEL.md (what it printed) and a JUnit file.
 
 The ids schemathesis cannot guess (a stored run, another to compare it with, a study) are made
 first and given as parameters, so the checks reach the routes' logic instead of their 404s.
@@ -20,7 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from harness import Service, ServiceFactory
+    from harness import Service
 
 REPORTS = Path(__file__).resolve().parents[2] / "test-output"
 ACCEPTS_422 = {
@@ -42,6 +44,11 @@ ACCEPTS_422 = {
 #: Examples per operation and phase: the run without a token is the thorough one; with a
 #: token the checks are about the token, which every operation's first few examples meet.
 MAX_EXAMPLES = {"open": 30, "token": 5}
+#: The phases of each run. With a token, not the coverage phase: its cases are the open run's
+#: (every boundary and negative value of every field, about 8000 requests, 60 s), and what
+#: decides them (the schema, the routes' checks) is the same with a token or without one;
+#: the token's own checks (ignored_auth, a 401 without it) run in fuzzing and stateful.
+PHASES = {"open": "examples,coverage,fuzzing,stateful", "token": "examples,fuzzing,stateful"}
 SEED = 1
 TOKEN = "schemathesis-token"
 #: The studies schemathesis starts are expected to end within a minute (its seeded one: 5 s),
@@ -86,36 +93,24 @@ def seed_data(service: Service) -> tuple[dict[str, int], dict[str, int]]:
 def run_schemathesis(service: Service, label: str, toml: str, headers: list[str], cwd: Path) -> str:
     """One run against `service` from `cwd` (where hypothesis keeps its files); its output and
     JUnit report written under REPORTS."""
+    REPORTS.mkdir(exist_ok=True)
     path = REPORTS / f"schemathesis-{label}.toml"
     path.write_text(toml)
     cmd = [
         sys.executable, "-m", "schemathesis.cli", "--config-file", str(path), "run",
         f"{service.url}/openapi.json", "--checks", "all",
         "--max-examples", str(MAX_EXAMPLES[label]), "--seed", str(SEED),
+        "--phases", PHASES[label],
         "--generation-database", "none", "--no-color", "--request-timeout", "60",
         "--report", "junit", "--report-junit-path", str(REPORTS / f"schemathesis-{label}.xml"),
         *headers,
     ]  # fmt: skip
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=400, cwd=cwd)
     out = result.stdout + result.stderr
-    with (REPORTS / "schemathesis.md").open("a") as report:
-        report.write(f"## {label}: exit {result.returncode}\n\n```\n{out}\n```\n\n")
+    title = f"# schemathesis --checks all on antrum serve, {label}: exit {result.returncode}"
+    (REPORTS / f"schemathesis-{label}.md").write_text(f"{title}\n\n```\n{out}\n```\n")
     assert result.returncode == 0, out[-6000:]
     assert " generated" in out and "passed" in out, out[-2000:]  # it really ran cases
     log = service.log_path.read_text()
     assert "Traceback" not in log, log[-4000:]
     return out
-
-
-def test_schemathesis_finds_no_failure_without_a_token_or_with_one(
-    service_factory: ServiceFactory, tmp_path: Path
-) -> None:
-    REPORTS.mkdir(exist_ok=True)
-    (REPORTS / "schemathesis.md").write_text("# schemathesis --checks all on antrum serve\n\n")
-    unguarded = service_factory(env=SMALL_RUNS, db_name="open.db")
-    parameters, deletes = seed_data(unguarded)
-    run_schemathesis(unguarded, "open", config(parameters, deletes), [], tmp_path)
-    unguarded.stop()
-    guarded = service_factory(env={**SMALL_RUNS, "ANTRUM_API_TOKEN": TOKEN}, db_name="token.db")
-    bearer = ["-H", f"Authorization: Bearer {TOKEN}"]
-    run_schemathesis(guarded, "token", config({}, {}), bearer, tmp_path)
