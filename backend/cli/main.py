@@ -17,7 +17,7 @@ from typing import NamedTuple
 from hardware.errors import RigError
 
 
-class Command(NamedTuple):
+class Subcommand(NamedTuple):
     """A subcommand: its help, then its module under backend/cli/ and that module's functions
     that add its arguments and run it (None: it passes what it did not parse to a binary)."""
 
@@ -28,47 +28,47 @@ class Command(NamedTuple):
 
 
 COMMANDS = {
-    "simulate": Command(
+    "simulate": Subcommand(
         "closed-loop run(s) on the simulated or serial rig", "simulate", "add_arguments", "run"
     ),
-    "protocol": Command(
+    "protocol": Subcommand(
         "digestion protocols: list, show, preview", "protocol", "add_arguments", "run"
     ),
-    "check": Command(
+    "check": Subcommand(
         "the pre-run check of the sampled loop (stability, margins)",
         "check", "add_arguments", "run",
     ),
-    "replay": Command(
+    "replay": Subcommand(
         "replay a stored run on the simulated rig (through the running service)",
         "replay", "add_arguments", "run",
     ),
-    "identify": Command(
+    "identify": Subcommand(
         "identify a stored run as a rig profile (through the running service)",
         "profile", "add_identify_arguments", "run_identify",
     ),
-    "twin": Command(
+    "twin": Subcommand(
         "a stored run against its simulation on a rig profile (NRMSE per bellow)",
         "profile", "add_twin_arguments", "run_twin",
     ),
-    "study": Command(
+    "study": Subcommand(
         "a gain study: many simulated runs on Dask, the front", "study", "add_arguments", "run"
     ),
     # No argparse help of their own: --help goes to the binary, which lists its flags.
-    "emulator": Command(
+    "emulator": Subcommand(
         "start the firmware emulator on a pty; prints its path",
         "hardware.firmware.host.emulator", None, "emulator_main",
     ),
-    "hil": Command(
+    "hil": Subcommand(
         "start the Mega 2560 build on simavr (hardware in the loop); prints its pty",
         "hardware.firmware.host.hil", None, "hil_main",
     ),
-    "serve": Command(
+    "serve": Subcommand(
         "start the lab service (REST API, stream, 3D view)", "serve", "add_arguments", "serve_main"
     ),
 }  # fmt: skip
 
 
-def _module(command: Command) -> object:
+def _module(command: Subcommand) -> object:
     name = command.module if "." in command.module else f"backend.cli.{command.module}"
     return importlib.import_module(name)
 
