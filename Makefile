@@ -69,22 +69,29 @@ system-tools:
 		fi; \
 	fi
 
-# The suite in two parts, both with the 25 slowest tests listed. First what may share the
-# cores, on PYTEST_WORKERS xdist workers (most of it waits on servers, browsers and
-# subprocesses), each test file on one worker so a module's server and browser start once; then
-# the tests marked `alone` (bounds on wall time: pacing, e-stop latency, stall detection, the
-# real-time emulator and HIL harness), one at a time with nothing beside them. Both parts run
-# whatever the first one says; the target fails if either did. The emulator and the HIL
-# harness are built before, once, not by several workers at a time.
+# The suite in three parts, each with its 25 slowest tests listed. First what may share the
+# cores, on PYTEST_WORKERS xdist workers (most of it waits on servers and subprocesses), each
+# test file on one worker so a module's server starts once; then the browser tests (marked
+# `browser`: their waits are bounded in wall time, which the CPU-bound first part starved),
+# two at a time beside each other only; then the tests marked `alone` (bounds on wall time:
+# pacing, e-stop latency, stall detection, the real-time emulator and HIL harness, the 3D view's
+# frames), one at a time with nothing beside them. Every part runs whatever the others say; the
+# target fails if any did, and ends with what failed in each (test-output/*.log). The emulator
+# and the HIL harness are built before, once, not by several workers at a time.
 PYTEST_WORKERS ?= 3
+BROWSER_WORKERS ?= 2
 test: $(STAMP) lint system-tools emulator hil
 	@mkdir -p test-output; status=0; \
-	$(BIN)/pytest -q -rfE --durations=25 -n $(PYTEST_WORKERS) --dist loadfile -m "not alone" \
-		2>&1 | tee test-output/parallel.log; test $${PIPESTATUS[0]} = 0 || status=1; \
+	$(BIN)/pytest -q -rfE --durations=25 -n $(PYTEST_WORKERS) --dist loadfile \
+		-m "not alone and not browser" 2>&1 | tee test-output/parallel.log; \
+	test $${PIPESTATUS[0]} = 0 || status=1; \
+	$(BIN)/pytest -q -rfE --durations=25 -n $(BROWSER_WORKERS) --dist loadfile -m browser \
+		2>&1 | tee test-output/browser.log; test $${PIPESTATUS[0]} = 0 || status=1; \
 	$(BIN)/pytest -q -rfE --durations=25 -m alone 2>&1 | tee test-output/alone.log; \
 	test $${PIPESTATUS[0]} = 0 || status=1; \
-	echo "== what failed, both parts (test-output/parallel.log, alone.log) =="; \
-	grep -hE '^(FAILED|ERROR) |^[0-9]+ (passed|failed)' test-output/parallel.log test-output/alone.log; \
+	echo "== what failed, each part (test-output/parallel.log, browser.log, alone.log) =="; \
+	grep -hE '^(FAILED|ERROR) |^[0-9]+ (passed|failed)' test-output/parallel.log \
+		test-output/browser.log test-output/alone.log; \
 	exit $$status
 
 bench: $(STAMP)

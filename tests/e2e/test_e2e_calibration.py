@@ -14,10 +14,11 @@ from e2e_support import SCREENSHOTS, PageErrors
 from harness import Service
 from playwright.sync_api import expect
 
-# Alone (make test runs it after the parallel part): the browser renders in software and its
-# waits are bounded in wall time (a frame settling, a message within 5 s); beside other
-# workers two of them failed on a fresh clone (-n 3).
-pytestmark = pytest.mark.alone
+# A browser test (make test runs them after the parallel part, two at a time beside each
+# other only): the browser renders in software and the waits are bounded in wall time (a
+# message within 5 s), which beside the CPU-bound parallel part (-n 3) failed twice on a fresh
+# clone; nothing here measures time, so a second browser test beside it is not a fault.
+pytestmark = pytest.mark.browser
 
 MODELS = ("three_phase", "piecewise_linear", "power_law", "linear")
 

@@ -16,9 +16,11 @@ from e2e_support import SCREENSHOTS
 from harness import Service
 from playwright.sync_api import expect
 
-# Alone (make test runs it after the parallel part), as the other browser tests: the browser
-# renders in software and the waits below are bounded in wall time.
-pytestmark = pytest.mark.alone
+# A browser test (make test runs them after the parallel part, two at a time beside each
+# other only): the browser renders in software and the waits are bounded in wall time (a
+# message within 5 s), which beside the CPU-bound parallel part (-n 3) failed twice on a fresh
+# clone; nothing here measures time, so a second browser test beside it is not a fault.
+pytestmark = pytest.mark.browser
 
 PRESETS = ("mmc", "mmc-demo", "fed", "fasting-to-fed", "fasting", "postprandial", "custom")
 #: A protocol of seconds: two waves of 7 s at 0.5 Hz (two full cycles kept after the first, so
