@@ -18,8 +18,10 @@ from playwright.sync_api import expect
 # waits are bounded in wall time (a frame settling, a message within 5 s); beside other
 # workers two of them failed on a fresh clone (-n 3).
 pytestmark = pytest.mark.alone
+#: The server runs with its 3D view (tests/e2e/conftest.py's `server`).
+VIEW_3D = True
 
-VIEWS = ("dashboard", "runs", "compare", "protocols", "calibration", "profiles", "studies")
+VIEWS = ("dashboard", "runs", "compare", "protocols", "queue", "calibration", "profiles", "studies")
 
 # Rectangles of the elements that must not overlap, and what sticks out of its own box.
 LAYOUT_JS = """() => {

@@ -1,4 +1,5 @@
-// Run control: start a run from the form and stop it (the emergency stop is estop.js).
+// Run control: start a run from the form, or add it to the queue (queue.js), and stop it (the
+// emergency stop is estop.js).
 // The run message follows the run to its end: started, running, then how it ended and why.
 
 import { ApiError, get, post } from "./api.js";
@@ -166,6 +167,34 @@ async function start(event) {
   });
 }
 
+/** The form's request added to the end of the queue (POST /api/queue/items), checked by the
+ * server as a start is: a refusal is marked on its field ("items.0.request.duration_s"). */
+async function addToQueue() {
+  const form = byId("run-form");
+  const message = byId("run-message");
+  say(message, "");
+  message.removeAttribute("title");
+  clearRefusals(form);
+  await withPending(byId("btn-queue-add"), message, async () => {
+    const body = runBody(form);
+    if (body.operator) window.localStorage.setItem(OPERATOR_KEY, body.operator);
+    let answer;
+    try {
+      answer = await post("/api/queue/items", { items: [{ request: body, name: body.name ?? "" }] });
+    } catch (err) {
+      if (!(err instanceof ApiError) || err.status !== 422) throw err;
+      say(message, `Not queued: ${showRefusals(form, err, RUN_FIELDS).join("; ")}`, "error");
+      message.title = err.message;
+      return;
+    }
+    const position = answer.items.findIndex((item) => item.uid === answer.added[0].uid) + 1;
+    const state = answer.state === "running" ? "the queue is running: see the" : "the queue is stopped: start it in the";
+    say(message, "", "ok");
+    message.append(`Queued at position ${position} of ${answer.items.length}; ${state} `, el("a", { href: "#/queue" }, "Queue"), " view.");
+    message.dataset.queued = answer.added[0].uid;
+  });
+}
+
 /** How a run ended, in one line: "Run #4 completed.", "Run #4 aborted: emergency stop ...". */
 export function endText(run) {
   const reason = run.reason ? `: ${run.reason}` : "";
@@ -242,6 +271,7 @@ export function initControl() {
   });
   subscribe("protocols", fillProtocols);
   byId("btn-stop").addEventListener("click", stop);
+  byId("btn-queue-add").addEventListener("click", addToQueue);
   byId("run-operator").value = window.localStorage.getItem(OPERATOR_KEY) ?? "";
   subscribe("status", reflectLive);
   subscribe("liveRun", reportLive);

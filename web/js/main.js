@@ -16,6 +16,7 @@ import { initView3d } from "./view3d.js";
 import { initProfiles, showProfiles } from "./profiles.js";
 import { initProtocols, loadProtocols, showProtocols } from "./protocols.js";
 import { initProtocolBar } from "./protocolbar.js";
+import { initQueue, showQueue } from "./queue.js";
 import { initTwin, showTwin } from "./twin.js";
 import { get } from "./api.js";
 import { eventDetail } from "./events.js";
@@ -23,14 +24,14 @@ import { fmt } from "./units.js";
 
 const MAX_LIVE_EVENTS = 200;
 
-/** #/, #/runs, #/runs/12, #/compare?a=1&b=2, #/calibration, #/protocols -> [view, argument, params]. */
+/** #/, #/runs, #/runs/12, #/compare?a=1&b=2, #/calibration, #/protocols, #/queue -> [view, argument, params]. */
 export function parseRoute(hash) {
   const [path, search = ""] = hash.replace(/^#/, "").split("?");
   const parts = path.split("/").filter(Boolean);
   const params = new URLSearchParams(search);
   if (parts[0] === "runs" && /^\d+$/.test(parts[1] ?? "")) return ["run", Number(parts[1]), params];
   if (parts[0] === "studies") return ["studies", /^\d+$/.test(parts[1] ?? "") ? Number(parts[1]) : null, params];
-  if (["runs", "compare", "calibration", "profiles", "protocols"].includes(parts[0])) return [parts[0], null, params];
+  if (["runs", "compare", "calibration", "profiles", "protocols", "queue"].includes(parts[0])) return [parts[0], null, params];
   return ["dashboard", null, params];
 }
 
@@ -54,6 +55,7 @@ function route() {
   else if (view === "calibration") showCalibration();
   else if (view === "studies") showStudies(argument);
   else if (view === "protocols") showProtocols();
+  else if (view === "queue") showQueue();
   else if (view === "dashboard") loadProtocols().catch(() => {}); // the run form's list, anew
 }
 
@@ -102,6 +104,7 @@ function init() {
   initProfiles();
   initTwin();
   initStudies();
+  initQueue();
   subscribe("event", addLiveEvent);
   subscribe("runMessage", onRunMessage);
   window.addEventListener("hashchange", route);
