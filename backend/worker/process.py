@@ -135,6 +135,8 @@ class Worker:
             if self.live is live:
                 try:
                     live.line(min(timeout_s, LINE_SLICE_S))
+                except (RigConnectionError, SensorFaultError) as exc:
+                    self.transient(live, exc)
                 except RigError as exc:
                     self.loop_error(live, exc)
         return self.live is not live
@@ -332,12 +334,7 @@ class Worker:
         try:
             sample = live.loop.step()
         except (RigConnectionError, SensorFaultError) as exc:
-            if live.watch is None:
-                self.loop_error(live, exc)
-            elif isinstance(exc, SensorFaultError):
-                self.suspend(live, "sensor_fault", f"a sensor failed: {exc}")
-            else:
-                self.suspend(live, "link_lost", f"the link was lost ({exc})")
+            self.transient(live, exc)
             return
         except (RigError, ValueError, ArithmeticError) as exc:
             self.loop_error(live, exc)
@@ -357,6 +354,21 @@ class Worker:
         tripped = None if live.watch is None else live.watch.trip(sample)
         if tripped is not None:
             self.suspend(live, *tripped)
+
+    def transient(self, live: WorkerRun, exc: RigConnectionError | SensorFaultError) -> None:
+        """A lost link or a failed sensor, from a step or from servicing the line between
+        steps: a watched run suspends (held already: its probes watch the rig from now on);
+        an unwatched one ends as a fault."""
+        condition = "sensor_fault" if isinstance(exc, SensorFaultError) else "link_lost"
+        if live.watch is None:
+            self.loop_error(live, exc)
+        elif live.suspension is not None:
+            if condition == "link_lost":  # no steps from now on: a read probes the link
+                live.suspension.condition = condition
+        elif condition == "sensor_fault":
+            self.suspend(live, condition, f"a sensor failed: {exc}")
+        else:
+            self.suspend(live, condition, f"the link was lost ({exc})")
 
     def suspend(self, live: WorkerRun, condition: str, why: str) -> None:
         """Hold the rig safe (backend.worker.suspension): the run stays live, `suspended`."""
@@ -390,7 +402,8 @@ class Worker:
         sample, finite = None, False
         if held.condition in NO_STEPS:
             finite = self._probe(live)
-            live.rig.advance(dt)  # rig time passes (a serial rig's clock is the pacer's)
+            with contextlib.suppress(RigError):  # an unreachable rig is what the hold is for
+                live.rig.advance(dt)  # rig time passes (a serial rig's clock is the pacer's)
         else:
             sample, finite = self._held_sample(live, held)
         if self.live is not live:

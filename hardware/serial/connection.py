@@ -87,6 +87,21 @@ class Connection:
             f"attempts failed, last: {last}"
         ) from cause
 
+    def retry(self) -> bool:
+        """One attempt to connect again after the reconnects ran out (a board replugged, an
+        emulator restarted behind the same path): True with the link up and the reconnect
+        budget full, False when the port does not answer yet. A device of another protocol
+        version raises FrameError, as at the first connect."""
+        self._drop()
+        try:
+            self._connect()
+        except RigConnectionError:
+            return False
+        self._attempts = 0
+        self._stats.reconnects += 1
+        log.warning("%s: link re-established", self.port)
+        return True
+
     def _require(self) -> Link:
         if self._link is None:
             raise RigConnectionError(f"no link to {self.port}")

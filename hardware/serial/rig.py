@@ -33,6 +33,7 @@ from hardware.serial.link import LinkStats
 log = logging.getLogger(__name__)
 
 _STALE_AFTER_S = 0.2  # unserviced this long, the newest buffered reading may be old
+RETRY_LINK_S = 0.5  # after a lost link, how often a use of the rig tries to connect again
 #: The firmware applies a COMMAND in the loop pass that parses it; a pass takes well under a
 #: millisecond on the Mega 2560 (bench/bench_hil.py), so a millisecond bounds it.
 FIRMWARE_APPLY_S = 1e-3
@@ -98,6 +99,8 @@ class SerialRig:
         self._pacer: DeadlinePacer | None = None
         self.external_clock = external_clock
         self._clock = _RigClock()
+        self._link_tried_s = -math.inf  # the last attempt to get a lost link back (monotonic)
+        self._need_fresh = False  # the link came back: read() waits for a reading sent since
         self._conn = Connection(
             port,
             baudrate=baudrate,
@@ -119,6 +122,9 @@ class SerialRig:
         self._check_usable()
         stale = time.monotonic() - self._conn.last_service_s > _STALE_AFTER_S
         self._service(0.0)
+        if self._need_fresh:
+            self._need_fresh = False
+            return self._wait_for_reading(self._n_readings)
         if stale:  # what the OS buffered was handled (faults, force checks) but may be old
             self._stats.stale_reads += 1
             return self._wait_for_reading(self._n_readings)
@@ -318,10 +324,28 @@ class SerialRig:
         f = self._fault
         if f is None:
             return
+        if type(f) is RigConnectionError and self._link_back():
+            return
         msg = f"rig is faulted and vented ({f}); close it and open a new SerialRig"
         if isinstance(f, SafetyLimitError):
             raise SafetyLimitError(msg, bellow=f.bellow) from f
         raise type(f)(msg) from f
+
+    def _link_back(self) -> bool:
+        """After the link was lost: one attempt to connect again, at most every RETRY_LINK_S
+        (a held run probes each period; a dead port fails at once, a live one answers HELLO).
+        The link back, the fault is cleared and the rig usable: the firmware came up vented,
+        and rig time goes on from the last sample (the clock's reconnected). A safety fault
+        or a bad frame stays final."""
+        now = time.monotonic()
+        if now - self._link_tried_s < RETRY_LINK_S:
+            return False
+        self._link_tried_s = now
+        if not self._conn.retry():
+            return False
+        self._fault = None
+        self._need_fresh = True  # what was read before the loss is not the rig now
+        return True
 
     def _fail(self, exc: RigError) -> NoReturn:
         if self._fault is None:

@@ -235,6 +235,27 @@ class HostProcess:
         self.stop()
 
 
+class StablePort:
+    """A path that names whichever pty a host program has now, as udev's /dev/serial/by-id/…
+    names a board across a replug: a rig given `path` reopens it on a reconnect and finds the
+    program started since. `point_at` re-points it atomically (a new symlink renamed over the
+    old), so an open never sees it missing."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def point_at(self, pty: str) -> None:
+        staged = self.path.with_name(f".{self.path.name}.{os.getpid()}")
+        with contextlib.suppress(FileNotFoundError):
+            staged.unlink()
+        os.symlink(pty, staged)
+        os.replace(staged, self.path)
+
+    def remove(self) -> None:
+        with contextlib.suppress(FileNotFoundError):
+            self.path.unlink()
+
+
 def command_main(
     command: str,
     args: list[str],
