@@ -14,6 +14,7 @@ from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from backend.runconfig.model import LOOP_BELLOW, MAX_RATE_HZ, MIN_RATE_HZ
+from backend.runconfig.request import SuspensionIn
 from controller.laws.design import DEFAULT_RATE_HZ
 from loop.closed_loop import DEFAULT_FORCE_LIMIT_N
 
@@ -78,6 +79,10 @@ class Settings(BaseSettings):
     #: Apprise URLs the lab is notified at (e-stops, aborted runs, holds waiting for the
     #: operator, the queue's end): ANTRUM_NOTIFY_URLS='["ntfy://lab-antrum", "mailto://..."]'.
     notify_urls: list[str] = Field(default_factory=list, max_length=50)
+    #: The lab's suspension policy under every run (a run's own fields go over it): when a lost
+    #: link, a failed sensor, a supply fault or a soft force holds the rig safe, and how long
+    #: before it resumes or aborts; ANTRUM_SUSPENSION='{"max_hold_s": 900, "resume_after_s": 5}'.
+    suspension: SuspensionIn = Field(default_factory=SuspensionIn)  # type: ignore[valid-type]
 
     @model_validator(mode="after")
     def _check(self) -> Settings:

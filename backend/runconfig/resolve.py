@@ -2,17 +2,18 @@
 
 Used by the service (POST /api/runs) and the CLI (`antrum simulate`) alike. Order, each layer
 over the one before: RunConfig's defaults (the loop's own), the service's settings (rig, rate,
-limits, seed, the delay the controller assumes), the mode's preset (its wave, whether admittance
-is on), then the request. Stored calibrations and rig profiles are looked up and *copied in*, so
-the stored RunConfig alone rebuilds the run; so are a protocol's steps (a preset, a stored
-protocol or inline: backend.runconfig.protocol). Raises ValueError with the field's path.
+limits, seed, the delay the controller assumes, the lab's suspension policy), the mode's preset
+(its wave, whether admittance is on), then the request. Stored calibrations and rig profiles
+are looked up and *copied in*, so the stored RunConfig alone rebuilds the run; so are a
+protocol's steps (a preset, a stored protocol or inline: backend.runconfig.protocol). Raises
+ValueError with the field's path.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from pydantic import ValidationError
@@ -51,6 +52,9 @@ class ServiceDefaults:
     pressure_max_pa: float = LOOP_BELLOW.pressure_max_pa
     seed: int = 1
     control_delay_s: float | None = None
+    #: The lab's suspension policy: the fields of SuspensionConfig it sets (a request's own
+    #: fields go over them, SuspensionConfig's defaults under them).
+    suspension: dict[str, Any] = field(default_factory=dict)
 
 
 class Lookups(Protocol):
@@ -255,7 +259,7 @@ def resolve(request: RunCreate, defaults: ServiceDefaults, lookups: Lookups) -> 
             "faults": simulation.get("faults", ()),
         },
         "protocol": protocol,
-        "suspension": given(request.suspension),
+        "suspension": {**defaults.suspension, **given(request.suspension)},
     }
     try:
         config = RunConfig.model_validate(data)

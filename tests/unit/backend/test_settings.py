@@ -10,6 +10,10 @@ import pytest
 from pydantic import ValidationError
 
 from backend.cli.serve import add_arguments, settings_from_args
+from backend.runconfig.model import SuspensionConfig
+from backend.runconfig.request import RunCreate
+from backend.runconfig.resolve import NoLookups, resolve
+from backend.runs.admission import service_defaults
 from backend.settings import Settings, check_bind, ensure_database_folder, is_loopback, sqlite_path
 
 
@@ -97,3 +101,31 @@ def test_serve_flags_override_the_environment(monkeypatch: pytest.MonkeyPatch) -
     assert s.http_port == 9000
     with pytest.raises(ValidationError, match="serial_port"):
         settings_from_args(parser.parse_args(["--rig", "serial"]))
+
+
+def test_the_labs_suspension_policy_lies_under_every_run_and_a_runs_own_over_it(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setenv("ANTRUM_SUSPENSION", '{"max_hold_s": 900, "resume_after_s": 5}')
+    defaults = service_defaults(Settings())
+    assert defaults.suspension == {"max_hold_s": 900.0, "resume_after_s": 5.0}  # only what it set
+    lab = resolve(RunCreate(), defaults, NoLookups()).suspension
+    own = resolve(RunCreate(suspension={"resume_after_s": 1}), defaults, NoLookups()).suspension
+    untouched = SuspensionConfig()
+    assert (lab.max_hold_s, lab.resume_after_s) == (900.0, 5.0)
+    assert (own.max_hold_s, own.resume_after_s) == (900.0, 1.0)
+    assert lab.soft_force_s == own.soft_force_s == untouched.soft_force_s  # the loop's default
+    monkeypatch.delenv("ANTRUM_SUSPENSION")  # unset: the loop's own defaults, all of them
+    assert resolve(RunCreate(), service_defaults(Settings()), NoLookups()).suspension == untouched
+
+
+@pytest.mark.parametrize(
+    ("value", "field"),
+    [('{"max_hold": 900}', "suspension.max_hold"), ('{"max_hold_s": -1}', "suspension.max_hold_s")],
+)
+def test_a_wrong_suspension_setting_is_refused_naming_its_field(
+    monkeypatch: pytest.MonkeyPatch, value: str, field: str
+) -> None:
+    monkeypatch.setenv("ANTRUM_SUSPENSION", value)
+    with pytest.raises(ValidationError, match=field.replace(".", r"\.")):
+        Settings()

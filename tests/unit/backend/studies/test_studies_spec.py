@@ -45,7 +45,7 @@ def test_a_point_is_the_run_antrum_simulate_makes_of_the_same_flags():
         s, scenario, {"stiffness_n_per_m": 600.0}, ServiceDefaults(), NoLookups()
     )
     argv = ["simulate", "--object", "gelatin-irregular", "--seed", "4", "--duration-s", "20"]
-    args = _parser().parse_args([*argv, "--stiffness-n-per-m", "600"])
+    args = _parser("simulate").parse_args([*argv, "--stiffness-n-per-m", "600"])
     cli = simulate_cli.resolved(args)
     assert point.admittance.enabled
     assert point == cli.model_copy(update={"admittance": point.admittance})
