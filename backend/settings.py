@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import ipaddress
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import Field, model_validator
+from pydantic import BaseModel, Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from backend.runconfig.model import LOOP_BELLOW, MAX_RATE_HZ, MIN_RATE_HZ
@@ -82,7 +82,15 @@ class Settings(BaseSettings):
     #: The lab's suspension policy under every run (a run's own fields go over it): when a lost
     #: link, a failed sensor, a supply fault or a soft force holds the rig safe, and how long
     #: before it resumes or aborts; ANTRUM_SUSPENSION='{"max_hold_s": 900, "resume_after_s": 5}'.
-    suspension: SuspensionIn = Field(default_factory=SuspensionIn)  # type: ignore[valid-type]
+    suspension: dict[str, Any] = Field(default_factory=dict)
+
+    @field_validator("suspension", mode="before")
+    @classmethod
+    def _suspension(cls, value: Any) -> dict[str, Any]:
+        """The fields the lab set, checked as a request's `suspension` is (only those: the
+        rest stay SuspensionConfig's defaults)."""
+        checked: BaseModel = SuspensionIn.model_validate(value)
+        return checked.model_dump(exclude_unset=True)
 
     @model_validator(mode="after")
     def _check(self) -> Settings:

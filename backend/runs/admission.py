@@ -12,10 +12,9 @@ import shutil
 from dataclasses import dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
-from pydantic import BaseModel
 from sqlmodel import Session
 
 from backend.db import crud
@@ -58,7 +57,7 @@ def service_defaults(settings: Settings) -> ServiceDefaults:
         pressure_max_pa=settings.pressure_max_pa,
         seed=settings.seed,
         control_delay_s=settings.control_delay_s,
-        suspension=cast(BaseModel, settings.suspension).model_dump(exclude_unset=True),
+        suspension=dict(settings.suspension),
     )
 
 

@@ -115,8 +115,15 @@ def test_the_labs_suspension_policy_lies_under_every_run_and_a_runs_own_over_it(
     assert (lab.max_hold_s, lab.resume_after_s) == (900.0, 5.0)
     assert (own.max_hold_s, own.resume_after_s) == (900.0, 1.0)
     assert lab.soft_force_s == own.soft_force_s == untouched.soft_force_s  # the loop's default
+    # `antrum serve` rebuilds the settings with its flags over them: the same policy
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    served = settings_from_args(parser.parse_args(["--port", "8001"]))
+    assert service_defaults(served).suspension == defaults.suspension
     monkeypatch.delenv("ANTRUM_SUSPENSION")  # unset: the loop's own defaults, all of them
     assert resolve(RunCreate(), service_defaults(Settings()), NoLookups()).suspension == untouched
+    served = settings_from_args(parser.parse_args(["--port", "8001"]))
+    assert resolve(RunCreate(), service_defaults(served), NoLookups()).suspension == untouched
 
 
 @pytest.mark.parametrize(
