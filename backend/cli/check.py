@@ -17,7 +17,7 @@ from typing import TextIO
 import numpy as np
 
 from controller.evaluation.loop_check import (
-    MAX_EXTRA_DELAY_PERIODS,
+    MAX_DELAY_MARGIN_S,
     PARAMETER_TARGET,
     LoopReport,
     check_loop,
@@ -74,7 +74,7 @@ def _fmt(x: float | None, unit: str = "", digits: int = 3) -> str:
     if x is None:
         return "n/a (unstable)"
     if math.isinf(x):
-        return f"beyond {MAX_EXTRA_DELAY_PERIODS:g} periods"
+        return f"beyond {MAX_DELAY_MARGIN_S * 1e3:.0f} ms (the search's bound)"
     return f"{x:.{digits}g}{unit}"
 
 
@@ -88,11 +88,14 @@ def print_report(report: LoopReport, out: TextIO) -> None:
         f"  spectral radius per step  {report.spectral_radius:.4f} (worst at x = "
         f"{report.worst_disp_m * 1e3:.1f} mm): {verdict}\n"
     )
-    margin = report.delay_margin_periods
-    out.write(f"  delay margin              {_fmt(margin)}")
-    if margin is not None and not math.isinf(margin):
-        out.write(f" periods ({margin / report.rate_hz * 1e3:.0f} ms) of extra, unmodelled delay")
-    out.write("\n")
+    margin_s, periods = report.delay_margin_s, report.delay_margin_periods
+    if margin_s is None or periods is None or math.isinf(margin_s):
+        out.write(f"  delay margin              {_fmt(margin_s)}\n")
+    else:
+        out.write(
+            f"  delay margin              {margin_s * 1e3:.0f} ms ({periods:.2f} periods) of "
+            "extra, unmodelled delay\n"
+        )
     pm = report.parameter_margin
     out.write(
         "  parameter margin          "
@@ -114,9 +117,9 @@ def run(args: argparse.Namespace) -> int:
             k: (None if isinstance(v, float) and not np.isfinite(v) else v)
             for k, v in report.to_dict().items()
         }
-        if report.delay_margin_periods is not None and math.isinf(report.delay_margin_periods):
-            data["delay_margin_periods"] = None
-            data["delay_margin_beyond_periods"] = MAX_EXTRA_DELAY_PERIODS
+        if report.delay_margin_s is not None and math.isinf(report.delay_margin_s):
+            data["delay_margin_s"] = data["delay_margin_periods"] = None
+            data["delay_margin_beyond_s"] = MAX_DELAY_MARGIN_S
         json.dump(data, sys.stdout, indent=2, allow_nan=False)
         sys.stdout.write("\n")
     else:

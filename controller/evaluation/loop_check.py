@@ -15,9 +15,12 @@ predictor the controller runs) to each unit vector, and the loop is stable iff i
 radius is below one; the `cycle` horizon's gains repeat every period, so there the criterion is
 the per-step spectral radius of the product of the maps over one period (Floquet).
 
-Margins: the delay margin is the largest extra, unmodelled delay (in periods, resolved to 0.05)
-the loop tolerates; the parameter margin the largest fraction α (up to 0.5) such that all 16
-corners of ±α on k (k0 and k2), c, A_b and τ_p stay stable.
+Margins: the delay margin is the largest extra, unmodelled delay the loop tolerates, in seconds
+(and periods, to compare with a rig's delay in samples), searched upward until the loop is
+unstable or up to MAX_DELAY_MARGIN_S (a second: ten times what any link and sensor chain of the
+rig adds, a tenth of the reference's period), then resolved to 0.05 period; the parameter
+margin the largest fraction α (up to 0.5) such that all 16 corners of ±α on k (k0 and k2), c,
+A_b and τ_p stay stable.
 """
 
 from __future__ import annotations
@@ -36,7 +39,10 @@ from controller.laws.design import ControllerConfig, UnstableDesignError
 FloatArray = NDArray[np.float64]
 
 DISP_POINTS = 9
-MAX_EXTRA_DELAY_PERIODS = 4.0
+#: The delay margin is searched up to this much extra delay (s); beyond it: reported as such.
+MAX_DELAY_MARGIN_S = 1.0
+#: The first extra delay tried (periods), each next one twice the last (module docstring).
+FIRST_DELAY_PROBE_PERIODS = 4.0
 DELAY_RESOLUTION_PERIODS = 0.05
 MAX_PARAMETER_FRACTION = 0.5
 PARAMETER_TARGET = 0.3
@@ -51,8 +57,8 @@ def corners(fraction: float) -> list[PlantVariation]:
 @dataclass(frozen=True)
 class LoopReport:
     """What the check found. spectral_radius: worst per-step radius over the travel at the
-    design plant and the assumed delay (at worst_disp_m); delay_margin_periods: the largest
-    extra delay that stays stable (inf beyond MAX_EXTRA_DELAY_PERIODS, 0 if none);
+    design plant and the assumed delay (at worst_disp_m); delay_margin_s: the largest extra
+    delay (s) that stays stable (inf beyond MAX_DELAY_MARGIN_S, 0 if none), and in periods;
     parameter_margin: the largest ±fraction of k, c, A_b, τ_p whose 16 corners stay stable;
     worst_corner_radius: the worst radius at ±30 %."""
 
@@ -62,13 +68,18 @@ class LoopReport:
     horizon: str
     spectral_radius: float
     worst_disp_m: float
-    delay_margin_periods: float | None = None
+    delay_margin_s: float | None = None
     parameter_margin: float | None = None
     worst_corner_radius: float | None = None
 
     @property
     def stable(self) -> bool:
         return self.spectral_radius < 1.0
+
+    @property
+    def delay_margin_periods(self) -> float | None:
+        """delay_margin_s in control periods of this rate."""
+        return None if self.delay_margin_s is None else self.delay_margin_s * self.rate_hz
 
     @property
     def robust_to_30_percent(self) -> bool | None:
@@ -85,6 +96,7 @@ class LoopReport:
             "spectral_radius": self.spectral_radius,
             "worst_disp_m": self.worst_disp_m,
             "stable": self.stable,
+            "delay_margin_s": self.delay_margin_s,
             "delay_margin_periods": self.delay_margin_periods,
             "parameter_margin": self.parameter_margin,
             "worst_corner_radius": self.worst_corner_radius,
@@ -126,17 +138,24 @@ def _worst(loop: LinearisedLoop, **kwargs: Any) -> float:
     return float(spectral_radii(loop, **kwargs).max())
 
 
-def delay_margin_periods(loop: LinearisedLoop) -> float:
-    """Largest extra delay (periods) with a stable loop: bisection on [0, MAX]."""
+def delay_margin_s(loop: LinearisedLoop) -> float:
+    """Largest extra delay (s) with a stable loop: extra delays of 4, 8, 16, … periods (and
+    MAX_DELAY_MARGIN_S) tried until one is unstable, then bisection between it and the last
+    stable one to DELAY_RESOLUTION_PERIODS. inf: stable at MAX_DELAY_MARGIN_S; 0: unstable
+    without any. (An unstable window narrower than a probe's step would be missed: on this
+    plant the radius grows with the delay past a few periods, model.md §5.)"""
     dt = loop.config.dt_s
     if _worst(loop, extra_delay_s=0.0) >= 1.0:
         return 0.0
-    if _worst(loop, extra_delay_s=MAX_EXTRA_DELAY_PERIODS * dt) < 1.0:
-        return math.inf
-    lo, hi = 0.0, MAX_EXTRA_DELAY_PERIODS
-    while hi - lo > DELAY_RESOLUTION_PERIODS:
+    stable_s, probe_s = 0.0, min(FIRST_DELAY_PROBE_PERIODS * dt, MAX_DELAY_MARGIN_S)
+    while _worst(loop, extra_delay_s=probe_s) < 1.0:
+        if probe_s >= MAX_DELAY_MARGIN_S:
+            return math.inf
+        stable_s, probe_s = probe_s, min(2.0 * probe_s, MAX_DELAY_MARGIN_S)
+    lo, hi = stable_s, probe_s
+    while hi - lo > DELAY_RESOLUTION_PERIODS * dt:
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if _worst(loop, extra_delay_s=mid * dt) < 1.0 else (lo, mid)
+        lo, hi = (mid, hi) if _worst(loop, extra_delay_s=mid) < 1.0 else (lo, mid)
     return lo
 
 
@@ -163,12 +182,10 @@ def check_loop(config: ControllerConfig, *, margins: bool = True) -> LoopReport:
     ]
     worst = max(reports, key=lambda r: r.spectral_radius)
     if not margins or not all(r.stable for r in reports):
-        return replace(
-            worst, delay_margin_periods=None, parameter_margin=None, worst_corner_radius=None
-        )
+        return replace(worst, delay_margin_s=None, parameter_margin=None, worst_corner_radius=None)
     return replace(
         worst,
-        delay_margin_periods=min(r.delay_margin_periods or 0.0 for r in reports),
+        delay_margin_s=min(r.delay_margin_s or 0.0 for r in reports),
         parameter_margin=min(r.parameter_margin or 0.0 for r in reports),
         worst_corner_radius=max(r.worst_corner_radius or 0.0 for r in reports),
     )
@@ -191,7 +208,7 @@ def _check_model(config: ControllerConfig, margins: bool) -> LoopReport:
         return report
     return replace(
         report,
-        delay_margin_periods=delay_margin_periods(loop),
+        delay_margin_s=delay_margin_s(loop),
         parameter_margin=parameter_margin(loop),
         worst_corner_radius=_worst(loop, variations=corners(PARAMETER_TARGET)),
     )

@@ -3,6 +3,7 @@ period's end, a reference that never steps, and a pre-run check that simulation 
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -190,3 +191,33 @@ def test_the_report_has_margins() -> None:
     assert report.stable and report.robust_to_30_percent
     assert report.delay_margin_periods is not None and report.delay_margin_periods >= 1.0
     assert report.parameter_margin is not None and report.parameter_margin >= 0.3
+
+
+@pytest.mark.parametrize("rate_hz", [18.0, 50.0, 100.0])
+def test_the_delay_margin_in_seconds_brackets_the_twin(rate_hz: float) -> None:
+    """The check's delay margin (searched to a second, model.md §5) against the twin with that
+    much unmodelled delay in whole periods, the twin's finest: the last whole period inside it
+    decays, the first outside keeps moving (a limit cycle the stroke's ends bound), each at the
+    displacement where the check finds the largest radius for that delay."""
+    config = ControllerConfig(bellow=TRAVEL, rate_hz=rate_hz, delay_s=0.0)
+    report = check_loop(config)
+    margin = report.delay_margin_periods
+    assert report.delay_margin_s is not None and margin is not None
+    assert 0.15 < report.delay_margin_s < 0.3  # about the same in seconds at every rate
+    inside = math.ceil(margin) - 1
+    grid = np.linspace(-2e-3, 31.2e-3, 9)
+    steps = int(40 * rate_hz)
+    third = steps // 3
+    for delay_steps, stable in ((inside, True), (inside + 1, False)):
+        radii = spectral_radii(LinearisedLoop(config, grid), extra_delay_s=delay_steps / rate_hz)
+        assert (radii.max() < 1.0) == stable, (delay_steps, radii.max())
+        x0_m = float(grid[int(np.argmax(radii))])
+        options = replace(SimulationOptions().ideal(), delay_steps=delay_steps)
+        error, _ = _settle(config, options, x0_m, steps)
+        middle, late = np.abs(error[third : 2 * third]).max(), np.abs(error[2 * third :]).max()
+        if stable:
+            assert late < 0.5 * middle, (delay_steps, middle, late)
+        else:
+            assert late > 0.9 * middle and np.ptp(error[-steps // 5 :]) > 5e-4, (
+                delay_steps, middle, late
+            )  # fmt: skip
