@@ -115,6 +115,7 @@ class ProtocolPublic(BaseModel):
     version: int
     compressed: bool
     steps: list[dict[str, Any]] | None
+    suspension: dict[str, Any] | None
 
 
 class StudyPublic(BaseModel):

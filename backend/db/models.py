@@ -234,3 +234,5 @@ class StoredProtocol(ProtocolBase, table=True):
     version: int = 1
     compressed: bool = False
     steps: list[dict[str, Any]] | None = _json()
+    #: Its own suspension policy (fields of a run's `suspension`); None: the lab's.
+    suspension: dict[str, Any] | None = _json()

@@ -21,6 +21,7 @@ def save_protocol(session: Session, *, protocol: ProtocolSteps) -> StoredProtoco
         version=(latest or 0) + 1,
         compressed=protocol.compressed,
         steps=data["steps"],
+        suspension=data["suspension"],
     )
     session.add(row)
     session.commit()
@@ -50,5 +51,11 @@ def delete_protocol(session: Session, *, protocol_id: int) -> bool:
 def protocol_steps(row: StoredProtocol) -> ProtocolSteps:
     """A saved row as the protocol it stores."""
     return ProtocolSteps.model_validate(
-        {"name": row.name, "notes": row.notes, "compressed": row.compressed, "steps": row.steps}
+        {
+            "name": row.name,
+            "notes": row.notes,
+            "compressed": row.compressed,
+            "steps": row.steps,
+            "suspension": row.suspension,
+        }
     )

@@ -8,9 +8,9 @@ stored run alone replays it even after the stored protocol is changed or deleted
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from controller.motion.protocol import HoldStep, IrregularStep, RunProtocol, WaveStep
 
@@ -25,14 +25,38 @@ StepConfig = Annotated[WaveStep | IrregularStep | HoldStep, Field(discriminator=
 
 
 class ProtocolSteps(BaseModel):
-    """A protocol as data: a name, its ordered steps (SI), notes, and whether its durations are
-    compressed from the physiology (a demonstration)."""
+    """A protocol as data: a name, its ordered steps (SI), notes, whether its durations are
+    compressed from the physiology (a demonstration), and its own suspension policy (None:
+    the lab's)."""
 
     model_config = _STRICT
     name: str = Field(min_length=1, max_length=MAX_NAME)
     steps: tuple[StepConfig, ...] = Field(min_length=1, max_length=MAX_STEPS)
     notes: str = Field("", max_length=MAX_NOTES)
     compressed: bool = False
+    suspension: dict[str, Any] | None = Field(
+        None,
+        description="the protocol's suspension policy: fields of a run's `suspension` (over the "
+        "lab's settings, under the run's own), e.g. a longer max_hold_s for hours of sampling",
+    )
+
+    @field_validator("suspension")
+    @classmethod
+    def _suspension(cls, value: dict[str, Any] | None) -> dict[str, Any] | None:
+        """The fields given, each checked as a run's `suspension` field is."""
+        if value is None:
+            return None
+        # imported here: backend.runconfig.model imports this module (RunConfig.protocol)
+        from backend.runconfig.model import SuspensionConfig
+
+        try:
+            SuspensionConfig.model_validate(value)
+        except ValidationError as exc:
+            problems = exc.errors(include_url=False)
+            raise ValueError(
+                "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in problems)
+            ) from None
+        return dict(value)
 
     def run_protocol(self) -> RunProtocol:
         return RunProtocol(self.name, self.steps, self.notes, self.compressed)

@@ -259,7 +259,12 @@ def resolve(request: RunCreate, defaults: ServiceDefaults, lookups: Lookups) -> 
             "faults": simulation.get("faults", ()),
         },
         "protocol": protocol,
-        "suspension": {**defaults.suspension, **given(request.suspension)},
+        # the lab's policy, then the protocol's own, then the run's
+        "suspension": {
+            **defaults.suspension,
+            **((protocol.suspension if protocol is not None else None) or {}),
+            **given(request.suspension),
+        },
     }
     try:
         config = RunConfig.model_validate(data)

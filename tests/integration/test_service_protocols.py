@@ -134,6 +134,20 @@ def test_saved_protocols_have_versions_and_runs_copy_their_steps(service: Servic
     )  # fmt: skip
     assert len(config["steps"]) == 4
 
+    # a protocol's own suspension policy is stored with it and goes into the runs made of it
+    policy = {"max_hold_s": 1800.0, "resume_after_s": 10.0}
+    held = service.post("/api/protocols", {**MEAL, "name": "long holds", "suspension": policy})
+    assert held.status_code == 201 and held.json()["suspension"] == policy, held.text
+    assert service.get(f"/api/protocols/{held.json()['id']}")["suspension"] == policy
+    wrong = service.post("/api/protocols", {**MEAL, "suspension": {"max_hold": 1}})
+    assert wrong.status_code == 422 and "max_hold: Extra inputs" in wrong.text, wrong.text
+    run = service.start_run(protocol=held.json()["id"], rate_hz=RATE_HZ, realtime=False,
+                            suspension={"resume_after_s": 3.0})  # fmt: skip
+    service.stop_live()
+    config = service.wait_run(run["id"])["config"]
+    assert config["suspension"]["max_hold_s"] == 1800.0  # the protocol's
+    assert config["suspension"]["resume_after_s"] == 3.0  # the run's own, over it
+
     preview = service.get("/api/protocols/preview", protocol="mmc-demo", points=500)
     assert len(preview["t_s"]) <= 500 and preview["compressed"] is True
     assert [s["name"] for s in preview["steps"]] == ["phase I", "phase II", "phase III"]

@@ -138,14 +138,15 @@ async function openProtocol(protocol) {
   if (edited && !window.confirm("Discard the edits in the editor?")) return;
   const saved = protocol.id !== undefined;
   source = saved ? { kind: "saved", id: protocol.id, version: protocol.version } : { kind: "preset", name: protocol.name };
-  setDraft({ name: protocol.name, notes: protocol.notes, compressed: protocol.compressed, steps: protocol.steps });
+  setDraft({ name: protocol.name, notes: protocol.notes, compressed: protocol.compressed, steps: protocol.steps, suspension: protocol.suspension });
   renderList();
   say(byId("protocol-message"), "");
   await previewSource();
 }
 
 function setDraft(protocol) {
-  draft = structuredClone({ name: protocol.name, notes: protocol.notes ?? "", compressed: Boolean(protocol.compressed), steps: protocol.steps });
+  // its suspension policy (set through the API) is kept as it is: a save keeps it
+  draft = structuredClone({ name: protocol.name, notes: protocol.notes ?? "", compressed: Boolean(protocol.compressed), steps: protocol.steps, suspension: protocol.suspension ?? null });
   edited = false;
   clearRefusals(byId("protocol-form"));
   byId("proto-name").value = draft.name;
@@ -159,7 +160,11 @@ function renderSource() {
   const text = !source ? "a new protocol"
     : source.kind === "preset" ? `from the preset ${source.name}`
       : `saved #${source.id}, version ${source.version}`;
-  byId("protocol-source").textContent = `(${text}${edited ? ", edited" : ""})`;
+  // a policy of its own (set through the API: fields of a run's suspension, as stored)
+  const policy = draft.suspension && Object.keys(draft.suspension).length
+    ? `; its suspension policy: ${Object.entries(draft.suspension).map(([k, v]) => `${k} ${v}`).join(", ")}`
+    : "";
+  byId("protocol-source").textContent = `(${text}${edited ? ", edited" : ""}${policy})`;
   byId("protocol-form").dataset.edited = String(edited);
 }
 
@@ -355,6 +360,7 @@ function draftBody() {
     notes: byId("proto-notes").value,
     compressed: byId("proto-compressed").checked,
     steps: draft.steps,
+    suspension: draft.suspension ?? null,
   };
 }
 
