@@ -21,6 +21,7 @@ SCRIPTS = [
     "bench_estop_reads.py",
     "bench_studies.py",
     "bench_protocols.py",
+    "bench_suspension.py",
 ]
 
 

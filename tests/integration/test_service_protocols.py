@@ -140,7 +140,10 @@ def test_saved_protocols_have_versions_and_runs_copy_their_steps(service: Servic
     assert held.status_code == 201 and held.json()["suspension"] == policy, held.text
     assert service.get(f"/api/protocols/{held.json()['id']}")["suspension"] == policy
     wrong = service.post("/api/protocols", {**MEAL, "suspension": {"max_hold": 1}})
-    assert wrong.status_code == 422 and "max_hold: Extra inputs" in wrong.text, wrong.text
+    assert wrong.status_code == 422, wrong.text
+    (refusal,) = wrong.json()["detail"]
+    assert refusal["loc"] == ["body", "suspension", "max_hold"], refusal
+    assert refusal["msg"] == "Extra inputs are not permitted"
     run = service.start_run(protocol=held.json()["id"], rate_hz=RATE_HZ, realtime=False,
                             suspension={"resume_after_s": 3.0})  # fmt: skip
     service.stop_live()

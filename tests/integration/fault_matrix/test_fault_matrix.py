@@ -4,6 +4,8 @@ answered and the vent applied in time (100 ms with a live worker, 1.1 s with a h
 the estop event is stored once the database takes writes, that every sample produced is kept
 or its loss recorded, and what the run's final status says; and adds its row to the table
 (conftest.py) printed at the end of the session and written to test-output/fault_matrix.md.
+A row for each suspension's condition (issue 24): the run held, then e-stopped while held,
+which is final (aborted, never resumed).
 
 Full disk: a 6 MB tmpfs (we are root in CI and here; without root the test is skipped, and
 says so). Read-only files: `chattr +i` on the database, -wal and -shm (file modes do not stop
@@ -420,3 +422,53 @@ def test_heavy_requests_in_flight(
     out, _ = heavy.communicate(timeout=60)
     codes = out.split()
     assert codes.count("413") + codes.count("WriteError") + codes.count("RemoteProtocolError") >= 2
+
+
+#: Each suspension's condition made on the simulated rig (its scheduled faults, a soft limit a
+#: round gelatin crosses, an operator's pause), and the run's suspension settings for it.
+SUSPENSIONS: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
+    "link_lost": ("serial link lost (simulated)", {"kind": "link_lost"}, {}),
+    "sensor_fault": ("bellow 3's force sensor NaN", {"kind": "sensor_fault", "bellow": 2}, {}),
+    "pressure_following": ("supply lost (pressure not following)", {"kind": "supply_lost"},
+                           {"pressure_error_s": 0.5}),
+    "soft_force": ("force above a soft limit (5 % of 5 N for 0.2 s)", {},
+                   {"soft_force_fraction": 0.05, "soft_force_s": 0.2}),
+    "paused": ("operator's pause", {}, {}),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("condition", list(SUSPENSIONS))
+def test_an_estop_during_a_suspension_is_final(
+    service_factory: ServiceFactory, matrix_row: dict[str, Any], condition: str
+) -> None:
+    """A run held by each suspension's condition is e-stopped while it is held: vented in time,
+    aborted with the e-stop's reason, never resumed, every sample kept."""
+    what, fault, policy = SUSPENSIONS[condition]
+    faults = [{**fault, "at_s": 2.0, "duration_s": 60.0}] if fault else []
+    service = service_factory()
+    run = service.start_run(**REALTIME, duration_s=30.0, simulation={"faults": faults},
+                            suspension={"resume_after_s": 2.0, **policy})  # fmt: skip
+    service.wait_steps(run["id"], 25)
+    if condition == "paused":
+        assert service.post(f"/api/runs/{run['id']}/pause").status_code == 200
+    deadline = time.monotonic() + 20
+    while (service.get("/api/status")["loop"].get("suspension") or {}).get(
+        "condition"
+    ) != condition:
+        assert time.monotonic() < deadline, f"no {condition} suspension"
+        time.sleep(0.05)
+    time.sleep(0.5)  # held a while (it would resume 2 s after it began)
+    answered_ms, body = estop(service)
+    ended = service.wait_run(run["id"], timeout_s=20)
+    kept, produced = stored_steps(service, run["id"]), produced_steps(service, run["id"])
+    fill_row(matrix_row, f"{what}: held, then e-stop", answered_ms, body, ended, kept, produced,
+             f"suspended: {condition}; never resumed")  # fmt: skip
+    assert_vented_alive(answered_ms, body)
+    assert ended["status"] == "aborted" and "emergency stop" in ended["reason"], ended
+    assert kept == produced
+    (suspended,) = service.events(run["id"], "suspend", at_least=1)
+    assert suspended["data"]["condition"] == condition
+    time.sleep(2.0)  # past resume_after_s: nothing resumes an e-stopped run
+    assert service.events(run["id"], "resume") == []
+    assert len(service.events(run["id"], "estop", at_least=1)) == 1
+    next_run_completes(service)
