@@ -1,9 +1,10 @@
-"""A real link loss on the serial rig, through the service: the firmware emulator behind a
-stable port path (a symlink, as /dev/serial/by-id/… names a board) is killed mid-run, the run
-suspends (link_lost, the rig held vented: the firmware's watchdog, and the new board boots
-vented), a new emulator is started behind the same path, the rig reconnects and the run
-resumes at the start of its cycle and completes, the held span in its metrics. Prints the time
-from the fault to the suspension and from the link's return to the resume."""
+"""A real link loss on the serial rig, through the service: the board behind a stable port path
+(a symlink, as /dev/serial/by-id/… names a board), the firmware emulator or the firmware binary
+itself on simavr (the HIL harness), is killed mid-run; the run suspends (link_lost, the rig held
+vented: the firmware's watchdog, and the new board boots vented), a new board is started behind
+the same path, the rig reconnects and the run resumes at the start of its cycle and completes,
+the held span in its metrics. Prints the time from the fault to the suspension and from the
+link's return to the resume."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from stored import read_samples
 from hardware.firmware.host.launcher import StablePort
 
 if TYPE_CHECKING:
-    from harness import Service, ServiceFactory, StartEmulator
+    from harness import Service, ServiceFactory
 
 # Alone: the emulator runs in real time and the times printed are wall times.
 pytestmark = pytest.mark.alone
@@ -42,11 +43,13 @@ def wait_for(what: str, check: Any, timeout_s: float = 20.0) -> float:
     return time.monotonic() - start
 
 
+@pytest.mark.parametrize("board", ["emulator", "firmware on simavr"])
 def test_a_lost_serial_link_suspends_and_resumes_on_the_board_started_again(
-    service_factory: ServiceFactory, start_emulator: StartEmulator, tmp_path: Path
+    service_factory: ServiceFactory, request: pytest.FixtureRequest, tmp_path: Path, board: str
 ) -> None:
+    start_board = request.getfixturevalue("start_emulator" if board == "emulator" else "start_hil")
     port = StablePort(tmp_path / "ttyANTRUM")
-    first = start_emulator()
+    first = start_board()
     port.point_at(first.port)
     service = service_factory(env={"ANTRUM_RIG": "serial", "ANTRUM_SERIAL_PORT": str(port.path)})
     run = service.start_run(
@@ -62,15 +65,16 @@ def test_a_lost_serial_link_suspends_and_resumes_on_the_board_started_again(
     time.sleep(DOWN_S)
     assert suspension(service) is not None  # no board behind the path: still held
 
-    second = start_emulator()
+    second = start_board()
     port.point_at(second.port)
     to_resumed = wait_for("the resume", lambda: suspension(service) is None)
     print(
-        f"\nserial link lost -> run suspended in {to_suspended * 1e3:.0f} ms; board back -> "
-        f"run resumed in {to_resumed * 1e3:.0f} ms (resume_after_s = {RESUME_AFTER_S:g} s)"
+        f"\n{board}: serial link lost -> run suspended in {to_suspended * 1e3:.0f} ms; board "
+        f"back -> run resumed in {to_resumed * 1e3:.0f} ms (resume_after_s = {RESUME_AFTER_S:g} s)"
     )
     assert to_resumed >= RESUME_AFTER_S  # clear for resume_after_s first
-    assert second.events[:1] == ["vent_boot"]  # the new board came up vented
+    if board == "emulator":
+        assert second.events[:1] == ["vent_boot"]  # the new board came up vented
 
     ended = service.wait_run(run["id"], timeout_s=60)
     assert ended["status"] == "completed", ended["reason"]
