@@ -15,6 +15,18 @@ SHORT = {"mode": "custom", "duration_s": 2.0, "rate_hz": 25.0, "realtime": False
 REALTIME = {**SHORT, "duration_s": 30.0, "realtime": True}
 
 
+def protocol_entry(name: str, duration_s: float, realtime: bool) -> dict[str, Any]:
+    """A protocol run of two waves and a timed hold between them, inline."""
+    wave = {"kind": "wave", "amplitude_m": 0.01, "frequency_hz": 0.5}
+    steps = [
+        {**wave, "name": "before", "duration_s": duration_s / 2},
+        {"kind": "hold", "name": "rest", "duration_s": 1.0},
+        {**wave, "name": "after", "duration_s": duration_s / 2},
+    ]
+    request = {"protocol": {"name": name, "steps": steps}, "rate_hz": 25.0, "realtime": realtime}
+    return {"name": name, "request": request}
+
+
 def entry(name: str, key: str | None = None, **request: Any) -> dict[str, Any]:
     return {"name": name, "key": key, "request": {**SHORT, **request}}
 
@@ -133,7 +145,9 @@ def test_a_server_restart_marks_the_running_item_and_leaves_the_queue_stopped(
     service_factory: Any,
 ) -> None:
     service = service_factory()
-    add(service, entry("one"), entry("killed", **REALTIME), entry("third"))
+    # three protocol runs, the server SIGKILLed during the second
+    add(service, protocol_entry("one", 2.0, False), protocol_entry("killed", 30.0, True),
+        protocol_entry("third", 2.0, False))  # fmt: skip
     service.post("/api/queue/start")
     deadline = time.monotonic() + 20
     while time.monotonic() < deadline:
@@ -153,6 +167,8 @@ def test_a_server_restart_marks_the_running_item_and_leaves_the_queue_stopped(
         ("one", "completed"),
     ]
     run = service.get(f"/api/runs/{history[0]['run_id']}")
-    assert run["status"] == "interrupted" and service.stored_samples(run["id"]) > 0
+    assert run["status"] == "interrupted" and run["mode"] == "protocol"
+    stored = service.stored_samples(run["id"])  # bellow-samples: five a step
+    assert run["n_samples"] >= 25 and 5 * run["n_samples"] == stored  # kept and counted
     time.sleep(1.0)
     assert service.get("/api/status")["live_run_id"] is None  # nothing started on its own
