@@ -439,13 +439,13 @@ SUSPENSIONS: dict[str, tuple[str, dict[str, Any], dict[str, Any]]] = {
 
 @pytest.mark.parametrize("condition", list(SUSPENSIONS))
 def test_an_estop_during_a_suspension_is_final(
-    service_factory: ServiceFactory, matrix_row: dict[str, Any], condition: str
+    service: Service, matrix_row: dict[str, Any], condition: str
 ) -> None:
     """A run held by each suspension's condition is e-stopped while it is held: vented in time,
-    aborted with the e-stop's reason, never resumed, every sample kept."""
+    aborted with the e-stop's reason, never resumed, every sample kept. (One server for the
+    five: each leaves it idle, its next run completed.)"""
     what, fault, policy = SUSPENSIONS[condition]
     faults = [{**fault, "at_s": 2.0, "duration_s": 60.0}] if fault else []
-    service = service_factory()
     run = service.start_run(**REALTIME, duration_s=30.0, simulation={"faults": faults},
                             suspension={"resume_after_s": 2.0, **policy})  # fmt: skip
     service.wait_steps(run["id"], 25)
@@ -468,7 +468,7 @@ def test_an_estop_during_a_suspension_is_final(
     assert kept == produced
     (suspended,) = service.events(run["id"], "suspend", at_least=1)
     assert suspended["data"]["condition"] == condition
-    time.sleep(2.0)  # past resume_after_s: nothing resumes an e-stopped run
+    time.sleep(1.7)  # past resume_after_s from the hold's start: nothing resumes an e-stopped run
     assert service.events(run["id"], "resume") == []
     assert len(service.events(run["id"], "estop", at_least=1)) == 1
     next_run_completes(service)
