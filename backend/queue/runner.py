@@ -31,6 +31,12 @@ from backend.runs.start import start_request
 
 log = logging.getLogger(__name__)
 
+
+def said(item: QueueItem) -> str:
+    """An item as a reason names it: “meal 1” (item 54d9…), or its uid alone when unnamed."""
+    return f"“{item.name}” (item {item.uid})" if item.name else f"item {item.uid}"
+
+
 #: How often the thread looks even when nothing woke it (s): a run's end is seen this late.
 POLL_S = 0.25
 RESTARTED = "the server restarted while this item ran"
@@ -122,7 +128,9 @@ class QueueRunner:
     def _start(self, session: Session, item: QueueItem) -> None:
         try:
             body = RunCreate.model_validate(item.request or {})
-            run = start_request(session, body, self.limits, self.manager, queue_uid=item.uid)
+            run = start_request(
+                session, body, self.limits, self.manager, queue_uid=item.uid, queue_name=item.name
+            )
         except ValidationError as exc:
             self._refuse(session, item, readable(exc))
             return
@@ -154,9 +162,9 @@ class QueueRunner:
         failed = item.status in FAILED_STATUSES
         if row.state == "running" and row.stop_pending:
             store.bump(session, state="idle", stop_pending=False,
-                       reason=f"stopped after item {item.uid}, as asked")  # fmt: skip
+                       reason=f"stopped after {said(item)}, as asked")  # fmt: skip
         elif row.state == "running" and failed and row.on_failure == "stop":
-            why = f"stopped: item {item.uid} ended {item.status}: {item.reason}"[:2000]
+            why = f"stopped: {said(item)} ended {item.status}: {item.reason}"[:2000]
             store.bump(session, state="idle", reason=why)
             self.notify("queue_stopped", why)
         else:

@@ -13,13 +13,20 @@ from backend.runs.manager import RunManager
 
 
 def start_request(
-    session: Session, body: RunCreate, limits: Limits, manager: RunManager, *, queue_uid: str = ""
+    session: Session,
+    body: RunCreate,
+    limits: Limits,
+    manager: RunManager,
+    *,
+    queue_uid: str = "",
+    queue_name: str = "",
 ) -> Run:
     """Resolve and start `body`; ValueError (the field named) when it cannot run,
-    RunConflictError when a run is live. queue_uid: the queue item it runs, if any."""
+    RunConflictError when a run is live. queue_uid, queue_name: the queue item it runs, if any
+    (a request without a name of its own takes the item's)."""
     config = resolve_run(session, body, limits)
     meta = {
-        "name": body.name,
+        "name": body.name or queue_name,
         "operator": body.operator,
         "notes": body.notes,
         "object": config.object_name,

@@ -471,16 +471,19 @@ class Worker:
     def pause(self, live: WorkerRun, operator: str, resume: bool) -> None:
         held = live.suspension
         who = operator or "the operator"
+        # a pause of a held run, or a resume of one not paused, changes nothing: said in an
+        # event of its own kind, not an alarm (nothing went wrong; a second click did nothing)
         if resume:
             if held is None or held.condition != "paused":
                 text = "resume ignored: the run is not paused"
-                self.event(t_s=live.loop.t_s, kind="error", message=text, run_id=live.spec.run_id)
+                self.event(t_s=live.loop.t_s, kind="ignored", message=text,
+                           run_id=live.spec.run_id)  # fmt: skip
                 return
             held.operator_resumed = True
             return
         if held is not None:
             text = f"pause ignored: the run is already suspended ({held.condition})"
-            self.event(t_s=live.loop.t_s, kind="error", message=text, run_id=live.spec.run_id)
+            self.event(t_s=live.loop.t_s, kind="ignored", message=text, run_id=live.spec.run_id)
             return
         self.suspend(live, "paused", f"paused by {who}")
 

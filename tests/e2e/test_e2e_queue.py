@@ -113,3 +113,31 @@ def test_runs_queued_from_the_form_are_ordered_played_and_queued_again(
     page.click("#btn-queue-clear")
     expect(page.locator("#queue-empty")).to_be_visible()
     assert server.get("/api/queue")["items"] == []
+
+
+def test_a_suspended_run_is_shown_in_the_status_bar_and_paused_and_resumed_from_the_page(
+    page: Any, server: Service
+) -> None:
+    run = server.start_run(
+        object="none", mode="custom", duration_s=30.0, rate_hz=25.0, realtime=True,
+        simulation={"faults": [{"kind": "link_lost", "at_s": 1.0, "duration_s": 2.0}]},
+        suspension={"resume_after_s": 1.0},
+    )  # fmt: skip
+    row, text = page.locator("#st-hold-item"), page.locator("#st-hold")
+    expect(row).to_be_visible(timeout=10_000)
+    expect(text).to_contain_text("suspended: the link was lost")
+    expect(text).to_contain_text(re.compile(r"held 0:0\d · vented$"))
+    expect(page.locator("#st-resume")).to_be_hidden()  # it resumes by itself
+    shoot(page, "suspended")
+    expect(row).to_be_hidden(timeout=10_000)  # clear for resume_after_s: resumed
+
+    page.click("#btn-pause")
+    expect(text).to_contain_text("suspended: paused by", timeout=5_000)
+    expect(text).to_contain_text("relaxed under control")
+    expect(page.locator("#btn-pause")).to_be_disabled()
+    page.click("#st-resume")
+    expect(row).to_be_hidden(timeout=10_000)
+    expect(page.locator("#btn-pause")).to_be_enabled()
+    kinds = [e["kind"] for e in server.get(f"/api/runs/{run['id']}/events")]
+    assert kinds.count("suspend") == 2 and kinds.count("resume") == 2, kinds
+    server.stop_live()

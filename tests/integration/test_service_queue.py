@@ -102,7 +102,7 @@ def test_a_failed_item_stops_the_queue_unless_it_goes_on(service_factory: Any) -
     queue = wait_queue(service, done=1)
     history = service.get("/api/queue/history")["items"]
     assert history[0]["status"] == "aborted" and "safety limit" in history[0]["reason"]
-    assert queue["reason"].startswith(f"stopped: item {history[0]['uid']} ended aborted")
+    assert queue["reason"].startswith(f"stopped: “trips” (item {history[0]['uid']}) ended aborted")
     assert [i["name"] for i in queue["items"]] == ["after the trip"]
     service.post("/api/queue/start", {"on_failure": "continue"})
     wait_queue(service, done=2)
@@ -119,7 +119,7 @@ def test_a_pending_stop_lets_the_current_item_finish(service: Service) -> None:
     stopping = service.post("/api/queue/stop").json()
     assert stopping["stop_pending"] and stopping["state"] == "running"
     queue = wait_queue(service, done=done + 1)
-    assert "stopped after item" in queue["reason"]
+    assert "stopped after “long” (item " in queue["reason"]
     assert [i["name"] for i in queue["items"]] == ["never"]
     service.client.delete("/api/queue/items")
 
@@ -168,6 +168,7 @@ def test_a_server_restart_marks_the_running_item_and_leaves_the_queue_stopped(
     ]
     run = service.get(f"/api/runs/{history[0]['run_id']}")
     assert run["status"] == "interrupted" and run["mode"] == "protocol"
+    assert run["name"] == "killed"  # a request without a name of its own takes the item's
     stored = service.stored_samples(run["id"])  # bellow-samples: five a step
     assert run["n_samples"] >= 25 and 5 * run["n_samples"] == stored  # kept and counted
     time.sleep(1.0)

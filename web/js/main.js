@@ -16,6 +16,7 @@ import { initView3d } from "./view3d.js";
 import { initProfiles, showProfiles } from "./profiles.js";
 import { initProtocols, loadProtocols, showProtocols } from "./protocols.js";
 import { initProtocolBar } from "./protocolbar.js";
+import { initHoldBar } from "./holdbar.js";
 import { initQueue, showQueue } from "./queue.js";
 import { initTwin, showTwin } from "./twin.js";
 import { get } from "./api.js";
@@ -91,6 +92,7 @@ async function onRunMessage() {
 function init() {
   initStatus();
   initProtocolBar();
+  initHoldBar();
   initAlarms();
   initEstop();
   // the run form's objects, defaults and protocols come from the service

@@ -158,6 +158,8 @@ async function change(button, action) {
       await refresh();
     }
   });
+  // withPending re-enabled the button: the buttons say what the queue's state allows
+  if (queue) render(queue, null);
 }
 
 function poll() {
