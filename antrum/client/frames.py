@@ -41,7 +41,11 @@ def pandas() -> Any:
 
 def parquet_table(data: bytes) -> pa.Table:
     """A Parquet file's bytes as an Arrow table (the columns and units as stored)."""
-    return pq.read_table(io.BytesIO(data))
+    # pre_buffer off: the bytes are in memory already, so read-ahead gains nothing, and a
+    # parquet thread still running at interpreter exit aborts the process (SIGABRT, "terminate
+    # called without an active exception": apache/arrow#34314, seen once here on the example).
+    # A mitigation of a bug not understood upstream, not a proven fix.
+    return pq.read_table(io.BytesIO(data), pre_buffer=False)
 
 
 def samples_frame(table: pa.Table) -> pd.DataFrame:

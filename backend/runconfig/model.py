@@ -34,6 +34,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, model_validator
 
 from backend.runconfig.protocol import ProtocolConfig
+from backend.runconfig.suspension import SuspensionConfig
 from controller.contact.model import ThreePhaseParams
 from controller.identification.excitation import Multisine
 from controller.laws.admittance import AdmittanceGains
@@ -189,24 +190,6 @@ class SimulationConfig(BaseModel):
     profile_id: int | None = Field(None, ge=1, le=MAX_ID)
     models: tuple[BellowParams, ...] | None = None
     faults: tuple[ScheduledFault, ...] = Field((), max_length=100)
-
-
-class SuspensionConfig(BaseModel):
-    """When a run holds the rig safe instead of ending, and how it resumes
-    (backend.worker.suspension): a lost link, a sensor fault and a pressure that does not
-    follow its command for pressure_error_s (s) vent the rig; a force above soft_force_fraction
-    of the hard limit for soft_force_s (s) relaxes it under control; the condition clear for
-    resume_after_s (s) resumes the run at the start of its cycle; held past max_hold_s (s), it
-    is aborted. enabled false: any of these ends the run as before (failed or aborted)."""
-
-    model_config = _STRICT
-    enabled: bool = True
-    resume_after_s: float = Field(2.0, ge=0, le=3600)
-    max_hold_s: float = Field(300.0, gt=0, le=86_400)
-    soft_force_fraction: float = Field(0.8, ge=0, lt=1, description="0: no soft limit")
-    soft_force_s: float = Field(2.0, ge=0, le=3600)
-    pressure_error_pa: float | None = Field(40e3, gt=0, le=1e6, description="None: not watched")
-    pressure_error_s: float = Field(3.0, ge=0, le=3600)
 
 
 class RunConfig(BaseModel):

@@ -12,6 +12,7 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from backend.runconfig.suspension import SuspensionConfig
 from controller.motion.protocol import HoldStep, IrregularStep, RunProtocol, WaveStep
 
 _STRICT = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -46,9 +47,6 @@ class ProtocolSteps(BaseModel):
         """The fields given, each checked as a run's `suspension` field is."""
         if value is None:
             return None
-        # imported here: backend.runconfig.model imports this module (RunConfig.protocol)
-        from backend.runconfig.model import SuspensionConfig
-
         try:
             SuspensionConfig.model_validate(value)
         except ValidationError as exc:

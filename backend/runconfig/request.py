@@ -35,10 +35,10 @@ from backend.runconfig.model import (
     MAX_RATE_HZ,
     MIN_RATE_HZ,
     Mode,
-    SuspensionConfig,
     WeightsConfig,
 )
 from backend.runconfig.protocol import ProtocolSteps, protocol_refusal
+from backend.runconfig.suspension import SuspensionConfig
 from controller.laws.admittance import AdmittanceGains
 from controller.motion.trajectory import MAX_STROKE_M, Trajectory
 from hardware.simulated.actuator import ValveOptions

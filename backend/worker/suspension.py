@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from backend.runconfig.model import SuspensionConfig
+from backend.runconfig.suspension import SuspensionConfig
 from loop.closed_loop import Sample
 from loop.suspension import NO_STEPS, VENTING
 

@@ -10,9 +10,9 @@ import pytest
 from pydantic import ValidationError
 
 from backend.cli.serve import add_arguments, settings_from_args
-from backend.runconfig.model import SuspensionConfig
 from backend.runconfig.request import RunCreate
 from backend.runconfig.resolve import NoLookups, resolve
+from backend.runconfig.suspension import SuspensionConfig
 from backend.runs.admission import service_defaults
 from backend.settings import Settings, check_bind, ensure_database_folder, is_loopback, sqlite_path
 
