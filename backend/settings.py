@@ -10,11 +10,11 @@ import ipaddress
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from backend.runconfig.model import LOOP_BELLOW, MAX_RATE_HZ, MIN_RATE_HZ
-from backend.runconfig.request import SuspensionIn
+from backend.runconfig.suspension import policy_fields
 from controller.laws.design import DEFAULT_RATE_HZ
 from loop.closed_loop import DEFAULT_FORCE_LIMIT_N
 
@@ -89,8 +89,7 @@ class Settings(BaseSettings):
     def _suspension(cls, value: Any) -> dict[str, Any]:
         """The fields the lab set, checked as a request's `suspension` is (only those: the
         rest stay SuspensionConfig's defaults)."""
-        checked: BaseModel = SuspensionIn.model_validate(value)
-        return checked.model_dump(exclude_unset=True)
+        return policy_fields(value)
 
     @model_validator(mode="after")
     def _check(self) -> Settings:

@@ -12,7 +12,7 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from backend.runconfig.suspension import SuspensionConfig
+from backend.runconfig.suspension import policy_fields
 from controller.motion.protocol import HoldStep, IrregularStep, RunProtocol, WaveStep
 
 _STRICT = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -48,13 +48,9 @@ class ProtocolSteps(BaseModel):
         if value is None:
             return None
         try:
-            SuspensionConfig.model_validate(value)
+            return policy_fields(value)
         except ValidationError as exc:
-            problems = exc.errors(include_url=False)
-            raise ValueError(
-                "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in problems)
-            ) from None
-        return dict(value)
+            raise ValueError(protocol_refusal(exc)) from None
 
     def run_protocol(self) -> RunProtocol:
         return RunProtocol(self.name, self.steps, self.notes, self.compressed)

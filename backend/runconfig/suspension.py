@@ -6,6 +6,8 @@ a saved protocol's own policy) without importing each other.
 
 from __future__ import annotations
 
+from typing import Any
+
 from pydantic import BaseModel, ConfigDict, Field
 
 _STRICT = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -27,3 +29,11 @@ class SuspensionConfig(BaseModel):
     soft_force_s: float = Field(2.0, ge=0, le=3600)
     pressure_error_pa: float | None = Field(40e3, gt=0, le=1e6, description="None: not watched")
     pressure_error_s: float = Field(3.0, ge=0, le=3600)
+
+
+def policy_fields(value: Any) -> dict[str, Any]:
+    """A partial policy (the fields a lab's settings or a protocol set), each field checked as a
+    run's `suspension` field is (pydantic's ValidationError naming a wrong one): the fields as
+    given, in their types; the rest stay SuspensionConfig's defaults."""
+    checked = SuspensionConfig.model_validate(value)
+    return checked.model_dump(include=set(value))

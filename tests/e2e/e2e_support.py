@@ -1,15 +1,30 @@
 """What the browser tests share besides the server (tests/support/harness.py): the page's number
-format and the page error record."""
+format, the page error record and screenshots at a width."""
 
 from __future__ import annotations
 
 import math
 import re
 from dataclasses import dataclass, field
+from typing import Any
 
 from harness import REPO
 
 SCREENSHOTS = REPO / "test-output" / "screenshots"
+
+
+def shoot(page: Any, stem: str, width: int, locator: str | None = None) -> None:
+    """SCREENSHOTS/{stem}_{width}.png at `width` px wide (the whole page, or one element), the
+    page back at 1440 px after."""
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    page.set_viewport_size({"width": width, "height": 900})
+    page.wait_for_timeout(400)  # the plots follow their container's width
+    path = str(SCREENSHOTS / f"{stem}_{width}.png")
+    if locator is None:
+        page.screenshot(path=path, full_page=True)
+    else:
+        page.locator(locator).screenshot(path=path)
+    page.set_viewport_size({"width": 1440, "height": 900})
 
 
 def page_number(value: float, digits: int = 4) -> str:

@@ -12,7 +12,7 @@ import re
 from typing import Any
 
 import pytest
-from e2e_support import SCREENSHOTS
+from e2e_support import shoot
 from harness import Service
 from playwright.sync_api import expect
 
@@ -65,19 +65,6 @@ PREVIEW_JS = """() => {
     bellow1Max: Math.max(...root.plotData[1].filter((v) => v !== null)),
   };
 }"""
-
-
-def shoot(page: Any, name: str, width: int, locator: str | None = None) -> None:
-    """A screenshot at `width` px wide (the whole page, or one element), back at 1440 after."""
-    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
-    page.set_viewport_size({"width": width, "height": 900})
-    page.wait_for_timeout(400)  # the plots follow their container's width
-    path = str(SCREENSHOTS / f"protocols_{name}_{width}.png")
-    if locator is None:
-        page.screenshot(path=path, full_page=True)
-    else:
-        page.locator(locator).screenshot(path=path)
-    page.set_viewport_size({"width": 1440, "height": 900})
 
 
 def open_protocol(page: Any, key: str) -> None:
@@ -133,8 +120,8 @@ def test_the_view_lists_the_presets_and_previews_mmc_demo(page: Any, server: Ser
     expect(page.locator("#proto-step-2-frequency")).to_have_value("3")  # 0.05 Hz, 3 a minute
     expect(page.locator("#proto-step-1-stroke-min")).to_have_value("6.24")
     expect(page.locator("#proto-step-0-admittance")).to_have_value("off")
-    shoot(page, "mmc_demo", 1440)
-    shoot(page, "mmc_demo", 1024)
+    shoot(page, "protocols_mmc_demo", 1440)
+    shoot(page, "protocols_mmc_demo", 1024)
 
     # an hours-long one with holds for the operator: hours on the axis, admittance-on shaded
     open_protocol(page, "fasting-to-fed")
@@ -143,7 +130,7 @@ def test_the_view_lists_the_presets_and_previews_mmc_demo(page: Any, server: Ser
     expect(figure).to_have_attribute("data-unit", "h")
     expect(figure).to_have_attribute("data-admittance-spans", "1")
     expect(page.locator("#protocol-spans li").nth(1)).to_contain_text("waits for the operator")
-    shoot(page, "fasting_to_fed_preview", 1440, "#protocol-plot")
+    shoot(page, "protocols_fasting_to_fed_preview", 1440, "#protocol-plot")
 
 
 def test_a_refused_stroke_is_marked_on_its_cell_and_saves_get_versions(
@@ -161,8 +148,8 @@ def test_a_refused_stroke_is_marked_on_its_cell_and_saves_get_versions(
     expect(message).to_contain_text("Not saved: Step 3 stroke (mm): must be above 0 mm")
     expect(message).not_to_contain_text("needs at least 1 item")  # pydantic's echo, left out
     assert page.locator(".field-error").count() == 1
-    shoot(page, "refused_stroke", 1440, "#protocol-form")
-    shoot(page, "refused_stroke", 1024, "#protocol-form")
+    shoot(page, "protocols_refused_stroke", 1440, "#protocol-form")
+    shoot(page, "protocols_refused_stroke", 1024, "#protocol-form")
     names = [p["name"] for p in server.get("/api/protocols")["saved"]]
     assert "e2e mmc, shorter III" not in names
 
@@ -237,8 +224,8 @@ def test_a_protocol_run_waits_for_continue_and_its_page_marks_the_steps(
     expect(button).to_be_visible()
     expect(page.locator("#wait-note")).to_have_text("load the meal, then continue")
     expect(page.locator("#st-step-item")).to_have_class(re.compile(r"\bwaiting\b"))
-    shoot(page, "waiting", 1440)
-    shoot(page, "waiting", 1024)
+    shoot(page, "protocols_waiting", 1440)
+    shoot(page, "protocols_waiting", 1024)
     expect(button).to_be_visible()  # still waiting: it waits for the operator, not a time
 
     button.click()
@@ -252,7 +239,7 @@ def test_a_protocol_run_waits_for_continue_and_its_page_marks_the_steps(
     expect(page.locator("#wait-note")).to_have_text("")
     continued = server.events(run_id, "continue", at_least=1)
     assert continued[0]["data"]["operator"] == "e2e operator", continued
-    shoot(page, "continued", 1440, "header")
+    shoot(page, "protocols_continued", 1440, "header")
     # a Continue the server refuses (409: no hold waits) is said, not thrown
     page.evaluate("() => document.getElementById('st-continue').click()")
     expect(answered).to_have_text(
@@ -291,8 +278,8 @@ def test_a_protocol_run_waits_for_continue_and_its_page_marks_the_steps(
         ["3. after meal", "step"],
     ], marks
     page.wait_for_timeout(300)
-    shoot(page, "run_page", 1440)
-    shoot(page, "run_page", 1024)
+    shoot(page, "protocols_run_page", 1440)
+    shoot(page, "protocols_run_page", 1024)
 
 
 def test_compare_chooses_a_protocol_step_of_two_protocol_runs(page: Any, server: Service) -> None:
@@ -332,7 +319,7 @@ def test_compare_chooses_a_protocol_step_of_two_protocol_runs(page: Any, server:
         "() => document.querySelector('#compare-plot figure').plotData[0].at(-1)"
     )
     assert 6.5 <= last_t <= 7.05, last_t
-    shoot(page, "compare_step", 1440)
+    shoot(page, "protocols_compare_step", 1440)
     # back to the whole runs
     page.select_option("#compare-step", "")
     page.click("#btn-compare")

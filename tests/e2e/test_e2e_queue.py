@@ -10,7 +10,7 @@ import re
 from typing import Any
 
 import pytest
-from e2e_support import SCREENSHOTS
+from e2e_support import shoot
 from harness import Service
 from playwright.sync_api import expect
 
@@ -38,13 +38,9 @@ def queued_names(server: Service) -> list[str]:
     return [item["name"] for item in server.get("/api/queue")["items"]]
 
 
-def shoot(page: Any, name: str) -> None:
-    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+def shoot_both(page: Any, name: str) -> None:
     for width in (1440, 1024):
-        page.set_viewport_size({"width": width, "height": 900})
-        page.wait_for_timeout(300)
-        page.screenshot(path=str(SCREENSHOTS / f"queue_{name}_{width}.png"), full_page=True)
-    page.set_viewport_size({"width": 1440, "height": 900})
+        shoot(page, f"queue_{name}", width)
 
 
 def test_runs_queued_from_the_form_are_ordered_played_and_queued_again(
@@ -83,7 +79,7 @@ def test_runs_queued_from_the_form_are_ordered_played_and_queued_again(
     page.click("button[aria-label='remove q third']")
     expect(rows.locator("td:nth-child(2)")).to_have_text(["q second", "q first"])
     assert queued_names(server) == ["q second", "q first"]  # the server's order, not the page's
-    shoot(page, "queued")
+    shoot_both(page, "queued")
 
     page.click("#btn-queue-start")
     # both play, one after the other, and the queue stops when it runs out
@@ -103,7 +99,7 @@ def test_runs_queued_from_the_form_are_ordered_played_and_queued_again(
         "href", f"#/runs/{run_ids[0]}"
     )
     expect(page.locator("#queue-history-count")).to_have_text("2 ended")
-    shoot(page, "played")
+    shoot_both(page, "played")
 
     # queued again from the history: the same request, at the end, and the queue left stopped
     page.click("button[aria-label='queue q first again']")
@@ -128,7 +124,7 @@ def test_a_suspended_run_is_shown_in_the_status_bar_and_paused_and_resumed_from_
     expect(text).to_contain_text("suspended: the link was lost")
     expect(text).to_contain_text(re.compile(r"held 0:0\d · vented$"))
     expect(page.locator("#st-resume")).to_be_hidden()  # it resumes by itself
-    shoot(page, "suspended")
+    shoot_both(page, "suspended")
     expect(row).to_be_hidden(timeout=10_000)  # clear for resume_after_s: resumed
 
     page.click("#btn-pause")

@@ -139,25 +139,37 @@ function reflectProtocol() {
     + "Its steps set the motion, the duration and each step's admittance.";
 }
 
-async function start(event) {
-  event.preventDefault();
+/**
+ * The run form's request sent by `send(body)` from `button` (a start, or an add to the queue),
+ * then `sent(body, answer)`: the message cleared, the operator remembered, a 422 marked on its
+ * fields and said after `refused` ("Not started") with the server's words in its title.
+ */
+async function sendForm(button, refused, send, sent) {
   const form = byId("run-form");
   const message = byId("run-message");
   say(message, "");
   message.removeAttribute("title");
   clearRefusals(form);
-  await withPending(byId("btn-start"), message, async () => {
+  await withPending(button, message, async () => {
     const body = runBody(form);
     if (body.operator) window.localStorage.setItem(OPERATOR_KEY, body.operator);
-    let run;
+    let answer;
     try {
-      run = await post("/api/runs", body);
+      answer = await send(body);
     } catch (err) {
       if (!(err instanceof ApiError) || err.status !== 422) throw err;
-      say(message, `Not started: ${showRefusals(form, err, RUN_FIELDS).join("; ")}`, "error");
+      say(message, `${refused}: ${showRefusals(form, err, RUN_FIELDS).join("; ")}`, "error");
       message.title = err.message; // the server's own words
       return;
     }
+    await sent(body, answer);
+  });
+}
+
+async function start(event) {
+  event.preventDefault();
+  await sendForm(byId("btn-start"), "Not started", (body) => post("/api/runs", body), async (body, run) => {
+    const message = byId("run-message");
     followed = run.id;
     if (body.admittance?.stiffness_n_per_m !== undefined) clearNextRunGains();
     say(message, `Run #${run.id} started.`, "ok");
@@ -170,23 +182,9 @@ async function start(event) {
 /** The form's request added to the end of the queue (POST /api/queue/items), checked by the
  * server as a start is: a refusal is marked on its field ("items.0.request.duration_s"). */
 async function addToQueue() {
-  const form = byId("run-form");
-  const message = byId("run-message");
-  say(message, "");
-  message.removeAttribute("title");
-  clearRefusals(form);
-  await withPending(byId("btn-queue-add"), message, async () => {
-    const body = runBody(form);
-    if (body.operator) window.localStorage.setItem(OPERATOR_KEY, body.operator);
-    let answer;
-    try {
-      answer = await post("/api/queue/items", { items: [{ request: body, name: body.name ?? "" }] });
-    } catch (err) {
-      if (!(err instanceof ApiError) || err.status !== 422) throw err;
-      say(message, `Not queued: ${showRefusals(form, err, RUN_FIELDS).join("; ")}`, "error");
-      message.title = err.message;
-      return;
-    }
+  const queue = (body) => post("/api/queue/items", { items: [{ request: body, name: body.name ?? "" }] });
+  await sendForm(byId("btn-queue-add"), "Not queued", queue, (_body, answer) => {
+    const message = byId("run-message");
     const position = answer.items.findIndex((item) => item.uid === answer.added[0].uid) + 1;
     const state = answer.state === "running" ? "the queue is running: see the" : "the queue is stopped: start it in the";
     say(message, "", "ok");

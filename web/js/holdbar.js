@@ -10,8 +10,6 @@ import { byId, say, withPending } from "./dom.js";
 import { liveRunId, state, subscribe } from "./state.js";
 import { clockText } from "./units.js";
 
-let held = null; // the live run's suspension as the worker last said, or null
-
 /** "suspended: the link was lost (...) · held 0:04 · vented". */
 export function holdText(suspension) {
   const how = suspension.vent ? "vented" : "relaxed under control";
@@ -20,7 +18,7 @@ export function holdText(suspension) {
 
 function render(loop) {
   const live = loop && loop.state === "running";
-  held = live && loop.suspension ? loop.suspension : null;
+  const held = live && loop.suspension ? loop.suspension : null; // as the worker last said
   const item = byId("st-hold-item");
   item.hidden = held === null;
   byId("st-resume").hidden = held?.condition !== "paused";

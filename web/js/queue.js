@@ -7,7 +7,7 @@
 
 import { ApiError, del, get, post } from "./api.js";
 import { byId, el, formatTime, say, withPending } from "./dom.js";
-import { publish, subscribe } from "./state.js";
+import { subscribe } from "./state.js";
 import { durationText } from "./units.js";
 
 const POLL_MS = 2000;
@@ -118,7 +118,6 @@ function historyRow(item) {
 
 function render(q, history) {
   queue = q;
-  publish("queue", q);
   const state = byId("queue-state");
   state.textContent = stateText(q);
   state.dataset.state = q.state;

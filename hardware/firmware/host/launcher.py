@@ -251,10 +251,6 @@ class StablePort:
         os.symlink(pty, staged)
         os.replace(staged, self.path)
 
-    def remove(self) -> None:
-        with contextlib.suppress(FileNotFoundError):
-            self.path.unlink()
-
 
 def command_main(
     command: str,
